@@ -1,0 +1,207 @@
+//! Pinhole cameras with optional distortion and rectification, and rigs of named cameras.
+//!
+//! # Projection convention
+//! A lidar point `x` (metres, lidar frame) goes to the camera frame by the 4x4 transform
+//! `T_cam_lidar` (`X = T x`; camera frame: x right, y down, z forward). If the camera has a
+//! rectification rotation `R_rect`, `X <- R_rect X`. Points with `z <= min_depth` are behind
+//! the camera. The normalised coordinates `(X/Z, Y/Z)` go through the OpenCV
+//! radial-tangential distortion (k1, k2, p1, p2, k3) when present, then through `K`, giving
+//! continuous pixel coordinates `(u, v)` with **pixel centres at integer coordinates** (the
+//! KITTI / OpenCV convention: the top-left pixel covers `[-0.5, 0.5)` in both axes). The pixel
+//! a point falls in is `(floor(u + 0.5), floor(v + 0.5))`, inside the image when
+//! `0 <= col < width` and `0 <= row < height`.
+//!
+//! `T_cam_lidar` is a general 4x4 (not an `Isometry3`) because real calibration files (KITTI's
+//! `Tr_velo_to_cam`) are rigid only to a few parts in 10^4; re-orthonormalising them would move
+//! projected pixels. Parsers check that the rotation part is a rotation within a tolerance.
+
+use nalgebra::{Matrix3, Matrix4, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// OpenCV radial-tangential ("plumb bob") distortion coefficients.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Distortion {
+    /// Radial coefficient of r^2.
+    pub k1: f64,
+    /// Radial coefficient of r^4.
+    pub k2: f64,
+    /// Tangential coefficient p1.
+    pub p1: f64,
+    /// Tangential coefficient p2.
+    pub p2: f64,
+    /// Radial coefficient of r^6.
+    #[serde(default)]
+    pub k3: f64,
+}
+
+impl Distortion {
+    /// True when every coefficient is zero.
+    pub fn is_zero(&self) -> bool {
+        self.k1 == 0.0 && self.k2 == 0.0 && self.p1 == 0.0 && self.p2 == 0.0 && self.k3 == 0.0
+    }
+
+    /// Apply the distortion to normalised coordinates `(x, y)` (OpenCV's formula).
+    #[inline]
+    pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        let xd = x * radial + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y;
+        (xd, yd)
+    }
+}
+
+/// One camera: intrinsics, image size, optional distortion and rectification, and its pose
+/// relative to the lidar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    /// Name used on the command line and in output file names (`image_2`, `CAM_FRONT`, ...).
+    pub name: String,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Intrinsic matrix `K` (pixels).
+    pub k: Matrix3<f64>,
+    /// Lens distortion applied to normalised coordinates, `None` for an ideal (or rectified) camera.
+    pub distortion: Option<Distortion>,
+    /// Rectification rotation applied in the camera frame before projection, `None` for identity.
+    pub rect: Option<Matrix3<f64>>,
+    /// Lidar-to-camera transform `T_cam_lidar` (metres), `X_cam = T * [x; 1]`.
+    pub t_cam_lidar: Matrix4<f64>,
+}
+
+/// Where a point lands in a camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projection {
+    /// Continuous column coordinate (pixel centres at integers).
+    pub u: f64,
+    /// Continuous row coordinate (pixel centres at integers).
+    pub v: f64,
+    /// Depth along the optical axis, metres (after rectification).
+    pub depth: f64,
+}
+
+impl Projection {
+    /// The pixel `(col, row)` the point falls in: `(floor(u + 0.5), floor(v + 0.5))`.
+    #[inline]
+    pub fn pixel(&self) -> (i64, i64) {
+        ((self.u + 0.5).floor() as i64, (self.v + 0.5).floor() as i64)
+    }
+}
+
+impl Camera {
+    /// The full 3x4-equivalent transform into the (rectified) camera frame: `R_rect * T_cam_lidar`.
+    pub fn t_rect_lidar(&self) -> Matrix4<f64> {
+        match &self.rect {
+            Some(r) => {
+                let mut r4 = Matrix4::identity();
+                r4.fixed_view_mut::<3, 3>(0, 0).copy_from(r);
+                r4 * self.t_cam_lidar
+            }
+            None => self.t_cam_lidar,
+        }
+    }
+
+    /// Transform a lidar point into the rectified camera frame.
+    #[inline]
+    pub fn to_camera(&self, p: [f64; 3]) -> Vector3<f64> {
+        let t = self.t_rect_lidar();
+        let h = t * nalgebra::Vector4::new(p[0], p[1], p[2], 1.0);
+        Vector3::new(h.x, h.y, h.z)
+    }
+
+    /// Project a point given in the (rectified) camera frame. `None` when `z <= min_depth`.
+    #[inline]
+    pub fn project_camera_point(&self, c: &Vector3<f64>, min_depth: f64) -> Option<Projection> {
+        if !(c.z > min_depth) {
+            return None;
+        }
+        let (mut x, mut y) = (c.x / c.z, c.y / c.z);
+        if let Some(d) = &self.distortion {
+            (x, y) = d.apply(x, y);
+        }
+        let k = &self.k;
+        let u = k[(0, 0)] * x + k[(0, 1)] * y + k[(0, 2)];
+        let v = k[(1, 1)] * y + k[(1, 2)];
+        Some(Projection { u, v, depth: c.z })
+    }
+
+    /// Project a lidar point. `None` when it is not in front of the camera (`depth <= min_depth`).
+    pub fn project(&self, p: [f64; 3], min_depth: f64) -> Option<Projection> {
+        self.project_camera_point(&self.to_camera(p), min_depth)
+    }
+
+    /// True when the pixel `(col, row)` lies inside the image.
+    #[inline]
+    pub fn contains_pixel(&self, col: i64, row: i64) -> bool {
+        col >= 0 && row >= 0 && col < self.width as i64 && row < self.height as i64
+    }
+
+    /// The camera centre in the lidar frame, metres.
+    pub fn centre_in_lidar(&self) -> Option<Vector3<f64>> {
+        let inv = self.t_cam_lidar.try_inverse()?;
+        Some(Vector3::new(inv[(0, 3)], inv[(1, 3)], inv[(2, 3)]))
+    }
+}
+
+/// A set of named cameras sharing one lidar.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Rig {
+    /// The cameras, in the order the calibration file lists them.
+    pub cameras: Vec<Camera>,
+}
+
+impl Rig {
+    /// The camera called `name`.
+    pub fn camera(&self, name: &str) -> Option<&Camera> {
+        self.cameras.iter().find(|c| c.name == name)
+    }
+
+    /// Names of all cameras.
+    pub fn names(&self) -> Vec<&str> {
+        self.cameras.iter().map(|c| c.name.as_str()).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> Camera {
+        Camera {
+            name: "c".into(),
+            width: 100,
+            height: 50,
+            k: Matrix3::new(100.0, 0.0, 49.5, 0.0, 100.0, 24.5, 0.0, 0.0, 1.0),
+            distortion: None,
+            rect: None,
+            t_cam_lidar: Matrix4::identity(),
+        }
+    }
+
+    #[test]
+    fn principal_point_and_rounding() {
+        let c = cam();
+        let p = c.project([0.0, 0.0, 2.0], 0.0).unwrap();
+        assert!((p.u - 49.5).abs() < 1e-12 && (p.v - 24.5).abs() < 1e-12);
+        // 49.5 + 0.5 = 50 -> pixel 50 (a point on a pixel boundary goes to the right/lower pixel).
+        assert_eq!(p.pixel(), (50, 25));
+        // Slightly left of the boundary.
+        let q = c.project([-0.001, -0.001, 1.0], 0.0).unwrap();
+        assert_eq!(q.pixel(), (49, 24));
+        assert!(c.project([0.0, 0.0, -1.0], 0.0).is_none());
+        assert!(c.contains_pixel(99, 49) && !c.contains_pixel(100, 0) && !c.contains_pixel(0, -1));
+    }
+
+    #[test]
+    fn distortion_matches_hand_computation() {
+        // x = 0.1, y = 0.2: r2 = 0.05; radial = 1 + 0.1*0.05 + 0.01*0.0025 = 1.000025 + 0.005
+        let d = Distortion { k1: 0.1, k2: 0.01, p1: 0.001, p2: 0.002, k3: 0.0 };
+        let (xd, yd) = d.apply(0.1, 0.2);
+        let radial = 1.0 + 0.1 * 0.05 + 0.01 * 0.05 * 0.05;
+        let ex = 0.1 * radial + 2.0 * 0.001 * 0.02 + 0.002 * (0.05 + 0.02);
+        let ey = 0.2 * radial + 0.001 * (0.05 + 0.08) + 2.0 * 0.002 * 0.02;
+        assert!((xd - ex).abs() < 1e-15 && (yd - ey).abs() < 1e-15);
+    }
+}
