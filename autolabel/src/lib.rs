@@ -7,5 +7,7 @@
 
 pub mod classes;
 pub mod cloud;
+pub mod io;
 
 pub use cloud::PointCloud;
+pub use io::{read_cloud, read_cloud_with, write_cloud, FormatError, NonFinite, ReadOptions, ReadReport};

@@ -1,0 +1,319 @@
+//! PLY point clouds (Stanford polygon format): ascii, `binary_little_endian` and
+//! `binary_big_endian`, read with `ply-rs-bw`, written by hand as binary little endian.
+//!
+//! Reading takes element `vertex` and these properties (names compared ASCII-case-insensitively;
+//! any scalar type, converted):
+//! - `x`, `y`, `z` (required);
+//! - intensity: `intensity`, `scalar_intensity` (CloudCompare), `reflectance`;
+//! - ring: `ring`, `scalar_ring` (must hold integers 0..=65535);
+//! - time: `time`, `scalar_time` (seconds);
+//! - label: `label`, `scalar_label` (raw SemanticKITTI entries, integers 0..=2^32-1).
+//!
+//! Other properties and other elements (faces, ...) are skipped. Before parsing the payload the
+//! reader checks that the file is long enough for every element the header declares, so a
+//! truncated file is [`FormatError::Truncated`] and a header declaring billions of elements
+//! cannot make the reader allocate or loop without end.
+//!
+//! Writing gives `x y z` float, then `intensity` float, `ring` ushort and `time` float when the
+//! cloud has them, and with labels a `label` uint plus `red green blue` uchar from
+//! [`crate::classes::color`] of the label's class, so the file opens coloured in
+//! CloudCompare or MeshLab.
+
+use super::{read_bytes, write_atomic, FormatError};
+use crate::classes::{class_of, color};
+use crate::PointCloud;
+use ply_rs_bw::parser::{Parser, Reader};
+use ply_rs_bw::ply::{Encoding, Header, Property, PropertyAccess, PropertyType, ScalarType};
+use std::path::Path;
+
+const FORMAT: &str = "PLY";
+
+const X: usize = 0;
+const Y: usize = 1;
+const Z: usize = 2;
+const INTENSITY: usize = 3;
+const RING: usize = 4;
+const TIME: usize = 5;
+const LABEL: usize = 6;
+
+/// Which of the seven slots a property name fills.
+fn slot_of(name: &str) -> Option<usize> {
+    let is = |s: &str| name.eq_ignore_ascii_case(s);
+    if is("x") {
+        Some(X)
+    } else if is("y") {
+        Some(Y)
+    } else if is("z") {
+        Some(Z)
+    } else if is("intensity") || is("scalar_intensity") || is("reflectance") {
+        Some(INTENSITY)
+    } else if is("ring") || is("scalar_ring") {
+        Some(RING)
+    } else if is("time") || is("scalar_time") {
+        Some(TIME)
+    } else if is("label") || is("scalar_label") {
+        Some(LABEL)
+    } else {
+        None
+    }
+}
+
+/// One PLY element as the seven values this reader keeps.
+#[derive(Debug, Clone, Copy)]
+struct Vertex([f64; 7]);
+
+impl PropertyAccess for Vertex {
+    fn new() -> Self {
+        Vertex([0.0; 7])
+    }
+    fn set_property(&mut self, name: &str, p: Property) -> ply_rs_bw::ply::PropertyAccessResult {
+        use ply_rs_bw::ply::PropertyAccessResult::{Ignored, Set};
+        let Some(slot) = slot_of(name) else {
+            return Ignored;
+        };
+        let v = match p {
+            Property::Char(v) => v as f64,
+            Property::UChar(v) => v as f64,
+            Property::Short(v) => v as f64,
+            Property::UShort(v) => v as f64,
+            Property::Int(v) => v as f64,
+            Property::UInt(v) => v as f64,
+            Property::Float(v) => v as f64,
+            Property::Double(v) => v,
+            _ => return Ignored,
+        };
+        self.0[slot] = v;
+        Set
+    }
+}
+
+fn scalar_size(t: &ScalarType) -> usize {
+    match t {
+        ScalarType::Char | ScalarType::UChar => 1,
+        ScalarType::Short | ScalarType::UShort => 2,
+        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+        ScalarType::Double => 8,
+    }
+}
+
+/// Read a PLY file: the cloud and, when the vertices have a `label` property, the labels.
+pub fn read_ply(path: impl AsRef<Path>) -> Result<(PointCloud, Option<Vec<u32>>), FormatError> {
+    let path = path.as_ref();
+    let bytes = read_bytes(path, FORMAT)?;
+    parse_ply(path, &bytes)
+}
+
+/// Parse the bytes of a PLY file; `path` only names the file in errors.
+pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<(PointCloud, Option<Vec<u32>>), FormatError> {
+    let header_err = |what: String| FormatError::Header {
+        path: path.to_path_buf(),
+        format: FORMAT,
+        what,
+    };
+    if !bytes.starts_with(b"ply") {
+        return Err(header_err("the file does not start with `ply`".into()));
+    }
+    let parser = Parser::<Vertex>::new();
+    let mut reader = Reader::new(bytes);
+    let header = parser
+        .read_header(&mut reader)
+        .map_err(|e| header_err(e.to_string()))?;
+    let body: &[u8] = reader.get_ref();
+    check_payload_size(path, &header, body)?;
+
+    let vertex_def = header
+        .elements
+        .get("vertex")
+        .ok_or_else(|| header_err("no `vertex` element".into()))?;
+    // Which slots the vertex element really has (as scalars).
+    let mut present = [false; 7];
+    for (name, p) in &vertex_def.properties {
+        if let (Some(slot), PropertyType::Scalar(_)) = (slot_of(name), &p.data_type) {
+            present[slot] = true;
+        }
+    }
+    for (slot, field) in [(X, "x"), (Y, "y"), (Z, "z")] {
+        if !present[slot] {
+            return Err(FormatError::MissingField {
+                path: path.to_path_buf(),
+                format: FORMAT,
+                field,
+            });
+        }
+    }
+
+    let payload = parser.read_payload(&mut reader, &header).map_err(|e| {
+        let what = e.to_string();
+        if e.kind() == std::io::ErrorKind::UnexpectedEof {
+            FormatError::Truncated {
+                path: path.to_path_buf(),
+                format: FORMAT,
+                what,
+            }
+        } else {
+            FormatError::Data {
+                path: path.to_path_buf(),
+                format: FORMAT,
+                what,
+            }
+        }
+    })?;
+    let verts = payload.get("vertex").map(Vec::as_slice).unwrap_or(&[]);
+    let col = |slot: usize| verts.iter().map(|v| v.0[slot] as f32).collect::<Vec<f32>>();
+    let mut cloud = PointCloud {
+        x: col(X),
+        y: col(Y),
+        z: col(Z),
+        ..PointCloud::default()
+    };
+    if present[INTENSITY] {
+        cloud.intensity = Some(col(INTENSITY));
+    }
+    if present[TIME] {
+        cloud.time = Some(col(TIME));
+    }
+    if present[RING] {
+        let mut ring = Vec::with_capacity(verts.len());
+        for (i, v) in verts.iter().enumerate() {
+            ring.push(
+                integer_in(v.0[RING], u16::MAX as f64).ok_or_else(|| FormatError::Data {
+                    path: path.to_path_buf(),
+                    format: FORMAT,
+                    what: format!(
+                        "vertex {i}: ring {} is not an integer in 0..=65535",
+                        v.0[RING]
+                    ),
+                })? as u16,
+            );
+        }
+        cloud.ring = Some(ring);
+    }
+    let labels = if present[LABEL] {
+        let mut labels = Vec::with_capacity(verts.len());
+        for (i, v) in verts.iter().enumerate() {
+            labels.push(integer_in(v.0[LABEL], u32::MAX as f64).ok_or_else(|| {
+                FormatError::Data {
+                    path: path.to_path_buf(),
+                    format: FORMAT,
+                    what: format!(
+                        "vertex {i}: label {} is not an integer in 0..=4294967295",
+                        v.0[LABEL]
+                    ),
+                }
+            })? as u32);
+        }
+        Some(labels)
+    } else {
+        None
+    };
+    Ok((cloud, labels))
+}
+
+/// `v` as an integer when it is one in `0..=max`.
+pub(crate) fn integer_in(v: f64, max: f64) -> Option<f64> {
+    (v >= 0.0 && v <= max && v.fract() == 0.0).then_some(v)
+}
+
+/// Check that `body` can hold every element the header declares: in binary, at least
+/// `count x (minimum element size)` bytes; in ascii, at least one line per element.
+fn check_payload_size(path: &Path, header: &Header, body: &[u8]) -> Result<(), FormatError> {
+    let truncated = |what: String| FormatError::Truncated {
+        path: path.to_path_buf(),
+        format: FORMAT,
+        what,
+    };
+    let mut need: u128 = 0;
+    let mut elements: u128 = 0;
+    for (name, def) in &header.elements {
+        if def.count > 0 && def.properties.is_empty() {
+            return Err(FormatError::Header {
+                path: path.to_path_buf(),
+                format: FORMAT,
+                what: format!("element `{name}` has {} entries but no property", def.count),
+            });
+        }
+        let min_size: usize = def
+            .properties
+            .values()
+            .map(|p| match &p.data_type {
+                PropertyType::Scalar(t) => scalar_size(t),
+                PropertyType::List(index, _) => scalar_size(index),
+            })
+            .sum();
+        need += def.count as u128 * min_size as u128;
+        elements += def.count as u128;
+    }
+    match header.encoding {
+        Encoding::Ascii => {
+            // Each element is one line; the last may lack its newline.
+            let lines = body.iter().filter(|&&b| b == b'\n').count() as u128
+                + u128::from(!body.is_empty() && !body.ends_with(b"\n"));
+            if lines < elements {
+                return Err(truncated(format!(
+                    "the header declares {elements} elements (one line each), the data has {lines} lines"
+                )));
+            }
+        }
+        Encoding::BinaryLittleEndian | Encoding::BinaryBigEndian => {
+            if (body.len() as u128) < need {
+                return Err(truncated(format!(
+                    "the header declares elements needing at least {need} bytes of data, the file has {} after the header",
+                    body.len()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The bytes of a binary little-endian PLY file for `cloud` (and labels, one per point).
+pub fn encode_ply(cloud: &PointCloud, labels: Option<&[u32]>) -> Vec<u8> {
+    let n = cloud.len();
+    let mut h =
+        String::from("ply\nformat binary_little_endian 1.0\ncomment written by roadlabel\n");
+    h += &format!("element vertex {n}\nproperty float x\nproperty float y\nproperty float z\n");
+    if cloud.intensity.is_some() {
+        h += "property float intensity\n";
+    }
+    if cloud.ring.is_some() {
+        h += "property ushort ring\n";
+    }
+    if cloud.time.is_some() {
+        h += "property float time\n";
+    }
+    if labels.is_some() {
+        h += "property uint label\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n";
+    }
+    h += "end_header\n";
+    let mut out = h.into_bytes();
+    for i in 0..n {
+        for v in [cloud.x[i], cloud.y[i], cloud.z[i]] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        if let Some(v) = &cloud.intensity {
+            out.extend_from_slice(&v[i].to_le_bytes());
+        }
+        if let Some(v) = &cloud.ring {
+            out.extend_from_slice(&v[i].to_le_bytes());
+        }
+        if let Some(v) = &cloud.time {
+            out.extend_from_slice(&v[i].to_le_bytes());
+        }
+        if let Some(l) = labels {
+            out.extend_from_slice(&l[i].to_le_bytes());
+            out.extend_from_slice(&color(class_of(l[i])));
+        }
+    }
+    out
+}
+
+/// Write a binary little-endian PLY file atomically (see the module doc for the properties).
+pub fn write_ply(
+    path: impl AsRef<Path>,
+    cloud: &PointCloud,
+    labels: Option<&[u32]>,
+) -> Result<(), FormatError> {
+    let path = path.as_ref();
+    super::check_writable(path, cloud, labels)?;
+    write_atomic(path, &encode_ply(cloud, labels))
+}
