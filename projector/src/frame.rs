@@ -35,7 +35,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::ProjectError;
 use crate::params::ProjectParams;
-use crate::pinhole::{Landing, PointProjector};
 
 /// SemanticKITTI road.
 const ROAD: u16 = autolabel::classes::ROAD;
@@ -131,20 +130,22 @@ pub fn project_frame(
         });
     }
     let (w, h) = (camera.width, camera.height);
-    let proj = PointProjector::new(camera, params.min_depth);
+    let proj = camera.projector().with_min_depth(params.min_depth);
+    let (wf, hf) = (w as f64, h as f64);
 
     // Pass 1: project everything, keep the in-image hits.
     let mut hits: Vec<(u32, f32, u32)> = Vec::with_capacity(n / 4 + 16);
     let mut in_front = 0usize;
     let (xs, ys, zs) = (&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]);
     for i in 0..n {
-        match proj.project(xs[i], ys[i], zs[i]) {
-            Landing::Behind => {}
-            Landing::Outside => in_front += 1,
-            Landing::Inside(hit) => {
-                in_front += 1;
-                hits.push((hit.row * w + hit.col, hit.depth as f32, i as u32));
-            }
+        let Some(p) = proj.project([xs[i], ys[i], zs[i]]) else {
+            continue;
+        };
+        in_front += 1;
+        let (col, row) = ((p.u + 0.5).floor(), (p.v + 0.5).floor());
+        // Compared in f64 so huge or NaN coordinates never reach the integer cast.
+        if col >= 0.0 && row >= 0.0 && col < wf && row < hf {
+            hits.push((row as u32 * w + col as u32, p.depth as f32, i as u32));
         }
     }
     let in_image = hits.len();

@@ -5,13 +5,14 @@
 //!   road mask, the all-points (loss) mask, the kept points with their pixels and per-frame counts;
 //!   the z-buffer occlusion filter is described in [`frame`].
 //! - [`ProjectParams`]: minimum depth, occlusion filter, dilation (serde/TOML).
-//! - [`pinhole::PointProjector`]: the per-point projection with the matrices composed once.
+//!
+//! Per-point projection goes through [`calib::Projector`] (the matrices composed once per frame,
+//! f64 arithmetic from the f32 coordinates, so pixels match an f64 numpy `P * R0 * Tr * x`).
 
 mod dilate;
 pub mod error;
 pub mod frame;
 pub mod params;
-pub mod pinhole;
 
 pub use error::ProjectError;
 pub use frame::{project_frame, FrameCounts, FrameMasks, PointPixel};
