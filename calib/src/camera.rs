@@ -18,6 +18,8 @@
 use nalgebra::{Matrix3, Matrix4, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::error::CalibError;
+
 /// OpenCV radial-tangential ("plumb bob") distortion coefficients.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct Distortion {
@@ -57,9 +59,10 @@ impl Distortion {
 pub struct Camera {
     /// Name used on the command line and in output file names (`image_2`, `CAM_FRONT`, ...).
     pub name: String,
-    /// Image width, pixels.
+    /// Image width, pixels. `0` together with `height == 0` means "unknown: taken from the
+    /// image" (KITTI calibration files carry no image size); see [`Camera::has_size`].
     pub width: u32,
-    /// Image height, pixels.
+    /// Image height, pixels; `0` (with `width == 0`) when unknown.
     pub height: u32,
     /// Intrinsic matrix `K` (pixels).
     pub k: Matrix3<f64>,
@@ -91,6 +94,33 @@ impl Projection {
 }
 
 impl Camera {
+    /// An ideal pinhole camera (no distortion, no rectification).
+    pub fn pinhole(
+        name: impl Into<String>,
+        width: u32,
+        height: u32,
+        k: Matrix3<f64>,
+        t_cam_lidar: Matrix4<f64>,
+    ) -> Self {
+        Camera {
+            name: name.into(),
+            width,
+            height,
+            k,
+            distortion: None,
+            rect: None,
+            t_cam_lidar,
+        }
+    }
+
+    /// True when the image size is known (`width` and `height` both non-zero). Parsers of
+    /// formats without an image size (KITTI odometry and object `calib.txt`) leave `0 x 0`;
+    /// set it from the image with [`Rig::set_image_size`] before asking which pixels are inside.
+    #[inline]
+    pub fn has_size(&self) -> bool {
+        self.width > 0 && self.height > 0
+    }
+
     /// The full 3x4-equivalent transform into the (rectified) camera frame: `R_rect * T_cam_lidar`.
     pub fn t_rect_lidar(&self) -> Matrix4<f64> {
         match &self.rect {
@@ -103,12 +133,17 @@ impl Camera {
         }
     }
 
-    /// Transform a lidar point into the rectified camera frame.
+    /// Transform a lidar point into the rectified camera frame (`R_rect (T x)`, without forming
+    /// the product matrix). For many points use [`Camera::projector`].
     #[inline]
     pub fn to_camera(&self, p: [f64; 3]) -> Vector3<f64> {
-        let t = self.t_rect_lidar();
-        let h = t * nalgebra::Vector4::new(p[0], p[1], p[2], 1.0);
-        Vector3::new(h.x, h.y, h.z)
+        let t = &self.t_cam_lidar;
+        let r = t.fixed_view::<3, 3>(0, 0);
+        let c = r * Vector3::new(p[0], p[1], p[2]) + Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)]);
+        match &self.rect {
+            Some(rr) => rr * c,
+            None => c,
+        }
     }
 
     /// Project a point given in the (rectified) camera frame. `None` when `z <= min_depth`.
@@ -128,11 +163,14 @@ impl Camera {
     }
 
     /// Project a lidar point. `None` when it is not in front of the camera (`depth <= min_depth`).
+    /// Goes through [`Camera::projector`] (bit-identical to it); for many points build the
+    /// projector once instead.
     pub fn project(&self, p: [f64; 3], min_depth: f64) -> Option<Projection> {
-        self.project_camera_point(&self.to_camera(p), min_depth)
+        self.projector().with_min_depth(min_depth).project_f64(p)
     }
 
-    /// True when the pixel `(col, row)` lies inside the image.
+    /// True when the pixel `(col, row)` lies inside the image. Always false while the size is
+    /// unknown (`0 x 0`).
     #[inline]
     pub fn contains_pixel(&self, col: i64, row: i64) -> bool {
         col >= 0 && row >= 0 && col < self.width as i64 && row < self.height as i64
@@ -161,6 +199,37 @@ impl Rig {
     /// Names of all cameras.
     pub fn names(&self) -> Vec<&str> {
         self.cameras.iter().map(|c| c.name.as_str()).collect()
+    }
+
+    /// The camera called `name`, or [`CalibError::UnknownCamera`] listing the names there are.
+    pub fn get(&self, name: &str) -> Result<&Camera, CalibError> {
+        self.camera(name).ok_or_else(|| self.unknown(name))
+    }
+
+    /// Set the image size of camera `name` (pixels), e.g. from the first image read, for
+    /// formats whose files carry no size.
+    pub fn set_image_size(
+        &mut self,
+        name: &str,
+        width: u32,
+        height: u32,
+    ) -> Result<(), CalibError> {
+        let err = self.unknown(name);
+        let cam = self
+            .cameras
+            .iter_mut()
+            .find(|c| c.name == name)
+            .ok_or(err)?;
+        cam.width = width;
+        cam.height = height;
+        Ok(())
+    }
+
+    fn unknown(&self, name: &str) -> CalibError {
+        CalibError::UnknownCamera {
+            name: name.to_string(),
+            available: self.names().join(", "),
+        }
     }
 }
 
@@ -195,9 +264,45 @@ mod tests {
     }
 
     #[test]
+    fn unknown_size_and_set_image_size() {
+        let mut c = cam();
+        c.width = 0;
+        c.height = 0;
+        assert!(!c.has_size() && !c.contains_pixel(0, 0));
+        let mut rig = Rig { cameras: vec![c] };
+        rig.set_image_size("c", 10, 5).unwrap();
+        let c = rig.get("c").unwrap();
+        assert!(c.has_size() && c.contains_pixel(9, 4) && !c.contains_pixel(10, 4));
+        let e = rig.set_image_size("nope", 1, 1).unwrap_err().to_string();
+        assert!(e.contains("`nope`") && e.contains("cameras: c"), "{e}");
+    }
+
+    #[test]
+    fn to_camera_applies_rect_after_extrinsics() {
+        let mut c = cam();
+        // T: rotate 90 degrees about z, then translate by (1, 2, 3).
+        c.t_cam_lidar = Matrix4::new(
+            0.0, -1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 1.0, 3.0, 0.0, 0.0, 0.0, 1.0,
+        );
+        // rect: swap x and y (a reflection is fine for this check).
+        c.rect = Some(Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0));
+        // T (1, 0, 0) = (1, 3, 3); rect -> (3, 1, 3).
+        let x = c.to_camera([1.0, 0.0, 0.0]);
+        assert_eq!((x.x, x.y, x.z), (3.0, 1.0, 3.0));
+        let h = c.t_rect_lidar() * nalgebra::Vector4::new(1.0, 0.0, 0.0, 1.0);
+        assert_eq!((h.x, h.y, h.z), (3.0, 1.0, 3.0));
+    }
+
+    #[test]
     fn distortion_matches_hand_computation() {
         // x = 0.1, y = 0.2: r2 = 0.05; radial = 1 + 0.1*0.05 + 0.01*0.0025 = 1.000025 + 0.005
-        let d = Distortion { k1: 0.1, k2: 0.01, p1: 0.001, p2: 0.002, k3: 0.0 };
+        let d = Distortion {
+            k1: 0.1,
+            k2: 0.01,
+            p1: 0.001,
+            p2: 0.002,
+            k3: 0.0,
+        };
         let (xd, yd) = d.apply(0.1, 0.2);
         let radial = 1.0 + 0.1 * 0.05 + 0.01 * 0.05 * 0.05;
         let ex = 0.1 * radial + 2.0 * 0.001 * 0.02 + 0.002 * (0.05 + 0.02);
