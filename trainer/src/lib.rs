@@ -1,2 +1,18 @@
-//! trainer
+//! trainer: the camera road segmenter of "Lidar Annotation Is All You Need" (Sharafutdinov et
+//! al., 2023) in candle: a PSPNet with a ResNet encoder ([`pspnet`]), the masked BCE loss on
+//! projected lidar labels ([`loss`]), the projector's dataset with augmentation ([`data`],
+//! [`augment`]), training with checkpoints and exact resume ([`train`]), prediction and
+//! evaluation ([`eval`]). Layer ops with correct gradients live in [`ops`].
+
+pub mod augment;
+pub mod checkpoint;
+pub mod data;
+pub mod eval;
+pub mod loss;
+pub mod metrics;
 pub mod ops;
+pub mod optim;
+pub mod plot;
+pub mod pspnet;
+pub mod train;
+pub mod weights;

@@ -1,0 +1,208 @@
+//! Prediction and evaluation with a trained checkpoint: letterbox the image to the network
+//! size, run the network in eval mode, map the road probability back onto the original pixel
+//! grid (bilinear), and score it against dense ground truth at the original resolution.
+
+use crate::augment;
+use crate::checkpoint::{self, Meta};
+use crate::data::{DataError, Dataset, MEAN, STD};
+use crate::metrics::{self, Counts, Scores};
+use crate::pspnet::PspNet;
+use candle_core::{DType, Device, ModuleT, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use image::RgbImage;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Errors of prediction and evaluation.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The checkpoint.
+    #[error(transparent)]
+    Checkpoint(#[from] checkpoint::CheckpointError),
+    /// The dataset.
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// The network.
+    #[error("{path}: {source}")]
+    Candle {
+        /// The file being processed.
+        path: PathBuf,
+        /// The cause.
+        source: candle_core::Error,
+    },
+}
+
+/// A trained network ready for inference.
+pub struct Model {
+    /// The network.
+    pub net: PspNet,
+    /// Its variables.
+    pub varmap: VarMap,
+    /// The checkpoint's metadata (architecture, network size).
+    pub meta: Meta,
+    /// Where it runs.
+    pub device: Device,
+}
+
+/// Parses `cpu` or `cuda:N` (the latter needs the `cuda` feature).
+pub fn parse_device(s: &str) -> candle_core::Result<Device> {
+    if s == "cpu" {
+        return Ok(Device::Cpu);
+    }
+    match s
+        .strip_prefix("cuda:")
+        .and_then(|n| n.parse::<usize>().ok())
+    {
+        Some(n) => Device::new_cuda(n),
+        None => candle_core::bail!("device '{s}': expected 'cpu' or 'cuda:N'"),
+    }
+}
+
+impl Model {
+    /// Loads a checkpoint written by training (`best.safetensors` / `last.safetensors`).
+    pub fn load(path: &Path, device: &Device) -> Result<Self, EvalError> {
+        let (tensors, meta) = checkpoint::load(path)?;
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, device);
+        let net = PspNet::new(vb, &meta.model, meta.seed).map_err(|source| EvalError::Candle {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        checkpoint::restore_vars(path, &varmap, &tensors)?;
+        Ok(Self {
+            net,
+            varmap,
+            meta,
+            device: device.clone(),
+        })
+    }
+
+    /// Road probability per pixel of `img` (row-major, the image's size).
+    pub fn predict(&self, img: &RgbImage) -> candle_core::Result<Vec<f32>> {
+        predict_image(
+            &self.net,
+            img,
+            self.meta.width,
+            self.meta.height,
+            &self.device,
+        )
+    }
+}
+
+/// Road probability of `img` at its own resolution with a network of input size
+/// `width x height` (letterboxed; eval mode).
+pub fn predict_image(
+    net: &PspNet,
+    img: &RgbImage,
+    width: u32,
+    height: u32,
+    device: &Device,
+) -> candle_core::Result<Vec<f32>> {
+    let (w, h) = img.dimensions();
+    let a = augment::letterbox(w, h, width, height);
+    let (canvas, _) = augment::warp_image(img, &a, width, height);
+    let n = (width * height) as usize;
+    let mut x = vec![0f32; 3 * n];
+    for (i, px) in canvas.pixels().enumerate() {
+        for c in 0..3 {
+            x[c * n + i] = (px.0[c] as f32 / 255.0 - MEAN[c]) / STD[c];
+        }
+    }
+    let x = Tensor::from_vec(x, (1, 3, height as usize, width as usize), device)?;
+    let logits = net.forward_t(&x, false)?;
+    let prob: Vec<f32> = candle_nn::ops::sigmoid(&logits)?
+        .flatten_all()?
+        .to_device(&Device::Cpu)?
+        .to_vec1()?;
+    // Back onto the image grid: bilinear lookup at each pixel's canvas position.
+    let mut out = vec![0f32; (w * h) as usize];
+    let (cw, ch) = (width as f64 - 1.0, height as f64 - 1.0);
+    for y in 0..h {
+        for xx in 0..w {
+            let (u, v) = a.apply(xx as f64, y as f64);
+            let (u, v) = (u.clamp(0.0, cw), v.clamp(0.0, ch));
+            let (x0, y0) = (u.floor() as usize, v.floor() as usize);
+            let (x1, y1) = (
+                (x0 + 1).min(width as usize - 1),
+                (y0 + 1).min(height as usize - 1),
+            );
+            let (fx, fy) = ((u - x0 as f64) as f32, (v - y0 as f64) as f32);
+            let at = |xi: usize, yi: usize| prob[yi * width as usize + xi];
+            let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
+            let bot = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
+            out[(y * w + xx) as usize] = top * (1.0 - fy) + bot * fy;
+        }
+    }
+    Ok(out)
+}
+
+/// Scores of one evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Overall scores.
+    pub scores: Scores,
+    /// Per frame: name and counts.
+    pub frames: Vec<(String, Counts)>,
+    /// Probability threshold for road.
+    pub threshold: f32,
+}
+
+/// Reads a dense road mask (255 = road) as 0/1 values.
+pub fn read_gt(path: &Path, size: (u32, u32)) -> Result<Vec<f32>, DataError> {
+    let m = image::open(path)
+        .map_err(|e| DataError::Io {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        })?
+        .to_luma8();
+    if m.dimensions() != size {
+        return Err(DataError::Size {
+            path: path.to_path_buf(),
+            found: m.dimensions(),
+            expected: size,
+        });
+    }
+    Ok(m.pixels()
+        .map(|p| if p.0[0] > 127 { 1.0 } else { 0.0 })
+        .collect())
+}
+
+/// Evaluates `net` on the frames `which` of `ds` that have `gt`, at the original resolution;
+/// `each` is called with every frame's image, probability and ground truth (for overlays).
+pub fn evaluate_frames(
+    net: &PspNet,
+    ds: &Dataset,
+    which: &[usize],
+    size: (u32, u32),
+    device: &Device,
+    threshold: f32,
+    each: &mut dyn FnMut(usize, &RgbImage, &[f32], &[f32]),
+) -> Result<Evaluation, EvalError> {
+    let mut frames = Vec::new();
+    for &i in which {
+        let f = &ds.frames[i];
+        let Some(gt_path) = &f.gt else { continue };
+        let img = image::open(&f.image)
+            .map_err(|e| DataError::Io {
+                path: f.image.clone(),
+                msg: e.to_string(),
+            })?
+            .to_rgb8();
+        let gt = read_gt(gt_path, img.dimensions())?;
+        let prob = predict_image(net, &img, size.0, size.1, device).map_err(|source| {
+            EvalError::Candle {
+                path: f.image.clone(),
+                source,
+            }
+        })?;
+        let valid = vec![true; gt.len()];
+        frames.push((f.name.clone(), Counts::of(&prob, &gt, &valid, threshold)));
+        each(i, &img, &prob, &gt);
+    }
+    let counts: Vec<Counts> = frames.iter().map(|(_, c)| *c).collect();
+    Ok(Evaluation {
+        scores: metrics::scores(&counts),
+        frames,
+        threshold,
+    })
+}

@@ -1,0 +1,494 @@
+//! Training: Adam with warm-up and linear decay, seeded shuffling and augmentation, per-epoch
+//! validation on frames with dense ground truth, atomic checkpoints and exact resume.
+//!
+//! Reproducibility: everything random in epoch `e` derives from the run seed and `e` (the
+//! shuffle, each sample's augmentation and negatives) or is checkpointed (weights, batch-norm
+//! buffers, Adam moments and step, the dropout stream position). A run killed mid-epoch and
+//! resumed from `last.safetensors` replays that epoch and ends with the same weights as an
+//! uninterrupted run (up to floating-point reassociation across thread counts).
+//!
+//! Run folder: `config.toml` (effective [`TrainParams`]), `metrics.jsonl` (one [`EpochMetrics`]
+//! per line), `curves.png`, `overlays/epochNNN_<frame>.png`, `last.safetensors`,
+//! `best.safetensors` (best validation per-image-mean IoU; the latest epoch when there is no
+//! validation set).
+
+use crate::checkpoint::{self, Meta};
+use crate::data::{DataError, DataParams, Dataset, Job, Loader};
+use crate::eval::{self, EvalError};
+use crate::loss::{self, LossParams};
+use crate::metrics::Scores;
+use crate::optim::{self, Adam, AdamParams};
+use crate::plot;
+use crate::pspnet::{Config, PspNet};
+use crate::weights::{self, LoadReport, WeightsError};
+use candle_core::{DType, Device, ModuleT, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Everything a training run is configured by (the run's `config.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TrainParams {
+    /// Number of passes over the training frames. Default 20.
+    pub epochs: usize,
+    /// Images per optimizer step. Default 4.
+    pub batch: usize,
+    /// Run seed: weights init, split, shuffling, augmentation, negatives, dropout. Default 0.
+    pub seed: u64,
+    /// Learning-rate warm-up length (epochs, fractional allowed; linear from 0). Default 1.
+    pub warmup_epochs: f64,
+    /// Learning rate at the last step as a fraction of the peak (linear decay). Default 0.5.
+    pub final_lr_factor: f64,
+    /// Validation overlays written per epoch (count). Default 3.
+    pub overlays: usize,
+    /// Torchvision-named ResNet weights (safetensors) loaded into the encoder before training.
+    /// Default none (random init).
+    pub encoder_weights: Option<PathBuf>,
+    /// `cpu` or `cuda:N` (needs the `cuda` feature). Default `cpu`.
+    pub device: String,
+    /// Architecture.
+    pub model: Config,
+    /// Data, augmentation and network size.
+    pub data: DataParams,
+    /// Optimizer.
+    pub adam: AdamParams,
+    /// Loss.
+    pub loss: LossParams,
+}
+
+impl Default for TrainParams {
+    fn default() -> Self {
+        Self {
+            epochs: 20,
+            batch: 4,
+            seed: 0,
+            warmup_epochs: 1.0,
+            final_lr_factor: 0.5,
+            overlays: 3,
+            encoder_weights: None,
+            device: "cpu".into(),
+            model: Config::default(),
+            data: DataParams::default(),
+            adam: AdamParams::default(),
+            loss: LossParams::default(),
+        }
+    }
+}
+
+/// Errors of training.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// Bad parameters.
+    #[error("training parameters: {0}")]
+    Params(String),
+    /// Dataset problems.
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// Encoder weights.
+    #[error(transparent)]
+    Weights(#[from] WeightsError),
+    /// Checkpoints.
+    #[error(transparent)]
+    Checkpoint(#[from] checkpoint::CheckpointError),
+    /// Validation.
+    #[error(transparent)]
+    Eval(#[from] EvalError),
+    /// Run-folder files.
+    #[error("{path}: {msg}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        msg: String,
+    },
+    /// The network or optimizer.
+    #[error("training step: {0}")]
+    Candle(#[from] candle_core::Error),
+}
+
+impl TrainParams {
+    /// Checks ranges and consistency.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let bad = |m: String| Err(TrainError::Params(m));
+        if self.epochs == 0 || self.batch == 0 {
+            return bad(format!(
+                "epochs ({}) and batch ({}) must be positive",
+                self.epochs, self.batch
+            ));
+        }
+        if !(self.adam.lr > 0.0)
+            || !(0.0..1.0).contains(&self.adam.beta1)
+            || !(0.0..1.0).contains(&self.adam.beta2)
+        {
+            return bad(format!(
+                "adam lr {} > 0 and betas ({}, {}) in [0, 1) required",
+                self.adam.lr, self.adam.beta1, self.adam.beta2
+            ));
+        }
+        if !(self.warmup_epochs >= 0.0) || !(0.0..=1.0).contains(&self.final_lr_factor) {
+            return bad(format!(
+                "warmup_epochs {} >= 0 and final_lr_factor {} in [0, 1] required",
+                self.warmup_epochs, self.final_lr_factor
+            ));
+        }
+        if !(0.0..1.0).contains(&self.model.dropout) || self.model.psp_channels == 0 {
+            return bad(format!(
+                "model dropout {} in [0, 1) and psp_channels > 0 required",
+                self.model.dropout
+            ));
+        }
+        if !(self.loss.pos_weight > 0.0) {
+            return bad(format!(
+                "loss pos_weight {} must be positive",
+                self.loss.pos_weight
+            ));
+        }
+        self.data.validate()?;
+        Ok(())
+    }
+
+    /// Reads a TOML file (fields not named keep their defaults).
+    pub fn from_toml_file(path: &Path) -> Result<Self, TrainError> {
+        let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
+        toml::from_str(&text).map_err(|e| io_err(path, format!("invalid TOML: {e}")))
+    }
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> TrainError {
+    TrainError::Io {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    }
+}
+
+/// One line of `metrics.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochMetrics {
+    /// Epoch (0-based).
+    pub epoch: usize,
+    /// Mean training loss over the epoch's steps.
+    pub train_loss: f64,
+    /// Learning rate of the epoch's last step.
+    pub lr: f64,
+    /// Validation scores (absent without validation frames).
+    pub val: Option<Scores>,
+    /// Wall time of the epoch (seconds).
+    pub seconds: f64,
+    /// Training throughput (images per second).
+    pub images_per_s: f64,
+}
+
+/// Progress reported to the caller (the library never prints).
+#[derive(Debug)]
+pub enum Event<'a> {
+    /// Before the first epoch.
+    Start {
+        /// First epoch to run (after a resume, the one after the checkpoint).
+        start_epoch: usize,
+        /// Total epochs.
+        epochs: usize,
+        /// Optimizer steps per epoch.
+        steps_per_epoch: usize,
+        /// Trainable scalar parameters.
+        params: usize,
+        /// Training and validation frame counts.
+        frames: (usize, usize),
+        /// What loading encoder weights did.
+        encoder: Option<&'a LoadReport>,
+    },
+    /// After each optimizer step.
+    Step {
+        /// Epoch.
+        epoch: usize,
+        /// Step within the epoch (1-based).
+        step: usize,
+        /// Loss of this step.
+        loss: f64,
+        /// Learning rate used.
+        lr: f64,
+        /// Images per second over the epoch so far.
+        images_per_s: f64,
+    },
+    /// After each epoch.
+    Epoch(&'a EpochMetrics),
+}
+
+/// What a run ended with.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// Metrics of the epochs run in this call.
+    pub epochs: Vec<EpochMetrics>,
+    /// Best validation per-image-mean IoU (-1 without validation).
+    pub best_iou: f64,
+}
+
+fn epoch_seed(seed: u64, epoch: usize, frame: usize) -> u64 {
+    let mut h = seed ^ 0xA076_1D64_78BD_642F;
+    for v in [epoch as u64, frame as u64] {
+        h = (h ^ v).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        h ^= h >> 29;
+    }
+    h
+}
+
+/// Trains on the dataset `data_dir` into the run folder `run`. With `resume`, continues from
+/// `run/last.safetensors` (the params should be those of `run/config.toml`; `epochs` may be
+/// raised). Without, `run` must not hold a checkpoint yet.
+pub fn train(
+    data_dir: &Path,
+    run: &Path,
+    params: &TrainParams,
+    resume: bool,
+    on_event: &mut dyn FnMut(Event),
+) -> Result<Summary, TrainError> {
+    params.validate()?;
+    let p = params;
+    let device = eval::parse_device(&p.device)?;
+    let ds = Arc::new(Dataset::open(data_dir)?);
+    let (train_idx, val_idx) = ds.split(p.data.val_fraction, p.seed);
+    let sup = ds.supervision(&train_idx, p.data.mix_2d, p.seed);
+    if sup.is_empty() {
+        return Err(TrainError::Data(DataError::Io {
+            path: data_dir.to_path_buf(),
+            msg: "no training frame has a points mask or a dense mask in use".into(),
+        }));
+    }
+    std::fs::create_dir_all(run.join("overlays")).map_err(|e| io_err(run, e))?;
+    let last = run.join("last.safetensors");
+    if !resume && last.exists() {
+        return Err(io_err(
+            &last,
+            "exists: continue with --resume or choose another run folder",
+        ));
+    }
+
+    let varmap = VarMap::new();
+    let net = PspNet::new(
+        VarBuilder::from_varmap(&varmap, DType::F32, &device),
+        &p.model,
+        p.seed,
+    )?;
+    weights::init_seeded(&varmap, p.seed)?;
+    let mut report = None;
+    if let (Some(w), false) = (&p.encoder_weights, resume) {
+        report = Some(weights::load_encoder_weights(&varmap, w)?);
+    }
+    let (trainable, _buffers) = weights::split_vars(&varmap);
+    let mut adam = Adam::new(trainable, p.adam)?;
+
+    let mut start_epoch = 0;
+    let mut best = -1.0;
+    if resume {
+        let (tensors, meta) = checkpoint::load(&last)?;
+        checkpoint::restore_vars(&last, &varmap, &tensors)?;
+        adam.load_state(&tensors, meta.step)?;
+        net.set_dropout_draws(meta.dropout_draws);
+        start_epoch = meta.epochs_done;
+        best = meta.best_iou;
+        truncate_metrics(&run.join("metrics.jsonl"), start_epoch)?;
+    } else {
+        let text = toml::to_string(p).map_err(|e| io_err(&run.join("config.toml"), e))?;
+        write_atomic(&run.join("config.toml"), text.as_bytes())?;
+        let _ = std::fs::remove_file(run.join("metrics.jsonl"));
+    }
+
+    let spe = sup.len().div_ceil(p.batch);
+    let total = (p.epochs * spe) as u64;
+    let warmup = (p.warmup_epochs * spe as f64).round() as u64;
+    on_event(Event::Start {
+        start_epoch,
+        epochs: p.epochs,
+        steps_per_epoch: spe,
+        params: weights::count_params(&varmap),
+        frames: (sup.len(), val_idx.len()),
+        encoder: report.as_ref(),
+    });
+    let (h, w) = (p.data.height as usize, p.data.width as usize);
+    let mut done = Vec::new();
+    for epoch in start_epoch..p.epochs {
+        let t0 = Instant::now();
+        let mut order = sup.clone();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(epoch_seed(
+            p.seed,
+            epoch,
+            usize::MAX,
+        )));
+        let jobs: Vec<Job> = order
+            .iter()
+            .map(|&(frame, s)| Job {
+                frame,
+                sup: s,
+                augment: true,
+                seed: epoch_seed(p.seed, epoch, frame),
+            })
+            .collect();
+        let (mut loss_sum, mut images, mut lr) = (0.0, 0usize, 0.0);
+        for (k, batch) in Loader::spawn(ds.clone(), jobs, p.batch, p.data.clone()).enumerate() {
+            let b = batch?;
+            lr = optim::lr_at(
+                adam.step_count(),
+                total,
+                warmup,
+                p.adam.lr,
+                p.final_lr_factor,
+            );
+            adam.hp.lr = lr;
+            let x = Tensor::from_vec(b.images, (b.len, 3, h, w), &device)?;
+            let y = Tensor::from_vec(b.targets, (b.len, 1, h, w), &device)?;
+            let m = Tensor::from_vec(b.masks, (b.len, 1, h, w), &device)?;
+            let logits = net.forward_t(&x, true)?;
+            let l = loss::masked_bce_with_logits(&logits, &y, &m, &p.loss)?;
+            let grads = l.backward()?;
+            adam.step(&grads)?;
+            let lv = l.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+            loss_sum += lv;
+            images += b.len;
+            on_event(Event::Step {
+                epoch,
+                step: k + 1,
+                loss: lv,
+                lr,
+                images_per_s: images as f64 / t0.elapsed().as_secs_f64().max(1e-9),
+            });
+        }
+        let train_secs = t0.elapsed().as_secs_f64();
+        let val = if val_idx.is_empty() {
+            None
+        } else {
+            let mut shown = 0;
+            let mut write_err = None;
+            let ev = eval::evaluate_frames(
+                &net,
+                &ds,
+                &val_idx,
+                (p.data.width, p.data.height),
+                &device,
+                0.5,
+                &mut |i, img, prob, gt| {
+                    if shown < p.overlays {
+                        shown += 1;
+                        let path = run
+                            .join("overlays")
+                            .join(format!("epoch{epoch:03}_{}.png", ds.frames[i].name));
+                        if let Err(e) =
+                            plot::save_png(&plot::overlay(img, prob, Some(gt), 0.5), &path)
+                        {
+                            write_err = Some(io_err(&path, e));
+                        }
+                    }
+                },
+            )?;
+            if let Some(e) = write_err {
+                return Err(e);
+            }
+            Some(ev.scores)
+        };
+        let metrics = EpochMetrics {
+            epoch,
+            train_loss: loss_sum / spe as f64,
+            lr,
+            val,
+            seconds: t0.elapsed().as_secs_f64(),
+            images_per_s: images as f64 / train_secs.max(1e-9),
+        };
+        append_metrics(&run.join("metrics.jsonl"), &metrics)?;
+        draw_curves(run)?;
+        let iou = metrics.val.map(|s| s.iou_mean);
+        let is_best = iou.map_or(true, |v| v > best);
+        if let Some(v) = iou {
+            best = best.max(v);
+        }
+        let meta = Meta {
+            epochs_done: epoch + 1,
+            step: adam.step_count(),
+            seed: p.seed,
+            dropout_draws: net.dropout_draws(),
+            best_iou: best,
+            model: p.model.clone(),
+            width: p.data.width,
+            height: p.data.height,
+        };
+        let (state, _) = adam.state();
+        checkpoint::save(&last, &varmap, &state, &meta)?;
+        if is_best {
+            checkpoint::save(&run.join("best.safetensors"), &varmap, &state, &meta)?;
+        }
+        on_event(Event::Epoch(&metrics));
+        done.push(metrics);
+    }
+    Ok(Summary {
+        epochs: done,
+        best_iou: best,
+    })
+}
+
+/// Writes a file atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+}
+
+/// Reads `metrics.jsonl` (missing file: empty).
+pub fn read_metrics(path: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(Vec::new());
+    };
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| serde_json::from_str(l).map_err(|e| io_err(path, format!("bad line: {e}"))))
+        .collect()
+}
+
+fn append_metrics(path: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
+    let line = serde_json::to_string(m).map_err(|e| io_err(path, e))?;
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| io_err(path, e))?;
+    writeln!(f, "{line}").map_err(|e| io_err(path, e))
+}
+
+/// Keeps only the lines of epochs before `epochs_done` (a killed run may have logged an epoch
+/// whose checkpoint was not written).
+fn truncate_metrics(path: &Path, epochs_done: usize) -> Result<(), TrainError> {
+    let kept: Vec<EpochMetrics> = read_metrics(path)?
+        .into_iter()
+        .filter(|m| m.epoch < epochs_done)
+        .collect();
+    let mut text = String::new();
+    for m in &kept {
+        text.push_str(&serde_json::to_string(m).map_err(|e| io_err(path, e))?);
+        text.push('\n');
+    }
+    write_atomic(path, text.as_bytes())
+}
+
+fn draw_curves(run: &Path) -> Result<(), TrainError> {
+    let ms = read_metrics(&run.join("metrics.jsonl"))?;
+    let loss: Vec<f64> = ms.iter().map(|m| m.train_loss).collect();
+    let iou: Vec<f64> = ms
+        .iter()
+        .map(|m| m.val.map_or(f64::NAN, |v| v.iou_mean))
+        .collect();
+    let path = run.join("curves.png");
+    plot::save_png(&plot::curves(&loss, &iou), &path).map_err(|e| io_err(&path, e))
+}
+
+/// Loads the params a run was started with (`run/config.toml`).
+pub fn run_params(run: &Path) -> Result<TrainParams, TrainError> {
+    TrainParams::from_toml_file(&run.join("config.toml"))
+}
+
+/// The device a params string names (re-exported for the CLI).
+pub fn device(p: &TrainParams) -> candle_core::Result<Device> {
+    eval::parse_device(&p.device)
+}
