@@ -149,6 +149,8 @@ impl Camera {
     /// Project a point given in the (rectified) camera frame. `None` when `z <= min_depth`.
     #[inline]
     pub fn project_camera_point(&self, c: &Vector3<f64>, min_depth: f64) -> Option<Projection> {
+        // Negated on purpose: a NaN depth is rejected too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(c.z > min_depth) {
             return None;
         }

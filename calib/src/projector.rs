@@ -79,6 +79,8 @@ impl Projector {
     pub fn project_f64(&self, p: [f64; 3]) -> Option<Projection> {
         let a = &self.a;
         let z = a[2][0] * p[0] + a[2][1] * p[1] + a[2][2] * p[2] + a[2][3];
+        // Negated on purpose: a NaN depth is rejected too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(z > self.min_depth) {
             return None;
         }

@@ -156,7 +156,7 @@ fn entry_to_camera(path: &Path, e: CameraEntry) -> Result<Camera, CalibError> {
             format!("camera name `{}` must be one word", e.name),
         ));
     }
-    let key = |k: &str| format!("camera `{name}`: {k}");
+    let key = |k: &str| format!("camera[{name}].{k}");
     if (e.width == 0) != (e.height == 0) {
         return Err(CalibError::invalid(
             path,
