@@ -1,0 +1,262 @@
+//! Training end to end on a tiny synthetic dataset (64x32 images, grey road on green/blue):
+//! the loss falls and the validation IoU rises above a stated value within a bounded number of
+//! steps; a resumed run ends with the same weights as an uninterrupted one; encoder weights
+//! load by torchvision name; batch-norm buffers stay out of the optimizer.
+
+mod common;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use std::collections::HashMap;
+use trainer::pspnet::{Config, Encoder, PspNet};
+use trainer::train::{train, TrainParams};
+use trainer::weights::{load_encoder_weights, split_vars};
+
+fn tiny_params(epochs: usize) -> TrainParams {
+    let mut p = TrainParams::default();
+    p.epochs = epochs;
+    p.batch = 4;
+    p.model = Config {
+        encoder: Encoder::Resnet18,
+        psp_channels: 32,
+        dropout: 0.2,
+    };
+    p.data.width = 64;
+    p.data.height = 32;
+    p.data.val_fraction = 0.2;
+    p.overlays = 1;
+    p.warmup_epochs = 0.5;
+    p
+}
+
+#[test]
+fn loss_falls_and_iou_rises() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 10, 11);
+    let run = dir.path().join("run");
+    let p = tiny_params(8); // 8 frames train (2 steps per epoch), 2 validate: 16 steps.
+    let s = train(&data, &run, &p, false, &mut |_| {}).unwrap();
+    let first = &s.epochs[0];
+    let last = s.epochs.last().unwrap();
+    let iou = last.val.unwrap().iou_mean;
+    let ious: Vec<f64> = s.epochs.iter().map(|e| e.val.unwrap().iou_mean).collect();
+    let losses: Vec<f64> = s.epochs.iter().map(|e| e.train_loss).collect();
+    eprintln!("train loss per epoch {losses:.3?}; val IoU per epoch {ious:.3?}");
+    assert!(
+        last.train_loss < 0.6 * first.train_loss,
+        "loss {} -> {}",
+        first.train_loss,
+        last.train_loss
+    );
+    assert!(iou > 0.7, "validation IoU after 16 steps: {iou}");
+    for f in [
+        "config.toml",
+        "metrics.jsonl",
+        "curves.png",
+        "last.safetensors",
+        "best.safetensors",
+    ] {
+        assert!(run.join(f).exists(), "{f} missing");
+    }
+    assert_eq!(
+        std::fs::read_to_string(run.join("metrics.jsonl"))
+            .unwrap()
+            .lines()
+            .count(),
+        8
+    );
+    assert!(std::fs::read_dir(run.join("overlays")).unwrap().count() >= 8);
+    // The checkpoint predicts as well as the run reported.
+    let model = trainer::eval::Model::load(&run.join("last.safetensors"), &Device::Cpu).unwrap();
+    let ds = trainer::data::Dataset::open(&data).unwrap();
+    let (_, val) = ds.split(0.2, p.seed);
+    let ev = trainer::eval::evaluate_frames(
+        &model.net,
+        &ds,
+        &val,
+        (64, 32),
+        &Device::Cpu,
+        0.5,
+        &mut |_, _, _, _| {},
+    )
+    .unwrap();
+    assert!((ev.scores.iou_mean - iou).abs() < 1e-9);
+}
+
+fn tensors(path: &std::path::Path) -> HashMap<String, Tensor> {
+    trainer::checkpoint::load(path).unwrap().0
+}
+
+#[test]
+fn resume_equals_uninterrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 6, 5);
+    let p2 = tiny_params(2);
+    let a = dir.path().join("a");
+    train(&data, &a, &p2, false, &mut |_| {}).unwrap();
+    // One epoch, then resume to two.
+    let b = dir.path().join("b");
+    train(&data, &b, &tiny_params(1), false, &mut |_| {}).unwrap();
+    // Starting again without --resume is refused.
+    let e = train(&data, &b, &tiny_params(1), false, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--resume"), "{e}");
+    train(&data, &b, &p2, true, &mut |_| {}).unwrap();
+    let (ta, tb) = (
+        tensors(&a.join("last.safetensors")),
+        tensors(&b.join("last.safetensors")),
+    );
+    assert_eq!(ta.len(), tb.len());
+    let mut worst = 0f32;
+    for (k, va) in &ta {
+        let d = (va - &tb[k])
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap();
+        worst = worst.max(d.to_scalar::<f32>().unwrap());
+    }
+    assert!(worst < 1e-5, "max weight difference {worst}");
+    let (_, ma) = trainer::checkpoint::load(&a.join("last.safetensors")).unwrap();
+    let (_, mb) = trainer::checkpoint::load(&b.join("last.safetensors")).unwrap();
+    assert_eq!(
+        (ma.step, ma.dropout_draws, ma.epochs_done),
+        (mb.step, mb.dropout_draws, mb.epochs_done)
+    );
+    assert_eq!(
+        std::fs::read_to_string(b.join("metrics.jsonl"))
+            .unwrap()
+            .lines()
+            .count(),
+        2
+    );
+}
+
+#[test]
+fn encoder_weights_load_by_torchvision_name() {
+    let vm = VarMap::new();
+    let cfg = Config {
+        encoder: Encoder::Resnet18,
+        psp_channels: 16,
+        dropout: 0.0,
+    };
+    let _net = PspNet::new(
+        VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu),
+        &cfg,
+        0,
+    )
+    .unwrap();
+    let dev = Device::Cpu;
+    let file: HashMap<String, Tensor> = [
+        (
+            "conv1.weight",
+            Tensor::full(0.5f32, (64, 3, 7, 7), &dev).unwrap(),
+        ),
+        ("bn1.running_mean", Tensor::full(0.25f32, 64, &dev).unwrap()),
+        (
+            "layer2.1.conv2.weight",
+            Tensor::full(-1f64, (128, 128, 3, 3), &dev).unwrap(),
+        ),
+        ("bn1.num_batches_tracked", Tensor::new(3i64, &dev).unwrap()),
+        (
+            "layer3.0.conv1.weight",
+            Tensor::zeros((256, 128, 3, 3), DType::F32, &dev).unwrap(),
+        ),
+        (
+            "fc.weight",
+            Tensor::zeros((1000, 512), DType::F32, &dev).unwrap(),
+        ),
+        ("head.weight", Tensor::zeros(3, DType::F32, &dev).unwrap()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("resnet18.safetensors");
+    candle_core::safetensors::save(&file, &path).unwrap();
+    let r = load_encoder_weights(&vm, &path).unwrap();
+    assert_eq!(
+        r.loaded,
+        vec!["bn1.running_mean", "conv1.weight", "layer2.1.conv2.weight"]
+    );
+    assert_eq!(r.unexpected, vec!["head.weight"]);
+    assert_eq!(
+        r.unused,
+        vec![
+            "bn1.num_batches_tracked",
+            "fc.weight",
+            "layer3.0.conv1.weight"
+        ]
+    );
+    assert!(
+        r.missing.contains(&"layer1.0.conv1.weight".to_string())
+            && !r.missing.contains(&"conv1.weight".to_string())
+    );
+    let data = vm.data().lock().unwrap();
+    let w = data["encoder.conv1.weight"]
+        .as_tensor()
+        .mean_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    let w2 = data["encoder.layer2.1.conv2.weight"]
+        .as_tensor()
+        .mean_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert_eq!((w, w2), (0.5, -1.0));
+    drop(data);
+    // A wrong shape is an error naming the tensor and the file.
+    let bad: HashMap<String, Tensor> = [(
+        "conv1.weight".to_string(),
+        Tensor::zeros((64, 3, 3, 3), DType::F32, &dev).unwrap(),
+    )]
+    .into();
+    candle_core::safetensors::save(&bad, &path).unwrap();
+    let e = load_encoder_weights(&vm, &path).unwrap_err().to_string();
+    assert!(
+        e.contains("conv1.weight")
+            && e.contains("resnet18.safetensors")
+            && e.contains("[64, 3, 7, 7]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn batch_norm_buffers_stay_out_of_the_optimizer() {
+    let vm = VarMap::new();
+    let cfg = Config {
+        encoder: Encoder::Resnet34,
+        psp_channels: 512,
+        dropout: 0.2,
+    };
+    let _net = PspNet::new(
+        VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu),
+        &cfg,
+        0,
+    )
+    .unwrap();
+    let (params, buffers) = split_vars(&vm);
+    assert!(params.iter().all(|(n, _)| !n.contains("running_")));
+    assert!(buffers
+        .iter()
+        .all(|(n, _)| n.ends_with("running_mean") || n.ends_with("running_var")));
+    // ResNet-34 to layer2: stem BN + 3 blocks x 2 BN + 4 blocks x 2 BN + 1 downsample BN = 16,
+    // pyramid 3 BN (the 1x1 bin has none), decoder 1 BN: 20 BN layers, 2 buffers each.
+    assert_eq!(buffers.len(), 40);
+    // Parameters as smp's PSPNet(resnet34, depth 3) without layer3/4: counted with torch,
+    // sum(p.numel() for n, p in net.named_parameters() if "layer3" not in n and "layer4" not in n)
+    let n: usize = params.iter().map(|(_, v)| v.elem_count()).sum();
+    assert_eq!(n, SMP_RESNET34_DEPTH3_PARAMS);
+}
+
+/// `smp.PSPNet("resnet34", encoder_depth=3, psp_out_channels=512, classes=1)` trainable
+/// parameters outside `encoder.layer3`/`encoder.layer4` (torch 2.15, smp 0.3.2).
+const SMP_RESNET34_DEPTH3_PARAMS: usize = 1_501_217;
