@@ -17,11 +17,17 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Describe scans, calibration files and drive folders.
+    Info(cmd::info::Args),
+    /// Convert a scan between formats (coloured PLY with --labels).
+    Convert(cmd::convert::Args),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result: anyhow::Result<()> = match cli.command {
+        Command::Info(a) => cmd::info::run(a),
+        Command::Convert(a) => cmd::convert::run(a),
     };
     if let Err(e) = result {
         ui::print_error(&e);

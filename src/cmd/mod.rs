@@ -1,1 +1,3 @@
 //! One module per subcommand: each has an `Args` (clap) and `run(args) -> anyhow::Result<()>`.
+pub mod convert;
+pub mod info;
