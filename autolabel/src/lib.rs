@@ -7,6 +7,7 @@
 
 pub mod classes;
 pub mod cloud;
+pub mod label;
 pub mod io;
 
 pub use cloud::PointCloud;

@@ -1,0 +1,199 @@
+//! Road versus other ground: curbs, roughness and intensity bound the road.
+//!
+//! A cell is a curb cell when its ground heights spread like a step (standard deviation above
+//! `roughness.max_std_m`, which a 5-25 cm step inside the cell gives) or when it differs from a
+//! neighbour along its ring (same radial cell, next sector) or across rings by more than
+//! `curbs.min_step_m`. The road is grown from the ground cells of the vehicle's own lane
+//! (within `seed_range_m` ahead/behind and `seed_lateral_m` sideways) over smooth cells with
+//! height steps below `curbs.min_step_m` (plus a gentle slope term), and, when the cloud has
+//! intensity, with a mean intensity within `max_intensity_sigma` of the seed road's.
+
+use super::params::{CurbParams, RoughnessParams};
+use super::region_grow::{centre_distance, neighbours};
+use super::roughness::CellStats;
+use super::zones::FineGrid;
+use std::collections::VecDeque;
+
+/// Largest road slope between neighbouring cells, rise over run (camber, grades).
+const ROAD_SLOPE: f32 = 0.03;
+/// The slope allowance grows over at most this centre distance, metres (large far cells
+/// must not hide a curb in the allowance).
+const SLOPE_RUN_M: f32 = 1.0;
+
+/// Whether ground cell `c`'s own spread marks a curb or rough ground inside it.
+#[inline]
+pub fn is_rough(st: &CellStats, r: &RoughnessParams) -> bool {
+    st.std_z > r.max_std_m
+}
+
+/// Cells whose height differs from a ground neighbour by a curb-sized step
+/// (`min_step_m..=max_step_m`, plus the slope over the centre distance): where curbs are.
+pub fn curb_cells(
+    grid: &FineGrid,
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    ground: &[bool],
+    c: &CurbParams,
+    out: &mut Vec<bool>,
+) {
+    out.clear();
+    out.resize(grid.n_cells(), false);
+    let mut nb = [0usize; 8];
+    for a in 0..grid.n_cells() {
+        if !ground[a] {
+            continue;
+        }
+        let k = neighbours(grid, a, &mut nb);
+        for &b in &nb[..k] {
+            if !ground[b] || b < a {
+                continue;
+            }
+            let d = centre_distance(centres, a, b);
+            let step = (stats[a].mean_z - stats[b].mean_z).abs() - ROAD_SLOPE * d;
+            if step >= c.min_step_m && step <= c.max_step_m + ROAD_SLOPE * d {
+                // The higher cell is the curb top; mark both sides so the road stops before it.
+                out[a] = true;
+                out[b] = true;
+            }
+        }
+    }
+}
+
+/// Grow the road over the ground cells; `road[c]` is set for road cells. Returns the number
+/// of seed cells.
+///
+/// Breadth-first growth (8-neighbourhood) from the smooth ground cells of the vehicle's own
+/// lane. Each road cell carries a reference road height, a moving average of the heights
+/// along its growth path (weight `follow` for the new cell): a neighbour joins when it is
+/// smooth, its height is within `min_step_m` (plus a gentle slope over the centre distance)
+/// of the reference, and (with intensity) its mean intensity is within
+/// `max_intensity_sigma` robust deviations of the seed road's. Because the reference lags,
+/// a curb that rises over several cells (a driveway ramp, a curb split between cells) still
+/// adds up to a step that stops the road, while grades and camber are followed.
+#[allow(clippy::too_many_arguments)]
+pub fn grow_road(
+    grid: &FineGrid,
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    ground: &[bool],
+    c: &CurbParams,
+    r: &RoughnessParams,
+    use_intensity: bool,
+    road: &mut Vec<bool>,
+) -> usize {
+    let n = grid.n_cells();
+    road.clear();
+    road.resize(n, false);
+    let mut ref_h = vec![0f32; n];
+    let mut queue = VecDeque::new();
+    for cell in 0..n {
+        let [x, y] = centres[cell];
+        if ground[cell]
+            && x.abs() <= c.seed_range_m
+            && y.abs() <= c.seed_lateral_m
+            && !is_rough(&stats[cell], r)
+        {
+            road[cell] = true;
+            ref_h[cell] = stats[cell].mean_z;
+            queue.push_back(cell);
+        }
+    }
+    let seeds = queue.len();
+    // Intensity of the seed road: median and robust spread (scaled median absolute deviation)
+    // of the seed cells' means.
+    let (mut im, mut is) = (0.0f32, f32::INFINITY);
+    if use_intensity && seeds >= 5 {
+        let mut v: Vec<f32> = queue.iter().map(|&q| stats[q].mean_i).collect();
+        v.sort_by(|a, b| a.total_cmp(b));
+        im = v[v.len() / 2];
+        let mut dev: Vec<f32> = v.iter().map(|x| (x - im).abs()).collect();
+        dev.sort_by(|a, b| a.total_cmp(b));
+        is = (1.4826 * dev[dev.len() / 2]).max(0.01);
+    }
+    let mut nb = [0usize; 8];
+    while let Some(a) = queue.pop_front() {
+        let k = neighbours(grid, a, &mut nb);
+        for &b in &nb[..k] {
+            if road[b] || !ground[b] {
+                continue;
+            }
+            let st = &stats[b];
+            if is_rough(st, r) {
+                continue;
+            }
+            let d = centre_distance(centres, a, b);
+            let dh = st.mean_z - ref_h[a];
+            if dh.abs() >= c.min_step_m + ROAD_SLOPE * d.min(SLOPE_RUN_M) {
+                continue;
+            }
+            if use_intensity && (st.mean_i - im).abs() > r.max_intensity_sigma * is {
+                continue;
+            }
+            road[b] = true;
+            ref_h[b] = ref_h[a] + c.follow * dh;
+            queue.push_back(b);
+        }
+    }
+    seeds
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::params::LabelParams;
+    use super::*;
+
+    #[test]
+    fn curb_bounds_the_road_at_its_place() {
+        // Flat road for |y| < 4 m, a 12 cm curb at y = 4 m, sidewalk beyond.
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect();
+        let st: Vec<CellStats> = cen
+            .iter()
+            .map(|&[_, y]| CellStats {
+                n_all: 10,
+                n_cand: 10,
+                min_z: 0.0,
+                max_all: 0.0,
+                n_ground: 10,
+                mean_z: if y > 4.0 { 0.12 } else { 0.0 },
+                std_z: 0.01,
+                mean_i: 0.0,
+            })
+            .collect();
+        let ground = vec![true; grid.n_cells()];
+        let mut road = Vec::new();
+        grow_road(
+            &grid,
+            &cen,
+            &st,
+            &ground,
+            &p.curbs,
+            &p.roughness,
+            false,
+            &mut road,
+        );
+        for (c, &[x, y]) in cen.iter().enumerate() {
+            if y > 4.0 {
+                assert!(!road[c], "sidewalk cell at ({x}, {y}) is road");
+            }
+        }
+        // Road reaches the curb: cells just inside it, 10 m ahead, are road.
+        let c = grid.cell((10.0f32 * 10.0 + 3.8 * 3.8).sqrt(), (3.8f32).atan2(10.0)) as usize;
+        assert!(road[c]);
+        let mut curbs = Vec::new();
+        curb_cells(&grid, &cen, &st, &ground, &p.curbs, &mut curbs);
+        // Every curb cell lies near y = 4 m.
+        let n_curb = curbs.iter().filter(|&&b| b).count();
+        assert!(n_curb > 50);
+        for (c, &b) in curbs.iter().enumerate() {
+            if b {
+                let y = cen[c][1];
+                assert!((y - 4.0).abs() < 2.5, "curb cell at y = {y}");
+            }
+        }
+    }
+}

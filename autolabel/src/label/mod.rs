@@ -1,0 +1,430 @@
+//! The classical road labeller: per point of a lidar scan, road (40), ground that is not road
+//! (49), not ground (99) or unknown (0), in SemanticKITTI ids.
+//!
+//! Steps, one module each:
+//! 1. [`preprocess`]: range limits, ego box, non-finite points (label 0), levelling by the
+//!    [`mount`] (given, or estimated from the scan).
+//! 2. [`zones`]: coarse concentric zones and a fine polar grid sized for the sensor's rings.
+//! 3. [`plane`] + [`gates`]: per coarse bin a robust plane (lowest-point seeds, RANSAC, PCA),
+//!    gated on uprightness, elevation and flatness; points near the bin's plane (or the nearest
+//!    inner accepted plane) are ground candidates.
+//! 4. [`roughness`]: per fine cell, ground height, spread and intensity of the candidates.
+//! 5. [`region_grow`]: ground = cells connected to the vehicle's ground by bounded steps.
+//! 6. [`curbs`]: road = smooth ground connected to the vehicle's own lane, bounded by curbs,
+//!    rough ground and (with intensity) other surfaces.
+//!
+//! [`Labeller`] holds validated params and the grids and is reused across scans (it is
+//! `Sync`: label frames in parallel with one labeller).
+
+pub mod curbs;
+pub mod eval;
+pub mod gates;
+pub mod mount;
+pub mod params;
+pub mod plane;
+pub mod preprocess;
+pub mod presets;
+pub mod region_grow;
+pub mod roughness;
+pub mod tune;
+pub mod zones;
+
+pub use eval::{Confusion, Scores};
+pub use mount::Mount;
+pub use params::{LabelError, LabelParams};
+pub use plane::Plane;
+
+use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
+use crate::PointCloud;
+use gates::Gate;
+use plane::{fit_ground_plane, FitSettings};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+use zones::{azimuth, Buckets, CoarseZones, FineGrid};
+
+/// One coarse bin's plane, as exposed in the results.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BinPlane {
+    /// Bin id (zones inner to outer, ring-major, then sector).
+    pub bin: u32,
+    /// The plane in the **levelled** frame (see [`mount`]): `normal` up, `normal . p + offset`
+    /// is the height of `p` above it.
+    pub plane: Plane,
+    /// Inliers of the fit.
+    pub inliers: u32,
+    /// Standard deviation of the inliers along the normal, metres.
+    pub flatness_m: f32,
+    /// Outcome of the gates.
+    pub gate: Gate,
+}
+
+/// Counts and timings of one labelled scan.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LabelStats {
+    /// Points in the scan.
+    pub points: usize,
+    /// Points labelled road (40).
+    pub road: usize,
+    /// Points labelled ground that is not road (49).
+    pub other_ground: usize,
+    /// Points labelled not ground (99).
+    pub not_ground: usize,
+    /// Points labelled unknown (0): not finite, outside the range limits, in the ego box, or
+    /// below the ground.
+    pub unknown: usize,
+    /// Coarse bins with points.
+    pub bins_fitted: usize,
+    /// Coarse bins whose plane passed the gates.
+    pub bins_ground: usize,
+    /// Fine cells grown as ground.
+    pub ground_cells: usize,
+    /// Fine cells grown as road.
+    pub road_cells: usize,
+    /// Fine cells next to a curb-sized step.
+    pub curb_cells: usize,
+    /// Whether intensity was used.
+    pub used_intensity: bool,
+    /// Time spent levelling (including mount estimation), milliseconds.
+    pub ms_preprocess: f64,
+    /// Time spent on plane fits and gates, milliseconds.
+    pub ms_planes: f64,
+    /// Time spent on cells and ground growing, milliseconds.
+    pub ms_ground: f64,
+    /// Time spent on curbs and the road, milliseconds.
+    pub ms_road: f64,
+    /// Total time, milliseconds.
+    pub ms_total: f64,
+}
+
+/// The labels of one scan, with the fitted model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LabelResult {
+    /// One SemanticKITTI class id per input point, input order: 40, 49, 99 or 0.
+    pub labels: Vec<u16>,
+    /// The mount used (given or estimated).
+    pub mount: Mount,
+    /// Planes of the coarse bins that had points.
+    pub planes: Vec<BinPlane>,
+    /// Counts and timings.
+    pub stats: LabelStats,
+}
+
+/// Intermediate state of one labelled scan, for inspection.
+#[derive(Debug, Clone)]
+pub struct Inspection {
+    /// Fine cell of each point (`u32::MAX`: none).
+    pub cell: Vec<u32>,
+    /// Levelled height of each point, metres.
+    pub z: Vec<f32>,
+    /// Statistics of each fine cell.
+    pub cells: Vec<roughness::CellStats>,
+    /// Cells grown as ground.
+    pub ground: Vec<bool>,
+    /// Cells grown as road.
+    pub road: Vec<bool>,
+    /// Cells next to a curb-sized step.
+    pub curb: Vec<bool>,
+}
+
+/// The labeller: validated params plus the grids derived from them.
+#[derive(Debug, Clone)]
+pub struct Labeller {
+    params: LabelParams,
+    coarse: CoarseZones,
+    fine: FineGrid,
+    centres: Vec<[f32; 2]>,
+    /// Azimuth (radians) and range (metres) of each coarse bin centre.
+    bin_centre: Vec<(f32, f32)>,
+    /// For each coarse bin the bin one ring further in at the same azimuth (`u32::MAX` none).
+    bin_inner: Vec<u32>,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl Labeller {
+    /// Validate the params and build the grids.
+    pub fn new(params: LabelParams) -> Result<Self, LabelError> {
+        params.validate()?;
+        let coarse = CoarseZones::new(&params);
+        let fine = FineGrid::new(&params);
+        let centres = (0..fine.n_cells())
+            .map(|c| fine.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect();
+        let mut bin_centre = vec![(0.0, 0.0); coarse.n_bins];
+        let mut bin_inner = vec![u32::MAX; coarse.n_bins];
+        for k in 0..coarse.inner.len() {
+            let w = (coarse.outer[k] - coarse.inner[k]) / coarse.rings[k] as f32;
+            for ring in 0..coarse.rings[k] {
+                for s in 0..coarse.sectors[k] {
+                    let b = (coarse.offset[k] + ring * coarse.sectors[k] + s) as usize;
+                    let az = (s as f32 + 0.5) * std::f32::consts::TAU / coarse.sectors[k] as f32;
+                    let r = coarse.inner[k] + w * (ring as f32 + 0.5);
+                    bin_centre[b] = (az, r);
+                    let r_in = r - w;
+                    if r_in > coarse.inner[0] {
+                        bin_inner[b] = coarse.bin(r_in, az);
+                    }
+                }
+            }
+        }
+        Ok(Self {
+            params,
+            coarse,
+            fine,
+            centres,
+            bin_centre,
+            bin_inner,
+        })
+    }
+
+    /// The validated params.
+    pub fn params(&self) -> &LabelParams {
+        &self.params
+    }
+
+    /// Label one scan.
+    pub fn label(&self, cloud: &PointCloud) -> Result<LabelResult, LabelError> {
+        self.run(cloud).map(|(r, _)| r)
+    }
+
+    /// Label one scan and return the fine grid's intermediate state too (for inspection
+    /// and tests).
+    pub fn inspect(&self, cloud: &PointCloud) -> Result<(LabelResult, Inspection), LabelError> {
+        self.run(cloud)
+    }
+
+    /// The fine grid in use.
+    pub fn grid(&self) -> &FineGrid {
+        &self.fine
+    }
+
+    fn run(&self, cloud: &PointCloud) -> Result<(LabelResult, Inspection), LabelError> {
+        if !cloud.is_consistent() {
+            return Err(LabelError::BadCloud(format!(
+                "fields of different lengths (x has {} values, y {}, z {})",
+                cloud.x.len(),
+                cloud.y.len(),
+                cloud.z.len()
+            )));
+        }
+        let p = &self.params;
+        let t0 = Instant::now();
+        let n = cloud.len();
+        let mount = if p.mount.estimate {
+            mount::estimate(cloud, &p.preprocess, &p.mount)
+                .unwrap_or_else(|| Mount::given(&p.mount))
+        } else {
+            Mount::given(&p.mount)
+        };
+        let lev = preprocess::level(cloud, &p.preprocess, &mount);
+        let mut bin = vec![u32::MAX; n];
+        let mut cell = vec![u32::MAX; n];
+        for i in 0..n {
+            if lev.valid[i] {
+                let az = azimuth(lev.y[i], lev.x[i]);
+                bin[i] = self.coarse.bin(lev.r[i], az);
+                cell[i] = self.fine.cell(lev.r[i], az);
+            }
+        }
+        let ms_pre = ms(t0);
+
+        // Plane fits and gates per coarse bin.
+        let t1 = Instant::now();
+        let buckets = Buckets::build(&bin, self.coarse.n_bins);
+        let mut planes = Vec::new();
+        let mut bin_plane: Vec<Plane> = vec![Plane::horizontal(0.0); self.coarse.n_bins];
+        let mut pts: Vec<[f32; 3]> = Vec::new();
+        let (mut scratch, mut seeds) = (Vec::new(), Vec::new());
+        let mut bins_ground = 0;
+        for b in 0..self.coarse.n_bins {
+            let idx = buckets.get(b);
+            let (az, rc) = self.bin_centre[b];
+            let inner = self.bin_inner[b];
+            let fallback = if inner == u32::MAX {
+                Plane::horizontal(0.0)
+            } else {
+                bin_plane[inner as usize]
+            };
+            bin_plane[b] = fallback;
+            if idx.is_empty() {
+                continue;
+            }
+            pts.clear();
+            pts.extend(
+                idx.iter()
+                    .map(|&i| [lev.x[i as usize], lev.y[i as usize], lev.z[i as usize]]),
+            );
+            let settings = FitSettings {
+                lowest_points: p.plane.lowest_points as usize,
+                seed_margin_m: p.plane.seed_margin_m,
+                floor_z: -(p.plane.below_ground_m + p.gates.elevation_per_m * rc),
+                inlier_m: p.plane.inlier_m,
+                ransac_iterations: p.plane.ransac_iterations,
+                pca_iterations: p.plane.pca_iterations,
+                max_tilt_deg: p.gates.max_tilt_deg,
+                seed: p.plane.seed ^ (b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            };
+            let fit = fit_ground_plane(&pts, &settings, &mut scratch, &mut seeds);
+            let gate = gates::check(fit.as_ref(), rc, az, &p.gates);
+            if let Some(f) = fit {
+                if gate == Gate::Ground {
+                    bin_plane[b] = f.plane;
+                    bins_ground += 1;
+                }
+                planes.push(BinPlane {
+                    bin: b as u32,
+                    plane: f.plane,
+                    inliers: f.inliers,
+                    flatness_m: f.flatness_m,
+                    gate,
+                });
+            }
+        }
+        // Ground candidates: near their bin's plane (or the inner fallback).
+        let cand_above = p.grow.point_above_m + p.curbs.max_step_m;
+        let mut cand = vec![false; n];
+        let mut below = vec![false; n];
+        for i in 0..n {
+            if bin[i] == u32::MAX {
+                continue;
+            }
+            let h = bin_plane[bin[i] as usize].height([lev.x[i], lev.y[i], lev.z[i]]);
+            if h < -p.grow.point_below_m {
+                below[i] = true;
+            } else if h <= cand_above {
+                cand[i] = true;
+            }
+        }
+        let ms_planes = ms(t1);
+
+        // Cells and ground growing.
+        let t2 = Instant::now();
+        let use_i = p.roughness.use_intensity && cloud.intensity.is_some();
+        let inten = if use_i {
+            cloud.intensity.as_deref()
+        } else {
+            None
+        };
+        let mut stats = Vec::new();
+        roughness::cell_stats(
+            self.fine.n_cells(),
+            &cell,
+            &cand,
+            &lev.z,
+            inten,
+            p.grow.point_above_m,
+            &mut stats,
+        );
+        let mut ground = Vec::new();
+        region_grow::grow_ground(&self.fine, &self.centres, &stats, &p.grow, &mut ground);
+        let ms_ground = ms(t2);
+
+        // Road.
+        let t3 = Instant::now();
+        let mut road = Vec::new();
+        curbs::grow_road(
+            &self.fine,
+            &self.centres,
+            &stats,
+            &ground,
+            &p.curbs,
+            &p.roughness,
+            use_i,
+            &mut road,
+        );
+        let mut curb = Vec::new();
+        curbs::curb_cells(
+            &self.fine,
+            &self.centres,
+            &stats,
+            &ground,
+            &p.curbs,
+            &mut curb,
+        );
+        // Road height seen from each cell: its own (road cells) or a road neighbour's.
+        let mut road_h = vec![f32::NAN; self.fine.n_cells()];
+        let mut nb = [0usize; 8];
+        for c in 0..self.fine.n_cells() {
+            if !ground[c] {
+                continue;
+            }
+            if road[c] {
+                road_h[c] = stats[c].mean_z;
+            } else {
+                let k = region_grow::neighbours(&self.fine, c, &mut nb);
+                let mut best = f32::NAN;
+                for &m in &nb[..k] {
+                    if road[m] && !(stats[m].mean_z >= best) {
+                        best = stats[m].mean_z;
+                    }
+                }
+                road_h[c] = best;
+            }
+        }
+        let mut labels = vec![UNKNOWN; n];
+        let mut st = LabelStats {
+            points: n,
+            used_intensity: use_i,
+            ..Default::default()
+        };
+        for i in 0..n {
+            let c = cell[i];
+            if !lev.valid[i] || c == u32::MAX || below[i] {
+                continue;
+            }
+            let c = c as usize;
+            let s = &stats[c];
+            let is_ground = cand[i] && ground[c] && lev.z[i] - s.min_z <= p.grow.point_above_m;
+            labels[i] = if !is_ground {
+                NOT_GROUND
+            } else if (lev.z[i] - road_h[c]) <= p.curbs.point_above_m {
+                ROAD
+            } else {
+                OTHER_GROUND
+            };
+        }
+        for &l in &labels {
+            match l {
+                ROAD => st.road += 1,
+                OTHER_GROUND => st.other_ground += 1,
+                NOT_GROUND => st.not_ground += 1,
+                _ => st.unknown += 1,
+            }
+        }
+        st.bins_fitted = planes.len();
+        st.bins_ground = bins_ground;
+        st.ground_cells = ground.iter().filter(|&&g| g).count();
+        st.road_cells = road.iter().filter(|&&g| g).count();
+        st.curb_cells = curb.iter().filter(|&&g| g).count();
+        st.ms_preprocess = ms_pre;
+        st.ms_planes = ms_planes;
+        st.ms_ground = ms_ground;
+        st.ms_road = ms(t3);
+        st.ms_total = ms(t0);
+        let insp = Inspection {
+            cell,
+            z: lev.z,
+            cells: stats,
+            ground,
+            road,
+            curb,
+        };
+        Ok((
+            LabelResult {
+                labels,
+                mount,
+                planes,
+                stats: st,
+            },
+            insp,
+        ))
+    }
+}
+
+/// Label one scan with these params (validates them; for many scans build a [`Labeller`]).
+pub fn label_cloud(cloud: &PointCloud, params: &LabelParams) -> Result<LabelResult, LabelError> {
+    Labeller::new(params.clone())?.label(cloud)
+}

@@ -1,0 +1,163 @@
+//! Sensor mount: height above the road and tilt (roll, pitch), given or estimated from the scan.
+//!
+//! Convention: the levelled frame is `p_level = Ry(pitch) * Rx(roll) * p_sensor + (0, 0, height)`,
+//! i.e. roll and pitch are the rotations (right-hand, about the sensor's x then the rotated y)
+//! that make the road normal +z, and the levelled z is a height above the road plane.
+//!
+//! Estimation: RANSAC (seeded) over a subsample of the points within the estimation range
+//! band, among planes at most `est_max_tilt_deg` from the sensor's z; the chosen height is the
+//! lowest well-populated level along the RANSAC normal (the road, not a sidewalk or a car
+//! park above it), then PCA over the points near that level refines the normal.
+
+use super::params::{MountParams, PreprocessParams};
+use super::plane::{ransac, Moments, Plane};
+use super::preprocess::keep;
+use crate::PointCloud;
+use serde::{Deserialize, Serialize};
+
+/// A sensor mount.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Mount {
+    /// Sensor height above the road, metres.
+    pub height_m: f32,
+    /// Roll that levels the scan, degrees.
+    pub roll_deg: f32,
+    /// Pitch that levels the scan, degrees.
+    pub pitch_deg: f32,
+    /// True when estimated from the scan, false when taken from the params.
+    pub estimated: bool,
+}
+
+impl Mount {
+    /// The mount given by the params.
+    pub fn given(p: &MountParams) -> Self {
+        Self {
+            height_m: p.height_m,
+            roll_deg: p.roll_deg,
+            pitch_deg: p.pitch_deg,
+            estimated: false,
+        }
+    }
+
+    /// The levelling rotation `Ry(pitch) * Rx(roll)`, row-major.
+    pub fn rotation(&self) -> [[f32; 3]; 3] {
+        let (sr, cr) = self.roll_deg.to_radians().sin_cos();
+        let (sp, cp) = self.pitch_deg.to_radians().sin_cos();
+        // Rx = [[1,0,0],[0,cr,-sr],[0,sr,cr]]; Ry = [[cp,0,sp],[0,1,0],[-sp,0,cp]].
+        [
+            [cp, sp * sr, sp * cr],
+            [0.0, cr, -sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    }
+
+    /// The mount that levels a road plane given in the sensor frame (normal up).
+    pub fn from_ground_plane(pl: &Plane) -> Self {
+        let [nx, ny, nz] = pl.normal;
+        let roll = ny.atan2(nz);
+        let pitch = (-nx).atan2((ny * ny + nz * nz).sqrt());
+        Self {
+            height_m: pl.offset,
+            roll_deg: roll.to_degrees(),
+            pitch_deg: pitch.to_degrees(),
+            estimated: true,
+        }
+    }
+}
+
+/// Estimate the mount from the scan; `None` when no plausible road plane is found.
+pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> Option<Mount> {
+    let (r0, r1) = (
+        p.est_min_range_m * p.est_min_range_m,
+        p.est_max_range_m * p.est_max_range_m,
+    );
+    let mut band: Vec<[f32; 3]> = Vec::with_capacity(cloud.len() / 2);
+    for i in 0..cloud.len() {
+        let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
+        if !keep(pre, x, y, z) {
+            continue;
+        }
+        let r2 = x * x + y * y;
+        // Points above the sensor are never road.
+        if r2 >= r0 && r2 <= r1 && z < 0.0 {
+            band.push([x, y, z]);
+        }
+    }
+    if band.len() < 50 {
+        return None;
+    }
+    let step = (band.len() / 4000).max(1);
+    let sample: Vec<[f32; 3]> = band.iter().step_by(step).copied().collect();
+    let (pl, _) = ransac(
+        &sample,
+        p.est_inlier_m,
+        p.est_max_tilt_deg,
+        p.est_iterations,
+        p.seed,
+    )?;
+    // Heights along the RANSAC normal; the lowest level holding at least 15% of the largest
+    // level's points (levels 4 cm apart, 5 m span) is the road.
+    const BIN: f32 = 0.04;
+    let mut hist = [0u32; 125];
+    let h0 = pl.offset; // height of the sensor above the RANSAC plane
+    for &q in &band {
+        let d = pl.height(q) - pl.offset; // = n . q, the (negative) height of q below the sensor
+        let k = ((d + h0 + 2.5) / BIN) as isize;
+        if (0..125).contains(&k) {
+            hist[k as usize] += 1;
+        }
+    }
+    let smooth: Vec<u32> = (0..125usize)
+        .map(|k| {
+            hist[k.saturating_sub(1)..(k + 2).min(125)]
+                .iter()
+                .sum::<u32>()
+        })
+        .collect();
+    let peak = *smooth.iter().max()?;
+    let k = smooth.iter().position(|&c| c * 100 >= peak * 15)?;
+    // The local maximum at or just above that level.
+    let mut kk = k;
+    while kk + 1 < 125 && smooth[kk + 1] >= smooth[kk] {
+        kk += 1;
+    }
+    let level = (kk as f32 + 0.5) * BIN - 2.5 - h0; // n . q of the road
+    let mut plane = Plane {
+        normal: pl.normal,
+        offset: -level,
+    };
+    for _ in 0..3 {
+        let mut m = Moments::default();
+        for &q in &band {
+            if plane.height(q).abs() < p.est_inlier_m {
+                m.add(q);
+            }
+        }
+        match m.fit() {
+            Some((fit, _)) if fit.tilt_deg() <= p.est_max_tilt_deg => plane = fit,
+            _ => break,
+        }
+    }
+    (plane.offset > 0.0).then(|| Mount::from_ground_plane(&plane))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_levels_its_own_plane() {
+        let pl = Plane {
+            normal: [0.08, -0.05, (1.0f32 - 0.0064 - 0.0025).sqrt()],
+            offset: 1.8,
+        };
+        let m = Mount::from_ground_plane(&pl);
+        let r = m.rotation();
+        let n = pl.normal;
+        let rn = [0, 1, 2].map(|i| r[i][0] * n[0] + r[i][1] * n[1] + r[i][2] * n[2]);
+        assert!(
+            rn[0].abs() < 1e-5 && rn[1].abs() < 1e-5 && (rn[2] - 1.0).abs() < 1e-5,
+            "{rn:?}"
+        );
+    }
+}

@@ -1,0 +1,572 @@
+//! Parameters of the road labeller: one struct per step, each `Serialize + Deserialize +
+//! Default` with `#[serde(default)]`, so a TOML file names only what it overrides.
+//!
+//! Defaults are those of the KITTI Velodyne HDL-64E preset (`hdl-64e`). Frames: "sensor
+//! frame" is the scan's own (x forward, y left, z up); "levelled frame" is the sensor frame
+//! rotated so that the (given or estimated) ground normal is +z, with the origin moved down
+//! to the ground, so a levelled z is a height above the expected ground plane.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Why parameters or an input cloud were refused.
+#[derive(Debug, thiserror::Error)]
+pub enum LabelError {
+    /// A parameter is out of range or inconsistent with another.
+    #[error("invalid label parameter `{field}` = {value}: {why}")]
+    InvalidParam {
+        /// Dotted name of the field, e.g. `zones.sectors`.
+        field: &'static str,
+        /// The offending value, printed.
+        value: String,
+        /// What is required.
+        why: &'static str,
+    },
+    /// A params TOML file could not be read or parsed.
+    #[error("cannot load label parameters from {path}: {why}")]
+    Config {
+        /// The file.
+        path: String,
+        /// The reader's or parser's message.
+        why: String,
+    },
+    /// The cloud's fields have different lengths.
+    #[error("inconsistent point cloud: {0}")]
+    BadCloud(String),
+    /// An unknown sensor preset name.
+    #[error("unknown sensor preset `{0}` (known: hdl-64e, vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32, pandar64, hdl-32e)")]
+    UnknownPreset(String),
+}
+
+/// Preprocessing: which points are considered at all. Points outside get label 0 (unknown).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PreprocessParams {
+    /// Smallest horizontal range kept, metres (sensor frame, `hypot(x, y)`). Default 2.7.
+    pub min_range_m: f32,
+    /// Largest horizontal range kept, metres. Default 80.
+    pub max_range_m: f32,
+    /// Ego-vehicle box, sensor frame: points with `|x| < ego_half_length_m` and
+    /// `|y| < ego_half_width_m` are the vehicle itself. Metres; default 2.5.
+    pub ego_half_length_m: f32,
+    /// Half width of the ego box, metres. Default 1.2.
+    pub ego_half_width_m: f32,
+}
+
+impl Default for PreprocessParams {
+    fn default() -> Self {
+        Self {
+            min_range_m: 2.7,
+            max_range_m: 80.0,
+            ego_half_length_m: 2.5,
+            ego_half_width_m: 1.2,
+        }
+    }
+}
+
+/// Sensor mount: height above the road and tilt, given or estimated from the scan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MountParams {
+    /// Estimate height, roll and pitch from the scan (true) or use the values below (false).
+    /// Default false (the HDL-64E mount on the KITTI car is known).
+    pub estimate: bool,
+    /// Sensor height above the road, metres. Default 1.73 (KITTI).
+    pub height_m: f32,
+    /// Sensor roll (rotation about x, right-hand), degrees. Default 0.
+    pub roll_deg: f32,
+    /// Sensor pitch (rotation about y, right-hand), degrees. Default 0.
+    pub pitch_deg: f32,
+    /// Estimation: innermost horizontal range of the points used, metres. Default 3.
+    pub est_min_range_m: f32,
+    /// Estimation: outermost horizontal range of the points used, metres. Default 20.
+    pub est_max_range_m: f32,
+    /// Estimation: RANSAC inlier distance, metres. Default 0.08.
+    pub est_inlier_m: f32,
+    /// Estimation: largest tilt accepted, degrees. Default 20.
+    pub est_max_tilt_deg: f32,
+    /// Estimation: RANSAC iterations. Default 200.
+    pub est_iterations: u32,
+    /// Seed of the estimation's RANSAC. Default 7.
+    pub seed: u64,
+}
+
+impl Default for MountParams {
+    fn default() -> Self {
+        Self {
+            estimate: false,
+            height_m: 1.73,
+            roll_deg: 0.0,
+            pitch_deg: 0.0,
+            est_min_range_m: 3.0,
+            est_max_range_m: 20.0,
+            est_inlier_m: 0.08,
+            est_max_tilt_deg: 20.0,
+            est_iterations: 200,
+            seed: 7,
+        }
+    }
+}
+
+/// One concentric zone of the coarse plane-fitting grid (Patchwork's concentric zone model).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Zone {
+    /// Outer horizontal range of the zone, metres (the inner is the previous zone's outer,
+    /// or `preprocess.min_range_m` for the first).
+    pub outer_m: f32,
+    /// Number of radial rings of the zone.
+    pub rings: u32,
+    /// Number of azimuth sectors of the zone.
+    pub sectors: u32,
+}
+
+/// Partition around the sensor: coarse zones for plane fits and a fine polar grid for
+/// region growing, curbs and roughness.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ZoneParams {
+    /// Coarse zones, inner to outer; the last `outer_m` should reach `preprocess.max_range_m`.
+    /// Default: Patchwork++'s HDL-64E zones (2.7-12.4-22-41.4-80 m; 2/4/4/4 rings;
+    /// 16/32/54/32 sectors).
+    pub zones: Vec<Zone>,
+    /// Azimuth sectors of the fine grid (over 360 degrees). Default 360.
+    pub fine_sectors: u32,
+    /// Angular spacing of the sensor's rings near the ground, degrees; sets the radial size of
+    /// fine cells (`r^2 / h * spacing * ring_factor`) so each cell sees a ring. Default 0.42.
+    pub ring_spacing_deg: f32,
+    /// Multiplier of the ring spacing for the fine cells' radial size. Default 1.2.
+    pub ring_factor: f32,
+    /// Smallest radial size of a fine cell, metres. Default 0.2.
+    pub min_cell_m: f32,
+    /// Largest radial size of a fine cell, metres. Default 4.
+    pub max_cell_m: f32,
+}
+
+impl Default for ZoneParams {
+    fn default() -> Self {
+        Self {
+            zones: vec![
+                Zone {
+                    outer_m: 12.3625,
+                    rings: 2,
+                    sectors: 16,
+                },
+                Zone {
+                    outer_m: 22.025,
+                    rings: 4,
+                    sectors: 32,
+                },
+                Zone {
+                    outer_m: 41.35,
+                    rings: 4,
+                    sectors: 54,
+                },
+                Zone {
+                    outer_m: 80.0,
+                    rings: 4,
+                    sectors: 32,
+                },
+            ],
+            fine_sectors: 360,
+            ring_spacing_deg: 0.42,
+            ring_factor: 1.2,
+            min_cell_m: 0.2,
+            max_cell_m: 4.0,
+        }
+    }
+}
+
+/// Per-bin robust plane fit: lowest-point seeds, RANSAC, PCA refinement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PlaneParams {
+    /// Number of lowest points averaged for the seed height. Default 20.
+    pub lowest_points: u32,
+    /// Seeds are points below the lowest-points mean plus this, metres. Default 0.2.
+    pub seed_margin_m: f32,
+    /// Points lower than the expected ground by more than this are ignored as below-ground
+    /// noise (reflections), metres. Default 0.6.
+    pub below_ground_m: f32,
+    /// Distance of a point to a bin's plane for it to be an inlier, metres. Default 0.15.
+    pub inlier_m: f32,
+    /// RANSAC iterations per bin. Default 16.
+    pub ransac_iterations: u32,
+    /// PCA refinement iterations after RANSAC. Default 2.
+    pub pca_iterations: u32,
+    /// Seed of the per-bin RANSAC (each bin derives its own stream). Default 1.
+    pub seed: u64,
+}
+
+impl Default for PlaneParams {
+    fn default() -> Self {
+        Self {
+            lowest_points: 20,
+            seed_margin_m: 0.2,
+            below_ground_m: 0.6,
+            inlier_m: 0.15,
+            ransac_iterations: 16,
+            pca_iterations: 2,
+            seed: 1,
+        }
+    }
+}
+
+/// Gates a bin's plane must pass to be ground.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GateParams {
+    /// Largest angle between the plane normal and the levelled vertical, degrees. Default 25.
+    pub max_tilt_deg: f32,
+    /// Largest |height| of the plane at the bin centre above/below the expected ground,
+    /// metres, at range 0. Default 0.4.
+    pub max_elevation_m: f32,
+    /// Added to `max_elevation_m` per metre of range (slopes far away), metres/metre.
+    /// Default 0.03.
+    pub elevation_per_m: f32,
+    /// Largest standard deviation of inliers along the normal, metres. Default 0.06.
+    pub max_flatness_m: f32,
+    /// Fewest inliers for a bin plane. Default 6.
+    pub min_inliers: u32,
+}
+
+impl Default for GateParams {
+    fn default() -> Self {
+        Self {
+            max_tilt_deg: 25.0,
+            max_elevation_m: 0.4,
+            elevation_per_m: 0.03,
+            max_flatness_m: 0.06,
+            min_inliers: 6,
+        }
+    }
+}
+
+/// Region growing of the ground over the fine grid, from confident ground near the vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GrowParams {
+    /// Seed cells lie within this horizontal range, metres. Default 8.
+    pub seed_range_m: f32,
+    /// Seed cells' ground height within this of the expected ground, metres. Default 0.25.
+    pub seed_height_m: f32,
+    /// Largest height step between neighbouring ground cells, metres, plus the slope term.
+    /// Default 0.3.
+    pub max_step_m: f32,
+    /// Largest ground slope crossed between cells, as rise over run. Default 0.2.
+    pub max_slope: f32,
+    /// Empty cells crossed in a row while growing (occlusion shadows). Default 3.
+    pub max_gap_cells: u32,
+    /// A point is ground when it is at most this above its cell's ground height, metres.
+    /// Default 0.15.
+    pub point_above_m: f32,
+    /// ... and at least this far below it is still ground (farther is below-ground noise and
+    /// unknown), metres. Default 0.5.
+    pub point_below_m: f32,
+}
+
+impl Default for GrowParams {
+    fn default() -> Self {
+        Self {
+            seed_range_m: 8.0,
+            seed_height_m: 0.25,
+            max_step_m: 0.3,
+            max_slope: 0.2,
+            max_gap_cells: 3,
+            point_above_m: 0.15,
+            point_below_m: 0.5,
+        }
+    }
+}
+
+/// Curbs: height steps between the road and what borders it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CurbParams {
+    /// Smallest height step that is a curb, metres. Default 0.06.
+    pub min_step_m: f32,
+    /// Largest height step that is a curb (more is an obstacle), metres. Default 0.3.
+    pub max_step_m: f32,
+    /// Road cells start within this horizontal range of the sensor, metres. Default 6.
+    pub seed_range_m: f32,
+    /// ... and within this lateral offset of the vehicle's axis (its own lane), metres. Default 2.
+    pub seed_lateral_m: f32,
+    /// Road points lie at most this above the neighbouring road height, metres. Default 0.05.
+    pub point_above_m: f32,
+    /// Weight of a new cell's height in the road's moving reference height (0..=1; 1 follows
+    /// every step, small values make ramps add up to a curb). Default 0.3.
+    pub follow: f32,
+}
+
+impl Default for CurbParams {
+    fn default() -> Self {
+        Self {
+            min_step_m: 0.06,
+            max_step_m: 0.3,
+            seed_range_m: 6.0,
+            seed_lateral_m: 2.0,
+            point_above_m: 0.05,
+            follow: 0.3,
+        }
+    }
+}
+
+/// Roughness and intensity: what smooth road looks like.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RoughnessParams {
+    /// Largest standard deviation of a road cell's ground heights, metres. Default 0.03.
+    pub max_std_m: f32,
+    /// Use intensity when the cloud has it. Default true.
+    pub use_intensity: bool,
+    /// Largest distance of a road cell's mean intensity from the seed road's mean, in units
+    /// of the seed road's standard deviation of cell means. Default 3.
+    pub max_intensity_sigma: f32,
+}
+
+impl Default for RoughnessParams {
+    fn default() -> Self {
+        Self {
+            max_std_m: 0.03,
+            use_intensity: true,
+            max_intensity_sigma: 3.0,
+        }
+    }
+}
+
+/// All parameters of the labeller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default)]
+pub struct LabelParams {
+    /// Preprocessing.
+    pub preprocess: PreprocessParams,
+    /// Sensor mount.
+    pub mount: MountParams,
+    /// Zones and fine grid.
+    pub zones: ZoneParams,
+    /// Plane fits.
+    pub plane: PlaneParams,
+    /// Plane gates.
+    pub gates: GateParams,
+    /// Ground region growing.
+    pub grow: GrowParams,
+    /// Curbs and road growing.
+    pub curbs: CurbParams,
+    /// Roughness and intensity.
+    pub roughness: RoughnessParams,
+}
+
+fn bad(field: &'static str, value: impl ToString, why: &'static str) -> LabelError {
+    LabelError::InvalidParam {
+        field,
+        value: value.to_string(),
+        why,
+    }
+}
+
+fn pos(field: &'static str, v: f32) -> Result<(), LabelError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, v, "must be a finite number > 0"))
+    }
+}
+
+fn nonneg(field: &'static str, v: f32) -> Result<(), LabelError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, v, "must be a finite number >= 0"))
+    }
+}
+
+impl LabelParams {
+    /// Check ranges and consistency once, before any work.
+    pub fn validate(&self) -> Result<(), LabelError> {
+        let p = &self.preprocess;
+        nonneg("preprocess.min_range_m", p.min_range_m)?;
+        pos("preprocess.max_range_m", p.max_range_m)?;
+        if p.max_range_m <= p.min_range_m {
+            return Err(bad(
+                "preprocess.max_range_m",
+                p.max_range_m,
+                "must exceed min_range_m",
+            ));
+        }
+        nonneg("preprocess.ego_half_length_m", p.ego_half_length_m)?;
+        nonneg("preprocess.ego_half_width_m", p.ego_half_width_m)?;
+        let m = &self.mount;
+        pos("mount.height_m", m.height_m)?;
+        if !(m.roll_deg.is_finite() && m.roll_deg.abs() < 45.0) {
+            return Err(bad(
+                "mount.roll_deg",
+                m.roll_deg,
+                "must be within (-45, 45)",
+            ));
+        }
+        if !(m.pitch_deg.is_finite() && m.pitch_deg.abs() < 45.0) {
+            return Err(bad(
+                "mount.pitch_deg",
+                m.pitch_deg,
+                "must be within (-45, 45)",
+            ));
+        }
+        pos("mount.est_inlier_m", m.est_inlier_m)?;
+        pos("mount.est_max_tilt_deg", m.est_max_tilt_deg)?;
+        if m.est_max_range_m <= m.est_min_range_m {
+            return Err(bad(
+                "mount.est_max_range_m",
+                m.est_max_range_m,
+                "must exceed est_min_range_m",
+            ));
+        }
+        if m.est_iterations == 0 {
+            return Err(bad("mount.est_iterations", 0, "must be >= 1"));
+        }
+        let z = &self.zones;
+        if z.zones.is_empty() {
+            return Err(bad("zones.zones", "[]", "needs at least one zone"));
+        }
+        let mut inner = p.min_range_m;
+        for zone in &z.zones {
+            if !(zone.outer_m.is_finite() && zone.outer_m > inner) {
+                return Err(bad(
+                    "zones.zones.outer_m",
+                    zone.outer_m,
+                    "must increase, starting above min_range_m",
+                ));
+            }
+            if zone.rings == 0 || zone.sectors == 0 || zone.rings > 64 || zone.sectors > 1024 {
+                return Err(bad(
+                    "zones.zones.rings/sectors",
+                    format!("{}/{}", zone.rings, zone.sectors),
+                    "must be 1..=64 / 1..=1024",
+                ));
+            }
+            inner = zone.outer_m;
+        }
+        if !(4..=4096).contains(&z.fine_sectors) {
+            return Err(bad(
+                "zones.fine_sectors",
+                z.fine_sectors,
+                "must be 4..=4096",
+            ));
+        }
+        pos("zones.ring_spacing_deg", z.ring_spacing_deg)?;
+        pos("zones.ring_factor", z.ring_factor)?;
+        pos("zones.min_cell_m", z.min_cell_m)?;
+        if !(z.max_cell_m.is_finite() && z.max_cell_m >= z.min_cell_m) {
+            return Err(bad(
+                "zones.max_cell_m",
+                z.max_cell_m,
+                "must be >= min_cell_m",
+            ));
+        }
+        let cells = crate::label::zones::FineGrid::radial_edges(self).len();
+        if cells > 4096 {
+            return Err(bad(
+                "zones.min_cell_m",
+                z.min_cell_m,
+                "gives more than 4096 radial cells",
+            ));
+        }
+        let pl = &self.plane;
+        if pl.lowest_points == 0 {
+            return Err(bad("plane.lowest_points", 0, "must be >= 1"));
+        }
+        nonneg("plane.seed_margin_m", pl.seed_margin_m)?;
+        pos("plane.below_ground_m", pl.below_ground_m)?;
+        pos("plane.inlier_m", pl.inlier_m)?;
+        let g = &self.gates;
+        if !(g.max_tilt_deg > 0.0 && g.max_tilt_deg < 90.0) {
+            return Err(bad(
+                "gates.max_tilt_deg",
+                g.max_tilt_deg,
+                "must be within (0, 90)",
+            ));
+        }
+        pos("gates.max_elevation_m", g.max_elevation_m)?;
+        nonneg("gates.elevation_per_m", g.elevation_per_m)?;
+        pos("gates.max_flatness_m", g.max_flatness_m)?;
+        if g.min_inliers < 3 {
+            return Err(bad("gates.min_inliers", g.min_inliers, "must be >= 3"));
+        }
+        let gr = &self.grow;
+        pos("grow.seed_range_m", gr.seed_range_m)?;
+        pos("grow.seed_height_m", gr.seed_height_m)?;
+        pos("grow.max_step_m", gr.max_step_m)?;
+        nonneg("grow.max_slope", gr.max_slope)?;
+        pos("grow.point_above_m", gr.point_above_m)?;
+        pos("grow.point_below_m", gr.point_below_m)?;
+        let c = &self.curbs;
+        pos("curbs.min_step_m", c.min_step_m)?;
+        if !(c.max_step_m.is_finite() && c.max_step_m > c.min_step_m) {
+            return Err(bad(
+                "curbs.max_step_m",
+                c.max_step_m,
+                "must exceed min_step_m",
+            ));
+        }
+        pos("curbs.seed_range_m", c.seed_range_m)?;
+        pos("curbs.seed_lateral_m", c.seed_lateral_m)?;
+        pos("curbs.point_above_m", c.point_above_m)?;
+        if !(c.follow > 0.0 && c.follow <= 1.0) {
+            return Err(bad("curbs.follow", c.follow, "must be within (0, 1]"));
+        }
+        let r = &self.roughness;
+        pos("roughness.max_std_m", r.max_std_m)?;
+        pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
+        Ok(())
+    }
+
+    /// Parse parameters from TOML text (missing fields take defaults) and validate them.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, LabelError> {
+        let p: LabelParams = toml::from_str(text).map_err(|e| LabelError::Config {
+            path: origin.to_string(),
+            why: e.to_string(),
+        })?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// These params with the fields named in TOML `text` overridden (e.g. a sensor preset
+    /// plus a user's config file), validated.
+    pub fn overridden_by(&self, text: &str, origin: &str) -> Result<Self, LabelError> {
+        let cfg = |why: String| LabelError::Config {
+            path: origin.to_string(),
+            why,
+        };
+        let mut base: toml::Table =
+            toml::from_str(&self.to_toml_string()).map_err(|e| cfg(e.to_string()))?;
+        let over: toml::Table = toml::from_str(text).map_err(|e| cfg(e.to_string()))?;
+        fn merge(a: &mut toml::Table, b: toml::Table) {
+            for (k, v) in b {
+                match (a.get_mut(&k), v) {
+                    (Some(toml::Value::Table(x)), toml::Value::Table(y)) => merge(x, y),
+                    (_, v) => {
+                        a.insert(k, v);
+                    }
+                }
+            }
+        }
+        merge(&mut base, over);
+        let p: LabelParams = base
+            .try_into()
+            .map_err(|e: toml::de::Error| cfg(e.to_string()))?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Load parameters from a TOML file and validate them.
+    pub fn from_toml_file(path: &Path) -> Result<Self, LabelError> {
+        let text = std::fs::read_to_string(path).map_err(|e| LabelError::Config {
+            path: path.display().to_string(),
+            why: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// These parameters as TOML text.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+}

@@ -1,0 +1,121 @@
+//! Sensor presets: named constructors of [`LabelParams`], the same values as the files in
+//! `autolabel/presets/<name>.toml`.
+//!
+//! What changes between sensors: the mount height (typical for the dataset or vehicle), the
+//! angular spacing of the rings that hit the ground (sets the fine cells' radial size), the
+//! number of fine sectors (horizontal resolution) and the range limits. The HDL-64E values are
+//! the defaults. Ring spacings are those of the sensors' lower beams (datasheets):
+//! HDL-64E 0.42 deg (lower block 1/2, upper 1/3), HDL-32E 1.33, VLP-16 2.0, VLP-32C about 1.0
+//! below the horizon band, OS1-64 0.7 (45 deg over 64), OS1-128 0.35, RS-Helios-32 about 2.0
+//! below -10 deg, Pandar64 1.0 outside its dense band.
+
+use super::params::{LabelError, LabelParams};
+
+/// Names of the presets, as accepted by [`preset`].
+pub const PRESET_NAMES: [&str; 8] = [
+    "hdl-64e",
+    "vlp-16",
+    "vlp-32c",
+    "os1-64",
+    "os1-128",
+    "rs-helios-32",
+    "pandar64",
+    "hdl-32e",
+];
+
+fn with(height_m: f32, ring_spacing_deg: f32, fine_sectors: u32, max_range_m: f32) -> LabelParams {
+    let mut p = LabelParams::default();
+    p.mount.height_m = height_m;
+    p.zones.ring_spacing_deg = ring_spacing_deg;
+    p.zones.fine_sectors = fine_sectors;
+    p.preprocess.max_range_m = max_range_m;
+    if let Some(z) = p.zones.zones.last_mut() {
+        z.outer_m = max_range_m;
+    }
+    p
+}
+
+/// Velodyne HDL-64E on the KITTI car (the default).
+pub fn hdl_64e() -> LabelParams {
+    LabelParams::default()
+}
+
+/// Velodyne VLP-16 (16 beams, 2 degrees apart), roof mount about 1.8 m.
+pub fn vlp_16() -> LabelParams {
+    let mut p = with(1.8, 2.0, 240, 80.0);
+    p.grow.max_gap_cells = 4;
+    p
+}
+
+/// Velodyne VLP-32C, roof mount about 1.8 m.
+pub fn vlp_32c() -> LabelParams {
+    with(1.8, 1.0, 360, 80.0)
+}
+
+/// Ouster OS1-64 (64 beams over 45 degrees), roof mount about 1.8 m.
+pub fn os1_64() -> LabelParams {
+    with(1.8, 0.7, 360, 80.0)
+}
+
+/// Ouster OS1-128 (128 beams over 45 degrees), roof mount about 1.8 m.
+pub fn os1_128() -> LabelParams {
+    with(1.8, 0.35, 360, 80.0)
+}
+
+/// Robosense RS-Helios-32, roof mount about 1.8 m.
+pub fn rs_helios_32() -> LabelParams {
+    with(1.8, 2.0, 360, 80.0)
+}
+
+/// Hesai Pandar64, roof mount about 1.8 m.
+pub fn pandar64() -> LabelParams {
+    with(1.8, 1.0, 360, 80.0)
+}
+
+/// Velodyne HDL-32E as on the nuScenes car (lidar 1.84 m above the ground).
+pub fn hdl_32e() -> LabelParams {
+    with(1.84, 1.33, 360, 80.0)
+}
+
+/// The preset of this name (see [`PRESET_NAMES`]).
+pub fn preset(name: &str) -> Result<LabelParams, LabelError> {
+    Ok(match name {
+        "hdl-64e" => hdl_64e(),
+        "vlp-16" => vlp_16(),
+        "vlp-32c" => vlp_32c(),
+        "os1-64" => os1_64(),
+        "os1-128" => os1_128(),
+        "rs-helios-32" => rs_helios_32(),
+        "pandar64" => pandar64(),
+        "hdl-32e" => hdl_32e(),
+        other => return Err(LabelError::UnknownPreset(other.to_string())),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_validates_and_matches_its_file() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/presets");
+        for name in PRESET_NAMES {
+            let p = preset(name).unwrap();
+            p.validate().unwrap();
+            let path = format!("{dir}/{name}.toml");
+            if std::env::var_os("AUTOLABEL_WRITE_PRESETS").is_some() {
+                std::fs::write(
+                    &path,
+                    format!(
+                        "# Sensor preset `{name}` (generated from autolabel::label::presets).\n{}",
+                        p.to_toml_string()
+                    ),
+                )
+                .unwrap();
+            }
+            let from_file = LabelParams::from_toml_file(std::path::Path::new(&path)).unwrap();
+            assert_eq!(from_file, p, "{path} differs from presets::{name}");
+        }
+        assert!(preset("hdl-65").is_err());
+    }
+}

@@ -1,0 +1,168 @@
+//! Region growing of the ground over the fine polar grid.
+//!
+//! Growth starts from confident ground cells near the vehicle and crosses to a neighbouring
+//! cell (8-neighbourhood, sectors wrap around) when the cells' ground heights differ by at
+//! most `max_step_m + max_slope * distance`. Empty cells (occlusion shadows) are crossed up to
+//! `max_gap_cells` in a row, carrying the last ground height. Flat tops not connected to the
+//! vehicle's ground by small steps (car roofs, tables, wall tops) are therefore not ground, and
+//! ground that a bin's gate rejected is recovered when it connects.
+
+use super::params::GrowParams;
+use super::roughness::CellStats;
+use super::zones::FineGrid;
+use std::collections::VecDeque;
+
+/// The eight neighbours of cell `c` (sector index wraps around; radial does not).
+#[inline]
+pub fn neighbours(grid: &FineGrid, c: usize, out: &mut [usize; 8]) -> usize {
+    let ns = grid.sectors as usize;
+    let nr = grid.radial();
+    let (ri, s) = (c / ns, c % ns);
+    let mut k = 0;
+    for dr in [-1isize, 0, 1] {
+        let r2 = ri as isize + dr;
+        if r2 < 0 || r2 as usize >= nr {
+            continue;
+        }
+        for ds in [ns - 1, 0, 1] {
+            if dr == 0 && ds == 0 {
+                continue;
+            }
+            out[k] = r2 as usize * ns + (s + ds) % ns;
+            k += 1;
+        }
+    }
+    k
+}
+
+/// Horizontal distance between the centres of two cells, metres.
+#[inline]
+pub fn centre_distance(centres: &[[f32; 2]], a: usize, b: usize) -> f32 {
+    let (p, q) = (centres[a], centres[b]);
+    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+}
+
+/// Grow the ground; `ground[c]` is set for every reached cell that holds ground points.
+/// Returns the number of seed cells.
+pub fn grow_ground(
+    grid: &FineGrid,
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    p: &GrowParams,
+    ground: &mut Vec<bool>,
+) -> usize {
+    let n = grid.n_cells();
+    ground.clear();
+    ground.resize(n, false);
+    // Best (fewest) gaps with which an empty cell was entered; u8::MAX = never.
+    let mut gap_seen = vec![u8::MAX; n];
+    let mut queue: VecDeque<(u32, u32, u8)> = VecDeque::new();
+    let ns = grid.sectors as usize;
+    let mut seeds = 0;
+    for ri in 0..grid.radial() {
+        if grid.edges[ri] > p.seed_range_m {
+            break;
+        }
+        for s in 0..ns {
+            let c = ri * ns + s;
+            let st = &stats[c];
+            if st.n_ground > 0 && st.mean_z.abs() <= p.seed_height_m {
+                ground[c] = true;
+                queue.push_back((c as u32, c as u32, 0));
+                seeds += 1;
+            }
+        }
+    }
+    let mut nb = [0usize; 8];
+    let max_gap = p.max_gap_cells.min(254) as u8;
+    while let Some((c, rf, gaps)) = queue.pop_front() {
+        let (c, rf) = (c as usize, rf as usize);
+        let ref_h = stats[rf].mean_z;
+        let k = neighbours(grid, c, &mut nb);
+        for &m in &nb[..k] {
+            if ground[m] {
+                continue;
+            }
+            let st = &stats[m];
+            if st.n_ground > 0 {
+                let d = centre_distance(centres, rf, m);
+                if (st.mean_z - ref_h).abs() <= p.max_step_m + p.max_slope * d {
+                    ground[m] = true;
+                    queue.push_back((m as u32, m as u32, 0));
+                }
+            } else if st.n_all == 0 && gaps < max_gap && gaps + 1 < gap_seen[m] {
+                gap_seen[m] = gaps + 1;
+                queue.push_back((m as u32, rf as u32, gaps + 1));
+            }
+        }
+    }
+    seeds
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::params::LabelParams;
+    use super::*;
+
+    fn flat_stats(grid: &FineGrid) -> Vec<CellStats> {
+        (0..grid.n_cells())
+            .map(|_| CellStats {
+                n_all: 5,
+                n_cand: 5,
+                min_z: 0.0,
+                max_all: 0.0,
+                n_ground: 5,
+                mean_z: 0.0,
+                std_z: 0.01,
+                mean_i: 0.0,
+            })
+            .collect()
+    }
+
+    fn centres(grid: &FineGrid) -> Vec<[f32; 2]> {
+        (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect()
+    }
+
+    #[test]
+    fn roof_is_not_ground_but_slope_is() {
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen = centres(&grid);
+        let mut st = flat_stats(&grid);
+        // A 10 % ramp going up with range in sectors 100..140, and a car roof (1.5 m) 12 m ahead.
+        let ns = grid.sectors as usize;
+        for c in 0..grid.n_cells() {
+            let (ri, s) = (c / ns, c % ns);
+            let r = grid.centre_range(ri);
+            if (100..140).contains(&s) && r > 10.0 {
+                st[c].mean_z = 0.1 * (r - 10.0);
+            }
+            let (x, y) = (cen[c][0], cen[c][1]);
+            if (11.0..15.0).contains(&x) && y.abs() < 0.9 {
+                st[c].mean_z = 1.5;
+            }
+        }
+        let mut g = Vec::new();
+        grow_ground(&grid, &cen, &st, &p.grow, &mut g);
+        let roof = grid.cell(13.0, 0.0) as usize;
+        assert!(!g[roof], "roof grown");
+        let ramp_far = grid.cell(40.0, 120.5f32.to_radians()) as usize;
+        assert!(st[ramp_far].mean_z > 2.9);
+        assert!(g[ramp_far], "ramp not grown");
+    }
+
+    #[test]
+    fn neighbours_wrap_sectors() {
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let ns = grid.sectors as usize;
+        let mut nb = [0; 8];
+        let k = neighbours(&grid, 0, &mut nb);
+        assert_eq!(k, 5);
+        assert!(nb[..k].contains(&(ns - 1)));
+        assert!(nb[..k].contains(&(ns + ns - 1)));
+    }
+}

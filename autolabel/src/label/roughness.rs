@@ -1,0 +1,120 @@
+//! Per-cell statistics of the ground candidates in the fine grid: the cell's ground height
+//! (lowest candidate), the spread of the candidates near it (roughness: terrain and grass are
+//! rough, asphalt is smooth, a curb inside the cell is a large spread), the mean intensity and
+//! the height of everything else in the cell (obstacles).
+
+/// Statistics of one fine cell.
+#[derive(Debug, Clone, Copy)]
+pub struct CellStats {
+    /// Points of any kind in the cell.
+    pub n_all: u32,
+    /// Ground candidates in the cell.
+    pub n_cand: u32,
+    /// Lowest candidate height, metres (levelled frame).
+    pub min_z: f32,
+    /// Highest point of any kind, metres.
+    pub max_all: f32,
+    /// Candidates within the point band above `min_z`.
+    pub n_ground: u32,
+    /// Mean height of those, metres.
+    pub mean_z: f32,
+    /// Standard deviation of their heights, metres.
+    pub std_z: f32,
+    /// Mean intensity of those (0 without intensity).
+    pub mean_i: f32,
+}
+
+impl Default for CellStats {
+    fn default() -> Self {
+        Self {
+            n_all: 0,
+            n_cand: 0,
+            min_z: f32::INFINITY,
+            max_all: f32::NEG_INFINITY,
+            n_ground: 0,
+            mean_z: 0.0,
+            std_z: 0.0,
+            mean_i: 0.0,
+        }
+    }
+}
+
+/// Compute the statistics of every cell. `cell[i]` is the cell of point `i` (`u32::MAX` for
+/// none), `cand[i]` whether it is a ground candidate, `band` the height above the cell's lowest
+/// candidate up to which candidates count as the cell's ground (metres).
+pub fn cell_stats(
+    n_cells: usize,
+    cell: &[u32],
+    cand: &[bool],
+    z: &[f32],
+    intensity: Option<&[f32]>,
+    band: f32,
+    out: &mut Vec<CellStats>,
+) {
+    out.clear();
+    out.resize(n_cells, CellStats::default());
+    for i in 0..cell.len() {
+        let c = cell[i];
+        if c == u32::MAX {
+            continue;
+        }
+        let s = &mut out[c as usize];
+        s.n_all += 1;
+        s.max_all = s.max_all.max(z[i]);
+        if cand[i] {
+            s.n_cand += 1;
+            s.min_z = s.min_z.min(z[i]);
+        }
+    }
+    // Second pass: moments of the candidates in the band (sums kept in the output fields).
+    let mut sq = vec![0f32; n_cells];
+    for i in 0..cell.len() {
+        let c = cell[i];
+        if c == u32::MAX || !cand[i] {
+            continue;
+        }
+        let s = &mut out[c as usize];
+        let d = z[i] - s.min_z;
+        if d <= band {
+            s.n_ground += 1;
+            s.mean_z += d;
+            sq[c as usize] += d * d;
+            if let Some(it) = intensity {
+                s.mean_i += it[i];
+            }
+        }
+    }
+    for (s, q) in out.iter_mut().zip(sq) {
+        if s.n_ground > 0 {
+            let n = s.n_ground as f32;
+            let m = s.mean_z / n;
+            s.std_z = (q / n - m * m).max(0.0).sqrt();
+            s.mean_z = s.min_z + m;
+            s.mean_i /= n;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smooth_and_stepped_cells() {
+        // Cell 0: flat at 0 with +-1 cm; cell 1: half at 0, half 12 cm up (a curb inside).
+        let cell = vec![0, 0, 0, 0, 1, 1, 1, 1, 0];
+        let z = vec![0.0, 0.01, -0.01, 0.0, 0.0, 0.0, 0.12, 0.12, 1.5];
+        let cand = vec![true, true, true, true, true, true, true, true, false];
+        let mut out = Vec::new();
+        cell_stats(2, &cell, &cand, &z, None, 0.2, &mut out);
+        assert_eq!(out[0].n_all, 5);
+        assert_eq!(out[0].n_ground, 4);
+        assert!((out[0].min_z + 0.01).abs() < 1e-6);
+        assert!((out[0].mean_z - 0.0).abs() < 1e-6);
+        // Heights 0, .01, -.01, 0: population std = sqrt(0.0002/4) = 0.00707.
+        assert!((out[0].std_z - 0.00707).abs() < 1e-4);
+        assert!((out[0].max_all - 1.5).abs() < 1e-6);
+        // Half 0, half 0.12: std 0.06.
+        assert!((out[1].std_z - 0.06).abs() < 1e-4);
+    }
+}

@@ -1,0 +1,321 @@
+//! The partition around the sensor, in the levelled frame.
+//!
+//! - Coarse bins (Patchwork's concentric zone model): zones of rings x sectors, where one
+//!   plane is fitted per bin.
+//! - The fine polar grid: `fine_sectors` azimuth sectors times radial cells whose size grows
+//!   with range like the spacing of the sensor's rings on flat ground (`r^2 / h * dtheta`), so
+//!   that a cell sees at least one ring. Region growing, curbs and roughness work on it.
+//!
+//! Points are grouped per bin / cell by a counting sort (no per-point allocation).
+
+use super::params::LabelParams;
+
+/// `atan2(y, x)` in `[0, 2 pi)` to about 1e-4 rad, several times cheaper than `f32::atan2`.
+#[inline]
+pub fn azimuth(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI, TAU};
+    let ax = x.abs();
+    let ay = y.abs();
+    let mx = ax.max(ay);
+    if mx == 0.0 {
+        return 0.0;
+    }
+    let a = ax.min(ay) / mx;
+    let s = a * a;
+    // Minimax polynomial for atan on [0, 1] (max error ~1e-5 rad).
+    let mut r = a
+        * (0.999_977_26
+            + s * (-0.332_623_47
+                + s * (0.193_543_46 + s * (-0.116_432_87 + s * (0.052_653_32 - s * 0.011_721_2)))));
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        r = TAU - r;
+    }
+    if r >= TAU {
+        r -= TAU;
+    }
+    r
+}
+
+/// Points grouped by bin: `order[start[b]..start[b + 1]]` are the point indices of bin `b`.
+#[derive(Debug, Clone, Default)]
+pub struct Buckets {
+    /// Start offsets into `order`, one per bin plus one.
+    pub start: Vec<u32>,
+    /// Point indices, grouped by bin, each group in input order.
+    pub order: Vec<u32>,
+}
+
+impl Buckets {
+    /// Group the points with `bin[i] < n_bins` by their bin (`u32::MAX` = no bin).
+    pub fn build(bin: &[u32], n_bins: usize) -> Self {
+        let mut start = vec![0u32; n_bins + 1];
+        for &b in bin {
+            if (b as usize) < n_bins {
+                start[b as usize + 1] += 1;
+            }
+        }
+        for k in 0..n_bins {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; start[n_bins] as usize];
+        for (i, &b) in bin.iter().enumerate() {
+            if (b as usize) < n_bins {
+                let f = &mut fill[b as usize];
+                order[*f as usize] = i as u32;
+                *f += 1;
+            }
+        }
+        Self { start, order }
+    }
+
+    /// The point indices of bin `b`.
+    #[inline]
+    pub fn get(&self, b: usize) -> &[u32] {
+        &self.order[self.start[b] as usize..self.start[b + 1] as usize]
+    }
+
+    /// Number of bins.
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
+    /// True when there are no bins.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The coarse concentric zones.
+#[derive(Debug, Clone)]
+pub struct CoarseZones {
+    /// Inner radius of each zone, metres.
+    pub inner: Vec<f32>,
+    /// Outer radius of each zone, metres.
+    pub outer: Vec<f32>,
+    /// Rings per zone.
+    pub rings: Vec<u32>,
+    /// Sectors per zone.
+    pub sectors: Vec<u32>,
+    /// First bin id of each zone.
+    pub offset: Vec<u32>,
+    /// Total number of bins.
+    pub n_bins: usize,
+}
+
+impl CoarseZones {
+    /// The zones of validated params.
+    pub fn new(p: &LabelParams) -> Self {
+        let mut inner = Vec::new();
+        let mut outer = Vec::new();
+        let mut rings = Vec::new();
+        let mut sectors = Vec::new();
+        let mut offset = Vec::new();
+        let mut r = p.preprocess.min_range_m;
+        let mut n = 0u32;
+        for z in &p.zones.zones {
+            inner.push(r);
+            outer.push(z.outer_m);
+            rings.push(z.rings);
+            sectors.push(z.sectors);
+            offset.push(n);
+            n += z.rings * z.sectors;
+            r = z.outer_m;
+        }
+        Self {
+            inner,
+            outer,
+            rings,
+            sectors,
+            offset,
+            n_bins: n as usize,
+        }
+    }
+
+    /// Bin of a point at horizontal range `r` and azimuth `az` (radians in [0, 2 pi)), or
+    /// `u32::MAX` outside every zone.
+    #[inline]
+    pub fn bin(&self, r: f32, az: f32) -> u32 {
+        for k in 0..self.inner.len() {
+            if r < self.outer[k] {
+                if r < self.inner[k] {
+                    return u32::MAX;
+                }
+                let ring = (((r - self.inner[k]) / (self.outer[k] - self.inner[k]))
+                    * self.rings[k] as f32) as u32;
+                let ring = ring.min(self.rings[k] - 1);
+                let sec = ((az * (1.0 / std::f32::consts::TAU)) * self.sectors[k] as f32) as u32;
+                let sec = sec.min(self.sectors[k] - 1);
+                return self.offset[k] + ring * self.sectors[k] + sec;
+            }
+        }
+        u32::MAX
+    }
+
+    /// Centre range of bin `b`, metres.
+    pub fn centre_range(&self, b: usize) -> f32 {
+        let k = self
+            .offset
+            .iter()
+            .rposition(|&o| o as usize <= b)
+            .unwrap_or(0);
+        let ring = (b as u32 - self.offset[k]) / self.sectors[k];
+        let w = (self.outer[k] - self.inner[k]) / self.rings[k] as f32;
+        self.inner[k] + w * (ring as f32 + 0.5)
+    }
+}
+
+/// The fine polar grid.
+#[derive(Debug, Clone)]
+pub struct FineGrid {
+    /// Radial cell edges, metres (`edges.len() - 1` radial cells).
+    pub edges: Vec<f32>,
+    /// Azimuth sectors.
+    pub sectors: u32,
+    /// Range lookup: `lut[(r - r0) / lut_step]` = radial cell.
+    lut: Vec<u16>,
+    r0: f32,
+    lut_step: f32,
+}
+
+impl FineGrid {
+    /// Radial edges of the fine cells for these params.
+    pub fn radial_edges(p: &LabelParams) -> Vec<f32> {
+        let z = &p.zones;
+        let h = p.mount.height_m.max(0.1);
+        let dtheta = z.ring_spacing_deg.to_radians() * z.ring_factor;
+        let mut edges = vec![p.preprocess.min_range_m];
+        let mut r = p.preprocess.min_range_m;
+        while r < p.preprocess.max_range_m && edges.len() <= 4097 {
+            let dr = (r * r / h * dtheta).clamp(z.min_cell_m, z.max_cell_m);
+            r += dr;
+            edges.push(r.min(p.preprocess.max_range_m));
+        }
+        edges
+    }
+
+    /// The grid of validated params.
+    pub fn new(p: &LabelParams) -> Self {
+        let edges = Self::radial_edges(p);
+        let r0 = edges[0];
+        let lut_step = 0.02f32;
+        let last = *edges.last().unwrap_or(&r0);
+        let n = ((last - r0) / lut_step).ceil() as usize + 1;
+        let mut lut = vec![0u16; n];
+        let mut k = 0usize;
+        for (i, v) in lut.iter_mut().enumerate() {
+            let r = r0 + (i as f32 + 0.5) * lut_step;
+            while k + 2 < edges.len() && r >= edges[k + 1] {
+                k += 1;
+            }
+            *v = k as u16;
+        }
+        Self {
+            edges,
+            sectors: p.zones.fine_sectors,
+            lut,
+            r0,
+            lut_step,
+        }
+    }
+
+    /// Number of radial cells.
+    pub fn radial(&self) -> usize {
+        self.edges.len() - 1
+    }
+
+    /// Number of cells.
+    pub fn n_cells(&self) -> usize {
+        self.radial() * self.sectors as usize
+    }
+
+    /// Cell of a point at range `r` and azimuth `az`, or `u32::MAX` outside the grid.
+    #[inline]
+    pub fn cell(&self, r: f32, az: f32) -> u32 {
+        let i = ((r - self.r0) / self.lut_step) as isize;
+        if i < 0 || i as usize >= self.lut.len() || r < self.r0 {
+            return u32::MAX;
+        }
+        let ri = self.lut[i as usize] as u32;
+        let s = ((az * (1.0 / std::f32::consts::TAU)) * self.sectors as f32) as u32;
+        ri * self.sectors + s.min(self.sectors - 1)
+    }
+
+    /// Centre range of radial cell `ri`, metres.
+    #[inline]
+    pub fn centre_range(&self, ri: usize) -> f32 {
+        0.5 * (self.edges[ri] + self.edges[ri + 1])
+    }
+
+    /// Radial size of radial cell `ri`, metres.
+    #[inline]
+    pub fn cell_size(&self, ri: usize) -> f32 {
+        self.edges[ri + 1] - self.edges[ri]
+    }
+
+    /// Centre `(x, y)` of cell `c` in the levelled frame, metres.
+    pub fn centre_xy(&self, c: usize) -> (f32, f32) {
+        let ri = c / self.sectors as usize;
+        let s = c % self.sectors as usize;
+        let r = self.centre_range(ri);
+        let a = (s as f32 + 0.5) * std::f32::consts::TAU / self.sectors as f32;
+        (r * a.cos(), r * a.sin())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn azimuth_matches_atan2() {
+        let mut worst = 0f32;
+        for i in 0..3600 {
+            let a = i as f32 * 0.1f32.to_radians() + 0.0001;
+            let (y, x) = (a.sin() * 7.0, a.cos() * 7.0);
+            let want = y.atan2(x).rem_euclid(std::f32::consts::TAU);
+            let d = (azimuth(y, x) - want).abs();
+            let d = d.min(std::f32::consts::TAU - d);
+            worst = worst.max(d);
+        }
+        assert!(worst < 2e-4, "worst {worst}");
+    }
+
+    #[test]
+    fn buckets_group_in_input_order() {
+        let b = Buckets::build(&[2, 0, 2, u32::MAX, 1, 0], 3);
+        assert_eq!(b.get(0), &[1, 5]);
+        assert_eq!(b.get(1), &[4]);
+        assert_eq!(b.get(2), &[0, 2]);
+    }
+
+    #[test]
+    fn fine_cells_cover_ranges_and_grow() {
+        let p = LabelParams::default();
+        let g = FineGrid::new(&p);
+        for w in g.edges.windows(2) {
+            assert!(w[1] > w[0]);
+        }
+        assert!(g.cell_size(g.radial() - 1) > g.cell_size(0));
+        // A point at 10 m lands in the radial cell whose edges bracket it.
+        let c = g.cell(10.0, 0.5) as usize;
+        let ri = c / g.sectors as usize;
+        assert!(
+            g.edges[ri] <= 10.0 && 10.0 < g.edges[ri + 1],
+            "{} {}",
+            g.edges[ri],
+            g.edges[ri + 1]
+        );
+        let z = CoarseZones::new(&p);
+        assert_eq!(z.n_bins, 16 * 2 + 32 * 4 + 54 * 4 + 32 * 4);
+        assert_eq!(z.bin(1.0, 0.0), u32::MAX);
+        assert_eq!(z.bin(2.8, 0.0), 0);
+        assert!((z.centre_range(0) - (2.7 + (12.3625 - 2.7) / 4.0)).abs() < 1e-4);
+    }
+}
