@@ -42,6 +42,38 @@ impl Distortion {
         self.k1 == 0.0 && self.k2 == 0.0 && self.p1 == 0.0 && self.p2 == 0.0 && self.k3 == 0.0
     }
 
+    /// The largest squared normalised radius `r^2 = x^2 + y^2` up to which the radial part
+    /// `r (1 + k1 r^2 + k2 r^4 + k3 r^6)` still grows with `r`, searched up to `r = 10`
+    /// (84 degrees off-axis); `f64::INFINITY` when it grows throughout.
+    ///
+    /// Beyond it the polynomial folds back: points far outside the calibrated field of view
+    /// (a lidar sees all around) would land inside the image. Projections reject them
+    /// ([`Camera::project_camera_point`], [`crate::Projector`]). The tangential terms are
+    /// ignored here (they are ~1e-3 of the radial ones for real lenses).
+    pub fn max_radius2(&self) -> f64 {
+        // d/dr [r (1 + k1 r^2 + k2 r^4 + k3 r^6)] = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3, s = r^2.
+        let g = |s: f64| 1.0 + s * (3.0 * self.k1 + s * (5.0 * self.k2 + s * 7.0 * self.k3));
+        let (n, s_end) = (10_000, 100.0);
+        let mut lo = 0.0;
+        for i in 1..=n {
+            let hi = s_end * i as f64 / n as f64;
+            if g(hi) <= 0.0 {
+                let (mut a, mut b) = (lo, hi);
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    if g(m) > 0.0 {
+                        a = m
+                    } else {
+                        b = m
+                    }
+                }
+                return a;
+            }
+            lo = hi;
+        }
+        f64::INFINITY
+    }
+
     /// Apply the distortion to normalised coordinates `(x, y)` (OpenCV's formula).
     #[inline]
     pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
@@ -146,7 +178,9 @@ impl Camera {
         }
     }
 
-    /// Project a point given in the (rectified) camera frame. `None` when `z <= min_depth`.
+    /// Project a point given in the (rectified) camera frame. `None` when `z <= min_depth`, or
+    /// when the camera has distortion and the point lies beyond the radius where the
+    /// distortion polynomial stops growing ([`Distortion::max_radius2`]).
     #[inline]
     pub fn project_camera_point(&self, c: &Vector3<f64>, min_depth: f64) -> Option<Projection> {
         // Negated on purpose: a NaN depth is rejected too.
@@ -156,6 +190,9 @@ impl Camera {
         }
         let (mut x, mut y) = (c.x / c.z, c.y / c.z);
         if let Some(d) = &self.distortion {
+            if x * x + y * y > d.max_radius2() {
+                return None;
+            }
             (x, y) = d.apply(x, y);
         }
         let k = &self.k;
@@ -164,8 +201,8 @@ impl Camera {
         Some(Projection { u, v, depth: c.z })
     }
 
-    /// Project a lidar point. `None` when it is not in front of the camera (`depth <= min_depth`).
-    /// Goes through [`Camera::projector`] (bit-identical to it); for many points build the
+    /// Project a lidar point. `None` when it is not in front of the camera (`depth <= min_depth`)
+    /// or outside the valid radius of its distortion ([`Distortion::max_radius2`]). Goes through [`Camera::projector`] (bit-identical to it); for many points build the
     /// projector once instead.
     pub fn project(&self, p: [f64; 3], min_depth: f64) -> Option<Projection> {
         self.projector().with_min_depth(min_depth).project_f64(p)

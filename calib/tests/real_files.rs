@@ -131,6 +131,10 @@ fn object_and_road_files() {
 //   raw image_02_raw [20, -3, 0.5] 846.3439043628726 208.21217786475887 19.725973659116697
 //   raw image_02_raw [5, 2, -1.5]  336.0403336446203 497.78665715042007 4.718965610020745
 //   velodyne_front_half.bin (57,093 points) in image_02 (1242 x 375): (18967, 18954)
+// and in image_02_raw (1392 x 512), keeping r^2 = x^2 + y^2 <= s_max, the smallest positive
+// root of 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 (np.roots): s_max = 1.4650074062952307,
+// (points, pixels) = (22479, 22469); without that limit 4,719 more points (27198) would fold
+// back into the image from outside the lens's field of view.
 #[test]
 fn kitti_raw_pair() {
     let Some(data) = data("kitti_raw_pair") else {
@@ -181,6 +185,14 @@ fn kitti_raw_pair() {
     let pts = read_points(&dir.join("frame/velodyne_front_half.bin"), 4);
     assert_eq!(pts.len(), 57_093);
     assert_eq!(count_with_projector(rect, &pts), (18967, 18954));
+    close(
+        raw.distortion.unwrap().max_radius2(),
+        1.4650074062952307,
+        1e-9,
+        "s_max",
+    );
+    assert_eq!(count_in_image(raw, &pts), (22479, 22469));
+    assert_eq!(count_with_projector(raw, &pts), (22479, 22469));
 }
 
 // numpy: K = cam2img, X = lidar2cam @ [x;1], depth X[2] > 0, inside 1600 x 900, of the
