@@ -272,3 +272,27 @@ fn writers_refuse_inconsistent_input() {
     bad.y.pop();
     assert!(io::write_cloud(dir.path().join("x.pcd"), &bad, None).is_err());
 }
+
+/// `ply-rs-bw`'s ascii grammar rejects `nan`; the reader's own ascii path takes the tokens PCL
+/// (`nan`), numpy (`nan`, `inf`) and C printf (`-nan`) write, and skips list properties.
+#[test]
+fn ply_ascii_with_nan_inf_and_lists() {
+    let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+                property float z\nproperty list uchar int extra\nproperty float intensity\n\
+                element face 1\nproperty list uchar int vertex_indices\nend_header\n\
+                1 2 3 2 7 8 0.5\nnan -nan inf 0 0.25\n-1.5 1e3 -inf 1 4 1\n3 0 1 2\n";
+    let (c, l) = ply::parse_ply(Path::new("n.ply"), text.as_bytes()).unwrap();
+    assert!(l.is_none());
+    assert_eq!(c.len(), 3);
+    assert_eq!(c.xyz(0), [1.0, 2.0, 3.0]);
+    assert!(c.x[1].is_nan() && c.y[1].is_nan() && c.z[1] == f32::INFINITY);
+    assert_eq!(c.xyz(2)[..2], [-1.5, 1000.0]);
+    assert_eq!(c.intensity, Some(vec![0.5, 0.25, 1.0]));
+    let short = text.replace("0 0.25", "0");
+    let e = ply::parse_ply(Path::new("n.ply"), short.as_bytes()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("data line 2 (element `vertex` 1): too few values"),
+        "{e}"
+    );
+}

@@ -9,7 +9,10 @@
 //! - time: `time`, `scalar_time` (seconds);
 //! - label: `label`, `scalar_label` (raw SemanticKITTI entries, integers 0..=2^32-1).
 //!
-//! Other properties and other elements (faces, ...) are skipped. Before parsing the payload the
+//! Other properties and other elements (faces, ...) are skipped. Binary payloads are parsed by
+//! `ply-rs-bw`; ascii payloads by this module, because that crate's ascii grammar rejects the
+//! `nan`/`inf` tokens PCL and others write (`nan`, `NaN`, `-nan`, `inf` are accepted here).
+//! Before parsing the payload the
 //! reader checks that the file is long enough for every element the header declares, so a
 //! truncated file is [`FormatError::Truncated`] and a header declaring billions of elements
 //! cannot make the reader allocate or loop without end.
@@ -142,23 +145,30 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<(PointCloud, Option<Vec<u3
         }
     }
 
-    let payload = parser.read_payload(&mut reader, &header).map_err(|e| {
-        let what = e.to_string();
-        if e.kind() == std::io::ErrorKind::UnexpectedEof {
-            FormatError::Truncated {
-                path: path.to_path_buf(),
-                format: FORMAT,
-                what,
+    let ascii_verts;
+    let payload;
+    let verts: &[Vertex] = if header.encoding == Encoding::Ascii {
+        ascii_verts = read_ascii_vertices(path, &header, body)?;
+        &ascii_verts
+    } else {
+        payload = parser.read_payload(&mut reader, &header).map_err(|e| {
+            let what = e.to_string();
+            if e.kind() == std::io::ErrorKind::UnexpectedEof {
+                FormatError::Truncated {
+                    path: path.to_path_buf(),
+                    format: FORMAT,
+                    what,
+                }
+            } else {
+                FormatError::Data {
+                    path: path.to_path_buf(),
+                    format: FORMAT,
+                    what,
+                }
             }
-        } else {
-            FormatError::Data {
-                path: path.to_path_buf(),
-                format: FORMAT,
-                what,
-            }
-        }
-    })?;
-    let verts = payload.get("vertex").map(Vec::as_slice).unwrap_or(&[]);
+        })?;
+        payload.get("vertex").map(Vec::as_slice).unwrap_or(&[])
+    };
     let col = |slot: usize| verts.iter().map(|v| v.0[slot] as f32).collect::<Vec<f32>>();
     let mut cloud = PointCloud {
         x: col(X),
@@ -207,6 +217,82 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<(PointCloud, Option<Vec<u3
         None
     };
     Ok((cloud, labels))
+}
+
+/// Read the vertices of an ascii payload. Done here rather than by `ply-rs-bw`, whose ascii
+/// grammar rejects `nan` and `inf` (which PCL and others write for missing returns): each
+/// element is one line; a list is its length then that many values.
+fn read_ascii_vertices(
+    path: &Path,
+    header: &Header,
+    body: &[u8],
+) -> Result<Vec<Vertex>, FormatError> {
+    let data_err = |what: String| FormatError::Data {
+        path: path.to_path_buf(),
+        format: FORMAT,
+        what,
+    };
+    let text = String::from_utf8_lossy(body);
+    let mut lines = text.lines().enumerate();
+    for (name, def) in &header.elements {
+        let is_vertex = name == "vertex";
+        let cap = if is_vertex {
+            def.count.min(body.len() / 2 + 1)
+        } else {
+            0
+        };
+        let mut out = Vec::with_capacity(cap);
+        for e in 0..def.count {
+            let Some((line_idx, line)) = lines.next() else {
+                return Err(FormatError::Truncated {
+                    path: path.to_path_buf(),
+                    format: FORMAT,
+                    what: format!("element `{name}` {e} of {}: the data ends", def.count),
+                });
+            };
+            let at = || format!("data line {} (element `{name}` {e})", line_idx + 1);
+            let mut toks = line.split_whitespace();
+            let mut v = Vertex::new();
+            for (pname, p) in &def.properties {
+                let mut next = || {
+                    toks.next()
+                        .ok_or_else(|| data_err(format!("{}: too few values", at())))
+                };
+                match &p.data_type {
+                    PropertyType::Scalar(_) => {
+                        let t = next()?;
+                        if let Some(slot) = slot_of(pname).filter(|_| is_vertex) {
+                            v.0[slot] = t.parse().map_err(|_| {
+                                data_err(format!("{}: `{t}` is not a number", at()))
+                            })?;
+                        }
+                    }
+                    PropertyType::List(..) => {
+                        let t = next()?;
+                        let len: usize = t.parse().map_err(|_| {
+                            data_err(format!("{}: list length `{t}` is not an integer", at()))
+                        })?;
+                        for _ in 0..len {
+                            next()?;
+                        }
+                    }
+                }
+            }
+            if toks.next().is_some() {
+                return Err(data_err(format!(
+                    "{}: more values than the header declares",
+                    at()
+                )));
+            }
+            if is_vertex {
+                out.push(v);
+            }
+        }
+        if is_vertex {
+            return Ok(out);
+        }
+    }
+    Ok(Vec::new())
 }
 
 /// `v` as an integer when it is one in `0..=max`.
