@@ -63,13 +63,13 @@ pub fn curb_cells(
 /// of seed cells.
 ///
 /// Breadth-first growth (8-neighbourhood) from the smooth ground cells of the vehicle's own
-/// lane. Each road cell carries a reference road height, a moving average of the heights
-/// along its growth path (weight `follow` for the new cell): a neighbour joins when it is
-/// smooth, its height is within `min_step_m` (plus a gentle slope over the centre distance)
-/// of the reference, and (with intensity) its mean intensity is within
-/// `max_intensity_sigma` robust deviations of the seed road's. Because the reference lags,
-/// a curb that rises over several cells (a driveway ramp, a curb split between cells) still
-/// adds up to a step that stops the road, while grades and camber are followed.
+/// lane. Each road cell carries a reference road height that follows the road down at once
+/// but up only at `max_rise` (rise over run, a road's grade or camber): a neighbour joins
+/// when it is smooth, at most `rise_tol_m` above the reference and at most `min_step_m`
+/// below it, and (with intensity) its mean intensity is within `max_intensity_sigma` robust
+/// deviations of the seed road's. A curb climbs faster than any road, so even a low one (or
+/// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
+/// the road, while grades and camber are followed.
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
     grid: &FineGrid,
@@ -110,6 +110,7 @@ pub fn grow_road(
         dev.sort_by(|a, b| a.total_cmp(b));
         is = (1.4826 * dev[dev.len() / 2]).max(0.01);
     }
+    let mut ref_i = vec![im; n];
     let mut nb = [0usize; 8];
     while let Some(a) = queue.pop_front() {
         let k = neighbours(grid, a, &mut nb);
@@ -123,14 +124,21 @@ pub fn grow_road(
             }
             let d = centre_distance(centres, a, b);
             let dh = st.mean_z - ref_h[a];
-            if dh.abs() >= c.min_step_m + ROAD_SLOPE * d.min(SLOPE_RUN_M) {
+            if dh > c.rise_tol_m + c.max_rise * d.min(SLOPE_RUN_M)
+                || -dh > c.min_step_m + c.max_rise * d.min(SLOPE_RUN_M)
+            {
                 continue;
             }
-            if use_intensity && (st.mean_i - im).abs() > r.max_intensity_sigma * is {
+            if use_intensity && (st.mean_i - ref_i[a]) > r.max_intensity_sigma * is {
                 continue;
             }
             road[b] = true;
-            ref_h[b] = ref_h[a] + c.follow * dh;
+            ref_i[b] = ref_i[a] + r.intensity_follow * (st.mean_i - ref_i[a]);
+            ref_h[b] = if dh < 0.0 {
+                st.mean_z
+            } else {
+                ref_h[a] + dh.min(c.max_rise * d)
+            };
             queue.push_back(b);
         }
     }

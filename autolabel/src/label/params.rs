@@ -292,9 +292,11 @@ pub struct CurbParams {
     pub seed_lateral_m: f32,
     /// Road points lie at most this above the neighbouring road height, metres. Default 0.05.
     pub point_above_m: f32,
-    /// Weight of a new cell's height in the road's moving reference height (0..=1; 1 follows
-    /// every step, small values make ramps add up to a curb). Default 0.3.
-    pub follow: f32,
+    /// Fastest rise of the road followed while growing it, rise over run (grades, camber).
+    /// Default 0.03.
+    pub max_rise: f32,
+    /// A road cell lies at most this above the road's reference height, metres. Default 0.015.
+    pub rise_tol_m: f32,
 }
 
 impl Default for CurbParams {
@@ -305,7 +307,8 @@ impl Default for CurbParams {
             seed_range_m: 6.0,
             seed_lateral_m: 2.0,
             point_above_m: 0.05,
-            follow: 0.3,
+            max_rise: 0.03,
+            rise_tol_m: 0.015,
         }
     }
 }
@@ -319,8 +322,13 @@ pub struct RoughnessParams {
     /// Use intensity when the cloud has it. Default true.
     pub use_intensity: bool,
     /// Largest distance of a road cell's mean intensity from the seed road's mean, in units
-    /// of the seed road's standard deviation of cell means. Default 3.
+    /// of the seed road's robust spread of cell means (brighter only: sidewalks and
+    /// markings are brighter than asphalt). Default 1.
     pub max_intensity_sigma: f32,
+    /// Weight of a new road cell's intensity in the road's moving reference intensity (the
+    /// road's intensity falls off with range; a brighter surface next to it is a jump).
+    /// 0..=1, default 0 (a fixed reference: following lets gradual transitions leak).
+    pub intensity_follow: f32,
 }
 
 impl Default for RoughnessParams {
@@ -328,7 +336,8 @@ impl Default for RoughnessParams {
         Self {
             max_std_m: 0.03,
             use_intensity: true,
-            max_intensity_sigma: 3.0,
+            max_intensity_sigma: 1.0,
+            intensity_follow: 0.0,
         }
     }
 }
@@ -509,12 +518,18 @@ impl LabelParams {
         pos("curbs.seed_range_m", c.seed_range_m)?;
         pos("curbs.seed_lateral_m", c.seed_lateral_m)?;
         pos("curbs.point_above_m", c.point_above_m)?;
-        if !(c.follow > 0.0 && c.follow <= 1.0) {
-            return Err(bad("curbs.follow", c.follow, "must be within (0, 1]"));
-        }
+        nonneg("curbs.max_rise", c.max_rise)?;
+        pos("curbs.rise_tol_m", c.rise_tol_m)?;
         let r = &self.roughness;
         pos("roughness.max_std_m", r.max_std_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
+        if !(r.intensity_follow >= 0.0 && r.intensity_follow <= 1.0) {
+            return Err(bad(
+                "roughness.intensity_follow",
+                r.intensity_follow,
+                "must be within [0, 1]",
+            ));
+        }
         Ok(())
     }
 

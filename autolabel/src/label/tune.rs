@@ -83,10 +83,16 @@ fn knobs(start: &LabelParams) -> Vec<Knob> {
             hi: 0.12,
         },
         Knob {
-            get: |p| p.curbs.follow,
-            set: |p, v| p.curbs.follow = v,
-            lo: 0.05,
-            hi: 1.0,
+            get: |p| p.curbs.max_rise,
+            set: |p, v| p.curbs.max_rise = v,
+            lo: 0.0,
+            hi: 0.12,
+        },
+        Knob {
+            get: |p| p.curbs.rise_tol_m,
+            set: |p, v| p.curbs.rise_tol_m = v,
+            lo: 0.005,
+            hi: 0.08,
         },
         Knob {
             get: |p| p.roughness.max_std_m,
