@@ -9,6 +9,7 @@
 //! Per-point projection goes through [`calib::Projector`] (the matrices composed once per frame,
 //! f64 arithmetic from the f32 coordinates, so pixels match an f64 numpy `P * R0 * Tr * x`).
 
+pub mod dataset;
 mod dilate;
 pub mod error;
 pub mod frame;

@@ -1,0 +1,227 @@
+//! Finding the frames, labels, calibration, images and dense masks of a drive.
+//!
+//! A drive is a folder in KITTI layout: `velodyne/<frame>.bin` (or any scan format
+//! [`autolabel::read_cloud`] reads), one image folder per camera named like the camera
+//! (`image_2/<frame>.png`, `image_3/...`; `.png`, `.jpg` or `.jpeg`). SemanticKITTI sequence
+//! folders (`sequences/00`) and simulated drives (`OUT/sequences/00`) have this layout as they
+//! are. Dense 2D road masks are picked up when present:
+//! - `gt_road/<frame>.png` (the simulator's masks, for camera `image_2`), or
+//!   `gt_road_<camera>/<frame>.png` for any camera: road where the value (luma) is >= 128;
+//! - KITTI road `gt_image_2/<prefix>_road_<number>.png` for frame `<prefix>_<number>` (e.g.
+//!   `um_road_000000.png` for `um_000000`; likewise `gt_image_3`): road where the pixel is
+//!   magenta (255, 0, 255).
+
+use std::path::{Path, PathBuf};
+
+use image::{GrayImage, Luma};
+
+use super::error::DatasetError;
+
+/// Where the calibration of a frame comes from.
+#[derive(Debug, Clone)]
+pub enum CalibSource {
+    /// One calibration for the whole drive.
+    Single {
+        /// The file (or folder) it was read from.
+        path: PathBuf,
+        /// The rig.
+        rig: calib::Rig,
+    },
+    /// One file per frame, `<dir>/<frame>.txt` (KITTI object / road).
+    PerFrame {
+        /// The folder.
+        dir: PathBuf,
+    },
+}
+
+impl CalibSource {
+    /// `path` is a file (one calibration), a folder holding `<frame>.txt` for the first frame
+    /// (per-frame files), or a folder `calib::load` understands (KITTI raw / KITTI-360 pair).
+    pub fn open(path: &Path, first_frame: Option<&str>) -> Result<Self, DatasetError> {
+        if path.is_dir() {
+            if let Some(f) = first_frame {
+                if path.join(format!("{f}.txt")).is_file() {
+                    return Ok(CalibSource::PerFrame {
+                        dir: path.to_path_buf(),
+                    });
+                }
+            }
+        }
+        Ok(CalibSource::Single {
+            path: path.to_path_buf(),
+            rig: calib::load(path)?,
+        })
+    }
+
+    /// The calibration file of `frame`.
+    pub fn path_for(&self, frame: &str) -> PathBuf {
+        match self {
+            CalibSource::Single { path, .. } => path.clone(),
+            CalibSource::PerFrame { dir } => dir.join(format!("{frame}.txt")),
+        }
+    }
+
+    /// The rig of `frame`.
+    pub fn rig_for(&self, frame: &str) -> Result<calib::Rig, calib::CalibError> {
+        match self {
+            CalibSource::Single { rig, .. } => Ok(rig.clone()),
+            CalibSource::PerFrame { .. } => calib::load(&self.path_for(frame)),
+        }
+    }
+}
+
+/// The frames of a drive, sorted by name.
+#[derive(Debug, Clone)]
+pub struct Drive {
+    /// The drive folder.
+    pub root: PathBuf,
+    /// Frame names (scan file names without extension), sorted.
+    pub frames: Vec<String>,
+    /// Scan file of each frame.
+    pub scans: Vec<PathBuf>,
+}
+
+/// The frame name of a scan file: the name without `.pcd.bin`, `.bin`, `.ply` or `.pcd`.
+fn frame_name(file: &str) -> Option<&str> {
+    [".pcd.bin", ".bin", ".ply", ".pcd"]
+        .iter()
+        .find_map(|ext| file.strip_suffix(ext))
+}
+
+impl Drive {
+    /// List the scans in `root/velodyne/`.
+    pub fn open(root: &Path) -> Result<Self, DatasetError> {
+        let vel = root.join("velodyne");
+        let rd = std::fs::read_dir(&vel).map_err(|e| DatasetError::Drive {
+            drive: root.to_path_buf(),
+            what: format!(
+                "cannot list `{}`: {e} (expected KITTI layout: velodyne/, image_2/, ...)",
+                vel.display()
+            ),
+        })?;
+        let mut v: Vec<(String, PathBuf)> = rd
+            .filter_map(|e| e.ok())
+            .filter(|e| e.path().is_file())
+            .filter_map(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                frame_name(&name).map(|f| (f.to_string(), e.path()))
+            })
+            .collect();
+        if v.is_empty() {
+            return Err(DatasetError::Drive {
+                drive: root.to_path_buf(),
+                what: format!(
+                    "no scan (.bin, .pcd.bin, .ply, .pcd) in `{}`",
+                    vel.display()
+                ),
+            });
+        }
+        v.sort();
+        let (frames, scans) = v.into_iter().unzip();
+        Ok(Drive {
+            root: root.to_path_buf(),
+            frames,
+            scans,
+        })
+    }
+
+    /// The image of `frame` for `camera` and its path without extension (for messages).
+    pub fn image_path(&self, camera: &str, frame: &str) -> Result<PathBuf, PathBuf> {
+        let stem = self.root.join(camera).join(frame);
+        for ext in ["png", "jpg", "jpeg"] {
+            let p = stem.with_extension(ext);
+            if p.is_file() {
+                return Ok(p);
+            }
+        }
+        Err(stem)
+    }
+
+    /// The dense road mask of `frame` for `camera`, when the drive has one (see the module docs).
+    pub fn gt_path(&self, camera: &str, frame: &str) -> Option<(PathBuf, GtKind)> {
+        let own = self
+            .root
+            .join(format!("gt_road_{camera}"))
+            .join(format!("{frame}.png"));
+        if own.is_file() {
+            return Some((own, GtKind::Gray));
+        }
+        if camera == "image_2" {
+            let sim = self.root.join("gt_road").join(format!("{frame}.png"));
+            if sim.is_file() {
+                return Some((sim, GtKind::Gray));
+            }
+        }
+        let suffix = camera.strip_prefix("image_")?;
+        let (prefix, number) = frame.split_once('_')?;
+        let road = self
+            .root
+            .join(format!("gt_image_{suffix}"))
+            .join(format!("{prefix}_road_{number}.png"));
+        road.is_file().then_some((road, GtKind::KittiRoad))
+    }
+}
+
+/// How a dense mask file encodes road.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GtKind {
+    /// Grey (or colour, taken as luma): road where the value is >= 128.
+    Gray,
+    /// KITTI road: road where the pixel is magenta (255, 0, 255).
+    KittiRoad,
+}
+
+/// Decode a dense mask into 255 = road, 0 = not road.
+pub fn read_gt(path: &Path, kind: GtKind) -> Result<GrayImage, image::ImageError> {
+    let img = image::open(path)?;
+    Ok(match kind {
+        GtKind::Gray => {
+            let g = img.to_luma8();
+            GrayImage::from_fn(g.width(), g.height(), |x, y| {
+                Luma([if g.get_pixel(x, y)[0] >= 128 { 255 } else { 0 }])
+            })
+        }
+        GtKind::KittiRoad => {
+            let c = img.to_rgb8();
+            GrayImage::from_fn(c.width(), c.height(), |x, y| {
+                let p = c.get_pixel(x, y).0;
+                Luma([if p == [255, 0, 255] { 255 } else { 0 }])
+            })
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_names() {
+        assert_eq!(frame_name("000001.bin"), Some("000001"));
+        assert_eq!(
+            frame_name("n015__LIDAR_TOP__1.pcd.bin"),
+            Some("n015__LIDAR_TOP__1")
+        );
+        assert_eq!(frame_name("a.ply"), Some("a"));
+        assert_eq!(frame_name("notes.txt"), None);
+    }
+
+    #[test]
+    fn kitti_road_gt_is_magenta() {
+        let d = std::path::PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../shared/data/kitti-road/training/gt_image_2/um_road_000000.png"
+        ));
+        if !d.is_file() {
+            eprintln!("skipped: ../shared/data not found");
+            return;
+        }
+        let m = read_gt(&d, GtKind::KittiRoad).unwrap();
+        let road = m.as_raw().iter().filter(|&&v| v == 255).count();
+        // numpy: (np.array(Image.open(p).convert('RGB')) == [255, 0, 255]).all(-1).sum() == 61316
+        assert_eq!(road, GOLDEN_UM_000000_ROAD);
+    }
+
+    /// Road pixels of `kitti-road/training/gt_image_2/um_road_000000.png` (numpy, see above).
+    const GOLDEN_UM_000000_ROAD: usize = 61316;
+}

@@ -1,0 +1,90 @@
+//! `manifest.json`: what a dataset holds.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{FrameCounts, ProjectParams};
+
+/// One frame seen by one camera.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleRecord {
+    /// Frame name (the scan's file name without extension).
+    pub frame: String,
+    /// Camera name.
+    pub camera: String,
+    /// `<frame>_<camera>`: the file stem of every output of this sample.
+    pub name: String,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// The image, relative to the dataset folder (`images/<name>.png`).
+    pub image: String,
+    /// The road mask (`road/<name>.png`, 255 = road point).
+    pub road: String,
+    /// The all-points mask (`points/<name>.png`, 255 = any kept point).
+    pub points: String,
+    /// The dense road mask (`gt/<name>.png`, 255 = road), when the drive has one.
+    pub gt: Option<String>,
+    /// The overlay picture (`overlay/<name>.png`).
+    pub overlay: String,
+    /// `train` or `val` (the split rule of [`super::DatasetOptions::val_every`]).
+    pub split: String,
+    /// Whether the `--format evocargo` files were written for this sample.
+    pub evocargo: bool,
+    /// Projection statistics.
+    pub counts: FrameCounts,
+}
+
+/// A frame that failed, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailedFrame {
+    /// Frame name.
+    pub frame: String,
+    /// The error message.
+    pub error: String,
+}
+
+/// The whole `manifest.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Layout version (1).
+    pub version: u32,
+    /// The drive folder the dataset was made from.
+    pub drive: String,
+    /// The labels folder, if any.
+    pub labels: Option<String>,
+    /// The calibration file or folder.
+    pub calib: String,
+    /// Cameras projected into.
+    pub cameras: Vec<String>,
+    /// Whether the evocargo layout was written too.
+    pub evocargo: bool,
+    /// The validation split rule: every `val_every`-th frame (0 = none).
+    pub val_every: usize,
+    /// The projection parameters used.
+    pub params: ProjectParams,
+    /// One record per (frame, camera) written, sorted by name.
+    pub samples: Vec<SampleRecord>,
+    /// Frames that failed.
+    pub failed: Vec<FailedFrame>,
+    /// Sum of the counts over all samples.
+    pub totals: FrameCounts,
+}
+
+/// Sum of counts.
+pub fn total(samples: &[SampleRecord]) -> FrameCounts {
+    let mut t = FrameCounts::default();
+    for s in samples {
+        let c = &s.counts;
+        t.points += c.points;
+        t.in_front += c.in_front;
+        t.in_image += c.in_image;
+        t.occluded += c.occluded;
+        t.unknown_skipped += c.unknown_skipped;
+        t.kept += c.kept;
+        t.road_points += c.road_points;
+        t.road_pixels += c.road_pixels;
+        t.point_pixels += c.point_pixels;
+    }
+    t
+}

@@ -1,0 +1,466 @@
+//! Building a training dataset from a drive: `roadlabel project`.
+//!
+//! # Layout of `DATASET/`
+//! - `images/<frame>_<camera>.png`: the camera image (copied when it is a PNG);
+//! - `road/<...>.png`: 255 where a road point fell, else 0;
+//! - `points/<...>.png`: 255 where any kept point fell (the loss mask), else 0;
+//! - `gt/<...>.png`: the dense 2D road mask (255 road), when the drive has one (see [`drive`]);
+//! - `overlay/<...>.png`: road points green, other points red, over the image;
+//! - `meta/<...>.json`: the [`SampleRecord`] of each sample (what makes a run resumable: a frame
+//!   whose records all exist is skipped unless `force`);
+//! - `manifest.json`: the [`Manifest`] (frames, cameras, sizes, counts, parameters, failures).
+//!
+//! With `evocargo` also the layout of the paper's public PyTorch code:
+//! `images/{train,val}/<...>.jpg`, `seg_points/{train,val}/<...>.npy` (road pixels) and
+//! `seg_points_total/{train,val}/<...>.npy` (all kept pixels), each an int64 `N x 2` array of
+//! distinct `(row, col)` in row-major order, and `seg_masks/{train,val}/<...>.png` (0/255) when a
+//! dense mask exists.
+//!
+//! # Train / validation split
+//! With the frames sorted by name and numbered from 0, frame `i` is validation when
+//! `val_every > 0` and `i % val_every == val_every - 1` (default 5: every fifth frame, 20 %), else
+//! training; all cameras of a frame go to the same split. The split is written to every record,
+//! for the trainer too.
+
+pub mod drive;
+pub mod error;
+pub mod manifest;
+pub mod npy;
+pub mod write;
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+pub use drive::{CalibSource, Drive, GtKind};
+pub use error::{DatasetError, FrameError};
+pub use manifest::{FailedFrame, Manifest, SampleRecord};
+
+use crate::{project_frame, ProjectParams};
+
+/// What to build.
+#[derive(Debug, Clone)]
+pub struct DatasetOptions {
+    /// The drive folder (KITTI layout).
+    pub drive: PathBuf,
+    /// Folder of `<frame>.label` files; `None`: every point goes to the points mask, none is road.
+    pub labels: Option<PathBuf>,
+    /// Calibration file, or folder of per-frame `<frame>.txt` files.
+    pub calib: PathBuf,
+    /// Cameras to project into; `None`: every camera of the calibration that has an image folder.
+    pub cameras: Option<Vec<String>>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Projection parameters.
+    pub params: ProjectParams,
+    /// Also write the evocargo layout.
+    pub evocargo: bool,
+    /// Validation split rule (see the module docs); default 5.
+    pub val_every: usize,
+    /// Redo frames whose outputs exist.
+    pub force: bool,
+}
+
+/// What happened to one frame.
+#[derive(Debug)]
+pub enum FrameOutcome {
+    /// Projected and written.
+    Done(Vec<SampleRecord>),
+    /// Outputs existed (resumed run); the records were read back.
+    Skipped(Vec<SampleRecord>),
+    /// Failed; the batch went on.
+    Failed(FrameError),
+}
+
+/// The result of a run.
+#[derive(Debug)]
+pub struct DatasetSummary {
+    /// Frames projected now.
+    pub done: usize,
+    /// Frames skipped because their outputs existed.
+    pub skipped: usize,
+    /// Frames that failed, with their errors.
+    pub failed: Vec<FrameError>,
+    /// The manifest written.
+    pub manifest: Manifest,
+}
+
+/// The sub-folders of a dataset.
+const DIRS: [&str; 6] = ["images", "road", "points", "gt", "overlay", "meta"];
+
+/// Build the dataset. Frames run in parallel (rayon); `on_frame` is called once per frame as it
+/// finishes (for a progress bar). Per-frame failures are collected, not fatal; the manifest is
+/// written at the end in every case.
+pub fn build_dataset(
+    opts: &DatasetOptions,
+    on_frame: &(dyn Fn(&str, &FrameOutcome) + Sync),
+) -> Result<DatasetSummary, DatasetError> {
+    opts.params.validate()?;
+    let drive = Drive::open(&opts.drive)?;
+    let calib = CalibSource::open(&opts.calib, drive.frames.first().map(String::as_str))?;
+    let cameras = choose_cameras(opts, &drive, &calib)?;
+    let mkdir = |p: PathBuf| {
+        std::fs::create_dir_all(&p).map_err(|source| DatasetError::Io { path: p, source })
+    };
+    for d in DIRS {
+        mkdir(opts.out.join(d))?;
+    }
+    if opts.evocargo {
+        for d in ["images", "seg_points", "seg_points_total", "seg_masks"] {
+            for s in ["train", "val"] {
+                mkdir(opts.out.join(d).join(s))?;
+            }
+        }
+    }
+    let outcomes: Vec<(String, FrameOutcome)> = drive
+        .frames
+        .par_iter()
+        .enumerate()
+        .map(|(i, frame)| {
+            let split = if opts.val_every > 0 && i % opts.val_every == opts.val_every - 1 {
+                "val"
+            } else {
+                "train"
+            };
+            let ctx = FrameCtx {
+                opts,
+                drive: &drive,
+                calib: &calib,
+                cameras: &cameras,
+                frame,
+                scan: &drive.scans[i],
+                split,
+            };
+            let outcome = match ctx.resume() {
+                Some(records) => FrameOutcome::Skipped(records),
+                None => match ctx.run() {
+                    Ok(records) => FrameOutcome::Done(records),
+                    Err(e) => FrameOutcome::Failed(e),
+                },
+            };
+            on_frame(frame, &outcome);
+            (frame.clone(), outcome)
+        })
+        .collect();
+
+    let (mut done, mut skipped, mut samples, mut failed, mut failed_records) =
+        (0, 0, vec![], vec![], vec![]);
+    for (frame, o) in outcomes {
+        match o {
+            FrameOutcome::Done(r) => {
+                done += 1;
+                samples.extend(r);
+            }
+            FrameOutcome::Skipped(r) => {
+                skipped += 1;
+                samples.extend(r);
+            }
+            FrameOutcome::Failed(e) => {
+                failed_records.push(FailedFrame {
+                    frame,
+                    error: e.to_string(),
+                });
+                failed.push(e);
+            }
+        }
+    }
+    samples.sort_by(|a, b| a.name.cmp(&b.name));
+    let manifest = Manifest {
+        version: 1,
+        drive: opts.drive.display().to_string(),
+        labels: opts.labels.as_ref().map(|p| p.display().to_string()),
+        calib: opts.calib.display().to_string(),
+        cameras: cameras.clone(),
+        evocargo: opts.evocargo,
+        val_every: opts.val_every,
+        params: opts.params.clone(),
+        totals: manifest::total(&samples),
+        samples,
+        failed: failed_records,
+    };
+    let path = opts.out.join("manifest.json");
+    let json = serde_json::to_vec_pretty(&manifest).map_err(|e| DatasetError::Io {
+        path: path.clone(),
+        source: e.into(),
+    })?;
+    write::write_atomic(&path, &json).map_err(|source| DatasetError::Io { path, source })?;
+    Ok(DatasetSummary {
+        done,
+        skipped,
+        failed,
+        manifest,
+    })
+}
+
+/// The cameras asked for, or every camera of the calibration with an image folder in the drive.
+fn choose_cameras(
+    opts: &DatasetOptions,
+    drive: &Drive,
+    calib: &CalibSource,
+) -> Result<Vec<String>, DatasetError> {
+    if let Some(c) = &opts.cameras {
+        if c.is_empty() {
+            return Err(DatasetError::Cameras("--cameras: empty list".into()));
+        }
+        return Ok(c.clone());
+    }
+    let first = drive.frames.first().map(String::as_str).unwrap_or_default();
+    let rig = calib.rig_for(first)?;
+    let found: Vec<String> = rig
+        .names()
+        .into_iter()
+        .filter(|n| drive.root.join(n).is_dir())
+        .map(str::to_string)
+        .collect();
+    if found.is_empty() {
+        return Err(DatasetError::Cameras(format!(
+            "no camera of the calibration `{}` ({}) has an image folder in `{}`",
+            calib.path_for(first).display(),
+            rig.names().join(", "),
+            drive.root.display()
+        )));
+    }
+    Ok(found)
+}
+
+/// Everything one frame needs.
+struct FrameCtx<'a> {
+    opts: &'a DatasetOptions,
+    drive: &'a Drive,
+    calib: &'a CalibSource,
+    cameras: &'a [String],
+    frame: &'a str,
+    scan: &'a Path,
+    split: &'static str,
+}
+
+impl FrameCtx<'_> {
+    fn meta_path(&self, camera: &str) -> PathBuf {
+        self.opts
+            .out
+            .join("meta")
+            .join(format!("{}_{camera}.json", self.frame))
+    }
+
+    /// The records of a finished frame, when every camera's record exists and matches what is
+    /// asked now (same evocargo choice, same split); `None` to (re)do the frame.
+    fn resume(&self) -> Option<Vec<SampleRecord>> {
+        if self.opts.force {
+            return None;
+        }
+        let mut out = Vec::with_capacity(self.cameras.len());
+        for cam in self.cameras {
+            let bytes = std::fs::read(self.meta_path(cam)).ok()?;
+            let r: SampleRecord = serde_json::from_slice(&bytes).ok()?;
+            if (self.opts.evocargo && !r.evocargo) || r.split != self.split {
+                return None;
+            }
+            let all_there = [&r.image, &r.road, &r.points, &r.overlay]
+                .iter()
+                .all(|p| self.opts.out.join(p).is_file());
+            if !all_there {
+                return None;
+            }
+            out.push(r);
+        }
+        Some(out)
+    }
+
+    fn io(&self, path: &Path) -> impl FnOnce(std::io::Error) -> FrameError + '_ {
+        let path = path.to_path_buf();
+        move |source| FrameError::Io {
+            frame: self.frame.to_string(),
+            path,
+            source,
+        }
+    }
+
+    fn write(&self, rel: &str, bytes: &[u8]) -> Result<(), FrameError> {
+        let path = self.opts.out.join(rel);
+        write::write_atomic(&path, bytes).map_err(self.io(&path))
+    }
+
+    fn run(&self) -> Result<Vec<SampleRecord>, FrameError> {
+        let frame = self.frame.to_string();
+        let cloud = autolabel::read_cloud(self.scan).map_err(|source| FrameError::Cloud {
+            frame: frame.clone(),
+            source,
+        })?;
+        let labels = match &self.opts.labels {
+            None => None,
+            Some(dir) => {
+                let path = dir.join(format!("{frame}.label"));
+                if !path.is_file() {
+                    return Err(FrameError::NoLabels { frame, path });
+                }
+                Some(
+                    autolabel::io::labels::read_labels_for(&path, self.scan, cloud.len()).map_err(
+                        |source| FrameError::Labels {
+                            frame: frame.clone(),
+                            source,
+                        },
+                    )?,
+                )
+            }
+        };
+        let rig = self
+            .calib
+            .rig_for(self.frame)
+            .map_err(|source| FrameError::Calib {
+                frame: frame.clone(),
+                source,
+            })?;
+        // Check every camera before writing anything, so a bad frame leaves no partial outputs.
+        let mut prepared = Vec::with_capacity(self.cameras.len());
+        for name in self.cameras {
+            let Some(cam) = rig.camera(name) else {
+                return Err(FrameError::MissingCamera {
+                    frame,
+                    camera: name.clone(),
+                    calib: self.calib.path_for(self.frame),
+                    available: rig.names().join(", "),
+                });
+            };
+            let img_path = self.drive.image_path(name, self.frame).map_err(|path| {
+                FrameError::MissingImage {
+                    frame: frame.clone(),
+                    camera: name.clone(),
+                    path,
+                }
+            })?;
+            let img = image::open(&img_path)
+                .map_err(|source| FrameError::Image {
+                    frame: frame.clone(),
+                    path: img_path.clone(),
+                    source,
+                })?
+                .to_rgb8();
+            let mut cam = cam.clone();
+            if cam.has_size() && (cam.width, cam.height) != img.dimensions() {
+                return Err(FrameError::ImageSize {
+                    frame,
+                    camera: name.clone(),
+                    path: img_path,
+                    width: img.width(),
+                    height: img.height(),
+                    calib_width: cam.width,
+                    calib_height: cam.height,
+                });
+            }
+            (cam.width, cam.height) = img.dimensions();
+            let gt = match self.drive.gt_path(name, self.frame) {
+                None => None,
+                Some((path, kind)) => {
+                    let g = drive::read_gt(&path, kind).map_err(|source| FrameError::Image {
+                        frame: frame.clone(),
+                        path: path.clone(),
+                        source,
+                    })?;
+                    if g.dimensions() != img.dimensions() {
+                        return Err(FrameError::GtSize {
+                            frame,
+                            path,
+                            width: g.width(),
+                            height: g.height(),
+                            image_width: img.width(),
+                            image_height: img.height(),
+                        });
+                    }
+                    Some(g)
+                }
+            };
+            prepared.push((cam, img_path, img, gt));
+        }
+        let mut records = Vec::with_capacity(prepared.len());
+        for (cam, img_path, img, gt) in prepared {
+            let masks = project_frame(&cloud, labels.as_deref(), &cam, &self.opts.params).map_err(
+                |source| FrameError::Project {
+                    frame: frame.clone(),
+                    camera: cam.name.clone(),
+                    source,
+                },
+            )?;
+            records.push(self.write_sample(&cam.name, &img_path, &img, gt.as_ref(), &masks)?);
+        }
+        Ok(records)
+    }
+
+    fn write_sample(
+        &self,
+        camera: &str,
+        img_path: &Path,
+        img: &image::RgbImage,
+        gt: Option<&image::GrayImage>,
+        masks: &crate::FrameMasks,
+    ) -> Result<SampleRecord, FrameError> {
+        let name = format!("{}_{camera}", self.frame);
+        let rel = |dir: &str| format!("{dir}/{name}.png");
+        let is_png = img_path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        let image_bytes = if is_png {
+            std::fs::read(img_path).map_err(self.io(img_path))?
+        } else {
+            write::png_rgb(img).map_err(self.io(img_path))?
+        };
+        self.write(&rel("images"), &image_bytes)?;
+        self.write(
+            &rel("road"),
+            &write::png_gray(&masks.road).map_err(self.io(Path::new(&rel("road"))))?,
+        )?;
+        self.write(
+            &rel("points"),
+            &write::png_gray(&masks.points).map_err(self.io(Path::new(&rel("points"))))?,
+        )?;
+        let ov = write::overlay(img, &masks.road, &masks.points);
+        self.write(
+            &rel("overlay"),
+            &write::png_rgb(&ov).map_err(self.io(Path::new(&rel("overlay"))))?,
+        )?;
+        if let Some(g) = gt {
+            self.write(
+                &rel("gt"),
+                &write::png_gray(g).map_err(self.io(Path::new(&rel("gt"))))?,
+            )?;
+        }
+        if self.opts.evocargo {
+            let s = self.split;
+            let jpg = format!("images/{s}/{name}.jpg");
+            self.write(
+                &jpg,
+                &write::jpeg_rgb(img).map_err(self.io(Path::new(&jpg)))?,
+            )?;
+            let road = npy::encode_i64_pairs(&write::set_pixels(&masks.road));
+            self.write(&format!("seg_points/{s}/{name}.npy"), &road)?;
+            let all = npy::encode_i64_pairs(&write::set_pixels(&masks.points));
+            self.write(&format!("seg_points_total/{s}/{name}.npy"), &all)?;
+            if let Some(g) = gt {
+                let p = format!("seg_masks/{s}/{name}.png");
+                self.write(&p, &write::png_gray(g).map_err(self.io(Path::new(&p)))?)?;
+            }
+        }
+        let record = SampleRecord {
+            frame: self.frame.to_string(),
+            camera: camera.to_string(),
+            name: name.clone(),
+            width: masks.width,
+            height: masks.height,
+            image: rel("images"),
+            road: rel("road"),
+            points: rel("points"),
+            gt: gt.map(|_| rel("gt")),
+            overlay: rel("overlay"),
+            split: self.split.to_string(),
+            evocargo: self.opts.evocargo,
+            counts: masks.counts,
+        };
+        let meta = self.meta_path(camera);
+        let json = serde_json::to_vec_pretty(&record).map_err(|e| FrameError::Io {
+            frame: self.frame.to_string(),
+            path: meta.clone(),
+            source: e.into(),
+        })?;
+        write::write_atomic(&meta, &json).map_err(self.io(&meta))?;
+        Ok(record)
+    }
+}

@@ -1,0 +1,142 @@
+//! `build_dataset` on the real KITTI object frames: layout, counts equal to the golden numpy
+//! figures (see `kitti_golden.rs`), evocargo `.npy` files, resuming and `force`.
+
+use std::path::PathBuf;
+
+use projector::dataset::{build_dataset, DatasetOptions, FrameOutcome};
+use projector::ProjectParams;
+
+fn kitti_object() -> Option<PathBuf> {
+    let p = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/data/kitti-object/training"
+    ));
+    if p.is_dir() {
+        Some(p)
+    } else {
+        eprintln!("skipped: ../shared/data not found");
+        None
+    }
+}
+
+/// A drive with frames 000000 and 000004 only (velodyne, image_2, calib), to keep the test quick.
+fn small_drive(base: &std::path::Path, dir: &std::path::Path) {
+    for sub in ["velodyne", "image_2", "calib"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+    }
+    for f in ["000000", "000004"] {
+        std::fs::copy(
+            base.join(format!("velodyne/{f}.bin")),
+            dir.join(format!("velodyne/{f}.bin")),
+        )
+        .unwrap();
+        std::fs::copy(
+            base.join(format!("image_2/{f}.png")),
+            dir.join(format!("image_2/{f}.png")),
+        )
+        .unwrap();
+        std::fs::copy(
+            base.join(format!("calib/{f}.txt")),
+            dir.join(format!("calib/{f}.txt")),
+        )
+        .unwrap();
+    }
+}
+
+#[test]
+fn kitti_object_dataset_layout_counts_and_resume() {
+    let Some(base) = kitti_object() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let drive = tmp.path().join("drive");
+    small_drive(&base, &drive);
+    let out = tmp.path().join("ds");
+    let mut opts = DatasetOptions {
+        drive: drive.clone(),
+        labels: None,
+        calib: drive.join("calib"),
+        cameras: None,
+        out: out.clone(),
+        params: ProjectParams {
+            occlusion: false,
+            ..Default::default()
+        },
+        evocargo: true,
+        val_every: 2,
+        force: false,
+    };
+    let none = |_: &str, _: &FrameOutcome| {};
+    let s = build_dataset(&opts, &none).unwrap();
+    assert_eq!((s.done, s.skipped, s.failed.len()), (2, 0, 0));
+    let m = &s.manifest;
+    // image_3 has no folder in this drive: only image_2 is chosen.
+    assert_eq!(m.cameras, vec!["image_2".to_string()]);
+    assert_eq!(m.samples.len(), 2);
+    // Golden numpy values of kitti_golden.rs: (in_image, distinct pixels).
+    let want = [
+        ("000000", 1224, 370, 20259, 20209, "train"),
+        ("000004", 1242, 375, 19044, 19034, "val"),
+    ];
+    for (rec, (f, w, h, pts, px, split)) in m.samples.iter().zip(want) {
+        assert_eq!((rec.frame.as_str(), rec.width, rec.height), (f, w, h));
+        assert_eq!(
+            (
+                rec.counts.kept,
+                rec.counts.point_pixels,
+                rec.counts.road_pixels
+            ),
+            (pts, px, 0)
+        );
+        assert_eq!(rec.split, split);
+        for p in [&rec.image, &rec.road, &rec.points, &rec.overlay] {
+            assert!(out.join(p).is_file(), "{p}");
+        }
+        assert!(rec.gt.is_none());
+        let pm = image::open(out.join(&rec.points)).unwrap().to_luma8();
+        assert_eq!(pm.as_raw().iter().filter(|&&v| v == 255).count(), px);
+        assert_eq!(
+            pm.as_raw().iter().filter(|&&v| v != 0 && v != 255).count(),
+            0
+        );
+        // The image is copied byte for byte.
+        assert_eq!(
+            std::fs::read(out.join(&rec.image)).unwrap(),
+            std::fs::read(drive.join(format!("image_2/{f}.png"))).unwrap()
+        );
+        // evocargo: .npy of (row, col) int64, one row per distinct pixel.
+        let npy =
+            std::fs::read(out.join(format!("seg_points_total/{split}/{f}_image_2.npy"))).unwrap();
+        assert_eq!(npy.len(), 128 + px * 16);
+        let first = (
+            i64::from_le_bytes(npy[128..136].try_into().unwrap()),
+            i64::from_le_bytes(npy[136..144].try_into().unwrap()),
+        );
+        assert_eq!(pm.get_pixel(first.1 as u32, first.0 as u32)[0], 255);
+        let road = std::fs::read(out.join(format!("seg_points/{split}/{f}_image_2.npy"))).unwrap();
+        assert_eq!(road.len(), 128);
+        assert!(out
+            .join(format!("images/{split}/{f}_image_2.jpg"))
+            .is_file());
+    }
+    let on_disk: projector::dataset::Manifest =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(&on_disk, m);
+    assert_eq!(m.totals.kept, 20259 + 19044);
+
+    // Resume: nothing to do. Remove one output: that frame alone is redone.
+    let s = build_dataset(&opts, &none).unwrap();
+    assert_eq!((s.done, s.skipped), (0, 2));
+    assert_eq!(&s.manifest, m);
+    std::fs::remove_file(out.join("road/000004_image_2.png")).unwrap();
+    let s = build_dataset(&opts, &none).unwrap();
+    assert_eq!((s.done, s.skipped), (1, 1));
+    opts.force = true;
+    let s = build_dataset(&opts, &none).unwrap();
+    assert_eq!((s.done, s.skipped), (2, 0));
+    // No temporary files are left behind.
+    for d in ["images", "road", "points", "overlay", "meta"] {
+        for e in std::fs::read_dir(out.join(d)).unwrap() {
+            let p = e.unwrap().path();
+            assert!(!p.to_string_lossy().ends_with(".tmp"), "{}", p.display());
+        }
+    }
+}
