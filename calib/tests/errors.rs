@@ -273,3 +273,36 @@ fn unknown_format() {
     let s = calib::load(d.path()).unwrap_err().to_string();
     assert!(s.contains("unknown calibration format"), "{s}");
 }
+
+#[test]
+fn odometry_variants_give_the_same_rig() {
+    // `Tr` as 4x4, `Tr_velo_to_cam` instead of `Tr`, and P as 4x4 all read like the plain form.
+    let d = tempfile::tempdir().unwrap();
+    let plain = calib::load(&write(&d, "a.txt", &odometry(P, TR))).unwrap();
+    let tr16 = format!("{TR} 0 0 0 1");
+    let p16 = format!("{P} 0 0 0 1");
+    assert_eq!(
+        calib::load(&write(&d, "b.txt", &odometry(P, &tr16))).unwrap(),
+        plain
+    );
+    let velo = format!("P0: {P}\nP1: {P}\nP2: {P}\nP3: {P}\nTr_velo_to_cam: {TR}\n");
+    assert_eq!(calib::load(&write(&d, "c.txt", &velo)).unwrap(), plain);
+    assert_eq!(
+        calib::load(&write(&d, "d.txt", &odometry(&p16, TR))).unwrap(),
+        plain
+    );
+    // A 4x4 whose last row is not 0 0 0 1 is refused.
+    let s = err(&write(&d, "e.txt", &odometry(P, &format!("{TR} 0 0 1 1")))).1;
+    assert!(
+        s.contains("`Tr`: last row of the 4x4 must be `0 0 0 1`"),
+        "{s}"
+    );
+    // The odometry reader on an object file (R0_rect present) is the object reader's job:
+    // `load` picks it, and R0_rect = I gives the odometry result.
+    let obj = format!(
+        "P0: {P}\nP1: {P}\nP2: {P}\nP3: {P}\nR0_rect: 1 0 0 0 1 0 0 0 1\nTr_velo_to_cam: {TR}\n"
+    );
+    let f = write(&d, "f.txt", &obj);
+    assert_eq!(calib::detect(&f).unwrap().0, calib::Format::KittiObject);
+    assert_eq!(calib::load(&f).unwrap(), plain);
+}
