@@ -135,7 +135,11 @@ impl ModuleT for BatchNorm2d {
         if !train || n * h * w == 1 {
             return self.forward_eval(x);
         }
-        let (y, mean, var) = self.forward_train_composed(x)?;
+        let (y, mean, var) = if super::use_fast(x.device()) && x.dtype() == DType::F32 {
+            super::cpu::batch_norm_train(x, &self.weight, &self.bias, self.eps)?
+        } else {
+            self.forward_train_composed(x)?
+        };
         self.update_running(&mean, &var, n * h * w)?;
         Ok(y)
     }

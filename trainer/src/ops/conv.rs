@@ -86,6 +86,9 @@ pub fn conv2d(
     padding: usize,
     dilation: usize,
 ) -> Result<Tensor> {
+    if super::use_fast(x.device()) {
+        return super::cpu::conv2d(x, w, stride, padding, dilation);
+    }
     conv2d_composed(x, w, stride, padding, dilation)
 }
 

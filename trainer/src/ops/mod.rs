@@ -8,7 +8,7 @@
 //!
 //! - [`Backend::Candle`]: composed from candle's own differentiable tensor ops. This is the
 //!   reference, and the only path on non-CPU devices.
-//! - [`Backend::Fast`]: hand-written CPU kernels as candle `CustomOp`s with their
+//! - [`Backend::Fast`] (the default): hand-written CPU kernels as candle `CustomOp`s with their
 //!   backward (conv as blocked GEMM over the `gemm` crate, fused batch norm, ...). On other
 //!   devices the composed ops are used.
 //!
@@ -18,6 +18,7 @@
 mod act;
 mod batch_norm;
 mod conv;
+mod cpu;
 mod pool;
 mod upsample;
 
@@ -39,7 +40,7 @@ pub enum Backend {
     Fast,
 }
 
-static BACKEND: AtomicU8 = AtomicU8::new(0);
+static BACKEND: AtomicU8 = AtomicU8::new(1);
 
 thread_local! {
     static OVERRIDE: Cell<Option<Backend>> = const { Cell::new(None) };
@@ -57,8 +58,7 @@ pub fn set_backend(b: Backend) {
 }
 
 /// The implementation in effect on this thread: a [`with_backend`] override, else the
-/// process-wide choice of [`set_backend`] (default [`Backend::Candle`] until the fast kernels
-/// land).
+/// process-wide choice of [`set_backend`] (default [`Backend::Fast`]).
 pub fn backend() -> Backend {
     if let Some(b) = OVERRIDE.with(|o| o.get()) {
         return b;
@@ -84,7 +84,6 @@ pub fn with_backend<R>(b: Backend, f: impl FnOnce() -> R) -> R {
 }
 
 /// True when the fast CPU kernels should handle a tensor on `device`.
-#[allow(dead_code)]
 pub(crate) fn use_fast(device: &candle_core::Device) -> bool {
     backend() == Backend::Fast && device.is_cpu()
 }

@@ -16,6 +16,9 @@ pub fn max_pool_3x3_s2_p1(x: &Tensor) -> Result<Tensor> {
     if h == 0 || w == 0 {
         candle_core::bail!("max_pool_3x3_s2_p1: empty input {:?}", x.dims());
     }
+    if super::use_fast(x.device()) {
+        return super::cpu::max_pool(x);
+    }
     max_pool_composed(x)
 }
 
@@ -95,6 +98,9 @@ pub fn adaptive_avg_pool(x: &Tensor, out: usize) -> Result<Tensor> {
             "adaptive_avg_pool: output size {out} and input {:?} must be non-empty",
             x.dims()
         );
+    }
+    if super::use_fast(x.device()) {
+        return super::cpu::adaptive_avg_pool(x, out, out);
     }
     let ph =
         Tensor::from_vec(adaptive_matrix(h, out), (out, h), x.device())?.to_dtype(x.dtype())?;

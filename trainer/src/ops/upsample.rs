@@ -43,6 +43,15 @@ pub fn upsample_bilinear(x: &Tensor, out_h: usize, out_w: usize) -> Result<Tenso
             x.dims()
         );
     }
+    if super::use_fast(x.device()) {
+        return super::cpu::upsample_bilinear(x, out_h, out_w);
+    }
+    upsample_composed(x, out_h, out_w)
+}
+
+/// The composed reference: interpolation matrices `M_h x X x M_w^T`.
+pub(crate) fn upsample_composed(x: &Tensor, out_h: usize, out_w: usize) -> Result<Tensor> {
+    let (_n, _c, h, w) = x.dims4()?;
     let mh =
         Tensor::from_vec(bilinear_matrix(h, out_h), (out_h, h), x.device())?.to_dtype(x.dtype())?;
     let mw =
