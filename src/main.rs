@@ -21,6 +21,8 @@ enum Command {
     Info(cmd::info::Args),
     /// Convert a scan between formats (coloured PLY with --labels).
     Convert(cmd::convert::Args),
+    /// Project labelled scans into camera images: road and all-points masks (training data).
+    Project(cmd::project::Args),
 }
 
 fn main() {
@@ -28,6 +30,7 @@ fn main() {
     let result: anyhow::Result<()> = match cli.command {
         Command::Info(a) => cmd::info::run(a),
         Command::Convert(a) => cmd::convert::run(a),
+        Command::Project(a) => cmd::project::run(a),
     };
     if let Err(e) = result {
         ui::print_error(&e);
