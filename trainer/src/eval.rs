@@ -206,3 +206,95 @@ pub fn evaluate_frames(
         threshold,
     })
 }
+
+/// Image files (png, jpg) directly in `dir`, sorted.
+pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, DataError> {
+    let rd = std::fs::read_dir(dir).map_err(|e| DataError::Io {
+        path: dir.to_path_buf(),
+        msg: format!("cannot list: {e}"),
+    })?;
+    let mut out: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let ext = p
+                .extension()
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
+            matches!(ext.as_str(), "png" | "jpg" | "jpeg")
+        })
+        .collect();
+    out.sort();
+    Ok(out)
+}
+
+/// Predicts one image file and writes `out/prob/<stem>.png` (probability x 255),
+/// `out/mask/<stem>.png` (255 where `prob >= threshold`) and `out/overlay/<stem>.png`
+/// (predicted road green). Returns the fraction of pixels predicted road.
+pub fn predict_to_files(
+    model: &Model,
+    image: &Path,
+    out: &Path,
+    threshold: f32,
+) -> Result<f64, EvalError> {
+    let io = |path: &Path, e: &dyn std::fmt::Display| {
+        EvalError::Data(DataError::Io {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        })
+    };
+    let img = image::open(image).map_err(|e| io(image, &e))?.to_rgb8();
+    let prob = model.predict(&img).map_err(|source| EvalError::Candle {
+        path: image.to_path_buf(),
+        source,
+    })?;
+    let (w, h) = img.dimensions();
+    let stem = image
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("image");
+    let p8: Vec<u8> = prob
+        .iter()
+        .map(|&p| (p * 255.0).round().clamp(0.0, 255.0) as u8)
+        .collect();
+    let bin: Vec<u8> = prob
+        .iter()
+        .map(|&p| if p >= threshold { 255 } else { 0 })
+        .collect();
+    let road = bin.iter().filter(|&&b| b == 255).count() as f64 / bin.len().max(1) as f64;
+    for (sub, data) in [("prob", p8), ("mask", bin)] {
+        let dir = out.join(sub);
+        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, &e))?;
+        let path = dir.join(format!("{stem}.png"));
+        let tmp = dir.join(format!("{stem}.png.tmp"));
+        let g = image::GrayImage::from_raw(w, h, data).ok_or_else(|| io(&path, &"buffer size"))?;
+        g.save_with_format(&tmp, image::ImageFormat::Png)
+            .map_err(|e| io(&path, &e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| io(&path, &e))?;
+    }
+    let dir = out.join("overlay");
+    std::fs::create_dir_all(&dir).map_err(|e| io(&dir, &e))?;
+    let path = dir.join(format!("{stem}.png"));
+    crate::plot::save_png(&crate::plot::overlay(&img, &prob, None, threshold), &path)
+        .map_err(|e| io(&path, &e))?;
+    Ok(road)
+}
+
+/// Evaluates a model on every frame of `ds` with `gt`, at the original resolution.
+pub fn evaluate_dataset(
+    model: &Model,
+    ds: &Dataset,
+    threshold: f32,
+) -> Result<Evaluation, EvalError> {
+    let all: Vec<usize> = (0..ds.frames.len()).collect();
+    let size = (model.meta.width, model.meta.height);
+    evaluate_frames(
+        &model.net,
+        ds,
+        &all,
+        size,
+        &model.device,
+        threshold,
+        &mut |_, _, _, _| {},
+    )
+}

@@ -13,6 +13,7 @@ pub mod metrics;
 pub mod ops;
 pub mod optim;
 pub mod plot;
+pub mod synthetic;
 pub mod pspnet;
 pub mod train;
 pub mod weights;

@@ -2,8 +2,6 @@
 //! points (never smeared or lost), negatives go where they should and change with the seed,
 //! dense masks and letterbox bars get the right loss mask.
 
-mod common;
-
 use trainer::augment::AugmentParams;
 use trainer::data::{load_item, DataParams, Dataset, Negatives, Supervision};
 
@@ -21,7 +19,7 @@ fn no_aug() -> AugmentParams {
 #[test]
 fn sparse_points_are_moved_not_resampled() {
     let dir = tempfile::tempdir().unwrap();
-    common::make_dataset(dir.path(), 2, 1);
+    trainer::synthetic::write_dataset(dir.path(), 2, 1).unwrap();
     let ds = Dataset::open(dir.path()).unwrap();
     assert_eq!(ds.frames.len(), 2);
     let f = &ds.frames[0];
@@ -95,7 +93,7 @@ fn sparse_points_are_moved_not_resampled() {
 #[test]
 fn negatives_top_half_fresh_per_seed() {
     let dir = tempfile::tempdir().unwrap();
-    common::make_dataset(dir.path(), 1, 2);
+    trainer::synthetic::write_dataset(dir.path(), 1, 2).unwrap();
     let ds = Dataset::open(dir.path()).unwrap();
     let f = &ds.frames[0];
     let pts = gray(f.points.as_ref().unwrap());
@@ -143,7 +141,7 @@ fn negatives_top_half_fresh_per_seed() {
 #[test]
 fn dense_mask_excludes_letterbox_bars() {
     let dir = tempfile::tempdir().unwrap();
-    common::make_dataset(dir.path(), 1, 3);
+    trainer::synthetic::write_dataset(dir.path(), 1, 3).unwrap();
     let ds = Dataset::open(dir.path()).unwrap();
     let f = &ds.frames[0];
     let gt = gray(f.gt.as_ref().unwrap());
@@ -170,7 +168,7 @@ fn dense_mask_excludes_letterbox_bars() {
 #[test]
 fn mask_size_mismatch_names_the_file() {
     let dir = tempfile::tempdir().unwrap();
-    common::make_dataset(dir.path(), 1, 4);
+    trainer::synthetic::write_dataset(dir.path(), 1, 4).unwrap();
     let bad = dir.path().join("points/000000_image_2.png");
     image::GrayImage::new(10, 10).save(&bad).unwrap();
     let ds = Dataset::open(dir.path()).unwrap();

@@ -3,8 +3,6 @@
 //! steps; a resumed run ends with the same weights as an uninterrupted one; encoder weights
 //! load by torchvision name; batch-norm buffers stay out of the optimizer.
 
-mod common;
-
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use std::collections::HashMap;
@@ -33,7 +31,7 @@ fn tiny_params(epochs: usize) -> TrainParams {
 fn loss_falls_and_iou_rises() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    common::make_dataset(&data, 10, 11);
+    trainer::synthetic::write_dataset(&data, 10, 11).unwrap();
     let run = dir.path().join("run");
     let p = tiny_params(8); // 8 frames train (2 steps per epoch), 2 validate: 16 steps.
     let s = train(&data, &run, &p, false, &mut |_| {}).unwrap();
@@ -92,7 +90,7 @@ fn tensors(path: &std::path::Path) -> HashMap<String, Tensor> {
 fn resume_equals_uninterrupted() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    common::make_dataset(&data, 6, 5);
+    trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
     let p2 = tiny_params(2);
     let a = dir.path().join("a");
     train(&data, &a, &p2, false, &mut |_| {}).unwrap();

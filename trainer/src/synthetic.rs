@@ -1,13 +1,15 @@
-//! A tiny synthetic dataset in the projector's layout: 64x32 images whose road is a grey
-//! trapezoid at the bottom on a green/blue background with noise; `points` marks a sparse
-//! random 12% of the lower two thirds (as a lidar would), `road` those on the road, `gt` the
-//! dense road.
+//! A tiny synthetic dataset in the projector's layout, for smoke tests and examples: 64x32
+//! images whose road is a grey trapezoid at the bottom on a green/blue background with noise;
+//! `points` marks a sparse random 12% of the lower two thirds (as a lidar would), `road` those on
+//! the road, `gt` the dense road. Seeded.
 
 use image::{GrayImage, Luma, Rgb, RgbImage};
 use rand::{Rng, SeedableRng};
 use std::path::Path;
 
+/// Image width (pixels).
 pub const W: u32 = 64;
+/// Image height (pixels).
 pub const H: u32 = 32;
 
 fn is_road(x: u32, y: u32, shift: i32) -> bool {
@@ -21,9 +23,12 @@ fn is_road(x: u32, y: u32, shift: i32) -> bool {
     (x as f64 - c).abs() <= half
 }
 
-pub fn make_dataset(dir: &Path, frames: usize, seed: u64) {
+/// Writes `frames` frames (`NNNNNN_image_2.png`) with `images/`, `road/`, `points/`, `gt/` and a
+/// `manifest.json` under `dir`.
+pub fn write_dataset(dir: &Path, frames: usize, seed: u64) -> std::io::Result<()> {
+    let err = |e: image::ImageError| std::io::Error::other(e.to_string());
     for sub in ["images", "road", "points", "gt"] {
-        std::fs::create_dir_all(dir.join(sub)).unwrap();
+        std::fs::create_dir_all(dir.join(sub))?;
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     for f in 0..frames {
@@ -56,14 +61,13 @@ pub fn make_dataset(dir: &Path, frames: usize, seed: u64) {
             }
         }
         let name = format!("{f:06}_image_2.png");
-        img.save(dir.join("images").join(&name)).unwrap();
-        road.save(dir.join("road").join(&name)).unwrap();
-        pts.save(dir.join("points").join(&name)).unwrap();
-        gt.save(dir.join("gt").join(&name)).unwrap();
+        img.save(dir.join("images").join(&name)).map_err(err)?;
+        road.save(dir.join("road").join(&name)).map_err(err)?;
+        pts.save(dir.join("points").join(&name)).map_err(err)?;
+        gt.save(dir.join("gt").join(&name)).map_err(err)?;
     }
     std::fs::write(
         dir.join("manifest.json"),
         format!("{{\"frames\": {frames}}}"),
     )
-    .unwrap();
 }

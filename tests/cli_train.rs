@@ -1,0 +1,244 @@
+//! Integration tests of `roadlabel train`, `predict` and `eval`: the real binary on a tiny
+//! synthetic dataset (`trainer::synthetic`, 64x32 images) in temp dirs. The central one kills a
+//! training run with SIGKILL in the middle and checks that `--resume` ends with the same weights
+//! as an uninterrupted run of the same seed.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_roadlabel"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("run roadlabel")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// A tiny architecture so that a run takes seconds on two cores.
+const CONFIG: &str = r#"
+epochs = 4
+batch = 2
+seed = 3
+overlays = 1
+warmup_epochs = 0.5
+[model]
+encoder = "resnet18"
+psp_channels = 32
+[data]
+width = 64
+height = 32
+workers = 1
+"#;
+
+fn lines(p: &Path) -> usize {
+    std::fs::read_to_string(p)
+        .map(|t| t.lines().count())
+        .unwrap_or(0)
+}
+
+fn max_diff(a: &Path, b: &Path) -> f32 {
+    let (ta, _) = trainer::checkpoint::load(a).unwrap();
+    let (tb, _) = trainer::checkpoint::load(b).unwrap();
+    assert_eq!(ta.len(), tb.len());
+    let mut worst = 0f32;
+    for (k, va) in &ta {
+        let d = (va - &tb[k])
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap();
+        worst = worst.max(d.to_scalar::<f32>().unwrap());
+    }
+    worst
+}
+
+fn png_size(p: &Path) -> (u32, u32) {
+    let b = std::fs::read(p).unwrap();
+    assert_eq!(&b[1..4], b"PNG", "{}", p.display());
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn sigkill_mid_run_then_resume_matches_uninterrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    trainer::synthetic::write_dataset(&data, 12, 9).unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, CONFIG).unwrap();
+    let d = data.to_str().unwrap();
+    let c = cfg.to_str().unwrap();
+
+    let a = dir.path().join("a");
+    let o = run(&[
+        "train",
+        "--data",
+        d,
+        "--out",
+        a.to_str().unwrap(),
+        "--config",
+        c,
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("4 epochs run, best val IoU"),
+        "{}",
+        text(&o.stdout)
+    );
+    for f in [
+        "config.toml",
+        "metrics.jsonl",
+        "curves.png",
+        "last.safetensors",
+        "best.safetensors",
+    ] {
+        assert!(a.join(f).exists(), "{f}");
+    }
+    assert_eq!(lines(&a.join("metrics.jsonl")), 4);
+
+    // Same run, killed with SIGKILL as soon as its first epoch is logged.
+    let b = dir.path().join("b");
+    let mut child = bin()
+        .args([
+            "train",
+            "--data",
+            d,
+            "--out",
+            b.to_str().unwrap(),
+            "--config",
+            c,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while lines(&b.join("metrics.jsonl")) < 1 || !b.join("last.safetensors").exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "run ended before it could be killed"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "first epoch never finished"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    let logged = lines(&b.join("metrics.jsonl"));
+    assert!(
+        (1..4).contains(&logged),
+        "killed after {logged} epochs: not mid-run"
+    );
+
+    let o = run(&["train", "--data", d, "--resume", b.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("resuming"), "{}", text(&o.stderr));
+    assert_eq!(lines(&b.join("metrics.jsonl")), 4);
+    let worst = max_diff(&a.join("last.safetensors"), &b.join("last.safetensors"));
+    assert!(worst < 1e-5, "resumed weights differ by {worst}");
+
+    // eval: per-image-mean and pooled IoU, P, R; JSON written.
+    let js = dir.path().join("scores.json");
+    let model = a.join("best.safetensors");
+    let o = run(&[
+        "eval",
+        "--model",
+        model.to_str().unwrap(),
+        "--data",
+        d,
+        "--json",
+        js.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    for k in ["IoU (mean)", "IoU (pooled)", "precision", "recall"] {
+        assert!(out.contains(k), "{out}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&js).unwrap()).unwrap();
+    assert_eq!(v["scores"]["images"], 12);
+    let iou = v["scores"]["iou_mean"].as_f64().unwrap();
+    assert!(iou > 0.6, "eval IoU {iou}");
+
+    // predict: probability, binary mask and overlay per image, at the image's size.
+    let pred = dir.path().join("pred");
+    let imgs = data.join("images");
+    let o = run(&[
+        "predict",
+        "--model",
+        model.to_str().unwrap(),
+        "--images",
+        imgs.to_str().unwrap(),
+        "--out",
+        pred.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    for sub in ["prob", "mask", "overlay"] {
+        assert_eq!(
+            std::fs::read_dir(pred.join(sub)).unwrap().count(),
+            12,
+            "{sub}"
+        );
+        assert_eq!(
+            png_size(&pred.join(sub).join("000000_image_2.png")),
+            (64, 32)
+        );
+    }
+}
+
+#[test]
+fn bad_train_arguments_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    trainer::synthetic::write_dataset(&data, 2, 1).unwrap();
+    let d = data.to_str().unwrap();
+    let o = run(&["train", "--data", d]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("--out RUN"), "{}", text(&o.stderr));
+    let out = dir.path().join("r");
+    let o = run(&[
+        "train",
+        "--data",
+        d,
+        "--out",
+        out.to_str().unwrap(),
+        "--size",
+        "63x32",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("multiples of 32"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = run(&[
+        "train",
+        "--data",
+        "/nonexistent/ds",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("/nonexistent/ds/images"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = run(&["eval", "--model", "/nonexistent/m.safetensors", "--data", d]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("/nonexistent/m.safetensors"),
+        "{}",
+        text(&o.stderr)
+    );
+}
