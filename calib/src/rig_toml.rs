@@ -28,7 +28,7 @@
 //! `Rz(yaw) * Ry(pitch) * Rx(roll)`.
 //!
 //! A full example is `calib/examples/rig.toml`. Unknown keys are errors (a misspelt `translaton`
-//! must not silently give a zero translation). [`write`] writes `fx fy cx cy` (or `k` when
+//! must not silently give a zero translation). [`write()`] writes `fx fy cx cy` (or `k` when
 //! there is skew), `distortion` and `rect` when present, and `t_cam_lidar` as 4 rows; reading
 //! it back gives the same [`Rig`] bit for bit (numbers are written in Rust's shortest
 //! round-trip form).
