@@ -255,3 +255,65 @@ fn label_count_mismatch_fails_that_frame_and_resume_skips_done_frames() {
     assert_eq!(rec["counts"]["kept"], 0);
     assert!(rec["counts"]["unknown_skipped"].as_u64().unwrap() > 15000);
 }
+
+/// `(kept road points on gt road, kept road points)` of a dataset made from `drive`.
+fn gt_agreement(drive: &Path, out: &Path, extra: &[&str]) -> (u64, u64) {
+    let labels = drive.join("labels");
+    let mut args = vec![
+        "project",
+        "--drive",
+        s(drive),
+        "--labels",
+        s(&labels),
+        "--out",
+        s(out),
+    ];
+    args.extend_from_slice(extra);
+    let o = roadlabel(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = manifest(out);
+    assert!(
+        m["samples"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["gt"].is_string()),
+        "gt_road/ not picked up"
+    );
+    let g = &m["gt_agreement"];
+    (g[0].as_u64().unwrap(), g[1].as_u64().unwrap())
+}
+
+#[test]
+fn occlusion_filter_raises_agreement_with_gt_road_on_a_simulated_drive() {
+    // The floor of issue 5: after the filter >= 98 % of the projected road points (ground-truth
+    // classes 40 and 60 of the simulator) land on road pixels of the dense 2D mask, and the filter
+    // raises that share. (Measured when written: 3 frames, seed 7, vlp-32c, 640x192: 99.38 % without,
+    // 99.97 % with; hdl-64e seed 1, 4 frames: 99.73 % -> 99.81 %.)
+    let tmp = tempfile::tempdir().unwrap();
+    let sim = tmp.path().join("sim");
+    let o = roadlabel(&[
+        "simulate",
+        "--out",
+        s(&sim),
+        "--frames",
+        "3",
+        "--seed",
+        "7",
+        "--sensor",
+        "vlp-32c",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let drive = sim.join("sequences/00");
+    let (on0, all0) = gt_agreement(&drive, &tmp.path().join("off"), &["--no-occlusion"]);
+    let (on1, all1) = gt_agreement(&drive, &tmp.path().join("on"), &[]);
+    let (before, after) = (on0 as f64 / all0 as f64, on1 as f64 / all1 as f64);
+    eprintln!(
+        "road points on gt road: {:.2} % without occlusion filter, {:.2} % with",
+        100.0 * before,
+        100.0 * after
+    );
+    assert!(all1 > 1000 && all1 < all0, "{all0} {all1}");
+    assert!(after >= 0.98, "after {after}");
+    assert!(after > before, "before {before} after {after}");
+}

@@ -135,6 +135,12 @@ pub fn run(args: Args) -> Result<()> {
         "points: {} in image, {} occluded, {} unknown skipped, {} kept ({} road); pixels: {} road, {} points",
         t.in_image, t.occluded, t.unknown_skipped, t.kept, t.road_points, t.road_pixels, t.point_pixels
     );
+    if let Some((on, all)) = summary.manifest.gt_agreement {
+        println!(
+            "dense ground truth: {on} of {all} kept road points on gt road ({:.2}%)",
+            100.0 * on as f64 / all.max(1) as f64
+        );
+    }
     if !summary.failed.is_empty() {
         anyhow::bail!(
             "{} of {} frames failed (listed above and in {}/manifest.json)",

@@ -33,6 +33,10 @@ pub struct SampleRecord {
     pub evocargo: bool,
     /// Projection statistics.
     pub counts: FrameCounts,
+    /// With a dense mask: how many of the kept road points fell on a road pixel of it (the
+    /// agreement of lidar labels and 2D ground truth; compare with `counts.road_points`).
+    #[serde(default)]
+    pub road_points_on_gt: Option<usize>,
 }
 
 /// A frame that failed, and why.
@@ -69,6 +73,8 @@ pub struct Manifest {
     pub failed: Vec<FailedFrame>,
     /// Sum of the counts over all samples.
     pub totals: FrameCounts,
+    /// Over the samples with a dense mask: (kept road points on gt road, kept road points).
+    pub gt_agreement: Option<(usize, usize)>,
 }
 
 /// Sum of counts.
@@ -87,4 +93,13 @@ pub fn total(samples: &[SampleRecord]) -> FrameCounts {
         t.point_pixels += c.point_pixels;
     }
     t
+}
+
+/// Sum of `(road_points_on_gt, road_points)` over the samples with a dense mask.
+pub fn gt_agreement(samples: &[SampleRecord]) -> Option<(usize, usize)> {
+    let with: Vec<_> = samples
+        .iter()
+        .filter_map(|s| s.road_points_on_gt.map(|g| (g, s.counts.road_points)))
+        .collect();
+    (!with.is_empty()).then(|| with.iter().fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1)))
 }

@@ -175,6 +175,7 @@ pub fn build_dataset(
         val_every: opts.val_every,
         params: opts.params.clone(),
         totals: manifest::total(&samples),
+        gt_agreement: manifest::gt_agreement(&samples),
         samples,
         failed: failed_records,
     };
@@ -453,6 +454,13 @@ impl FrameCtx<'_> {
             split: self.split.to_string(),
             evocargo: self.opts.evocargo,
             counts: masks.counts,
+            road_points_on_gt: gt.map(|g| {
+                masks
+                    .pixels
+                    .iter()
+                    .filter(|p| p.road && g.get_pixel(p.col, p.row)[0] == 255)
+                    .count()
+            }),
         };
         let meta = self.meta_path(camera);
         let json = serde_json::to_vec_pretty(&record).map_err(|e| FrameError::Io {
