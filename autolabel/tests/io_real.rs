@@ -139,3 +139,42 @@ fn nuscenes_lidar_top_sweep() {
     // apart: `.pcd.bin` is matched before `.bin`.
     assert_eq!(io::Format::from_path(&p).unwrap(), io::Format::NuscenesBin);
 }
+
+/// Read times of the 124,668-point scan in every format (ignored by default; prints, so run
+/// with `cargo test -p autolabel --test io_real -- --ignored --nocapture read_times`).
+#[test]
+#[ignore]
+fn read_times() {
+    let Some(d) = data() else { return };
+    let (scan, label) = seq00(&d);
+    let c = io::read_cloud(&scan).unwrap();
+    let l = labels::read_labels(&label).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = vec![scan.clone()];
+    for name in ["s.ply", "s.pcd"] {
+        let p = dir.path().join(name);
+        io::write_cloud(&p, &c, Some(&l)).unwrap();
+        files.push(p);
+    }
+    for (name, data) in [
+        ("a.pcd", pcd::PcdData::Ascii),
+        ("c.pcd", pcd::PcdData::BinaryCompressed),
+    ] {
+        let p = dir.path().join(name);
+        pcd::write_pcd_as(&p, &c, Some(&l), data).unwrap();
+        files.push(p);
+    }
+    for p in files {
+        let t = std::time::Instant::now();
+        let reps = 5;
+        for _ in 0..reps {
+            assert_eq!(io::read_cloud(&p).unwrap().len(), c.len());
+        }
+        let ms = t.elapsed().as_secs_f64() * 1e3 / reps as f64;
+        let kb = std::fs::metadata(&p).unwrap().len() / 1024;
+        eprintln!(
+            "{}: {kb} KiB, {ms:.1} ms per read",
+            p.file_name().unwrap().to_string_lossy()
+        );
+    }
+}
