@@ -14,6 +14,9 @@
 //! # (34688, 5), 0.0, 31.0, 32, 255.0, [-3.1243734, -0.43415368, -1.867192, 4.0, 0.0]
 //! ```
 
+// Literals are numpy's printed float32 digits.
+#![allow(clippy::excessive_precision)]
+
 use autolabel::classes::{class_of, ROAD};
 use autolabel::io::{self, labels, pcd, FormatError};
 use std::path::PathBuf;

@@ -32,7 +32,7 @@ fn sample(n: usize) -> (PointCloud, Vec<u32>) {
     c.ring = Some((0..n).map(|i| (i % 64) as u16).collect());
     c.time = Some((0..n).map(|i| i as f32 * 1e-4).collect());
     c.x[n / 2] = f32::NAN;
-    let l = (0..n as u32).map(|i| (i % 7) * 10 | (i << 16)).collect();
+    let l = (0..n as u32).map(|i| ((i % 7) * 10) | (i << 16)).collect();
     (c, l)
 }
 

@@ -5,13 +5,16 @@ use crate::io::{lzf, write_atomic, FormatError};
 use crate::PointCloud;
 use std::path::Path;
 
+/// A field being written: name, TYPE letter, SIZE in bytes, one value per point.
+type Column<'a> = (&'a str, char, usize, Vec<f64>);
+
 /// The bytes of a PCD v0.7 file for `cloud` (and labels): fields `x y z` F4, then
 /// `intensity` F4, `ring` U2, `time` F4 and `label` U4 when present; `WIDTH n HEIGHT 1`.
 /// Ascii writes floats in Rust's shortest round-trip form and NaN as `nan`, as PCL does.
 pub fn encode_pcd(cloud: &PointCloud, labels: Option<&[u32]>, data: PcdData) -> Vec<u8> {
     let n = cloud.len();
     // (name, type, size, values as f64 per point)
-    let mut cols: Vec<(&str, char, usize, Vec<f64>)> = vec![
+    let mut cols: Vec<Column> = vec![
         ("x", 'F', 4, cloud.x.iter().map(|&v| v as f64).collect()),
         ("y", 'F', 4, cloud.y.iter().map(|&v| v as f64).collect()),
         ("z", 'F', 4, cloud.z.iter().map(|&v| v as f64).collect()),
@@ -28,9 +31,7 @@ pub fn encode_pcd(cloud: &PointCloud, labels: Option<&[u32]>, data: PcdData) -> 
     if let Some(l) = labels {
         cols.push(("label", 'U', 4, l.iter().map(|&v| v as f64).collect()));
     }
-    let join = |f: &dyn Fn(&(&str, char, usize, Vec<f64>)) -> String| {
-        cols.iter().map(f).collect::<Vec<_>>().join(" ")
-    };
+    let join = |f: &dyn Fn(&Column) -> String| cols.iter().map(f).collect::<Vec<_>>().join(" ");
     let data_name = match data {
         PcdData::Ascii => "ascii",
         PcdData::Binary => "binary",
