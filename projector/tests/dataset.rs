@@ -140,3 +140,69 @@ fn kitti_object_dataset_layout_counts_and_resume() {
         }
     }
 }
+
+#[test]
+fn kitti_road_gt_is_converted_magenta_to_255() {
+    let Some(obj) = kitti_object() else { return };
+    let road = obj.join("../../kitti-road/training");
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("drive");
+    for sub in ["velodyne", "image_2", "calib", "gt_image_2"] {
+        std::fs::create_dir_all(d.join(sub)).unwrap();
+    }
+    // The shared data has no KITTI road scan: a KITTI object scan stands in (only the layout and
+    // the mask conversion are under test).
+    std::fs::copy(
+        obj.join("velodyne/000000.bin"),
+        d.join("velodyne/um_000000.bin"),
+    )
+    .unwrap();
+    std::fs::copy(
+        road.join("image_2/um_000000.png"),
+        d.join("image_2/um_000000.png"),
+    )
+    .unwrap();
+    std::fs::copy(
+        road.join("calib/um_000000.txt"),
+        d.join("calib/um_000000.txt"),
+    )
+    .unwrap();
+    for g in ["um_road_000000.png", "um_lane_000000.png"] {
+        std::fs::copy(
+            road.join("gt_image_2").join(g),
+            d.join("gt_image_2").join(g),
+        )
+        .unwrap();
+    }
+    let out = tmp.path().join("ds");
+    let opts = DatasetOptions {
+        drive: d.clone(),
+        labels: None,
+        calib: d.join("calib"),
+        cameras: Some(vec!["image_2".into()]),
+        out: out.clone(),
+        params: ProjectParams::default(),
+        evocargo: true,
+        val_every: 5,
+        force: false,
+    };
+    let s = build_dataset(&opts, &|_: &str, _: &FrameOutcome| {}).unwrap();
+    assert!(s.failed.is_empty(), "{:?}", s.failed);
+    let rec = &s.manifest.samples[0];
+    assert_eq!(rec.gt.as_deref(), Some("gt/um_000000_image_2.png"));
+    // Without labels no point is road, so none can agree.
+    assert_eq!(rec.road_points_on_gt, Some(0));
+    let gt = image::open(out.join("gt/um_000000_image_2.png"))
+        .unwrap()
+        .to_luma8();
+    // numpy: (np.array(Image.open('um_road_000000.png').convert('RGB')) == [255, 0, 255]).all(-1).sum()
+    assert_eq!(gt.as_raw().iter().filter(|&&v| v == 255).count(), 61316);
+    assert_eq!(
+        gt.as_raw().iter().filter(|&&v| v != 0 && v != 255).count(),
+        0
+    );
+    let sm = image::open(out.join("seg_masks/train/um_000000_image_2.png"))
+        .unwrap()
+        .to_luma8();
+    assert_eq!(sm, gt);
+}

@@ -135,6 +135,11 @@ pub fn run(args: Args) -> Result<()> {
         "points: {} in image, {} occluded, {} unknown skipped, {} kept ({} road); pixels: {} road, {} points",
         t.in_image, t.occluded, t.unknown_skipped, t.kept, t.road_points, t.road_pixels, t.point_pixels
     );
+    let sec = &summary.seconds;
+    println!(
+        "time summed over threads: read {:.2} s, project {:.3} s, encode+write {:.2} s",
+        sec.read, sec.project, sec.write
+    );
     if let Some((on, all)) = summary.manifest.gt_agreement {
         println!(
             "dense ground truth: {on} of {all} kept road points on gt road ({:.2}%)",

@@ -29,6 +29,8 @@ pub mod npy;
 pub mod write;
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 use rayon::prelude::*;
 
@@ -72,9 +74,46 @@ pub enum FrameOutcome {
     Failed(FrameError),
 }
 
+/// Where the time went, seconds summed over all worker threads (so on `n` threads the wall
+/// time is about the sum over `n`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageSeconds {
+    /// Reading and decoding inputs: scan, labels, calibration, image, dense mask.
+    pub read: f64,
+    /// [`project_frame`] itself.
+    pub project: f64,
+    /// Encoding (PNG, JPEG, .npy, JSON) and writing outputs.
+    pub write: f64,
+}
+
+/// Nanosecond counters behind [`StageSeconds`].
+#[derive(Default)]
+struct Timers {
+    read: AtomicU64,
+    project: AtomicU64,
+    write: AtomicU64,
+}
+
+impl Timers {
+    fn add(counter: &AtomicU64, since: Instant) {
+        counter.fetch_add(since.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    }
+
+    fn seconds(&self) -> StageSeconds {
+        let s = |c: &AtomicU64| c.load(Ordering::Relaxed) as f64 * 1e-9;
+        StageSeconds {
+            read: s(&self.read),
+            project: s(&self.project),
+            write: s(&self.write),
+        }
+    }
+}
+
 /// The result of a run.
 #[derive(Debug)]
 pub struct DatasetSummary {
+    /// Time per stage over the frames done now.
+    pub seconds: StageSeconds,
     /// Frames projected now.
     pub done: usize,
     /// Frames skipped because their outputs existed.
@@ -112,6 +151,7 @@ pub fn build_dataset(
             }
         }
     }
+    let timers = Timers::default();
     let outcomes: Vec<(String, FrameOutcome)> = drive
         .frames
         .par_iter()
@@ -130,6 +170,7 @@ pub fn build_dataset(
                 frame,
                 scan: &drive.scans[i],
                 split,
+                timers: &timers,
             };
             let outcome = match ctx.resume() {
                 Some(records) => FrameOutcome::Skipped(records),
@@ -186,6 +227,7 @@ pub fn build_dataset(
     })?;
     write::write_atomic(&path, &json).map_err(|source| DatasetError::Io { path, source })?;
     Ok(DatasetSummary {
+        seconds: timers.seconds(),
         done,
         skipped,
         failed,
@@ -233,6 +275,7 @@ struct FrameCtx<'a> {
     frame: &'a str,
     scan: &'a Path,
     split: &'static str,
+    timers: &'a Timers,
 }
 
 impl FrameCtx<'_> {
@@ -283,6 +326,7 @@ impl FrameCtx<'_> {
 
     fn run(&self) -> Result<Vec<SampleRecord>, FrameError> {
         let frame = self.frame.to_string();
+        let t_read = Instant::now();
         let cloud = autolabel::read_cloud(self.scan).map_err(|source| FrameError::Cloud {
             frame: frame.clone(),
             source,
@@ -372,8 +416,10 @@ impl FrameCtx<'_> {
             };
             prepared.push((cam, img_path, img, gt));
         }
+        Timers::add(&self.timers.read, t_read);
         let mut records = Vec::with_capacity(prepared.len());
         for (cam, img_path, img, gt) in prepared {
+            let t_project = Instant::now();
             let masks = project_frame(&cloud, labels.as_deref(), &cam, &self.opts.params).map_err(
                 |source| FrameError::Project {
                     frame: frame.clone(),
@@ -381,7 +427,10 @@ impl FrameCtx<'_> {
                     source,
                 },
             )?;
+            Timers::add(&self.timers.project, t_project);
+            let t_write = Instant::now();
             records.push(self.write_sample(&cam.name, &img_path, &img, gt.as_ref(), &masks)?);
+            Timers::add(&self.timers.write, t_write);
         }
         Ok(records)
     }
