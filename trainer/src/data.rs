@@ -153,6 +153,8 @@ pub struct Frame {
     pub points: Option<PathBuf>,
     /// Dense road mask, if present.
     pub gt: Option<PathBuf>,
+    /// The split the manifest assigns (`train` / `val`), if any.
+    pub split: Option<String>,
 }
 
 /// A dataset folder.
@@ -173,13 +175,27 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> DataError {
 
 impl Dataset {
     /// Opens a dataset: lists `images/` (png or jpg) and pairs each with its masks. A present
-    /// `manifest.json` must be valid JSON.
+    /// `manifest.json` must be valid JSON; the `split` of its `samples` (by `name`) is kept.
     pub fn open(root: &Path) -> Result<Self, DataError> {
         let manifest = root.join("manifest.json");
+        let mut splits = std::collections::HashMap::new();
         if manifest.exists() {
             let text = std::fs::read_to_string(&manifest).map_err(|e| io_err(&manifest, e))?;
-            serde_json::from_str::<serde_json::Value>(&text)
+            let v = serde_json::from_str::<serde_json::Value>(&text)
                 .map_err(|e| io_err(&manifest, format!("invalid JSON: {e}")))?;
+            for s in v
+                .get("samples")
+                .and_then(|s| s.as_array())
+                .into_iter()
+                .flatten()
+            {
+                if let (Some(n), Some(sp)) = (
+                    s.get("name").and_then(|n| n.as_str()),
+                    s.get("split").and_then(|n| n.as_str()),
+                ) {
+                    splits.insert(n.to_string(), sp.to_string());
+                }
+            }
         }
         let images = root.join("images");
         let rd =
@@ -210,6 +226,7 @@ impl Dataset {
                 road: find("road"),
                 points: find("points"),
                 gt: find("gt"),
+                split: splits.get(&name).cloned(),
                 image: path,
                 name,
             });
@@ -224,10 +241,19 @@ impl Dataset {
         })
     }
 
-    /// Splits into (train, validation) frame indices: a seeded `val_fraction` of the frames with
-    /// `gt` (at least one when any has `gt` and the fraction is positive) validates; the rest
-    /// trains.
+    /// Splits into (train, validation) frame indices. When the manifest marks frames with `gt`
+    /// as `val` (and `val_fraction > 0`), those validate and every manifest-`val` frame is kept
+    /// out of training. Otherwise a seeded `val_fraction` of the frames with `gt` (at least one
+    /// when any has `gt` and the fraction is positive) validates; the rest trains.
     pub fn split(&self, val_fraction: f64, seed: u64) -> (Vec<usize>, Vec<usize>) {
+        let is_val = |i: usize| self.frames[i].split.as_deref() == Some("val");
+        let manifest_val: Vec<usize> = (0..self.frames.len())
+            .filter(|&i| is_val(i) && self.frames[i].gt.is_some())
+            .collect();
+        if val_fraction > 0.0 && !manifest_val.is_empty() {
+            let train = (0..self.frames.len()).filter(|&i| !is_val(i)).collect();
+            return (train, manifest_val);
+        }
         let mut with_gt: Vec<usize> = (0..self.frames.len())
             .filter(|&i| self.frames[i].gt.is_some())
             .collect();

@@ -3,6 +3,10 @@
 //! projected lidar labels ([`loss`]), the projector's dataset with augmentation ([`data`],
 //! [`augment`]), training with checkpoints and exact resume ([`train`]), prediction and
 //! evaluation ([`eval`]). Layer ops with correct gradients live in [`ops`].
+//!
+//! GPU: the `cuda` feature forwards to candle's CUDA backend; build it where the CUDA toolkit
+//! (`nvcc`) is installed with `cargo build --release --features trainer/cuda` and pass
+//! `--device cuda:0` to `roadlabel train` / `predict` / `eval`. It is not built in CI here.
 
 pub mod augment;
 pub mod checkpoint;

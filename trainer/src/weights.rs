@@ -87,9 +87,12 @@ fn name_hash(name: &str) -> u64 {
 }
 
 /// Re-initialises every variable from a seed, so that a run is reproducible (candle's own
-/// initialisers draw from an unseeded generator): 4-D conv weights Kaiming-normal with fan-out
-/// and ReLU gain (`std = sqrt(2 / (c_out k k))`, torchvision's ResNet init); 1-D `weight` (batch
-/// norm scale) 1; every `bias` 0; `running_mean` 0; `running_var` 1.
+/// initialisers draw from an unseeded generator), with smp's and torchvision's schemes: encoder
+/// convs Kaiming-normal with fan-out and ReLU gain (`std = sqrt(2 / (c_out k k))`, torchvision's
+/// ResNet); decoder convs Kaiming-uniform with fan-in (`bound = sqrt(6 / (c_in k k))`, smp's
+/// `initialize_decoder`); head convs Xavier-uniform (`bound = sqrt(6 / (fan_in + fan_out))`,
+/// smp's `initialize_head`); 1-D `weight` (batch-norm scale) 1; every `bias` 0;
+/// `running_mean` 0; `running_var` 1.
 pub fn init_seeded(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
     let data = varmap.data().lock().unwrap_or_else(|e| e.into_inner());
     for (name, var) in data.iter() {
@@ -97,9 +100,22 @@ pub fn init_seeded(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
         let n = var.elem_count();
         let last = name.rsplit('.').next().unwrap_or(name);
         let values: Vec<f32> = if dims.len() == 4 {
-            let std = (2.0 / (dims[0] * dims[2] * dims[3]) as f64).sqrt();
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ name_hash(name));
-            (0..n).map(|_| (normal(&mut rng) * std) as f32).collect()
+            let rf = (dims[2] * dims[3]) as f64;
+            let (fan_in, fan_out) = (dims[1] as f64 * rf, dims[0] as f64 * rf);
+            if name.starts_with("encoder.") {
+                let std = (2.0 / fan_out).sqrt();
+                (0..n).map(|_| (normal(&mut rng) * std) as f32).collect()
+            } else {
+                let bound = if name.starts_with("segmentation_head.") {
+                    (6.0 / (fan_in + fan_out)).sqrt()
+                } else {
+                    (6.0 / fan_in).sqrt()
+                };
+                (0..n)
+                    .map(|_| rng.gen_range(-bound..bound) as f32)
+                    .collect()
+            }
         } else if last == "weight" || last == "running_var" {
             vec![1.0; n]
         } else {

@@ -185,3 +185,41 @@ fn mask_size_mismatch_names_the_file() {
         "{e}"
     );
 }
+
+#[test]
+fn manifest_split_is_honoured() {
+    let dir = tempfile::tempdir().unwrap();
+    trainer::synthetic::write_dataset(dir.path(), 6, 5).unwrap();
+    // Without splits in the manifest: a seeded 1/3 of the gt frames (all six have gt).
+    let ds = Dataset::open(dir.path()).unwrap();
+    let (train, val) = ds.split(1.0 / 3.0, 0);
+    assert_eq!((train.len(), val.len()), (4, 2));
+    assert_eq!(
+        ds.split(1.0 / 3.0, 0),
+        (train, val),
+        "same seed, same split"
+    );
+    // The projector's manifest marks frames 1 and 4 as val.
+    let samples: Vec<String> = (0..6)
+        .map(|i| {
+            format!(
+                r#"{{"name": "{i:06}_image_2", "split": "{}"}}"#,
+                if i % 3 == 1 { "val" } else { "train" }
+            )
+        })
+        .collect();
+    std::fs::write(
+        dir.path().join("manifest.json"),
+        format!(r#"{{"samples": [{}]}}"#, samples.join(",")),
+    )
+    .unwrap();
+    let ds = Dataset::open(dir.path()).unwrap();
+    assert_eq!(ds.split(0.2, 0), (vec![0, 2, 3, 5], vec![1, 4]));
+    // A broken manifest is an error naming it.
+    std::fs::write(dir.path().join("manifest.json"), "{").unwrap();
+    let e = Dataset::open(dir.path()).unwrap_err().to_string();
+    assert!(
+        e.contains("manifest.json") && e.contains("invalid JSON"),
+        "{e}"
+    );
+}
