@@ -296,3 +296,110 @@ fn ply_ascii_with_nan_inf_and_lists() {
         "{e}"
     );
 }
+
+fn pcd_text(fields: &str, size: &str, ty: &str, count: &str, rows: &str) -> String {
+    let n = rows.lines().count();
+    format!(
+        "# .PCD v0.7\nVERSION .7\nFIELDS {fields}\nSIZE {size}\nTYPE {ty}\nCOUNT {count}\n\
+         WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA ascii\n{rows}"
+    )
+}
+
+#[test]
+fn pcd_field_names_types_and_header_errors() {
+    let p = Path::new("h.pcd");
+    // `i` is intensity when there is no `intensity`; `reflectivity` only as the last resort.
+    let t = pcd_text("x y z i", "4 4 4 4", "F F F F", "1 1 1 1", "1 2 3 0.5\n");
+    assert_eq!(
+        pcd::parse_pcd(p, t.as_bytes()).unwrap().0.intensity,
+        Some(vec![0.5])
+    );
+    let t = pcd_text(
+        "x y z reflectivity",
+        "4 4 4 2",
+        "F F F U",
+        "1 1 1 1",
+        "1 2 3 9\n",
+    );
+    assert_eq!(
+        pcd::parse_pcd(p, t.as_bytes()).unwrap().0.intensity,
+        Some(vec![9.0])
+    );
+    // A COUNT > 1 field is skipped, even with a known name; its values still take their place.
+    let t = pcd_text(
+        "intensity x y z",
+        "4 4 4 4",
+        "F F F F",
+        "2 1 1 1",
+        "7 8 1 2 3\n",
+    );
+    let c = pcd::parse_pcd(p, t.as_bytes()).unwrap().0;
+    assert_eq!((c.xyz(0), c.intensity), ([1.0, 2.0, 3.0], None));
+    // x given with COUNT 3 is not an x field.
+    let t = pcd_text("x y z", "4 4 4", "F F F", "3 1 1", "1 1 1 2 3\n");
+    let e = pcd::parse_pcd(p, t.as_bytes()).unwrap_err();
+    assert!(
+        matches!(e, FormatError::MissingField { field: "x", .. }),
+        "{e}"
+    );
+    // F2 is not a type; neither is U3.
+    for (size, ty) in [("4 4 4 2", "F F F F"), ("4 4 4 3", "F F F U")] {
+        let t = pcd_text("x y z w", size, ty, "1 1 1 1", "1 2 3 4\n");
+        let e = pcd::parse_pcd(p, t.as_bytes()).unwrap_err();
+        assert!(
+            matches!(&e, FormatError::UnknownType { field, .. } if field == "w"),
+            "{e}"
+        );
+    }
+    // Header lines that disagree, and a DATA kind that does not exist.
+    let t = pcd_text("x y z", "4 4", "F F F", "1 1 1", "1 2 3\n");
+    let e = pcd::parse_pcd(p, t.as_bytes()).unwrap_err();
+    assert!(e.to_string().contains("3 FIELDS but 2 SIZE"), "{e}");
+    let t =
+        pcd_text("x y z", "4 4 4", "F F F", "1 1 1", "1 2 3\n").replace("DATA ascii", "DATA zip");
+    let e = pcd::parse_pcd(p, t.as_bytes()).unwrap_err();
+    assert!(e.to_string().contains("DATA `zip`"), "{e}");
+    // Ascii values that are not numbers name the line and the point.
+    let t = pcd_text("x y z", "4 4 4", "F F F", "1 1 1", "1 2 3\n1 two 3\n");
+    let e = pcd::parse_pcd(p, t.as_bytes()).unwrap_err();
+    assert!(
+        e.to_string().contains("(point 1): `two` is not a number"),
+        "{e}"
+    );
+    // Integer fields of every size and signedness.
+    let t = pcd_text(
+        "x y z ring label",
+        "1 2 4 1 8",
+        "I I I U U",
+        "1 1 1 1 1",
+        "-128 -32768 7 255 4294967295\n",
+    );
+    let (c, l) = pcd::parse_pcd(p, t.as_bytes()).unwrap();
+    assert_eq!(
+        (c.xyz(0), c.ring, l),
+        (
+            [-128.0, -32768.0, 7.0],
+            Some(vec![255]),
+            Some(vec![u32::MAX])
+        )
+    );
+}
+
+#[test]
+fn pcd_binary_integer_and_double_fields() {
+    // x I2, y I4, z I8, intensity U8, ring F8 (holding an integer), time F8; little endian.
+    let mut b = "FIELDS x y z intensity ring time\nSIZE 2 4 8 8 8 8\nTYPE I I I U F F\n\
+                 COUNT 1 1 1 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary\n"
+        .as_bytes()
+        .to_vec();
+    b.extend_from_slice(&(-300i16).to_le_bytes());
+    b.extend_from_slice(&(-70000i32).to_le_bytes());
+    b.extend_from_slice(&(-5i64).to_le_bytes());
+    b.extend_from_slice(&(1u64 << 40).to_le_bytes());
+    b.extend_from_slice(&12.0f64.to_le_bytes());
+    b.extend_from_slice(&0.25f64.to_le_bytes());
+    let (c, _) = pcd::parse_pcd(Path::new("i.pcd"), &b).unwrap();
+    assert_eq!(c.xyz(0), [-300.0, -70000.0, -5.0]);
+    assert_eq!(c.intensity, Some(vec![(1u64 << 40) as f32]));
+    assert_eq!((c.ring, c.time), (Some(vec![12]), Some(vec![0.25])));
+}

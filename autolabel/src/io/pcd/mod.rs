@@ -3,7 +3,8 @@
 //! The header lines `VERSION FIELDS SIZE TYPE COUNT WIDTH HEIGHT VIEWPOINT POINTS DATA` are
 //! read in any order (`#` lines are comments, `COLUMNS` is accepted for `FIELDS`, `COUNT`
 //! defaults to 1 per field, `HEIGHT` to 1, `POINTS` to `WIDTH x HEIGHT`; when both are given
-//! `POINTS` is used). `DATA` ends the header. `VIEWPOINT` is parsed but not applied: points are
+//! `POINTS` is used; `VERSION` is not checked). Any other keyword is an error, so a file that
+//! is not PCD fails on its first line rather than after a scan for `DATA`. `DATA` ends the header. `VIEWPOINT` is parsed but not applied: points are
 //! returned in the file's frame. Every field must have one of the TYPE/SIZE combinations
 //! F4 F8 U1 U2 U4 U8 I1 I2 I4 I8, otherwise [`FormatError::UnknownType`] names it.
 //!
