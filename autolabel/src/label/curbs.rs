@@ -59,8 +59,48 @@ pub fn curb_cells(
     }
 }
 
+/// The seed cells of the road: smooth ground cells of the vehicle's own lane (within
+/// `seed_range_m` ahead/behind and `seed_lateral_m` sideways, in the vehicle frame).
+/// `grid_yaw` (radians) is the azimuth of the grid's origin in the vehicle frame.
+pub fn seed_cells(
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    ground: &[bool],
+    c: &CurbParams,
+    r: &RoughnessParams,
+    grid_yaw: f32,
+) -> Vec<bool> {
+    let (sy, cy) = grid_yaw.sin_cos();
+    (0..centres.len())
+        .map(|cell| {
+            let [gx, gy] = centres[cell];
+            let (x, y) = (cy * gx - sy * gy, sy * gx + cy * gy);
+            ground[cell]
+                && x.abs() <= c.seed_range_m
+                && y.abs() <= c.seed_lateral_m
+                && !is_rough(&stats[cell], r)
+        })
+        .collect()
+}
+
+/// Median and robust spread (1.4826 x median absolute deviation) of `values`, or `None` for
+/// fewer than 20 values. Medians of many points are stable under small changes of the seed
+/// set, which a threshold derived from them needs.
+pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
+    if values.len() < 20 {
+        return None;
+    }
+    let mid = values.len() / 2;
+    let (_, m, _) = values.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    let m = *m;
+    values.iter_mut().for_each(|v| *v = (*v - m).abs());
+    let (_, d, _) = values.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    Some((m, 1.4826 * *d))
+}
+
 /// Grow the road over the ground cells; `road[c]` is set for road cells. Returns the number
-/// of seed cells.
+/// of seed cells (`seeds`, from [`seed_cells`]). `intensity_ref` is the seed road's
+/// intensity (median, robust spread) when intensity is used.
 ///
 /// Breadth-first growth (8-neighbourhood) from the smooth ground cells of the vehicle's own
 /// lane. Each road cell carries a reference road height that follows the road down at once
@@ -76,9 +116,10 @@ pub fn grow_road(
     centres: &[[f32; 2]],
     stats: &[CellStats],
     ground: &[bool],
+    seeds: &[bool],
     c: &CurbParams,
     r: &RoughnessParams,
-    use_intensity: bool,
+    intensity_ref: Option<(f32, f32)>,
     road: &mut Vec<bool>,
 ) -> usize {
     let n = grid.n_cells();
@@ -87,29 +128,16 @@ pub fn grow_road(
     let mut ref_h = vec![0f32; n];
     let mut queue = VecDeque::new();
     for cell in 0..n {
-        let [x, y] = centres[cell];
-        if ground[cell]
-            && x.abs() <= c.seed_range_m
-            && y.abs() <= c.seed_lateral_m
-            && !is_rough(&stats[cell], r)
-        {
+        if seeds[cell] {
             road[cell] = true;
             ref_h[cell] = stats[cell].mean_z;
             queue.push_back(cell);
         }
     }
-    let seeds = queue.len();
-    // Intensity of the seed road: median and robust spread (scaled median absolute deviation)
-    // of the seed cells' means.
-    let (mut im, mut is) = (0.0f32, f32::INFINITY);
-    if use_intensity && seeds >= 5 {
-        let mut v: Vec<f32> = queue.iter().map(|&q| stats[q].mean_i).collect();
-        v.sort_by(|a, b| a.total_cmp(b));
-        im = v[v.len() / 2];
-        let mut dev: Vec<f32> = v.iter().map(|x| (x - im).abs()).collect();
-        dev.sort_by(|a, b| a.total_cmp(b));
-        is = (1.4826 * dev[dev.len() / 2]).max(0.01);
-    }
+    let n_seeds = queue.len();
+    let use_intensity = intensity_ref.is_some();
+    let (im, is) = intensity_ref.unwrap_or((0.0, f32::INFINITY));
+    let is = is.max(1e-6);
     let mut ref_i = vec![im; n];
     let mut nb = [0usize; 8];
     while let Some(a) = queue.pop_front() {
@@ -142,7 +170,7 @@ pub fn grow_road(
             queue.push_back(b);
         }
     }
-    seeds
+    n_seeds
 }
 
 #[cfg(test)]
@@ -174,14 +202,16 @@ mod tests {
             .collect();
         let ground = vec![true; grid.n_cells()];
         let mut road = Vec::new();
+        let seeds = seed_cells(&cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
         grow_road(
             &grid,
             &cen,
             &st,
             &ground,
+            &seeds,
             &p.curbs,
             &p.roughness,
-            false,
+            None,
             &mut road,
         );
         for (c, &[x, y]) in cen.iter().enumerate() {

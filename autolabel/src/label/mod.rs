@@ -219,14 +219,58 @@ impl Labeller {
         } else {
             Mount::given(&p.mount)
         };
-        let lev = preprocess::level(cloud, &p.preprocess, &mount);
+        // Levelled coordinates, then the coarse bin and fine cell of each point.
+        let (mut lx, mut ly, mut lz) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
         let mut bin = vec![u32::MAX; n];
         let mut cell = vec![u32::MAX; n];
+        let m = mount.rotation();
+        let h0 = mount.height_m;
+        let mut valid = vec![false; n];
+        // Second moments of the horizontal positions (for the grid's yaw, see below).
+        let (mut sxx, mut sxy, mut syy) = (0f64, 0f64, 0f64);
         for i in 0..n {
-            if lev.valid[i] {
-                let az = azimuth(lev.y[i], lev.x[i]);
-                bin[i] = self.coarse.bin(lev.r[i], az);
-                cell[i] = self.fine.cell(lev.r[i], az);
+            let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
+            if !preprocess::keep(&p.preprocess, x, y, z) {
+                continue;
+            }
+            let px = m[0][0] * x + m[0][1] * y + m[0][2] * z;
+            let py = m[1][0] * x + m[1][1] * y + m[1][2] * z;
+            lx[i] = px;
+            ly[i] = py;
+            lz[i] = m[2][0] * x + m[2][1] * y + m[2][2] * z + h0;
+            valid[i] = true;
+            if mount.estimated {
+                sxx += (px * px) as f64;
+                sxy += (px * py) as f64;
+                syy += (py * py) as f64;
+            }
+        }
+        // With an estimated mount the levelling rotation's yaw is a convention that a tilted
+        // copy of the scan would not reproduce exactly (it differs at second order in the
+        // tilt); the grid's azimuth origin is then taken from the data (the principal axis of
+        // the points' horizontal positions), which any levelled copy of the scan shares.
+        let yaw = if mount.estimated {
+            (0.5 * (2.0 * sxy).atan2(sxx - syy)) as f32
+        } else {
+            0.0
+        };
+        for i in 0..n {
+            if !valid[i] {
+                continue;
+            }
+            let (px, py) = (lx[i], ly[i]);
+            let r = (px * px + py * py).sqrt();
+            let mut az = azimuth(py, px) - yaw;
+            if az < 0.0 {
+                az += std::f32::consts::TAU;
+            }
+            if az >= std::f32::consts::TAU {
+                az -= std::f32::consts::TAU;
+            }
+            let c = self.fine.cell(r, az);
+            if c != u32::MAX {
+                cell[i] = c;
+                bin[i] = self.coarse.bin(r, az);
             }
         }
         let ms_pre = ms(t0);
@@ -235,6 +279,10 @@ impl Labeller {
         let t1 = Instant::now();
         let buckets = Buckets::build(&bin, self.coarse.n_bins);
         let mut planes = Vec::new();
+        // Ground candidates: near their bin's plane (or the inner fallback); below: under it.
+        let cand_above = p.grow.point_above_m + p.curbs.max_step_m;
+        let mut cand = vec![false; n];
+        let mut below = vec![false; n];
         let mut bin_plane: Vec<Plane> = vec![Plane::horizontal(0.0); self.coarse.n_bins];
         let mut pts: Vec<[f32; 3]> = Vec::new();
         let (mut scratch, mut seeds) = (Vec::new(), Vec::new());
@@ -255,7 +303,7 @@ impl Labeller {
             pts.clear();
             pts.extend(
                 idx.iter()
-                    .map(|&i| [lev.x[i as usize], lev.y[i as usize], lev.z[i as usize]]),
+                    .map(|&i| [lx[i as usize], ly[i as usize], lz[i as usize]]),
             );
             let settings = FitSettings {
                 lowest_points: p.plane.lowest_points as usize,
@@ -268,7 +316,7 @@ impl Labeller {
                 seed: p.plane.seed ^ (b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
             };
             let fit = fit_ground_plane(&pts, &settings, &mut scratch, &mut seeds);
-            let gate = gates::check(fit.as_ref(), rc, az, &p.gates);
+            let gate = gates::check(fit.as_ref(), rc, az + yaw, &p.gates);
             if let Some(f) = fit {
                 if gate == Gate::Ground {
                     bin_plane[b] = f.plane;
@@ -282,20 +330,14 @@ impl Labeller {
                     gate,
                 });
             }
-        }
-        // Ground candidates: near their bin's plane (or the inner fallback).
-        let cand_above = p.grow.point_above_m + p.curbs.max_step_m;
-        let mut cand = vec![false; n];
-        let mut below = vec![false; n];
-        for i in 0..n {
-            if bin[i] == u32::MAX {
-                continue;
-            }
-            let h = bin_plane[bin[i] as usize].height([lev.x[i], lev.y[i], lev.z[i]]);
-            if h < -p.grow.point_below_m {
-                below[i] = true;
-            } else if h <= cand_above {
-                cand[i] = true;
+            let pl = bin_plane[b];
+            for (&i, &q) in idx.iter().zip(&pts) {
+                let h = pl.height(q);
+                if h < -p.grow.point_below_m {
+                    below[i as usize] = true;
+                } else if h <= cand_above {
+                    cand[i as usize] = true;
+                }
             }
         }
         let ms_planes = ms(t1);
@@ -313,7 +355,7 @@ impl Labeller {
             self.fine.n_cells(),
             &cell,
             &cand,
-            &lev.z,
+            &lz,
             inten,
             p.grow.point_above_m,
             &mut stats,
@@ -325,14 +367,33 @@ impl Labeller {
         // Road.
         let t3 = Instant::now();
         let mut road = Vec::new();
+        let seeds = curbs::seed_cells(&self.centres, &stats, &ground, &p.curbs, &p.roughness, yaw);
+        // The seed road's intensity: median and spread of its ground points' intensities.
+        let intensity_ref = match inten {
+            Some(it) => {
+                let mut v: Vec<f32> = (0..n)
+                    .filter(|&i| {
+                        let c = cell[i];
+                        c != u32::MAX
+                            && seeds[c as usize]
+                            && cand[i]
+                            && lz[i] - stats[c as usize].min_z <= p.grow.point_above_m
+                    })
+                    .map(|i| it[i])
+                    .collect();
+                curbs::robust_stats(&mut v)
+            }
+            None => None,
+        };
         curbs::grow_road(
             &self.fine,
             &self.centres,
             &stats,
             &ground,
+            &seeds,
             &p.curbs,
             &p.roughness,
-            use_i,
+            intensity_ref,
             &mut road,
         );
         let mut curb = Vec::new();
@@ -372,15 +433,15 @@ impl Labeller {
         };
         for i in 0..n {
             let c = cell[i];
-            if !lev.valid[i] || c == u32::MAX || below[i] {
+            if c == u32::MAX || below[i] {
                 continue;
             }
             let c = c as usize;
             let s = &stats[c];
-            let is_ground = cand[i] && ground[c] && lev.z[i] - s.min_z <= p.grow.point_above_m;
+            let is_ground = cand[i] && ground[c] && lz[i] - s.min_z <= p.grow.point_above_m;
             labels[i] = if !is_ground {
                 NOT_GROUND
-            } else if (lev.z[i] - road_h[c]) <= p.curbs.point_above_m {
+            } else if (lz[i] - road_h[c]) <= p.curbs.point_above_m {
                 ROAD
             } else {
                 OTHER_GROUND
@@ -406,7 +467,7 @@ impl Labeller {
         st.ms_total = ms(t0);
         let insp = Inspection {
             cell,
-            z: lev.z,
+            z: lz,
             cells: stats,
             ground,
             road,

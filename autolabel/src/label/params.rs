@@ -321,9 +321,9 @@ pub struct RoughnessParams {
     pub max_std_m: f32,
     /// Use intensity when the cloud has it. Default true.
     pub use_intensity: bool,
-    /// Largest distance of a road cell's mean intensity from the seed road's mean, in units
-    /// of the seed road's robust spread of cell means (brighter only: sidewalks and
-    /// markings are brighter than asphalt). Default 1.
+    /// A road cell's mean intensity is at most this many robust spreads (1.4826 x median
+    /// absolute deviation) above the median intensity of the seed road's ground points
+    /// (brighter only: sidewalks and terrain are brighter than asphalt in KITTI). Default 0.8.
     pub max_intensity_sigma: f32,
     /// Weight of a new road cell's intensity in the road's moving reference intensity (the
     /// road's intensity falls off with range; a brighter surface next to it is a jump).
@@ -336,7 +336,7 @@ impl Default for RoughnessParams {
         Self {
             max_std_m: 0.03,
             use_intensity: true,
-            max_intensity_sigma: 1.0,
+            max_intensity_sigma: 0.8,
             intensity_follow: 0.0,
         }
     }

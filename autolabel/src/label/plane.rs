@@ -251,8 +251,15 @@ pub fn fit_ground_plane(
     if seeds.len() < 3 {
         return None;
     }
+    // RANSAC scores hypotheses on at most RANSAC_POINTS seeds (evenly strided).
+    const RANSAC_POINTS: usize = 32;
+    let stride = seeds.len().div_ceil(RANSAC_POINTS);
+    let sub_len = seeds.len().div_ceil(stride);
+    for k in 0..sub_len {
+        seeds.swap(k, k * stride);
+    }
     let mut plane = match ransac(
-        seeds,
+        &seeds[..sub_len],
         s.inlier_m,
         s.max_tilt_deg,
         s.ransac_iterations,

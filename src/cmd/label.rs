@@ -1,0 +1,250 @@
+//! `roadlabel label INPUT --out DIR`: label lidar scans as road / other ground / not ground.
+
+use anyhow::{Context, Result};
+use autolabel::io;
+use autolabel::label::{presets, LabelParams, LabelResult, Labeller};
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Label lidar scans: road (40), other ground (49), not ground (99), unknown (0).
+#[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  roadlabel label ../shared/data/semantickitti/sequences/00 --out out/seq00\n  \
+roadlabel label scan.bin --out out/one --sensor vlp-16 --ply\n  \
+roadlabel label velodyne/ --out out/tuned --config tuned.toml --force\n\n\
+Writes DIR/labels/<frame>.label, DIR/stats/<frame>.json, DIR/ply/<frame>.ply (--ply),\n\
+DIR/summary.json and the effective DIR/config.toml. A rerun skips frames already done."
+)]
+pub struct Args {
+    /// A scan file (.bin, .pcd.bin, .ply, .pcd) or a folder: a `velodyne/` folder, a
+    /// SemanticKITTI sequence (holding `velodyne/`), or any folder of scans.
+    pub input: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Sensor preset: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32,
+    /// pandar64, hdl-32e.
+    #[arg(long, default_value = "hdl-64e")]
+    pub sensor: String,
+    /// TOML file overriding the preset's params (only the fields it names).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Estimate the sensor height and tilt from each scan instead of the preset's mount.
+    #[arg(long)]
+    pub estimate_mount: bool,
+    /// Also write coloured PLY files.
+    #[arg(long)]
+    pub ply: bool,
+    /// Redo frames already done.
+    #[arg(long)]
+    pub force: bool,
+    /// Label only the first N frames (in name order).
+    #[arg(long)]
+    pub limit: Option<usize>,
+}
+
+/// The effective params: preset, then the config file, then flags; validated once.
+pub fn load_params(sensor: &str, config: Option<&Path>) -> Result<LabelParams> {
+    let mut p = presets::preset(sensor)?;
+    if let Some(c) = config {
+        let text = std::fs::read_to_string(c)
+            .with_context(|| format!("reading config {}", c.display()))?;
+        p = p.overridden_by(&text, &c.display().to_string())?;
+    }
+    p.validate()?;
+    Ok(p)
+}
+
+/// Frame name of a scan file: its name without the scan extension.
+pub fn frame_name(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    for ext in [".pcd.bin", ".bin", ".ply", ".pcd"] {
+        if let Some(s) = name.strip_suffix(ext) {
+            return s.to_string();
+        }
+    }
+    name
+}
+
+/// The scan files of INPUT, sorted by name.
+pub fn list_scans(input: &Path) -> Result<Vec<PathBuf>> {
+    if input.is_file() {
+        return Ok(vec![input.to_path_buf()]);
+    }
+    if !input.is_dir() {
+        anyhow::bail!("{}: no such file or folder", input.display());
+    }
+    let dir = if input.join("velodyne").is_dir() {
+        input.join("velodyne")
+    } else {
+        input.to_path_buf()
+    };
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("listing {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && io::Format::from_path(p).is_ok())
+        .collect();
+    v.sort();
+    if v.is_empty() {
+        anyhow::bail!(
+            "{}: no scan files (.bin, .pcd.bin, .ply, .pcd)",
+            dir.display()
+        );
+    }
+    Ok(v)
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension()
+            .map(|e| e.to_string_lossy())
+            .unwrap_or_default()
+    ));
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+fn label_one(lab: &Labeller, scan: &Path, out: &Path, ply: bool) -> Result<LabelResult> {
+    let cloud = io::read_cloud(scan)?;
+    let r = lab
+        .label(&cloud)
+        .with_context(|| format!("labelling {}", scan.display()))?;
+    let name = frame_name(scan);
+    let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
+    if ply {
+        io::write_cloud(
+            out.join("ply").join(format!("{name}.ply")),
+            &cloud,
+            Some(&raw),
+        )?;
+    }
+    let stats = json!({
+        "frame": name,
+        "scan": scan.display().to_string(),
+        "stats": r.stats,
+        "mount": r.mount,
+        "planes": r.planes,
+        "units": {"ms_*": "milliseconds", "height_m": "metres", "roll_deg/pitch_deg": "degrees",
+                  "planes": "levelled frame: normal up, normal . p + offset = height above the plane"},
+    });
+    write_atomic(
+        &out.join("stats").join(format!("{name}.json")),
+        serde_json::to_string_pretty(&stats)?.as_bytes(),
+    )?;
+    // The label file last: its presence marks the frame done.
+    io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
+    Ok(r)
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let mut params = load_params(&args.sensor, args.config.as_deref())?;
+    if args.estimate_mount {
+        params.mount.estimate = true;
+    }
+    let lab = Labeller::new(params.clone())?;
+    let mut scans = list_scans(&args.input)?;
+    if let Some(n) = args.limit {
+        scans.truncate(n);
+    }
+    for sub in ["labels", "stats"].iter().chain(args.ply.then_some(&"ply")) {
+        std::fs::create_dir_all(args.out.join(sub))
+            .with_context(|| format!("creating {}", args.out.join(sub).display()))?;
+    }
+    write_atomic(
+        &args.out.join("config.toml"),
+        params.to_toml_string().as_bytes(),
+    )?;
+    let todo: Vec<&PathBuf> = scans
+        .iter()
+        .filter(|s| {
+            args.force
+                || !args
+                    .out
+                    .join("labels")
+                    .join(format!("{}.label", frame_name(s)))
+                    .is_file()
+        })
+        .collect();
+    let skipped = scans.len() - todo.len();
+    let pb = crate::ui::progress(todo.len() as u64, "label");
+    let failures = Mutex::new(Vec::new());
+    let t0 = Instant::now();
+    let done: Vec<(String, autolabel::label::LabelStats)> = todo
+        .par_iter()
+        .filter_map(|s| {
+            let r = label_one(&lab, s, &args.out, args.ply);
+            pb.inc(1);
+            match r {
+                Ok(r) => Some((frame_name(s), r.stats)),
+                Err(e) => {
+                    pb.suspend(|| {
+                        crate::ui::print_error(&e.context(format!("frame {}", s.display())))
+                    });
+                    failures
+                        .lock()
+                        .map(|mut f| f.push(s.display().to_string()))
+                        .ok();
+                    None
+                }
+            }
+        })
+        .collect();
+    pb.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    let failures = failures.into_inner().unwrap_or_default();
+    let mut ms: Vec<f64> = done.iter().map(|(_, s)| s.ms_total).collect();
+    ms.sort_by(|a, b| a.total_cmp(b));
+    let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
+    let sum = |f: fn(&autolabel::label::LabelStats) -> usize| {
+        done.iter().map(|(_, s)| f(s)).sum::<usize>()
+    };
+    let summary = json!({
+        "input": args.input.display().to_string(),
+        "sensor": args.sensor,
+        "frames": scans.len(),
+        "labelled": done.len(),
+        "skipped_done": skipped,
+        "failed": failures,
+        "points": sum(|s| s.points),
+        "road": sum(|s| s.road),
+        "other_ground": sum(|s| s.other_ground),
+        "not_ground": sum(|s| s.not_ground),
+        "unknown": sum(|s| s.unknown),
+        "median_ms_per_scan": median,
+        "wall_s": wall,
+        "threads": rayon::current_num_threads(),
+    });
+    write_atomic(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    println!(
+        "labelled {} frames ({} already done, {} failed) in {:.2} s; median {:.2} ms/scan; output {}",
+        done.len(),
+        skipped,
+        failures.len(),
+        wall,
+        median,
+        args.out.display()
+    );
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!(
+            "{} of {} frames failed: {}",
+            failures.len(),
+            todo.len(),
+            failures.join(", ")
+        )
+    }
+}
