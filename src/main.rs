@@ -21,8 +21,22 @@ enum Command {
     Info(cmd::info::Args),
     /// Convert a scan between formats (coloured PLY with --labels).
     Convert(cmd::convert::Args),
+    /// Label lidar scans: road, other ground, not ground.
+    Label(cmd::label::Args),
+    /// Score predicted labels against SemanticKITTI ground truth.
+    EvalLabels(cmd::eval_labels::Args),
+    /// Tune the labeller's params on labelled frames.
+    Tune(cmd::tune::Args),
     /// Project labelled scans into camera images: road and all-points masks (training data).
     Project(cmd::project::Args),
+    /// Simulate a drive: lidar scans with classes, camera images, road masks (KITTI layout).
+    Simulate(cmd::simulate::Args),
+    /// Train the PSPNet road segmenter on a projected dataset.
+    Train(cmd::train::Args),
+    /// Predict road masks for a folder of images with a trained model.
+    Predict(cmd::predict::Args),
+    /// Score a trained model against a dataset's dense road masks.
+    Eval(cmd::eval::Args),
 }
 
 fn main() {
@@ -30,7 +44,14 @@ fn main() {
     let result: anyhow::Result<()> = match cli.command {
         Command::Info(a) => cmd::info::run(a),
         Command::Convert(a) => cmd::convert::run(a),
+        Command::Label(a) => cmd::label::run(a),
+        Command::EvalLabels(a) => cmd::eval_labels::run(a),
+        Command::Tune(a) => cmd::tune::run(a),
         Command::Project(a) => cmd::project::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Predict(a) => cmd::predict::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
     };
     if let Err(e) = result {
         ui::print_error(&e);
