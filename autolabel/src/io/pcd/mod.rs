@@ -5,8 +5,9 @@
 //! defaults to 1 per field, `HEIGHT` to 1, `POINTS` to `WIDTH x HEIGHT`; when both are given
 //! `POINTS` is used; `VERSION` is not checked). Any other keyword is an error, so a file that
 //! is not PCD fails on its first line rather than after a scan for `DATA`. `DATA` ends the
-//! header. `VIEWPOINT` is parsed but not applied: points are returned in the file's frame. Every field must have one of the TYPE/SIZE combinations
-//! F4 F8 U1 U2 U4 U8 I1 I2 I4 I8, otherwise [`FormatError::UnknownType`] names it.
+//! header. `VIEWPOINT` is parsed but not applied: points are returned in the file's frame.
+//! Every field must have one of the TYPE/SIZE combinations F4 F8 U1 U2 U4 U8 I1 I2 I4 I8,
+//! otherwise [`FormatError::UnknownType`] names it.
 //!
 //! Field names (ASCII-case-insensitive; the first listed name present wins; a field with
 //! `COUNT > 1` is never taken; other names, such as PCL's `_` padding, `rgb`, normals and
