@@ -2,6 +2,7 @@
 //! into `image_2` (1242 x 375), excluding all file I/O. The figure to read is the throughput in
 //! points per second (criterion's `elem/s`), single thread. `PROJECTOR_BENCH_SCAN=path.bin`
 //! (with `PROJECTOR_BENCH_CALIB=calib.txt`, image size 1242 x 375) benches another scan.
+//! `encode_sample` times the PNG encoding of one sample's outputs for comparison.
 
 use std::path::PathBuf;
 
@@ -45,6 +46,27 @@ fn bench(c: &mut Criterion) {
         });
     }
     g.finish();
+
+    // The outputs of one sample: road and points masks and the overlay as PNG (what a whole
+    // `roadlabel project` run spends its time on), for the split projection vs encoding.
+    let img_path = base.join("image_2/000001.png");
+    if let Ok(img) = image::open(&img_path) {
+        let img = img.to_rgb8();
+        let params = ProjectParams::default();
+        let masks = project_frame(&cloud, Some(&labels), &cam, &params).unwrap();
+        let mut g = c.benchmark_group("encode_sample");
+        g.sample_size(20);
+        g.bench_function("road+points+overlay png", |b| {
+            b.iter(|| {
+                use projector::dataset::write::{overlay, png_gray, png_rgb};
+                let a = png_gray(&masks.road).unwrap();
+                let p = png_gray(&masks.points).unwrap();
+                let o = png_rgb(&overlay(&img, &masks.road, &masks.points)).unwrap();
+                a.len() + p.len() + o.len()
+            })
+        });
+        g.finish();
+    }
 }
 
 criterion_group!(benches, bench);

@@ -206,3 +206,51 @@ fn kitti_road_gt_is_converted_magenta_to_255() {
         .to_luma8();
     assert_eq!(sm, gt);
 }
+
+#[test]
+fn every_calibrated_camera_with_an_image_folder_is_used() {
+    let Some(base) = kitti_object() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("drive");
+    for sub in ["velodyne", "image_2", "image_3"] {
+        std::fs::create_dir_all(d.join(sub)).unwrap();
+    }
+    std::fs::copy(
+        base.join("velodyne/000000.bin"),
+        d.join("velodyne/000000.bin"),
+    )
+    .unwrap();
+    // The sample has no right image: the left one stands in (same size, 1224 x 370).
+    for cam in ["image_2", "image_3"] {
+        std::fs::copy(
+            base.join("image_2/000000.png"),
+            d.join(cam).join("000000.png"),
+        )
+        .unwrap();
+    }
+    let opts = DatasetOptions {
+        drive: d.clone(),
+        labels: None,
+        calib: base.join("calib/000000.txt"),
+        cameras: None,
+        out: tmp.path().join("ds"),
+        params: ProjectParams {
+            occlusion: false,
+            ..Default::default()
+        },
+        evocargo: false,
+        val_every: 5,
+        force: false,
+    };
+    let s = build_dataset(&opts, &|_: &str, _: &FrameOutcome| {}).unwrap();
+    assert_eq!(
+        s.manifest.cameras,
+        vec!["image_2".to_string(), "image_3".to_string()]
+    );
+    let names: Vec<&str> = s.manifest.samples.iter().map(|r| r.name.as_str()).collect();
+    assert_eq!(names, ["000000_image_2", "000000_image_3"]);
+    let (left, right) = (&s.manifest.samples[0].counts, &s.manifest.samples[1].counts);
+    assert_eq!(left.kept, 20259);
+    // P3 sits 0.54 m to the right of P2: a different, similar-sized set of points.
+    assert!(right.kept > 15000 && right.kept != left.kept, "{right:?}");
+}

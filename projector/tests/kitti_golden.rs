@@ -60,7 +60,10 @@ fn fnv1a(indices: &[u32]) -> u64 {
 // 20,259 points on 20,209 pixels, the foundation issue's figures); only `in_front` changes.
 // The smallest distance of a kept point to a rounding boundary is 7.6e-7 px (frame 000004),
 // far above the f64 rounding differences between the two computations.
-const GOLDEN: [(&str, u32, u32, usize, usize, usize, usize, u64); 6] = [
+/// (frame, width, height, points, in front, in image, distinct pixels, FNV-1a of the pixel set).
+type Golden = (&'static str, u32, u32, usize, usize, usize, usize, u64);
+
+const GOLDEN: [Golden; 6] = [
     (
         "000000",
         1224,
