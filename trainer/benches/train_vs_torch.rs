@@ -13,7 +13,8 @@
 //!
 //! Output: `time <what> <encoder> <median seconds>`, `peak_rss_mib <what> <encoder> <MiB>`,
 //! `layer <name> fwd_ms <t> bwd_ms <t> fwd_gflops <g> bwd_gflops <g>`, `matmul_gflops <g>`.
-//! Threads: set `RAYON_NUM_THREADS` (the script uses 2).
+//! Threads: set `RAYON_NUM_THREADS` (the script uses 2). The allocator is tuned with
+//! [`trainer::ops::tune_allocator`] unless `NO_TUNE_ALLOCATOR` is set.
 
 use candle_core::{DType, Device, ModuleT, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
@@ -277,6 +278,9 @@ fn matmul(a: &Args) -> candle_core::Result<()> {
 }
 
 fn main() {
+    if std::env::var_os("NO_TUNE_ALLOCATOR").is_none() {
+        ops::tune_allocator();
+    }
     let a = match parse() {
         Ok(a) => a,
         Err(e) => {

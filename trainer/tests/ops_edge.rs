@@ -120,3 +120,12 @@ fn bad_shapes_are_errors_not_panics() {
     let bn = ops::BatchNorm2d::new(vb, 2).unwrap();
     assert!(bn.forward_t(&x, true).is_err());
 }
+
+#[test]
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn allocator_tuning_is_accepted_by_glibc() {
+    // mallopt returns 1 per accepted setting; 32 MiB is glibc's largest mmap threshold.
+    assert!(ops::tune_allocator());
+    let v = vec![1.0f32; 40 << 20];
+    assert_eq!(v.iter().sum::<f32>() as usize, 40 << 20);
+}

@@ -16,6 +16,7 @@
 //! step with each and compare.
 
 mod act;
+mod alloc;
 mod batch_norm;
 mod conv;
 mod cpu;
@@ -23,6 +24,7 @@ mod pool;
 mod upsample;
 
 pub use act::relu;
+pub use alloc::tune_allocator;
 pub use batch_norm::{is_buffer, BatchNorm2d};
 pub use conv::{conv2d, Conv2d};
 pub use pool::{adaptive_avg_pool, max_pool_3x3_s2_p1};

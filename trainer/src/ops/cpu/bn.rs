@@ -58,13 +58,15 @@ impl CustomOp3 for BnOp {
         let (n, c, h, wd) = l1.shape().dims4()?;
         let hw = h * wd;
         let mut y = super::zeros(x.len());
-        y.par_chunks_mut(hw).enumerate().for_each(|(plane, yp)| {
-            let ci = plane % c;
-            let a = self.invstd[ci] * w[ci];
-            let sh = b[ci] - self.mean[ci] * a;
-            for (o, &v) in yp.iter_mut().zip(&x[plane * hw..(plane + 1) * hw]) {
-                *o = v * a + sh;
-            }
+        super::par(|| {
+            y.par_chunks_mut(hw).enumerate().for_each(|(plane, yp)| {
+                let ci = plane % c;
+                let a = self.invstd[ci] * w[ci];
+                let sh = b[ci] - self.mean[ci] * a;
+                for (o, &v) in yp.iter_mut().zip(&x[plane * hw..(plane + 1) * hw]) {
+                    *o = v * a + sh;
+                }
+            })
         });
         let _ = n;
         Ok((CpuStorage::F32(y), l1.shape().clone()))
@@ -82,53 +84,57 @@ impl CustomOp3 for BnOp {
         let hw = h * wd;
         let m = (n * hw) as f64;
         let (mean, invstd) = (&self.mean, &self.invstd);
-        let (dx, dw, db) = with_data(x, |xd| {
-            with_data(gy, |gd| {
-                with_data(w, |wv| {
-                    // Pass 1: per channel sum(gy) and sum(gy * xhat).
-                    let sums: Vec<(f64, f64)> = (0..c)
-                        .into_par_iter()
-                        .map(|ci| {
-                            let (mu, is) = (mean[ci], invstd[ci]);
-                            let (mut sg, mut sgx) = (0f64, 0f64);
-                            for ni in 0..n {
-                                let r = (ni * c + ci) * hw..(ni * c + ci + 1) * hw;
-                                let (mut a, mut bq) = (0f32, 0f32);
-                                for (&g, &v) in gd[r.clone()].iter().zip(&xd[r]) {
-                                    a += g;
-                                    bq += g * (v - mu);
+        let (dx, dw, db) = super::par(|| {
+            with_data(x, |xd| {
+                with_data(gy, |gd| {
+                    with_data(w, |wv| {
+                        // Pass 1: per channel sum(gy) and sum(gy * xhat).
+                        let sums: Vec<(f64, f64)> = (0..c)
+                            .into_par_iter()
+                            .map(|ci| {
+                                let (mu, is) = (mean[ci], invstd[ci]);
+                                let (mut sg, mut sgx) = (0f64, 0f64);
+                                for ni in 0..n {
+                                    let r = (ni * c + ci) * hw..(ni * c + ci + 1) * hw;
+                                    let (mut a, mut bq) = (0f32, 0f32);
+                                    for (&g, &v) in gd[r.clone()].iter().zip(&xd[r]) {
+                                        a += g;
+                                        bq += g * (v - mu);
+                                    }
+                                    sg += a as f64;
+                                    sgx += bq as f64 * is as f64;
                                 }
-                                sg += a as f64;
-                                sgx += bq as f64 * is as f64;
-                            }
-                            (sg, sgx)
-                        })
-                        .collect();
-                    let dx = if x.track_op() {
-                        // Pass 2: dx = w*invstd * (gy - sg/m - xhat * sgx/m).
-                        let mut dx = super::zeros(xd.len());
-                        let dp = SyncPtr(dx.as_mut_ptr());
-                        (0..n * c).into_par_iter().for_each(|plane| {
-                            let ci = plane % c;
-                            let (mu, is) = (mean[ci], invstd[ci]);
-                            let k = wv[ci] * is;
-                            let mg = (sums[ci].0 / m) as f32;
-                            let mgx = (sums[ci].1 / m) as f32;
-                            // SAFETY: each task writes its own plane.
-                            let out =
-                                unsafe { std::slice::from_raw_parts_mut(dp.at(plane * hw), hw) };
-                            let r = plane * hw..(plane + 1) * hw;
-                            for ((o, &g), &v) in out.iter_mut().zip(&gd[r.clone()]).zip(&xd[r]) {
-                                *o = k * (g - mg - (v - mu) * is * mgx);
-                            }
-                        });
-                        Some(dx)
-                    } else {
-                        None
-                    };
-                    let dw: Vec<f32> = sums.iter().map(|s| s.1 as f32).collect();
-                    let db: Vec<f32> = sums.iter().map(|s| s.0 as f32).collect();
-                    Ok((dx, dw, db))
+                                (sg, sgx)
+                            })
+                            .collect();
+                        let dx = if x.track_op() {
+                            // Pass 2: dx = w*invstd * (gy - sg/m - xhat * sgx/m).
+                            let mut dx = super::zeros(xd.len());
+                            let dp = SyncPtr(dx.as_mut_ptr());
+                            (0..n * c).into_par_iter().for_each(|plane| {
+                                let ci = plane % c;
+                                let (mu, is) = (mean[ci], invstd[ci]);
+                                let k = wv[ci] * is;
+                                let mg = (sums[ci].0 / m) as f32;
+                                let mgx = (sums[ci].1 / m) as f32;
+                                // SAFETY: each task writes its own plane.
+                                let out = unsafe {
+                                    std::slice::from_raw_parts_mut(dp.at(plane * hw), hw)
+                                };
+                                let r = plane * hw..(plane + 1) * hw;
+                                for ((o, &g), &v) in out.iter_mut().zip(&gd[r.clone()]).zip(&xd[r])
+                                {
+                                    *o = k * (g - mg - (v - mu) * is * mgx);
+                                }
+                            });
+                            Some(dx)
+                        } else {
+                            None
+                        };
+                        let dw: Vec<f32> = sums.iter().map(|s| s.1 as f32).collect();
+                        let db: Vec<f32> = sums.iter().map(|s| s.0 as f32).collect();
+                        Ok((dx, dw, db))
+                    })
                 })
             })
         })?;
@@ -157,7 +163,7 @@ pub(crate) fn batch_norm_train(
 ) -> Result<(Tensor, Tensor, Tensor)> {
     let (n, c, h, w) = x.dims4()?;
     let x = x.contiguous()?;
-    let (mean, var) = with_data(&x, |xd| Ok(stats(xd, n, c, h * w)))?;
+    let (mean, var) = with_data(&x, |xd| Ok(super::par(|| stats(xd, n, c, h * w))))?;
     let invstd: Vec<f32> = var
         .iter()
         .map(|&v| (1.0 / (v as f64 + eps).sqrt()) as f32)

@@ -432,7 +432,8 @@ impl CustomOp2 for ConvOp {
             self.padding,
             self.dilation,
         )?;
-        let y = forward(&g, slice_of(s1, l1)?, slice_of(s2, l2)?);
+        let (x, w) = (slice_of(s1, l1)?, slice_of(s2, l2)?);
+        let y = super::par(|| forward(&g, x, w));
         Ok((CpuStorage::F32(y), Shape::from((g.n, g.co, g.oh, g.ow))))
     }
 
@@ -445,14 +446,16 @@ impl CustomOp2 for ConvOp {
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let g = Geom::new(x.dims(), w.dims(), self.stride, self.padding, self.dilation)?;
         let dx = if x.track_op() {
-            let v = with_data(gy, |gyd| with_data(w, |wd| Ok(backward_input(&g, gyd, wd))))?;
+            let v = with_data(gy, |gyd| {
+                with_data(w, |wd| Ok(super::par(|| backward_input(&g, gyd, wd))))
+            })?;
             Some(super::tensor_from(v, x.shape())?)
         } else {
             None
         };
         let dw = if w.track_op() {
             let v = with_data(gy, |gyd| {
-                with_data(x, |xd| Ok(backward_weight(&g, xd, gyd)))
+                with_data(x, |xd| Ok(super::par(|| backward_weight(&g, xd, gyd))))
             })?;
             Some(super::tensor_from(v, w.shape())?)
         } else {

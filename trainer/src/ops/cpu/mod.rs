@@ -55,7 +55,13 @@ pub(crate) fn with_workspace<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> 
     r
 }
 
-/// Number of threads of the rayon pool the kernels run on.
+/// Runs `f` on candle's own rayon pool, so the kernels and candle's ops share one set of
+/// worker threads (instead of candle's pool and the global pool competing for the cores).
+pub(crate) fn par<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    candle_core::utils::with_threadpool(f)
+}
+
+/// Number of threads of the rayon pool the kernels run on (call inside [`par`]).
 pub(crate) fn threads() -> usize {
     rayon::current_num_threads().max(1)
 }

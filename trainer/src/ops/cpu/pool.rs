@@ -34,40 +34,44 @@ impl CustomOp1 for MaxPoolOp {
     }
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
-        let x = slice_of(s, l)?;
-        let (n, c, h, w) = l.shape().dims4()?;
-        let (oh, ow) = (pool_out(h), pool_out(w));
-        let mut y = super::zeros(n * c * oh * ow);
-        y.par_chunks_mut(oh * ow).enumerate().for_each(|(pl, yp)| {
-            let p = &x[pl * h * w..(pl + 1) * h * w];
-            for oy in 0..oh {
-                for ox in 0..ow {
-                    yp[oy * ow + ox] = p[argmax3(p, h, w, oy, ox)];
+        super::par(|| {
+            let x = slice_of(s, l)?;
+            let (n, c, h, w) = l.shape().dims4()?;
+            let (oh, ow) = (pool_out(h), pool_out(w));
+            let mut y = super::zeros(n * c * oh * ow);
+            y.par_chunks_mut(oh * ow).enumerate().for_each(|(pl, yp)| {
+                let p = &x[pl * h * w..(pl + 1) * h * w];
+                for oy in 0..oh {
+                    for ox in 0..ow {
+                        yp[oy * ow + ox] = p[argmax3(p, h, w, oy, ox)];
+                    }
                 }
-            }
-        });
-        Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
+            });
+            Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
+        })
     }
 
     fn bwd(&self, x: &Tensor, _y: &Tensor, gy: &Tensor) -> Result<Option<Tensor>> {
-        let (n, c, h, w) = x.dims4()?;
-        let (oh, ow) = (pool_out(h), pool_out(w));
-        let dx = with_data(x, |xd| {
-            with_data(gy, |gd| {
-                let mut dx = super::zeros(n * c * h * w);
-                dx.par_chunks_mut(h * w).enumerate().for_each(|(pl, dp)| {
-                    let p = &xd[pl * h * w..(pl + 1) * h * w];
-                    let g = &gd[pl * oh * ow..(pl + 1) * oh * ow];
-                    for oy in 0..oh {
-                        for ox in 0..ow {
-                            dp[argmax3(p, h, w, oy, ox)] += g[oy * ow + ox];
+        super::par(|| {
+            let (n, c, h, w) = x.dims4()?;
+            let (oh, ow) = (pool_out(h), pool_out(w));
+            let dx = with_data(x, |xd| {
+                with_data(gy, |gd| {
+                    let mut dx = super::zeros(n * c * h * w);
+                    dx.par_chunks_mut(h * w).enumerate().for_each(|(pl, dp)| {
+                        let p = &xd[pl * h * w..(pl + 1) * h * w];
+                        let g = &gd[pl * oh * ow..(pl + 1) * oh * ow];
+                        for oy in 0..oh {
+                            for ox in 0..ow {
+                                dp[argmax3(p, h, w, oy, ox)] += g[oy * ow + ox];
+                            }
                         }
-                    }
-                });
-                Ok(dx)
-            })
-        })?;
-        Ok(Some(tensor_from(dx, x.shape())?))
+                    });
+                    Ok(dx)
+                })
+            })?;
+            Ok(Some(tensor_from(dx, x.shape())?))
+        })
     }
 }
 
@@ -90,50 +94,54 @@ impl CustomOp1 for AdaptiveOp {
     }
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
-        let x = slice_of(s, l)?;
-        let (n, c, h, w) = l.shape().dims4()?;
-        let (oh, ow) = (self.oh, self.ow);
-        let mut y = super::zeros(n * c * oh * ow);
-        y.par_chunks_mut(oh * ow).enumerate().for_each(|(pl, yp)| {
-            let p = &x[pl * h * w..(pl + 1) * h * w];
-            for i in 0..oh {
-                let (y0, y1) = adaptive_bin(h, oh, i);
-                for j in 0..ow {
-                    let (x0, x1) = adaptive_bin(w, ow, j);
-                    let mut s = 0f32;
-                    for iy in y0..y1 {
-                        s += p[iy * w + x0..iy * w + x1].iter().sum::<f32>();
-                    }
-                    yp[i * ow + j] = s / ((y1 - y0) * (x1 - x0)) as f32;
-                }
-            }
-        });
-        Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
-    }
-
-    fn bwd(&self, x: &Tensor, _y: &Tensor, gy: &Tensor) -> Result<Option<Tensor>> {
-        let (n, c, h, w) = x.dims4()?;
-        let (oh, ow) = (self.oh, self.ow);
-        let dx = with_data(gy, |gd| {
-            let mut dx = super::zeros(n * c * h * w);
-            dx.par_chunks_mut(h * w).enumerate().for_each(|(pl, dp)| {
-                let g = &gd[pl * oh * ow..(pl + 1) * oh * ow];
+        super::par(|| {
+            let x = slice_of(s, l)?;
+            let (n, c, h, w) = l.shape().dims4()?;
+            let (oh, ow) = (self.oh, self.ow);
+            let mut y = super::zeros(n * c * oh * ow);
+            y.par_chunks_mut(oh * ow).enumerate().for_each(|(pl, yp)| {
+                let p = &x[pl * h * w..(pl + 1) * h * w];
                 for i in 0..oh {
                     let (y0, y1) = adaptive_bin(h, oh, i);
                     for j in 0..ow {
                         let (x0, x1) = adaptive_bin(w, ow, j);
-                        let v = g[i * ow + j] / ((y1 - y0) * (x1 - x0)) as f32;
+                        let mut s = 0f32;
                         for iy in y0..y1 {
-                            for d in &mut dp[iy * w + x0..iy * w + x1] {
-                                *d += v;
-                            }
+                            s += p[iy * w + x0..iy * w + x1].iter().sum::<f32>();
                         }
+                        yp[i * ow + j] = s / ((y1 - y0) * (x1 - x0)) as f32;
                     }
                 }
             });
-            Ok(dx)
-        })?;
-        Ok(Some(tensor_from(dx, x.shape())?))
+            Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
+        })
+    }
+
+    fn bwd(&self, x: &Tensor, _y: &Tensor, gy: &Tensor) -> Result<Option<Tensor>> {
+        super::par(|| {
+            let (n, c, h, w) = x.dims4()?;
+            let (oh, ow) = (self.oh, self.ow);
+            let dx = with_data(gy, |gd| {
+                let mut dx = super::zeros(n * c * h * w);
+                dx.par_chunks_mut(h * w).enumerate().for_each(|(pl, dp)| {
+                    let g = &gd[pl * oh * ow..(pl + 1) * oh * ow];
+                    for i in 0..oh {
+                        let (y0, y1) = adaptive_bin(h, oh, i);
+                        for j in 0..ow {
+                            let (x0, x1) = adaptive_bin(w, ow, j);
+                            let v = g[i * ow + j] / ((y1 - y0) * (x1 - x0)) as f32;
+                            for iy in y0..y1 {
+                                for d in &mut dp[iy * w + x0..iy * w + x1] {
+                                    *d += v;
+                                }
+                            }
+                        }
+                    }
+                });
+                Ok(dx)
+            })?;
+            Ok(Some(tensor_from(dx, x.shape())?))
+        })
     }
 }
 
@@ -170,34 +178,38 @@ impl CustomOp1 for ReluOp {
     }
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
-        let x = slice_of(s, l)?;
-        let mut y = super::zeros(x.len());
-        y.par_chunks_mut(1 << 16)
-            .zip(x.par_chunks(1 << 16))
-            .for_each(|(o, i)| {
-                for (o, &v) in o.iter_mut().zip(i) {
-                    *o = if v > 0.0 { v } else { 0.0 };
-                }
-            });
-        Ok((CpuStorage::F32(y), l.shape().clone()))
+        super::par(|| {
+            let x = slice_of(s, l)?;
+            let mut y = super::zeros(x.len());
+            y.par_chunks_mut(1 << 16)
+                .zip(x.par_chunks(1 << 16))
+                .for_each(|(o, i)| {
+                    for (o, &v) in o.iter_mut().zip(i) {
+                        *o = if v > 0.0 { v } else { 0.0 };
+                    }
+                });
+            Ok((CpuStorage::F32(y), l.shape().clone()))
+        })
     }
 
     fn bwd(&self, x: &Tensor, y: &Tensor, gy: &Tensor) -> Result<Option<Tensor>> {
-        // y > 0 exactly where x > 0, so the output decides the mask (PyTorch: 0 at x == 0).
-        let dx = with_data(y, |yd| {
-            with_data(gy, |gd| {
-                let mut dx = super::zeros(yd.len());
-                dx.par_chunks_mut(1 << 16)
-                    .zip(yd.par_chunks(1 << 16).zip(gd.par_chunks(1 << 16)))
-                    .for_each(|(o, (yv, gv))| {
-                        for ((o, &y), &g) in o.iter_mut().zip(yv).zip(gv) {
-                            *o = if y > 0.0 { g } else { 0.0 };
-                        }
-                    });
-                Ok(dx)
-            })
-        })?;
-        Ok(Some(tensor_from(dx, x.shape())?))
+        super::par(|| {
+            // y > 0 exactly where x > 0, so the output decides the mask (PyTorch: 0 at x == 0).
+            let dx = with_data(y, |yd| {
+                with_data(gy, |gd| {
+                    let mut dx = super::zeros(yd.len());
+                    dx.par_chunks_mut(1 << 16)
+                        .zip(yd.par_chunks(1 << 16).zip(gd.par_chunks(1 << 16)))
+                        .for_each(|(o, (yv, gv))| {
+                            for ((o, &y), &g) in o.iter_mut().zip(yv).zip(gv) {
+                                *o = if y > 0.0 { g } else { 0.0 };
+                            }
+                        });
+                    Ok(dx)
+                })
+            })?;
+            Ok(Some(tensor_from(dx, x.shape())?))
+        })
     }
 }
 
