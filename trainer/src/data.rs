@@ -110,7 +110,11 @@ impl DataParams {
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), DataError> {
         let bad = |m: String| Err(DataError::Params(m));
-        if self.width == 0 || self.height == 0 || self.width % 32 != 0 || self.height % 32 != 0 {
+        if self.width == 0
+            || self.height == 0
+            || !self.width.is_multiple_of(32)
+            || !self.height.is_multiple_of(32)
+        {
             return bad(format!(
                 "size {}x{} must be positive multiples of 32",
                 self.width, self.height

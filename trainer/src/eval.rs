@@ -167,6 +167,9 @@ pub fn read_gt(path: &Path, size: (u32, u32)) -> Result<Vec<f32>, DataError> {
         .collect())
 }
 
+/// Called per evaluated frame with its index, image, probability and ground truth.
+pub type FrameCallback<'a> = dyn FnMut(usize, &RgbImage, &[f32], &[f32]) + 'a;
+
 /// Evaluates `net` on the frames `which` of `ds` that have `gt`, at the original resolution;
 /// `each` is called with every frame's image, probability and ground truth (for overlays).
 pub fn evaluate_frames(
@@ -176,7 +179,7 @@ pub fn evaluate_frames(
     size: (u32, u32),
     device: &Device,
     threshold: f32,
-    each: &mut dyn FnMut(usize, &RgbImage, &[f32], &[f32]),
+    each: &mut FrameCallback,
 ) -> Result<Evaluation, EvalError> {
     let mut frames = Vec::new();
     for &i in which {

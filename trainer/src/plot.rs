@@ -82,8 +82,8 @@ pub fn overlay(canvas: &RgbImage, prob: &[f32], gt: Option<&[f32]>, threshold: f
             _ => None,
         };
         if let Some(c) = colour {
-            for k in 0..3 {
-                px.0[k] = ((px.0[k] as u16 + c[k] as u16) / 2) as u8;
+            for (v, c) in px.0.iter_mut().zip(c) {
+                *v = ((*v as u16 + c as u16) / 2) as u8;
             }
         }
     }

@@ -114,7 +114,8 @@ pub enum TrainError {
 }
 
 impl TrainParams {
-    /// Checks ranges and consistency.
+    /// Checks ranges and consistency (NaN fails every check).
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn validate(&self) -> Result<(), TrainError> {
         let bad = |m: String| Err(TrainError::Params(m));
         if self.epochs == 0 || self.batch == 0 {
@@ -401,7 +402,7 @@ pub fn train(
         append_metrics(&run.join("metrics.jsonl"), &metrics)?;
         draw_curves(run)?;
         let iou = metrics.val.map(|s| s.iou_mean);
-        let is_best = iou.map_or(true, |v| v > best);
+        let is_best = iou.is_none_or(|v| v > best);
         if let Some(v) = iou {
             best = best.max(v);
         }

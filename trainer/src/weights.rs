@@ -50,9 +50,12 @@ pub enum WeightsError {
     },
 }
 
+/// Variables with their names.
+pub type NamedVars = Vec<(String, Var)>;
+
 /// The variables of `varmap` sorted by name, split into trainable parameters (for the optimizer)
 /// and buffers (batch-norm running statistics, which the optimizer must not see).
-pub fn split_vars(varmap: &VarMap) -> (Vec<(String, Var)>, Vec<(String, Var)>) {
+pub fn split_vars(varmap: &VarMap) -> (NamedVars, NamedVars) {
     let data = varmap.data().lock().unwrap_or_else(|e| e.into_inner());
     let sorted: BTreeMap<&String, &Var> = data.iter().collect();
     let mut params = Vec::new();

@@ -11,20 +11,25 @@ use trainer::train::{train, TrainParams};
 use trainer::weights::{load_encoder_weights, split_vars};
 
 fn tiny_params(epochs: usize) -> TrainParams {
-    let mut p = TrainParams::default();
-    p.epochs = epochs;
-    p.batch = 4;
-    p.model = Config {
-        encoder: Encoder::Resnet18,
-        psp_channels: 32,
-        dropout: 0.2,
+    let data = trainer::data::DataParams {
+        width: 64,
+        height: 32,
+        val_fraction: 0.2,
+        ..Default::default()
     };
-    p.data.width = 64;
-    p.data.height = 32;
-    p.data.val_fraction = 0.2;
-    p.overlays = 1;
-    p.warmup_epochs = 0.5;
-    p
+    TrainParams {
+        epochs,
+        batch: 4,
+        model: Config {
+            encoder: Encoder::Resnet18,
+            psp_channels: 32,
+            dropout: 0.2,
+        },
+        data,
+        overlays: 1,
+        warmup_epochs: 0.5,
+        ..Default::default()
+    }
 }
 
 #[test]
