@@ -126,6 +126,9 @@ fn bad_shapes_are_errors_not_panics() {
 fn allocator_tuning_is_accepted_by_glibc() {
     // mallopt returns 1 per accepted setting; 32 MiB is glibc's largest mmap threshold.
     assert!(ops::tune_allocator());
-    let v = vec![1.0f32; 40 << 20];
-    assert_eq!(v.iter().sum::<f32>() as usize, 40 << 20);
+    // Allocation above and below the threshold still works afterwards.
+    for n in [1usize << 10, 16 << 20, 40 << 20] {
+        let v = vec![1u8; n];
+        assert_eq!(v.iter().map(|&b| b as usize).sum::<usize>(), n);
+    }
 }
