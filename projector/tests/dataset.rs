@@ -254,3 +254,78 @@ fn every_calibrated_camera_with_an_image_folder_is_used() {
     // P3 sits 0.54 m to the right of P2: a different, similar-sized set of points.
     assert!(right.kept > 15000 && right.kept != left.kept, "{right:?}");
 }
+
+// numpy (the `nuscenes/calib.json` convention: uvw = cam2img * (lidar2cam * [x y z 1])[:3]):
+//
+//     c = json.load(open(d + 'calib.json'))
+//     pts = np.fromfile(d + c['lidar_points']['lidar_path'], dtype=np.float32).reshape(-1, 5)
+//     X = np.hstack([pts[:, :3].astype(np.float64), np.ones((len(pts), 1))])
+//     for name, v in c['images'].items():
+//         y = (np.array(v['cam2img']) @ (np.array(v['lidar2cam']) @ X.T)[:3]).T
+//         front = y[:, 2] > 0.1
+//         c_ = np.floor(y[:, 0] / y[:, 2] + 0.5); r = np.floor(y[:, 1] / y[:, 2] + 0.5)
+//         ins = front & (c_ >= 0) & (c_ < 1600) & (r >= 0) & (r < 900)
+//         print(name, int(front.sum()), int(ins.sum()),
+//               len(np.unique(r[ins].astype(np.int64) * 1600 + c_[ins].astype(np.int64))))
+const NUSCENES: [(&str, usize, usize, usize); 6] = [
+    ("CAM_FRONT", 12115, 3060, 3059),
+    ("CAM_FRONT_RIGHT", 11967, 3079, 3079),
+    ("CAM_FRONT_LEFT", 13260, 3701, 3699),
+    ("CAM_BACK", 11741, 4825, 4825),
+    ("CAM_BACK_LEFT", 13936, 4096, 4096),
+    ("CAM_BACK_RIGHT", 12163, 3376, 3376),
+];
+
+#[test]
+fn nuscenes_sample_into_six_cameras_equals_numpy() {
+    let Some(obj) = kitti_object() else { return };
+    let nu = obj.join("../../nuscenes");
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("drive");
+    std::fs::create_dir_all(d.join("velodyne")).unwrap();
+    for e in std::fs::read_dir(&nu).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name.ends_with(".pcd.bin") {
+            std::fs::copy(&p, d.join("velodyne/sample.pcd.bin")).unwrap();
+        } else if let Some((_, cam)) = name.strip_suffix(".jpg").and_then(|n| n.split_once("__")) {
+            let cam = cam.split("__").next().unwrap();
+            std::fs::create_dir_all(d.join(cam)).unwrap();
+            std::fs::copy(&p, d.join(cam).join("sample.jpg")).unwrap();
+        }
+    }
+    let opts = DatasetOptions {
+        drive: d.clone(),
+        labels: None,
+        calib: nu.join("calib.json"),
+        cameras: None,
+        out: tmp.path().join("ds"),
+        params: ProjectParams {
+            occlusion: false,
+            ..Default::default()
+        },
+        evocargo: false,
+        val_every: 5,
+        force: false,
+    };
+    let s = build_dataset(&opts, &|_: &str, _: &FrameOutcome| {}).unwrap();
+    assert!(s.failed.is_empty(), "{:?}", s.failed);
+    assert_eq!(s.manifest.samples.len(), 6);
+    for (cam, in_front, in_image, pixels) in NUSCENES {
+        let r = s.manifest.samples.iter().find(|r| r.camera == cam).unwrap();
+        assert_eq!((r.width, r.height), (1600, 900));
+        assert_eq!(
+            (r.counts.points, r.counts.in_front),
+            (34688, in_front),
+            "{cam}"
+        );
+        assert_eq!(
+            (r.counts.in_image, r.counts.point_pixels),
+            (in_image, pixels),
+            "{cam}"
+        );
+        // JPEG inputs are stored as PNG.
+        let img = image::open(tmp.path().join("ds").join(&r.image)).unwrap();
+        assert_eq!((img.width(), img.height()), (1600, 900));
+    }
+}

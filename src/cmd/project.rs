@@ -48,7 +48,7 @@ pub struct Args {
     /// Also write the paper's PyTorch layout (`evocargo`).
     #[arg(long, value_parser = ["evocargo"])]
     pub format: Option<String>,
-    /// Every N-th frame goes to the validation split of the evocargo layout (0 = none).
+    /// Every N-th frame (sorted by name) is `val` in the manifest and the evocargo layout (0 = none).
     #[arg(long, default_value_t = 5)]
     pub val_every: usize,
     /// Redo frames whose outputs already exist.
