@@ -65,7 +65,8 @@ pub struct PointPixel {
 pub struct FrameCounts {
     /// Points in the scan.
     pub points: usize,
-    /// Points with depth greater than `min_depth`.
+    /// Points with depth greater than `min_depth` (for a camera with distortion, also within
+    /// the radius where its distortion polynomial is valid; see `calib::Distortion`).
     pub in_front: usize,
     /// Points in front whose pixel lies inside the image.
     pub in_image: usize,
