@@ -9,7 +9,8 @@ road = gt 40 60 (44 not scored), predicted road = 40 (Patchwork++/LineFit: their
 they do not separate road from other ground). Pooled over the frames.
 Timing: median milliseconds per scan, single thread, the algorithm only (no file I/O):
 Patchwork++ = its own getTimeTaken(); LineFit = wall time around run(); roadlabel = its
-per-frame stats `ms_total` (labelled with RAYON_NUM_THREADS=1). Each scan is run --repeat times.
+per-frame stats `ms_total` (RAYON_NUM_THREADS=1, `label --repeat`: the median of
+in-process repeats, warm as the Python loop is). Each scan is run --repeat times.
 """
 import argparse, json, os, statistics, subprocess, time
 import numpy as np
@@ -82,12 +83,9 @@ def main():
             os.symlink(os.path.abspath(f"{a.seq}/velodyne/{f}.bin"), dst)
     out = os.path.join(a.work, "out")
     env = dict(os.environ, RAYON_NUM_THREADS="1")
-    ms = []
-    for k in range(a.repeat):
-        subprocess.run([a.roadlabel, "label", a.work, "--out", out, "--force"], check=True, env=env,
-                       stdout=subprocess.DEVNULL)
-        for f in a.frames:
-            ms.append(json.load(open(f"{out}/stats/{f}.json"))["stats"]["ms_total"])
+    subprocess.run([a.roadlabel, "label", a.work, "--out", out, "--force", "--repeat", str(a.repeat)],
+                   check=True, env=env, stdout=subprocess.DEVNULL)
+    ms = [json.load(open(f"{out}/stats/{f}.json"))["stats"]["ms_total"] for f in a.frames]
     cg, cr = np.zeros(3, np.int64), np.zeros(3, np.int64)
     for f in a.frames:
         p = np.fromfile(f"{out}/labels/{f}.label", dtype=np.uint32) & 0xFFFF

@@ -44,6 +44,10 @@ pub struct Args {
     /// Label only the first N frames (in name order).
     #[arg(long)]
     pub limit: Option<usize>,
+    /// Label each frame N times and record the median time in its stats (for benchmarks:
+    /// the later runs are warm, as a long-running labeller is).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub repeat: u32,
 }
 
 /// The effective params: preset, then the config file, then flags; validated once.
@@ -113,11 +117,25 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-fn label_one(lab: &Labeller, scan: &Path, out: &Path, ply: bool) -> Result<LabelResult> {
+fn label_one(
+    lab: &Labeller,
+    scan: &Path,
+    out: &Path,
+    ply: bool,
+    repeat: u32,
+) -> Result<LabelResult> {
     let cloud = io::read_cloud(scan)?;
-    let r = lab
+    let mut r = lab
         .label(&cloud)
         .with_context(|| format!("labelling {}", scan.display()))?;
+    if repeat > 1 {
+        let mut ms = vec![r.stats.ms_total];
+        for _ in 1..repeat {
+            ms.push(lab.label(&cloud)?.stats.ms_total);
+        }
+        ms.sort_by(|a, b| a.total_cmp(b));
+        r.stats.ms_total = ms[ms.len() / 2];
+    }
     let name = frame_name(scan);
     let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
     if ply {
@@ -138,7 +156,7 @@ fn label_one(lab: &Labeller, scan: &Path, out: &Path, ply: bool) -> Result<Label
     });
     write_atomic(
         &out.join("stats").join(format!("{name}.json")),
-        serde_json::to_string_pretty(&stats)?.as_bytes(),
+        serde_json::to_string(&stats)?.as_bytes(),
     )?;
     // The label file last: its presence marks the frame done.
     io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
@@ -182,7 +200,7 @@ pub fn run(args: Args) -> Result<()> {
     let done: Vec<(String, autolabel::label::LabelStats)> = todo
         .par_iter()
         .filter_map(|s| {
-            let r = label_one(&lab, s, &args.out, args.ply);
+            let r = label_one(&lab, s, &args.out, args.ply, args.repeat);
             pb.inc(1);
             match r {
                 Ok(r) => Some((frame_name(s), r.stats)),

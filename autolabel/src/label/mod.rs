@@ -139,6 +139,27 @@ pub struct Labeller {
     bin_inner: Vec<u32>,
 }
 
+/// Per-thread buffers reused between scans (no page faults on fresh allocations per scan).
+#[derive(Default)]
+struct Scratch {
+    f: [Vec<f32>; 5],
+    b: [Vec<bool>; 4],
+    u: [Vec<u32>; 2],
+    cells: Vec<roughness::CellStats>,
+    cell_b: [Vec<bool>; 3],
+    cell_f: Vec<f32>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+fn filled<T: Clone>(mut v: Vec<T>, n: usize, x: T) -> Vec<T> {
+    v.clear();
+    v.resize(n, x);
+    v
+}
+
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
@@ -187,13 +208,14 @@ impl Labeller {
 
     /// Label one scan.
     pub fn label(&self, cloud: &PointCloud) -> Result<LabelResult, LabelError> {
-        self.run(cloud).map(|(r, _)| r)
+        self.run(cloud, false).map(|(r, _)| r)
     }
 
     /// Label one scan and return the fine grid's intermediate state too (for inspection
     /// and tests).
     pub fn inspect(&self, cloud: &PointCloud) -> Result<(LabelResult, Inspection), LabelError> {
-        self.run(cloud)
+        self.run(cloud, true)
+            .map(|(r, i)| (r, i.unwrap_or_else(|| empty_inspection())))
     }
 
     /// The fine grid in use.
@@ -201,7 +223,11 @@ impl Labeller {
         &self.fine
     }
 
-    fn run(&self, cloud: &PointCloud) -> Result<(LabelResult, Inspection), LabelError> {
+    fn run(
+        &self,
+        cloud: &PointCloud,
+        inspect: bool,
+    ) -> Result<(LabelResult, Option<Inspection>), LabelError> {
         if !cloud.is_consistent() {
             return Err(LabelError::BadCloud(format!(
                 "fields of different lengths (x has {} values, y {}, z {})",
@@ -220,12 +246,20 @@ impl Labeller {
             Mount::given(&p.mount)
         };
         // Levelled coordinates, then the coarse bin and fine cell of each point.
-        let (mut lx, mut ly, mut lz) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
-        let mut bin = vec![u32::MAX; n];
-        let mut cell = vec![u32::MAX; n];
+        let mut sc = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+        let [f0, f1, f2, f3, f4] = std::mem::take(&mut sc.f);
+        let [b0, b1, b2, _] = std::mem::take(&mut sc.b);
+        let [u0, u1] = std::mem::take(&mut sc.u);
+        let (mut lx, mut ly, mut lz) = (
+            filled(f0, n, 0f32),
+            filled(f1, n, 0f32),
+            filled(f2, n, 0f32),
+        );
+        let mut bin = filled(u0, n, u32::MAX);
+        let mut cell = filled(u1, n, u32::MAX);
         let m = mount.rotation();
         let h0 = mount.height_m;
-        let mut valid = vec![false; n];
+        let mut valid = filled(b0, n, false);
         // Second moments of the horizontal positions (for the grid's yaw, see below).
         let (mut sxx, mut sxy, mut syy) = (0f64, 0f64, 0f64);
         for i in 0..n {
@@ -254,23 +288,32 @@ impl Labeller {
         } else {
             0.0
         };
+        // Range and grid azimuth of every point (branch-free: vectorised), then cells and bins.
+        let mut rr = filled(f3, n, 0f32);
+        let mut az = filled(f4, n, 0f32);
+        for i in 0..n {
+            let (px, py) = (lx[i], ly[i]);
+            rr[i] = (px * px + py * py).sqrt();
+            let a = azimuth(py, px) - yaw;
+            az[i] = if a < 0.0 {
+                a + std::f32::consts::TAU
+            } else {
+                a
+            };
+        }
         for i in 0..n {
             if !valid[i] {
                 continue;
             }
-            let (px, py) = (lx[i], ly[i]);
-            let r = (px * px + py * py).sqrt();
-            let mut az = azimuth(py, px) - yaw;
-            if az < 0.0 {
-                az += std::f32::consts::TAU;
-            }
-            if az >= std::f32::consts::TAU {
-                az -= std::f32::consts::TAU;
-            }
-            let c = self.fine.cell(r, az);
+            let a = if az[i] >= std::f32::consts::TAU {
+                az[i] - std::f32::consts::TAU
+            } else {
+                az[i]
+            };
+            let c = self.fine.cell(rr[i], a);
             if c != u32::MAX {
                 cell[i] = c;
-                bin[i] = self.coarse.bin(r, az);
+                bin[i] = self.coarse.bin(rr[i], a);
             }
         }
         let ms_pre = ms(t0);
@@ -281,8 +324,8 @@ impl Labeller {
         let mut planes = Vec::new();
         // Ground candidates: near their bin's plane (or the inner fallback); below: under it.
         let cand_above = p.grow.point_above_m + p.curbs.max_step_m;
-        let mut cand = vec![false; n];
-        let mut below = vec![false; n];
+        let mut cand = filled(b1, n, false);
+        let mut below = filled(b2, n, false);
         let mut bin_plane: Vec<Plane> = vec![Plane::horizontal(0.0); self.coarse.n_bins];
         let mut pts: Vec<[f32; 3]> = Vec::new();
         let (mut scratch, mut seeds) = (Vec::new(), Vec::new());
@@ -350,7 +393,7 @@ impl Labeller {
         } else {
             None
         };
-        let mut stats = Vec::new();
+        let mut stats = std::mem::take(&mut sc.cells);
         roughness::cell_stats(
             self.fine.n_cells(),
             &cell,
@@ -360,13 +403,14 @@ impl Labeller {
             p.grow.point_above_m,
             &mut stats,
         );
-        let mut ground = Vec::new();
+        let [cb0, cb1, cb2] = std::mem::take(&mut sc.cell_b);
+        let mut ground = cb0;
         region_grow::grow_ground(&self.fine, &self.centres, &stats, &p.grow, &mut ground);
         let ms_ground = ms(t2);
 
         // Road.
         let t3 = Instant::now();
-        let mut road = Vec::new();
+        let mut road = cb1;
         let seeds = curbs::seed_cells(&self.centres, &stats, &ground, &p.curbs, &p.roughness, yaw);
         // The seed road's intensity: median and spread of its ground points' intensities.
         let intensity_ref = match inten {
@@ -396,7 +440,7 @@ impl Labeller {
             intensity_ref,
             &mut road,
         );
-        let mut curb = Vec::new();
+        let mut curb = cb2;
         curbs::curb_cells(
             &self.fine,
             &self.centres,
@@ -406,7 +450,11 @@ impl Labeller {
             &mut curb,
         );
         // Road height seen from each cell: its own (road cells) or a road neighbour's.
-        let mut road_h = vec![f32::NAN; self.fine.n_cells()];
+        let mut road_h = filled(
+            std::mem::take(&mut sc.cell_f),
+            self.fine.n_cells(),
+            f32::NAN,
+        );
         let mut nb = [0usize; 8];
         for c in 0..self.fine.n_cells() {
             if !ground[c] {
@@ -438,7 +486,14 @@ impl Labeller {
             }
             let c = c as usize;
             let s = &stats[c];
-            let is_ground = cand[i] && ground[c] && lz[i] - s.min_z <= p.grow.point_above_m;
+            // In a cell that also holds something tall (a wall, a car's side, a trunk), only
+            // the points close to the cell's ground are ground.
+            let above = if s.max_all - s.min_z > p.grow.obstacle_height_m {
+                p.grow.obstacle_point_above_m
+            } else {
+                p.grow.point_above_m
+            };
+            let is_ground = cand[i] && ground[c] && lz[i] - s.min_z <= above;
             labels[i] = if !is_ground {
                 NOT_GROUND
             } else if (lz[i] - road_h[c]) <= p.curbs.point_above_m {
@@ -465,14 +520,21 @@ impl Labeller {
         st.ms_ground = ms_ground;
         st.ms_road = ms(t3);
         st.ms_total = ms(t0);
-        let insp = Inspection {
-            cell,
-            z: lz,
-            cells: stats,
-            ground,
-            road,
-            curb,
-        };
+        let insp = inspect.then(|| Inspection {
+            cell: cell.clone(),
+            z: lz.clone(),
+            cells: stats.clone(),
+            ground: ground.clone(),
+            road: road.clone(),
+            curb: curb.clone(),
+        });
+        sc.f = [lx, ly, lz, rr, az];
+        sc.b = [valid, cand, below, Vec::new()];
+        sc.u = [bin, cell];
+        sc.cells = stats;
+        sc.cell_b = [ground, road, curb];
+        sc.cell_f = road_h;
+        SCRATCH.with(|s| *s.borrow_mut() = sc);
         Ok((
             LabelResult {
                 labels,
@@ -482,6 +544,17 @@ impl Labeller {
             },
             insp,
         ))
+    }
+}
+
+fn empty_inspection() -> Inspection {
+    Inspection {
+        cell: Vec::new(),
+        z: Vec::new(),
+        cells: Vec::new(),
+        ground: Vec::new(),
+        road: Vec::new(),
+        curb: Vec::new(),
     }
 }
 

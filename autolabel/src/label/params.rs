@@ -259,6 +259,13 @@ pub struct GrowParams {
     /// A point is ground when it is at most this above its cell's ground height, metres.
     /// Default 0.15.
     pub point_above_m: f32,
+    /// In a cell that also holds a point more than `obstacle_height_m` above its ground (a
+    /// wall, a car's side, a trunk), a point is ground only up to this above the cell's
+    /// ground height, metres. Default 0.09.
+    pub obstacle_point_above_m: f32,
+    /// Height above a cell's ground of the points that make it an obstacle cell, metres.
+    /// Default 0.5.
+    pub obstacle_height_m: f32,
     /// ... and at least this far below it is still ground (farther is below-ground noise and
     /// unknown), metres. Default 0.5.
     pub point_below_m: f32,
@@ -273,6 +280,8 @@ impl Default for GrowParams {
             max_slope: 0.2,
             max_gap_cells: 3,
             point_above_m: 0.15,
+            obstacle_point_above_m: 0.09,
+            obstacle_height_m: 0.5,
             point_below_m: 0.5,
         }
     }
@@ -506,6 +515,8 @@ impl LabelParams {
         nonneg("grow.max_slope", gr.max_slope)?;
         pos("grow.point_above_m", gr.point_above_m)?;
         pos("grow.point_below_m", gr.point_below_m)?;
+        pos("grow.obstacle_point_above_m", gr.obstacle_point_above_m)?;
+        pos("grow.obstacle_height_m", gr.obstacle_height_m)?;
         let c = &self.curbs;
         pos("curbs.min_step_m", c.min_step_m)?;
         if !(c.max_step_m.is_finite() && c.max_step_m > c.min_step_m) {

@@ -10,16 +10,14 @@
 
 use super::params::LabelParams;
 
-/// `atan2(y, x)` in `[0, 2 pi)` to about 1e-4 rad, several times cheaper than `f32::atan2`.
-#[inline]
+/// `atan2(y, x)` in `[0, 2 pi]` to about 1e-5 rad, branch-free (it vectorises) and several
+/// times cheaper than `f32::atan2`. `(0, 0)` gives 0.
+#[inline(always)]
 pub fn azimuth(y: f32, x: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, PI, TAU};
     let ax = x.abs();
     let ay = y.abs();
-    let mx = ax.max(ay);
-    if mx == 0.0 {
-        return 0.0;
-    }
+    let mx = ax.max(ay).max(f32::MIN_POSITIVE);
     let a = ax.min(ay) / mx;
     let s = a * a;
     // Minimax polynomial for atan on [0, 1] (max error ~1e-5 rad).
@@ -27,19 +25,13 @@ pub fn azimuth(y: f32, x: f32) -> f32 {
         * (0.999_977_26
             + s * (-0.332_623_47
                 + s * (0.193_543_46 + s * (-0.116_432_87 + s * (0.052_653_32 - s * 0.011_721_2)))));
-    if ay > ax {
-        r = FRAC_PI_2 - r;
-    }
-    if x < 0.0 {
-        r = PI - r;
-    }
+    r = if ay > ax { FRAC_PI_2 - r } else { r };
+    r = if x < 0.0 { PI - r } else { r };
     if y < 0.0 {
-        r = TAU - r;
+        TAU - r
+    } else {
+        r
     }
-    if r >= TAU {
-        r -= TAU;
-    }
-    r
 }
 
 /// Points grouped by bin: `order[start[b]..start[b + 1]]` are the point indices of bin `b`.

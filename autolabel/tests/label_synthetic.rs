@@ -1,0 +1,133 @@
+//! The whole labeller on constructed street scenes (seeded, x, y, z only): a road between
+//! 12 cm curbs, sidewalks, a car standing on the road, a wall; flat and on a 4 % grade.
+
+use autolabel::label::{LabelParams, Labeller};
+use autolabel::PointCloud;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Truth {
+    Road,
+    Sidewalk,
+    Roof,
+    Wall,
+}
+
+const H: f32 = 1.73;
+
+/// Ground height at (x, y) above the road plane at the sensor's foot: road for |y| < 4 m,
+/// sidewalk 12 cm up beyond; `grade` rise over run along x.
+fn ground(x: f32, y: f32, grade: f32) -> f32 {
+    grade * x + if y.abs() >= 4.0 { 0.12 } else { 0.0 }
+}
+
+fn scene(seed: u64, grade: f32) -> (PointCloud, Vec<Truth>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut x, mut y, mut z, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let car = |px: f32, py: f32| (9.0..13.0).contains(&px) && py.abs() < 0.9;
+    // Ground: uniform in range and azimuth (density falls with range as a lidar's does).
+    while x.len() < 60_000 {
+        let r: f32 = rng.gen_range(2.8..40.0);
+        let a: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
+        let (px, py) = (r * a.cos(), r * a.sin());
+        if py.abs() > 8.0 || car(px, py) {
+            continue;
+        }
+        x.push(px);
+        y.push(py);
+        z.push(ground(px, py, grade) - H + rng.gen_range(-0.01..0.01));
+        t.push(if py.abs() < 4.0 {
+            Truth::Road
+        } else {
+            Truth::Sidewalk
+        });
+    }
+    // The car's roof, 1.5 m above the road, and its sides from 0.3 m to 1.5 m.
+    for _ in 0..3_000 {
+        let (px, py) = (rng.gen_range(9.0..13.0), rng.gen_range(-0.9..0.9));
+        x.push(px);
+        y.push(py);
+        z.push(ground(px, 0.0, grade) + 1.5 - H + rng.gen_range(-0.01..0.01));
+        t.push(Truth::Roof);
+    }
+    for _ in 0..3_000 {
+        let px = rng.gen_range(9.0..13.0);
+        let py = if rng.gen_bool(0.5) { 0.9 } else { -0.9 };
+        x.push(px);
+        y.push(py);
+        z.push(ground(px, 0.0, grade) - H + rng.gen_range(0.3..1.5));
+        t.push(Truth::Roof);
+    }
+    // Walls behind the sidewalks, 3 m high.
+    for _ in 0..6_000 {
+        let px = rng.gen_range(-30.0..30.0);
+        let py = if rng.gen_bool(0.5) { 8.2 } else { -8.2 };
+        x.push(px);
+        y.push(py);
+        z.push(ground(px, py, grade) - H + rng.gen_range(0.0..3.0));
+        t.push(Truth::Wall);
+    }
+    (PointCloud::from_xyz(x, y, z), t)
+}
+
+fn check(grade: f32, params: LabelParams) {
+    let (cloud, truth) = scene(42, grade);
+    let r = Labeller::new(params).unwrap().label(&cloud).unwrap();
+    let frac = |want: Truth, ok: &dyn Fn(u16) -> bool| {
+        let (mut n, mut k) = (0, 0);
+        for (l, t) in r.labels.iter().zip(&truth) {
+            if *t == want {
+                n += 1;
+                k += ok(*l) as usize;
+            }
+        }
+        k as f64 / n as f64
+    };
+    let road = frac(Truth::Road, &|l| l == 40);
+    let side = frac(Truth::Sidewalk, &|l| l == 49);
+    let roof = frac(Truth::Roof, &|l| l == 99);
+    // The wall's foot (its lowest `grow.point_above_m` = 15 cm of 3 m, 5 %, at the
+    // sidewalk's height) is inseparable from the ground by height.
+    let wall = frac(Truth::Wall, &|l| l == 99);
+    assert!(road > 0.95, "grade {grade}: road as road {road:.3}");
+    assert!(
+        side > 0.95,
+        "grade {grade}: sidewalk as other ground {side:.3}"
+    );
+    assert!(roof > 0.97, "grade {grade}: car as not ground {roof:.3}");
+    assert!(wall > 0.9, "grade {grade}: wall as not ground {wall:.3}");
+}
+
+#[test]
+fn street_with_curbs_car_and_walls() {
+    check(0.0, LabelParams::default());
+}
+
+#[test]
+fn street_on_a_grade_with_estimated_mount() {
+    let mut p = LabelParams::default();
+    p.mount.estimate = true;
+    check(0.04, p);
+}
+
+#[test]
+fn grade_is_kept_as_ground_with_the_given_mount() {
+    // Bins far ahead lie 1.6 m above the expected ground at 40 m; the ground is still ground.
+    // (The road itself grows uphill at up to `curbs.max_rise`, 3 %: steeper grades need the
+    // mount estimated, as above, or that raised.)
+    let (cloud, truth) = scene(7, 0.04);
+    let r = Labeller::new(LabelParams::default())
+        .unwrap()
+        .label(&cloud)
+        .unwrap();
+    let (mut n, mut k) = (0, 0);
+    for (l, t) in r.labels.iter().zip(&truth) {
+        if matches!(t, Truth::Road | Truth::Sidewalk) {
+            n += 1;
+            k += matches!(*l, 40 | 49) as usize;
+        }
+    }
+    let f = k as f64 / n as f64;
+    assert!(f > 0.98, "ground kept {f:.4}");
+}
