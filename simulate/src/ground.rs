@@ -5,7 +5,6 @@
 
 use autolabel::classes;
 use rand::Rng;
-use rand_chacha::ChaCha8Rng;
 
 use crate::noise;
 use crate::params::RoadParams;
@@ -82,21 +81,32 @@ pub struct Ground {
     max_slope: f64,
 }
 
+/// Bound on the height of local ground features above the smooth road profile (curb 0.25 m,
+/// sidewalk cross slope, terrain noise), metres, used by the ray marcher.
+const LOCAL: f64 = 0.6;
+
 /// Block length along the road, metres.
 pub const BLOCK: f64 = 40.0;
 
 impl Ground {
     /// Lay out the ground along a route.
-    pub fn generate(p: &RoadParams, route: Route, rng: &mut ChaCha8Rng, seed: u64) -> Ground {
+    /// Draws come from per-purpose streams of `seed` (one fixed set of draws per straight
+    /// piece and per block), so a longer route starts with the same layout.
+    pub fn generate(p: &RoadParams, route: Route, seed: u64) -> Ground {
+        let rng = &mut crate::route::stream(seed, 4);
         let half_width = p.lane_width;
         // Crossings: at the middle of straight pieces, with probability length / spacing.
         let mut crossings = Vec::new();
         for &(s0, s1) in &route.straights {
             let len = s1 - s0;
+            let (u, sidewalk) = (
+                rng.gen::<f64>(),
+                rng.gen_range(p.sidewalk_width[0]..=p.sidewalk_width[1]),
+            );
             if len < 36.0 || s1 > route.length() - 20.0 || s0 < 10.0 {
                 continue;
             }
-            if rng.gen::<f64>() < (len / p.intersection_spacing).min(1.0) {
+            if u < (len / p.intersection_spacing).min(1.0) {
                 let s = 0.5 * (s0 + s1);
                 let (origin, dir, _) = route.at(s);
                 crossings.push(Crossing {
@@ -105,11 +115,12 @@ impl Ground {
                     main_dir: dir,
                     half_width: p.lane_width,
                     length: p.cross_road_length,
-                    sidewalk: rng.gen_range(p.sidewalk_width[0]..=p.sidewalk_width[1]),
+                    sidewalk,
                 });
             }
         }
         let nb = (route.length() / BLOCK).ceil() as usize + 2;
+        let rng = &mut crate::route::stream(seed, 5);
         let mut blocks = Vec::with_capacity(nb);
         for k in 0..nb {
             let mut side = |_: usize| {
@@ -117,10 +128,13 @@ impl Ground {
                 let near_crossing = crossings
                     .iter()
                     .any(|c| (c.s - s_mid).abs() < BLOCK / 2.0 + c.half_width + c.sidewalk + 8.0);
+                let curb = rng.gen_range(p.curb_height[0]..=p.curb_height[1]);
+                let sidewalk = rng.gen_range(p.sidewalk_width[0]..=p.sidewalk_width[1]);
+                let u = rng.gen::<f64>();
                 SideBlock {
-                    curb: rng.gen_range(p.curb_height[0]..=p.curb_height[1]),
-                    sidewalk: rng.gen_range(p.sidewalk_width[0]..=p.sidewalk_width[1]),
-                    parking: !near_crossing && rng.gen::<f64>() < p.parking_probability,
+                    curb,
+                    sidewalk,
+                    parking: !near_crossing && u < p.parking_probability,
                 }
             };
             blocks.push([side(0), side(1)]);
@@ -144,7 +158,7 @@ impl Ground {
     #[inline]
     pub fn side_at(&self, s: f64, side: usize) -> (f64, f64, bool) {
         let f = (s / BLOCK).max(0.0);
-        let k = (f.floor() as usize).min(self.blocks.len() - 2);
+        let k = (f as usize).min(self.blocks.len() - 2);
         let t = (f - k as f64).min(1.0);
         let a = self.blocks[k][side];
         let b = self.blocks[k + 1][side];
@@ -299,7 +313,8 @@ impl Ground {
     /// `(t_min, t_max)`: the distance `t` and the sample there.
     ///
     /// Marching: from a point `g` above the ground the step is `g / (descent + 0.05)`, clamped
-    /// to `[0.02 + 0.004 t, 0.5 + 0.04 t]` metres; a sign change is refined by 12 bisection
+    /// to `[0.02 + 0.004 t, 0.5 + 0.04 t]` metres, or the provably safe
+    /// `(g - 0.6) / (descent + max_slope)` when that is longer; a sign change is refined by 12 bisection
     /// steps and a final secant step (about 1 mm at 50 m). The sample returned is taken at the
     /// bracket end below the surface (within 0.3 mm of the hit).
     pub fn cast(
@@ -329,7 +344,13 @@ impl Ground {
             if t0 >= t_max {
                 return None;
             }
-            let step = (g0 / (descent + 0.05)).clamp(0.02 + 0.004 * t0, 0.5 + 0.04 * t0);
+            // Far above the ground a longer step is safe: within a horizontal distance h the
+            // ground rises at most max_slope * h plus local features (curbs, sidewalks, terrain
+            // noise) of at most LOCAL metres, while the ray drops descent * t.
+            let safe = (g0 - LOCAL) / (descent + self.max_slope);
+            let step = (g0 / (descent + 0.05))
+                .clamp(0.02 + 0.004 * t0, 0.5 + 0.04 * t0)
+                .max(safe);
             let t1 = (t0 + step).min(t_max);
             let g1 = f(t1);
             if g1 <= 0.0 {

@@ -3,6 +3,18 @@
 //! Everything random in a frame is a pure function of `(seed, stream, counter)`, so frames can
 //! be generated in any order, on any number of threads, and give byte-identical outputs.
 
+/// `x.floor()` without a libm call (x86-64 without SSE4.1 has no rounding instruction);
+/// exact for `|x| < 2^52`.
+#[inline(always)]
+pub fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
 /// SplitMix64 finaliser: a bijective 64-bit mix.
 #[inline]
 pub fn mix64(mut z: u64) -> u64 {
@@ -44,7 +56,7 @@ fn lattice(seed: u64, ix: i64, iy: i64) -> f64 {
 /// Smooth 2D value noise in `[-1, 1]` with unit lattice spacing (C1 continuous).
 #[inline]
 pub fn value2(seed: u64, x: f64, y: f64) -> f64 {
-    let (fx, fy) = (x.floor(), y.floor());
+    let (fx, fy) = (floor(x), floor(y));
     let (ix, iy) = (fx as i64, fy as i64);
     let (tx, ty) = (x - fx, y - fy);
     let sx = tx * tx * (3.0 - 2.0 * tx);
@@ -68,7 +80,7 @@ pub fn fbm2(seed: u64, x: f64, y: f64, scale: f64) -> f64 {
 /// 3D hash of a position quantised to `cell` metres, in `[0, 1)` (per-texel speckle).
 #[inline]
 pub fn speckle3(seed: u64, p: [f64; 3], cell: f64) -> f64 {
-    let q = |c: f64| (c / cell).floor() as i64 as u64;
+    let q = |c: f64| floor(c / cell) as i64 as u64;
     uniform(key(seed, q(p[0]), q(p[1]), q(p[2])))
 }
 
@@ -93,6 +105,17 @@ mod tests {
         assert!((m / n - 0.5).abs() < 0.01);
         assert!((s / n).abs() < 0.03);
         assert!((s2 / n - 1.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn fast_floor_matches_std() {
+        for i in -2000..2000 {
+            let x = i as f64 * 0.37 + 0.001 * (i % 7) as f64;
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+        for x in [-1.0, 0.0, 1.0, -0.5, 0.5, -1e-12, 1e15 + 0.5, -3.0] {
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
     }
 
     #[test]

@@ -173,7 +173,10 @@ const FACADE_COLOURS: [[f32; 3]; 5] = [
 struct Placer<'a> {
     g: &'a Ground,
     items: Vec<Object>,
-    next_instance: u16,
+    /// Sort key of the object being placed: (distance along the road, kind * 2 + side).
+    key: (f64, u32),
+    /// Sort key of every instance handed out (index = temporary instance - 1).
+    group_keys: Vec<(f64, u32)>,
 }
 
 impl Placer<'_> {
@@ -187,9 +190,28 @@ impl Placer<'_> {
         self.g.sample(p[0], p[1]).class
     }
 
+    /// A temporary instance id; [`Placer::finish`] renumbers them in road order.
     fn instance(&mut self) -> u16 {
-        self.next_instance = self.next_instance.wrapping_add(1).max(1);
-        self.next_instance
+        self.group_keys.push(self.key);
+        self.group_keys.len() as u16
+    }
+
+    /// Renumber instances by position along the road (then kind and side), so an object keeps
+    /// its id when the route is made longer.
+    fn finish(mut self) -> Vec<Object> {
+        let mut order: Vec<usize> = (0..self.group_keys.len()).collect();
+        order.sort_by(|&a, &b| {
+            let (ka, kb) = (self.group_keys[a], self.group_keys[b]);
+            ka.0.total_cmp(&kb.0).then(ka.1.cmp(&kb.1)).then(a.cmp(&b))
+        });
+        let mut new_id = vec![0u16; self.group_keys.len()];
+        for (rank, &g) in order.iter().enumerate() {
+            new_id[g] = (rank % 65535) as u16 + 1;
+        }
+        for it in &mut self.items {
+            it.instance = new_id[it.instance as usize - 1];
+        }
+        self.items
     }
 
     fn push(
@@ -347,11 +369,15 @@ impl Placer<'_> {
 }
 
 /// Place every object along the ground's main road.
-pub fn place(g: &Ground, p: &ObjectParams, rng: &mut ChaCha8Rng) -> Vec<Object> {
+///
+/// Each kind of object on each side draws from its own random stream of `seed`, and instance
+/// ids follow the road, so a longer route starts with the same objects and ids.
+pub fn place(g: &Ground, p: &ObjectParams, seed: u64) -> Vec<Object> {
     let mut pl = Placer {
         g,
         items: Vec::new(),
-        next_instance: 0,
+        key: (0.0, 0),
+        group_keys: Vec::new(),
     };
     let len = g.route.length();
     let w = g.half_width;
@@ -360,7 +386,10 @@ pub fn place(g: &Ground, p: &ObjectParams, rng: &mut ChaCha8Rng) -> Vec<Object> 
     };
     for side in 0..2 {
         let sg = if side == 1 { 1.0 } else { -1.0 };
+        let code = |kind: u32| kind * 2 + side as u32;
+        let stream = |kind: u32| crate::route::stream(seed, 100 + code(kind) as u64);
         // Parked cars every 6 m along the bays.
+        let rng = &mut stream(0);
         let mut s = 4.0;
         while s < len - 4.0 {
             let (_, _, parking) = g.side_at(s, side);
@@ -368,33 +397,39 @@ pub fn place(g: &Ground, p: &ObjectParams, rng: &mut ChaCha8Rng) -> Vec<Object> 
                 let (q, d) = pl.at(s, sg * (w + 0.5 * 2.3));
                 if pl.class_at(q) == classes::PARKING {
                     let yaw = d[1].atan2(d[0]) + rng.gen_range(-0.05..0.05);
+                    pl.key = (s, code(0));
                     pl.car(q, yaw, rng);
                 }
             }
             s += 6.0;
         }
         // Pedestrians on the sidewalk.
+        let rng = &mut stream(1);
         let mut s = poisson_step(rng, p.pedestrians);
         while s < len {
             let c0 = g.curb_offset(s, side);
             let (_, sw, _) = g.side_at(s, side);
             let (q, _) = pl.at(s, sg * (c0 + rng.gen_range(0.4..(sw - 0.3).max(0.5))));
             if pl.class_at(q) == classes::SIDEWALK {
+                pl.key = (s, code(1));
                 pl.person(q, rng);
             }
             s += poisson_step(rng, p.pedestrians);
         }
         // Poles near the curb.
+        let rng = &mut stream(2);
         let mut s = rng.gen_range(0.0..p.pole_spacing);
         while s < len {
             let c0 = g.curb_offset(s, side);
             let (q, _) = pl.at(s, sg * (c0 + 0.45));
             if pl.class_at(q) == classes::SIDEWALK {
+                pl.key = (s, code(2));
                 pl.pole(q, rng);
             }
             s += p.pole_spacing;
         }
         // Trees just behind the sidewalk, canopies leaning over the road.
+        let rng = &mut stream(3);
         let mut s = poisson_step(rng, p.trees);
         while s < len {
             let c0 = g.curb_offset(s, side);
@@ -402,11 +437,13 @@ pub fn place(g: &Ground, p: &ObjectParams, rng: &mut ChaCha8Rng) -> Vec<Object> 
             let (q, d) = pl.at(s, sg * (c0 + sw + rng.gen_range(0.6..2.2)));
             if pl.class_at(q) == classes::TERRAIN && g.crossing_at(q[0], q[1]).is_none() {
                 let toward = [d[1] * sg, -d[0] * sg];
+                pl.key = (s, code(3));
                 pl.tree(q, toward, rng);
             }
             s += poisson_step(rng, p.trees);
         }
         // Lots of 25 m: a building, or a fence, or nothing.
+        let rng = &mut stream(4);
         let mut s0 = 0.0;
         while s0 + 25.0 < len {
             let sm = s0 + 12.5;
@@ -449,6 +486,7 @@ pub fn place(g: &Ground, p: &ObjectParams, rng: &mut ChaCha8Rng) -> Vec<Object> 
                         .iter()
                         .map(|c| g.height(c[0], c[1]))
                         .fold(f64::INFINITY, f64::min);
+                    pl.key = (s0, code(4));
                     let inst = pl.instance();
                     let colour = FACADE_COLOURS[rng.gen_range(0..FACADE_COLOURS.len())];
                     let cub = Cuboid::new(Vec3::new(
@@ -470,6 +508,7 @@ pub fn place(g: &Ground, p: &ObjectParams, rng: &mut ChaCha8Rng) -> Vec<Object> 
                     );
                 }
             } else if rng.gen::<f64>() < p.fence_probability {
+                pl.key = (s0, code(4));
                 let inst = pl.instance();
                 let mut s = s0;
                 while s + 5.0 <= s0 + 25.0 {
@@ -498,12 +537,14 @@ pub fn place(g: &Ground, p: &ObjectParams, rng: &mut ChaCha8Rng) -> Vec<Object> 
         }
     }
     // Cars stopped in the opposite lane.
+    let rng = &mut crate::route::stream(seed, 99);
     let mut s = poisson_step(rng, p.oncoming_cars);
     while s < len - 5.0 {
         let (q, d) = pl.at(s, 0.5 * w);
         let yaw = d[1].atan2(d[0]) + std::f64::consts::PI;
+        pl.key = (s, 1000);
         pl.car(q, yaw, rng);
         s += poisson_step(rng, p.oncoming_cars);
     }
-    pl.items
+    pl.finish()
 }

@@ -156,7 +156,8 @@ pub struct EgoParams {
     pub speed: f64,
     /// Frame rate (lidar rotation rate), hertz. Default 10.
     pub frame_rate: f64,
-    /// Distance along the road of the first frame, metres. Default 30.
+    /// Distance along the road of the first frame, metres (the road starts at 0, so this much
+    /// road lies behind the first scan). Default 100.
     pub start: f64,
 }
 
@@ -165,7 +166,7 @@ impl Default for EgoParams {
         Self {
             speed: 8.0,
             frame_rate: 10.0,
-            start: 30.0,
+            start: 100.0,
         }
     }
 }
@@ -468,9 +469,10 @@ impl SceneParams {
         Ok(())
     }
 
-    /// Length of road the drive needs: start, the distance driven, and 160 m ahead, metres.
+    /// Length of road the drive needs: start, the distance driven, and 250 m ahead (100 m more
+    /// than the sensors see, so the route's far end never shows), metres.
     pub fn route_length(&self) -> f64 {
         let driven = self.ego.speed / self.ego.frame_rate * self.frames.saturating_sub(1) as f64;
-        (self.ego.start + driven + 160.0).max(250.0)
+        self.ego.start + driven + 250.0
     }
 }

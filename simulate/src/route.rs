@@ -55,7 +55,12 @@ pub struct RoadCoord {
     pub z: f64,
 }
 
-/// Smallest piece of centreline between samples, metres.
+/// An independent random stream `k` of a seed.
+pub fn stream(seed: u64, k: u64) -> ChaCha8Rng {
+    use rand::SeedableRng;
+    ChaCha8Rng::seed_from_u64(crate::noise::key(seed, 0x5eed, k, 0))
+}
+
 impl Route {
     /// Sample spacing along the centreline, metres.
     pub const DS: f64 = 0.25;
@@ -63,8 +68,11 @@ impl Route {
     /// those of the nearest point of the index border).
     pub const REACH: f64 = 70.0;
 
-    /// Build a route of at least `length` metres from the road parameters.
-    pub fn generate(p: &RoadParams, length: f64, rng: &mut ChaCha8Rng) -> Route {
+    /// Build a route of at least `length` metres from the road parameters. Pieces, grades and
+    /// bumps draw from their own random streams of `seed`, so a longer route starts exactly
+    /// like a shorter one.
+    pub fn generate(p: &RoadParams, length: f64, seed: u64) -> Route {
+        let rng = &mut stream(seed, 1);
         // Curvature per sample: alternate straight pieces and curves.
         let mut curv: Vec<f64> = Vec::new();
         let mut straights = Vec::new();
@@ -109,6 +117,7 @@ impl Route {
             h += curv[i - 1] * Self::DS;
         }
         // Grade profile: knots every 80-200 m, linear transitions between grades.
+        let rng = &mut stream(seed, 2);
         let mut knots = vec![(0.0, rng.gen_range(-p.max_grade..=p.max_grade))];
         while knots.last().map(|k| k.0).unwrap_or(0.0) < length {
             let s = knots.last().map(|k| k.0).unwrap_or(0.0) + rng.gen_range(80.0..200.0);
@@ -129,6 +138,7 @@ impl Route {
             }
         };
         // Bumps: a Poisson number of dips and speed ramps.
+        let rng = &mut stream(seed, 3);
         let mut bumps = Vec::new();
         let expected = p.bumps_per_100m * length / 100.0;
         let mut t = 0.0;
@@ -210,8 +220,9 @@ impl Route {
     #[inline]
     pub fn coord(&self, px: f64, py: f64) -> RoadCoord {
         let g = &self.grid;
-        let cx = (((px - g.x0) / g.cell).floor().max(0.0) as usize).min(g.nx - 1);
-        let cy = (((py - g.y0) / g.cell).floor().max(0.0) as usize).min(g.ny - 1);
+        // `as usize` saturates negative values at 0, which is the clamp wanted here.
+        let cx = (((px - g.x0) / g.cell) as usize).min(g.nx - 1);
+        let cy = (((py - g.y0) / g.cell) as usize).min(g.ny - 1);
         let mut i = g.nearest[cy * g.nx + cx] as usize;
         let n = self.x.len();
         let d2 = |i: usize| {
@@ -286,8 +297,7 @@ impl Grid {
         let mut best = vec![f64::INFINITY; nx * ny];
         let mut nearest = vec![0u32; nx * ny];
         let r = (reach / cell).ceil() as isize + 1;
-        // Every 4th sample (1 m) is enough for a starting point; the query climbs from there.
-        for i in (0..x.len()).step_by(4).chain(std::iter::once(x.len() - 1)) {
+        for i in 0..x.len() {
             let ci = ((x[i] - x0) / cell).floor() as isize;
             let cj = ((y[i] - y0) / cell).floor() as isize;
             for j in (cj - r).max(0)..(cj + r + 1).min(ny as isize) {
@@ -322,8 +332,7 @@ mod tests {
     #[test]
     fn coord_matches_brute_force_and_grade_is_bounded() {
         let p = RoadParams::default();
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let r = Route::generate(&p, 600.0, &mut rng);
+        let r = Route::generate(&p, 600.0, 5);
         assert!(r.length() >= 600.0);
         for i in 0..r.x.len() - 1 {
             let g = (r.z[i + 1] - r.z[i]) / Route::DS;

@@ -1,8 +1,6 @@
 //! A whole scene: ground, objects and the ego trajectory, with one ray cast for both sensors.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
 use crate::error::SimError;
 use crate::ground::{Ground, GroundMaterial};
@@ -51,10 +49,9 @@ impl Scene {
     /// Build the scene of `params` (resolved and validated first).
     pub fn generate(params: &SceneParams) -> Result<Scene, SimError> {
         let params = params.resolved()?;
-        let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-        let route = Route::generate(&params.road, params.route_length(), &mut rng);
-        let ground = Ground::generate(&params.road, route, &mut rng, params.seed);
-        let items = objects::place(&ground, &params.objects, &mut rng);
+        let route = Route::generate(&params.road, params.route_length(), params.seed);
+        let ground = Ground::generate(&params.road, route, params.seed);
+        let items = objects::place(&ground, &params.objects, params.seed);
         Ok(Scene {
             params,
             ground,

@@ -71,6 +71,24 @@ fn same_seed_gives_byte_identical_outputs() {
 }
 
 #[test]
+fn a_longer_drive_starts_with_the_same_frames() {
+    let mut p1 = small(6);
+    p1.frames = 1;
+    let mut p3 = small(6);
+    p3.frames = 3;
+    let s1 = simulate::Scene::generate(&p1).unwrap();
+    let s3 = simulate::Scene::generate(&p3).unwrap();
+    let cam = simulate::CameraModel::new(&s1.params.camera);
+    let (f1, f3) = (
+        simulate::simulate_frame(&s1, &cam, 0),
+        simulate::simulate_frame(&s3, &cam, 0),
+    );
+    assert_eq!(f1.scan, f3.scan);
+    assert_eq!(f1.rendered, f3.rendered);
+    assert!(s3.ground.route.length() > s1.ground.route.length());
+}
+
+#[test]
 fn layout_sizes_and_calibration_read_back() {
     let dir = tempfile::tempdir().unwrap();
     let stats = write_sequence(&small(1), dir.path(), &|| {}).unwrap();
@@ -139,8 +157,9 @@ fn scans_read_back_with_autolabel() {
         .iter()
         .filter(|&&l| autolabel::classes::class_of(l) == autolabel::classes::ROAD)
         .count();
+    // VLP-16: half the beams point upward; road is still a few percent of the returns.
     assert!(
-        road > cloud.len() / 10,
+        road > cloud.len() / 20,
         "{road} road points of {}",
         cloud.len()
     );
