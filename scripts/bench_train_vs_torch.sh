@@ -33,17 +33,24 @@ fi
 PY="$VENV/bin/python"
 
 export RAYON_NUM_THREADS=$THREADS OMP_NUM_THREADS=$THREADS MKL_NUM_THREADS=$THREADS
-cargo bench -q -p trainer --bench train_vs_torch --no-run 2>/dev/null || cargo bench -p trainer --bench train_vs_torch --no-run
+# Build once and run the binary itself (no cargo between measurements, no rebuild mid-run).
+BIN=$(cargo bench -p trainer --bench train_vs_torch --no-run --message-format=json 2>/dev/null |
+    "$PY" -c 'import json, sys
+for l in sys.stdin:
+    m = json.loads(l)
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "train_vs_torch":
+        print(m["executable"])')
+[ -x "$BIN" ] || { echo "could not build the train_vs_torch bench" >&2; exit 1; }
 
 COMMON=(--batch "$BATCH" --height "$H" --width "$W" --iters "$ITERS")
-rust() { cargo bench -q -p trainer --bench train_vs_torch -- "$@" "${COMMON[@]}"; }
+rust() { "$BIN" "$@" "${COMMON[@]}"; }
 torch() { "$PY" scripts/bench_torch.py "$@" "${COMMON[@]}" --threads "$THREADS"; }
 
 OUT=$(mktemp)
 trap 'rm -f "$OUT"' EXIT
 {
     echo "== machine: $(nproc) cores, $THREADS threads per side, batch $BATCH, 3x${H}x${W}"
-    echo "== torch $("$PY" -c 'import torch; print(torch.__version__)')"
+    echo "== torch $("$PY" -c 'import torch; print(torch.__version__)'), load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
     rust matmul | sed 's/^/candle /'
     torch matmul | sed 's/^/torch /'
     rust layers | sed 's/^/candle /'
@@ -54,6 +61,7 @@ trap 'rm -f "$OUT"' EXIT
     done
     rust eval --encoder resnet18 | sed 's/^/candle /'
     torch eval --encoder resnet18 | sed 's/^/torch /'
+    echo "== load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
 } | tee "$OUT"
 
 "$PY" - "$OUT" <<'PYEOF'

@@ -370,3 +370,69 @@ fn training_steps_agree_between_backends() {
         );
     }
 }
+
+#[test]
+fn fused_batch_norm_relu_and_eval_mode_match_reference() {
+    // (train, relu): training and eval normalisation, with and without the fused ReLU.
+    for (train, relu) in [(true, true), (false, false), (false, true)] {
+        let x = (randn(&[2, 4, 9, 11], 11) * 2.0)
+            .unwrap()
+            .affine(1.0, 0.3)
+            .unwrap();
+        let mut out = Vec::new();
+        for (b, dt) in [(Backend::Candle, DType::F64), (Backend::Fast, DType::F32)] {
+            out.push(ops::with_backend(b, || {
+                let vm = VarMap::new();
+                let vb = VarBuilder::from_varmap(&vm, dt, &Device::Cpu);
+                let bn = ops::BatchNorm2d::new(vb, 4).unwrap();
+                let data = vm.data().lock().unwrap();
+                data["weight"]
+                    .set(&randn(&[4], 12).to_dtype(dt).unwrap())
+                    .unwrap();
+                data["bias"]
+                    .set(&randn(&[4], 13).to_dtype(dt).unwrap())
+                    .unwrap();
+                data["running_mean"]
+                    .set(&randn(&[4], 14).to_dtype(dt).unwrap())
+                    .unwrap();
+                data["running_var"]
+                    .set(
+                        &randn(&[4], 15)
+                            .abs()
+                            .unwrap()
+                            .affine(1.0, 0.5)
+                            .unwrap()
+                            .to_dtype(dt)
+                            .unwrap(),
+                    )
+                    .unwrap();
+                let xv = Var::from_tensor(&x.to_dtype(dt).unwrap()).unwrap();
+                let y = if relu {
+                    bn.forward_relu_t(xv.as_tensor(), train).unwrap()
+                } else {
+                    bn.forward_t(xv.as_tensor(), train).unwrap()
+                };
+                let g = randn(y.dims(), 16).to_dtype(dt).unwrap();
+                let gr = (&y * g).unwrap().sum_all().unwrap().backward().unwrap();
+                vec![
+                    y,
+                    gr.get(&xv).unwrap().clone(),
+                    gr.get(&data["weight"]).unwrap().clone(),
+                    gr.get(&data["bias"]).unwrap().clone(),
+                    bn.running_mean().clone(),
+                ]
+            }));
+        }
+        for (i, what) in ["y", "dx", "dw", "db", "running_mean"].iter().enumerate() {
+            let e = max_rel_err(&out[1][i], &out[0][i]);
+            assert!(
+                e < 2e-5,
+                "train {train} relu {relu} {what}: max rel err {e}"
+            );
+        }
+        if relu {
+            let zeros = out[1][0].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            assert!(zeros.iter().any(|&v| v == 0.0) && zeros.iter().all(|&v| v >= 0.0));
+        }
+    }
+}

@@ -94,10 +94,7 @@ impl BatchNorm2d {
     /// Eval-mode normalisation with the running statistics (differentiable in x, weight, bias).
     fn forward_eval(&self, x: &Tensor) -> Result<Tensor> {
         let c = self.weight.dim(0)?;
-        let rm = self.running_mean.as_tensor().detach();
-        let rv = self.running_var.as_tensor().detach();
-        let scale = (self.weight.clone() / (rv + self.eps)?.sqrt()?)?;
-        let shift = (&self.bias - (&rm * &scale)?)?;
+        let (scale, shift) = self.eval_scale_shift()?;
         x.broadcast_mul(&scale.reshape((1, c, 1, 1))?)?
             .broadcast_add(&shift.reshape((1, c, 1, 1))?)
     }
@@ -129,18 +126,54 @@ impl BatchNorm2d {
     }
 }
 
+impl BatchNorm2d {
+    /// `relu(self.forward_t(x, train))` in one pass (fast backend: one fused kernel forward and
+    /// backward instead of two, and one tensor less kept for the backward).
+    pub fn forward_relu_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        self.forward_impl(x, train, true)
+    }
+
+    /// The per-channel `(scale, shift)` of eval mode, `y = x * scale + shift`:
+    /// `scale = weight / sqrt(running_var + eps)`, `shift = bias - running_mean * scale`
+    /// (detached from the running statistics, differentiable in weight and bias).
+    pub fn eval_scale_shift(&self) -> Result<(Tensor, Tensor)> {
+        let rm = self.running_mean.as_tensor().detach();
+        let rv = self.running_var.as_tensor().detach();
+        let scale = (self.weight.clone() / (rv + self.eps)?.sqrt()?)?;
+        let shift = (&self.bias - (&rm * &scale)?)?;
+        Ok((scale, shift))
+    }
+
+    fn forward_impl(&self, x: &Tensor, train: bool, relu: bool) -> Result<Tensor> {
+        let (n, _c, h, w) = self.check(x)?;
+        let batch_stats = train && n * h * w > 1;
+        if super::use_fast(x.device()) && x.dtype() == DType::F32 {
+            let (rm, rv) = (self.running_mean.as_tensor(), self.running_var.as_tensor());
+            let stats = if batch_stats { None } else { Some((rm, rv)) };
+            let (y, mean, var) =
+                super::cpu::batch_norm(x, &self.weight, &self.bias, self.eps, stats, relu)?;
+            if batch_stats {
+                self.update_running(&mean, &var, n * h * w)?;
+            }
+            return Ok(y);
+        }
+        let y = if batch_stats {
+            let (y, mean, var) = self.forward_train_composed(x)?;
+            self.update_running(&mean, &var, n * h * w)?;
+            y
+        } else {
+            self.forward_eval(x)?
+        };
+        if relu {
+            super::act::relu_composed(&y)
+        } else {
+            Ok(y)
+        }
+    }
+}
+
 impl ModuleT for BatchNorm2d {
     fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
-        let (n, _c, h, w) = self.check(x)?;
-        if !train || n * h * w == 1 {
-            return self.forward_eval(x);
-        }
-        let (y, mean, var) = if super::use_fast(x.device()) && x.dtype() == DType::F32 {
-            super::cpu::batch_norm_train(x, &self.weight, &self.bias, self.eps)?
-        } else {
-            self.forward_train_composed(x)?
-        };
-        self.update_running(&mean, &var, n * h * w)?;
-        Ok(y)
+        self.forward_impl(x, train, false)
     }
 }

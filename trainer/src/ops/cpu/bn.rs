@@ -34,10 +34,14 @@ fn stats(x: &[f32], n: usize, c: usize, hw: usize) -> (Vec<f32>, Vec<f32>) {
     per.into_iter().unzip()
 }
 
-/// `y = (x - mean) * invstd * weight + bias` with the batch statistics fixed in the op.
+/// `y = (x - mean) * invstd * weight + bias` (then `max(y, 0)` when `relu`) with the
+/// statistics fixed in the op: the batch's (`batch_stats`, training) or the running ones (eval;
+/// the backward then has no batch-statistics terms).
 struct BnOp {
     mean: Arc<Vec<f32>>,
     invstd: Arc<Vec<f32>>,
+    batch_stats: bool,
+    relu: bool,
 }
 
 impl CustomOp3 for BnOp {
@@ -55,7 +59,7 @@ impl CustomOp3 for BnOp {
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let (x, w, b) = (slice_of(s1, l1)?, slice_of(s2, l2)?, slice_of(s3, l3)?);
-        let (n, c, h, wd) = l1.shape().dims4()?;
+        let (_n, c, h, wd) = l1.shape().dims4()?;
         let hw = h * wd;
         let mut y = super::zeros(x.len());
         super::par(|| {
@@ -63,12 +67,18 @@ impl CustomOp3 for BnOp {
                 let ci = plane % c;
                 let a = self.invstd[ci] * w[ci];
                 let sh = b[ci] - self.mean[ci] * a;
-                for (o, &v) in yp.iter_mut().zip(&x[plane * hw..(plane + 1) * hw]) {
-                    *o = v * a + sh;
+                let xs = &x[plane * hw..(plane + 1) * hw];
+                if self.relu {
+                    for (o, &v) in yp.iter_mut().zip(xs) {
+                        *o = (v * a + sh).max(0.0);
+                    }
+                } else {
+                    for (o, &v) in yp.iter_mut().zip(xs) {
+                        *o = v * a + sh;
+                    }
                 }
             })
         });
-        let _ = n;
         Ok((CpuStorage::F32(y), l1.shape().clone()))
     }
 
@@ -77,9 +87,17 @@ impl CustomOp3 for BnOp {
         x: &Tensor,
         w: &Tensor,
         b: &Tensor,
-        _y: &Tensor,
+        y: &Tensor,
         gy: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        // With the fused ReLU the incoming gradient is first masked by y > 0 (y > 0 exactly
+        // where the pre-activation is > 0, PyTorch's rule).
+        let gy = if self.relu {
+            relu_mask(y, gy)?
+        } else {
+            gy.clone()
+        };
+        let gy = &gy;
         let (n, c, h, wd) = x.dims4()?;
         let hw = h * wd;
         let m = (n * hw) as f64;
@@ -107,24 +125,33 @@ impl CustomOp3 for BnOp {
                                 (sg, sgx)
                             })
                             .collect();
+                        let bs = self.batch_stats;
+                        let cm = if bs { 1.0 } else { 0.0 };
                         let dx = if x.track_op() {
-                            // Pass 2: dx = w*invstd * (gy - sg/m - xhat * sgx/m).
+                            // Pass 2: dx = w*invstd * (gy - sg/m - xhat * sgx/m) with batch
+                            // statistics, w*invstd * gy with fixed (running) ones.
                             let mut dx = super::zeros(xd.len());
                             let dp = SyncPtr(dx.as_mut_ptr());
                             (0..n * c).into_par_iter().for_each(|plane| {
                                 let ci = plane % c;
                                 let (mu, is) = (mean[ci], invstd[ci]);
                                 let k = wv[ci] * is;
-                                let mg = (sums[ci].0 / m) as f32;
-                                let mgx = (sums[ci].1 / m) as f32;
+                                let mg = (cm * sums[ci].0 / m) as f32;
+                                let mgx = (cm * sums[ci].1 / m) as f32;
                                 // SAFETY: each task writes its own plane.
                                 let out = unsafe {
                                     std::slice::from_raw_parts_mut(dp.at(plane * hw), hw)
                                 };
                                 let r = plane * hw..(plane + 1) * hw;
-                                for ((o, &g), &v) in out.iter_mut().zip(&gd[r.clone()]).zip(&xd[r])
-                                {
-                                    *o = k * (g - mg - (v - mu) * is * mgx);
+                                if bs {
+                                    let (gs, xs) = (&gd[r.clone()], &xd[r]);
+                                    for ((o, &g), &v) in out.iter_mut().zip(gs).zip(xs) {
+                                        *o = k * (g - mg - (v - mu) * is * mgx);
+                                    }
+                                } else {
+                                    for (o, &g) in out.iter_mut().zip(&gd[r]) {
+                                        *o = k * g;
+                                    }
                                 }
                             });
                             Some(dx)
@@ -153,17 +180,51 @@ impl CustomOp3 for BnOp {
     }
 }
 
-/// Training-mode batch norm of f32 `x` `(n, c, h, w)`: returns the output, the batch mean and
-/// the biased batch variance (both `(c)`, detached) for the running-statistics update.
-pub(crate) fn batch_norm_train(
+/// `gy * (y > 0)`.
+fn relu_mask(y: &Tensor, gy: &Tensor) -> Result<Tensor> {
+    let v = with_data(y, |yd| {
+        with_data(gy, |gd| {
+            let mut o = super::zeros(yd.len());
+            super::par(|| {
+                o.par_chunks_mut(1 << 16)
+                    .zip(yd.par_chunks(1 << 16).zip(gd.par_chunks(1 << 16)))
+                    .for_each(|(o, (yv, gv))| {
+                        for ((o, &y), &g) in o.iter_mut().zip(yv).zip(gv) {
+                            *o = if y > 0.0 { g } else { 0.0 };
+                        }
+                    })
+            });
+            Ok(o)
+        })
+    })?;
+    tensor_from(v, y.shape())
+}
+
+/// Batch norm of f32 `x` `(n, c, h, w)`, optionally followed by ReLU. With `fixed = None` it
+/// normalises with the batch statistics (training) and also returns the batch mean and biased
+/// variance (both `(c)`, detached) for the running-statistics update; with
+/// `Some((running_mean, running_var))` it normalises with those (eval) and returns them as given.
+pub(crate) fn batch_norm(
     x: &Tensor,
     weight: &Tensor,
     bias: &Tensor,
     eps: f64,
+    fixed: Option<(&Tensor, &Tensor)>,
+    relu: bool,
 ) -> Result<(Tensor, Tensor, Tensor)> {
     let (n, c, h, w) = x.dims4()?;
     let x = x.contiguous()?;
-    let (mean, var) = with_data(&x, |xd| Ok(super::par(|| stats(xd, n, c, h * w))))?;
+    let (mean, var) = match fixed {
+        None => with_data(&x, |xd| Ok(super::par(|| stats(xd, n, c, h * w))))?,
+        Some((rm, rv)) => (
+            rm.detach()
+                .to_dtype(candle_core::DType::F32)?
+                .to_vec1::<f32>()?,
+            rv.detach()
+                .to_dtype(candle_core::DType::F32)?
+                .to_vec1::<f32>()?,
+        ),
+    };
     let invstd: Vec<f32> = var
         .iter()
         .map(|&v| (1.0 / (v as f64 + eps).sqrt()) as f32)
@@ -172,6 +233,8 @@ pub(crate) fn batch_norm_train(
     let op = BnOp {
         mean: mean.clone(),
         invstd: Arc::new(invstd),
+        batch_stats: fixed.is_none(),
+        relu,
     };
     let y = x.apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)?;
     Ok((

@@ -9,7 +9,7 @@ mod conv;
 mod pool;
 mod upsample;
 
-pub(crate) use bn::batch_norm_train;
+pub(crate) use bn::batch_norm;
 pub(crate) use conv::conv2d;
 pub(crate) use pool::{adaptive_avg_pool, max_pool, relu};
 pub(crate) use upsample::upsample_bilinear;
