@@ -1,7 +1,7 @@
 //! Edge cases of the layer ops: batch norm with one value per channel, buffer names, the ReLU
 //! gradient at zero, max-pool ties, and bad input returning errors.
 
-use candle_core::{DType, Device, ModuleT, Tensor, Var};
+use candle_core::{DType, Device, Module, ModuleT, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
 use trainer::ops::{self, Backend};
 
@@ -131,4 +131,44 @@ fn allocator_tuning_is_accepted_by_glibc() {
         let v = vec![1u8; n];
         assert_eq!(v.iter().map(|&b| b as usize).sum::<usize>(), n);
     }
+}
+
+#[test]
+fn conv_folded_with_eval_batch_norm_matches_conv_then_batch_norm() {
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let vb = VarBuilder::from_varmap(&vm, DType::F32, &dev);
+    let conv = ops::Conv2d::new(vb.pp("c"), 3, 4, 3, 2, 1, 1, true).unwrap();
+    let bn = ops::BatchNorm2d::new(vb.pp("bn"), 4).unwrap();
+    {
+        let data = vm.data().lock().unwrap();
+        let t = |v: &[f32]| Tensor::new(v, &dev).unwrap();
+        data["bn.weight"].set(&t(&[1.5, -0.5, 2.0, 0.25])).unwrap();
+        data["bn.bias"].set(&t(&[0.1, 0.2, -0.3, 0.0])).unwrap();
+        data["bn.running_mean"]
+            .set(&t(&[0.5, -1.0, 0.0, 2.0]))
+            .unwrap();
+        data["bn.running_var"]
+            .set(&t(&[0.5, 2.0, 1.0, 4.0]))
+            .unwrap();
+    }
+    let x = Tensor::arange(0f32, 2.0 * 3.0 * 7.0 * 6.0, &dev)
+        .unwrap()
+        .reshape((2, 3, 7, 6))
+        .unwrap()
+        .affine(0.01, -1.0)
+        .unwrap();
+    let want = bn.forward_t(&conv.forward(&x).unwrap(), false).unwrap();
+    let got = conv.fold_batch_norm(&bn).unwrap().forward(&x).unwrap();
+    let d = (want - got)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert!(d < 1e-5, "max difference {d}");
+    let bn3 = ops::BatchNorm2d::new(vb.pp("bn3"), 3).unwrap();
+    assert!(conv.fold_batch_norm(&bn3).is_err());
 }

@@ -75,6 +75,37 @@ impl Conv2d {
     pub fn bias(&self) -> Option<&Tensor> {
         self.bias.as_ref()
     }
+
+    /// This convolution followed by `bn` in eval mode, folded into one convolution for
+    /// inference: `w' = w * scale`, `b' = shift + scale * b` per output channel, with `bn`'s
+    /// [`BatchNorm2d::eval_scale_shift`]. The result is detached (no gradient reaches this
+    /// layer's or `bn`'s variables).
+    pub fn fold_batch_norm(&self, bn: &super::BatchNorm2d) -> Result<Conv2d> {
+        let co = self.weight.dim(0)?;
+        if bn.weight().dim(0)? != co {
+            candle_core::bail!(
+                "Conv2d::fold_batch_norm: {co} output channels, batch norm has {}",
+                bn.weight().dim(0)?
+            );
+        }
+        let (scale, shift) = bn.eval_scale_shift()?;
+        let (scale, shift) = (scale.detach(), shift.detach());
+        let weight = self
+            .weight
+            .detach()
+            .broadcast_mul(&scale.reshape((co, 1, 1, 1))?)?;
+        let bias = match &self.bias {
+            Some(b) => (shift + (b.detach() * &scale)?)?,
+            None => shift,
+        };
+        Ok(Conv2d {
+            weight,
+            bias: Some(bias),
+            stride: self.stride,
+            padding: self.padding,
+            dilation: self.dilation,
+        })
+    }
 }
 
 /// `conv2d(x, w)` for `x` `(n, c_in, h, w)` and `w` `(c_out, c_in, k, k)` without bias,
