@@ -299,7 +299,7 @@ pub struct CurbParams {
     pub seed_range_m: f32,
     /// ... and within this lateral offset of the vehicle's axis (its own lane), metres. Default 2.
     pub seed_lateral_m: f32,
-    /// Road points lie at most this above the neighbouring road height, metres. Default 0.05.
+    /// Road points lie at most this above the neighbouring road height, metres. Default 0.03.
     pub point_above_m: f32,
     /// Fastest rise of the road followed while growing it, rise over run (grades, camber).
     /// Default 0.03.
@@ -315,7 +315,7 @@ impl Default for CurbParams {
             max_step_m: 0.3,
             seed_range_m: 6.0,
             seed_lateral_m: 2.0,
-            point_above_m: 0.05,
+            point_above_m: 0.03,
             max_rise: 0.03,
             rise_tol_m: 0.015,
         }
