@@ -165,11 +165,8 @@ fn eval(a: &Args) -> candle_core::Result<()> {
     Ok(())
 }
 
-/// The distinct convolutions of the PSPNet at batch `n`, 256x512 input:
-/// (name, c_in, c_out, k, stride, pad, h_in, w_in, input needs grad).
-fn conv_layers(
-    a: &Args,
-) -> Vec<(
+/// One convolution shape: (name, c_in, c_out, k, stride, pad, h_in, w_in, input needs grad).
+type ConvShape = (
     &'static str,
     usize,
     usize,
@@ -179,7 +176,10 @@ fn conv_layers(
     usize,
     usize,
     bool,
-)> {
+);
+
+/// The distinct convolutions of the PSPNet at the bench's input size.
+fn conv_layers(a: &Args) -> Vec<ConvShape> {
     let (h, w) = (a.height, a.width);
     vec![
         ("stem_7x7s2", 3, 64, 7, 2, 3, h, w, false),

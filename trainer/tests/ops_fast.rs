@@ -118,7 +118,8 @@ fn run1(
 #[test]
 fn fast_pooling_upsampling_relu_match_reference() {
     let x = randn(&[2, 3, 33, 50], 5);
-    let fs: Vec<(&str, Box<dyn Fn(&Tensor) -> Tensor>)> = vec![
+    type Op = Box<dyn Fn(&Tensor) -> Tensor>;
+    let fs: Vec<(&str, Op)> = vec![
         ("maxpool", Box::new(|t| ops::max_pool_3x3_s2_p1(t).unwrap())),
         (
             "up x8",
@@ -432,7 +433,7 @@ fn fused_batch_norm_relu_and_eval_mode_match_reference() {
         }
         if relu {
             let zeros = out[1][0].flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            assert!(zeros.iter().any(|&v| v == 0.0) && zeros.iter().all(|&v| v >= 0.0));
+            assert!(zeros.contains(&0.0) && zeros.iter().all(|&v| v >= 0.0));
         }
     }
 }
