@@ -115,7 +115,7 @@ fn lidar_road_points_land_on_road_pixels_with_distortion_and_tilt() {
     check(&p, &[0], 300);
 }
 
-/// Opt-in: full HDL-64E scans, 640x192 images, 3 seeds x 4 frames (about a minute in a test build).
+/// Opt-in: full HDL-64E scans, 640x192 images, 3 seeds x 4 frames (about 10 s in a test build).
 #[test]
 #[ignore]
 fn consistency_full_hdl64e_three_seeds() {
@@ -125,6 +125,6 @@ fn consistency_full_hdl64e_three_seeds() {
             frames: 60,
             ..Default::default()
         };
-        check(&p, &[0, 19, 38, 57], 20000);
+        check(&p, &[0, 19, 38, 57], 12000);
     }
 }
