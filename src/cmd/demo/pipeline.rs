@@ -1,0 +1,339 @@
+//! The stages the demo and `roadlabel run` chain, each a call into a library crate with a
+//! progress bar: simulate, label (with optional scoring against ground-truth labels), project,
+//! compose training sets, train.
+
+use super::stages::write_atomic;
+use anyhow::{Context, Result};
+use autolabel::io;
+use autolabel::label::{LabelParams, Labeller, Scores as LabelScores};
+use projector::dataset::{build_dataset, DatasetOptions, DatasetSummary, FrameOutcome};
+use projector::ProjectParams;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use trainer::train::{self, EpochMetrics, Event, TrainParams};
+
+/// Simulates a drive into `out` (KITTI layout under `out/sequences/00`).
+pub fn simulate_drive(p: &simulate::SceneParams, out: &Path, what: &str) -> Result<()> {
+    let p = p.resolved()?;
+    let pb = crate::ui::progress(p.frames as u64, what);
+    simulate::write_sequence(&p, out, &|| pb.inc(1))
+        .with_context(|| format!("simulating into {}", out.display()))?;
+    pb.finish_and_clear();
+    Ok(())
+}
+
+/// What labelling a drive did.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LabelSummary {
+    /// Scans labelled.
+    pub frames: usize,
+    /// Points labelled road (40).
+    pub road: usize,
+    /// Points in all scans.
+    pub points: usize,
+    /// Pooled scores against ground-truth labels, when given.
+    pub scores: Option<LabelScores>,
+    /// Road precision / recall / F1 / IoU (percent) of the pooled scores.
+    pub road_prf: Option<autolabel::label::eval::Prf>,
+    /// Ground precision / recall / F1 / IoU (percent) of the pooled scores.
+    pub ground_prf: Option<autolabel::label::eval::Prf>,
+}
+
+/// Labels every scan of `scans` (a drive or velodyne folder) into `out/labels/<frame>.label`,
+/// with coloured PLY files in `out/ply/` for the first `ply` scans (by name); scores against `truth/<frame>.label` when
+/// given. Writes `out/config.toml` (the params) and `out/summary.json`.
+pub fn label_drive(
+    scans: &Path,
+    params: &LabelParams,
+    out: &Path,
+    ply: usize,
+    truth: Option<&Path>,
+) -> Result<LabelSummary> {
+    let lab = Labeller::new(params.clone())?;
+    let files = crate::cmd::label::list_scans(scans)?;
+    for sub in ["labels", "ply"] {
+        if sub == "labels" || ply > 0 {
+            std::fs::create_dir_all(out.join(sub))
+                .with_context(|| format!("creating {}", out.join(sub).display()))?;
+        }
+    }
+    write_atomic(&out.join("config.toml"), params.to_toml_string().as_bytes())?;
+    let pb = crate::ui::progress(files.len() as u64, "label");
+    let per: Vec<(usize, usize, Option<LabelScores>)> = files
+        .par_iter()
+        .enumerate()
+        .map(|(k, scan)| -> Result<_> {
+            let name = crate::cmd::label::frame_name(scan);
+            let cloud = io::read_cloud(scan)?;
+            let r = lab
+                .label(&cloud)
+                .with_context(|| format!("labelling {}", scan.display()))?;
+            let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
+            if k < ply {
+                io::write_cloud(
+                    out.join("ply").join(format!("{name}.ply")),
+                    &cloud,
+                    Some(&raw),
+                )?;
+            }
+            let scores =
+                match truth {
+                    Some(t) => {
+                        let tf = t.join(format!("{name}.label"));
+                        let gt = io::labels::read_labels(&tf)?;
+                        Some(LabelScores::score(&r.labels, &gt).with_context(|| {
+                            format!("scoring {} against {}", name, tf.display())
+                        })?)
+                    }
+                    None => None,
+                };
+            io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
+            pb.inc(1);
+            Ok((r.stats.points, r.stats.road, scores))
+        })
+        .collect::<Result<_>>()?;
+    pb.finish_and_clear();
+    let mut pooled: Option<LabelScores> = None;
+    for (_, _, s) in &per {
+        if let Some(s) = s {
+            pooled.get_or_insert_with(LabelScores::default).merge(s);
+        }
+    }
+    let summary = LabelSummary {
+        frames: per.len(),
+        points: per.iter().map(|p| p.0).sum(),
+        road: per.iter().map(|p| p.1).sum(),
+        road_prf: pooled.map(|s| s.road.prf()),
+        ground_prf: pooled.map(|s| s.ground.prf()),
+        scores: pooled,
+    };
+    write_atomic(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok(summary)
+}
+
+/// Projects the labelled drive into the dataset folder `out` (every frame `val` when
+/// `all_val`, else every `val_every`-th; 0 = none).
+pub fn project_drive(
+    drive: &Path,
+    labels: &Path,
+    calib: &Path,
+    out: &Path,
+    params: &ProjectParams,
+    val_every: usize,
+    what: &str,
+) -> Result<DatasetSummary> {
+    let opts = DatasetOptions {
+        drive: drive.to_path_buf(),
+        labels: Some(labels.to_path_buf()),
+        calib: calib.to_path_buf(),
+        cameras: None,
+        out: out.to_path_buf(),
+        params: params.clone(),
+        evocargo: false,
+        val_every,
+        force: true,
+    };
+    let n = projector::dataset::Drive::open(drive)
+        .map(|d| d.frames.len())
+        .unwrap_or(0);
+    let pb = crate::ui::progress(n as u64, what);
+    let on_frame = |frame: &str, o: &FrameOutcome| {
+        if let FrameOutcome::Failed(e) = o {
+            pb.suspend(|| eprintln!("error: {e}"));
+        }
+        pb.set_message(frame.to_string());
+        pb.inc(1);
+    };
+    let summary = build_dataset(&opts, &on_frame)
+        .with_context(|| format!("projecting {} into {}", drive.display(), out.display()))?;
+    pb.finish_and_clear();
+    if !summary.failed.is_empty() {
+        anyhow::bail!(
+            "{} of {} frames of {} failed to project (see {}/manifest.json)",
+            summary.failed.len(),
+            n,
+            drive.display(),
+            out.display()
+        );
+    }
+    Ok(summary)
+}
+
+/// Which supervision of the training frames a composed dataset carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compose {
+    /// Images and dense masks only (the 2D-only model).
+    Dense,
+    /// Images and lidar masks only (the projected-only model).
+    Projected,
+    /// Every frame as a lidar sample and, under the name `<name>_2d`, as a dense sample: with
+    /// the trainer's `mix_2d = f`, a share `f` of the dense copies is added on top of all the
+    /// projected frames (the paper's mixing).
+    Both,
+}
+
+fn link(src: &Path, dst: &Path) -> Result<()> {
+    if dst.exists() {
+        std::fs::remove_file(dst).with_context(|| format!("removing {}", dst.display()))?;
+    }
+    if std::fs::hard_link(src, dst).is_err() {
+        std::fs::copy(src, dst)
+            .with_context(|| format!("copying {} to {}", src.display(), dst.display()))?;
+    }
+    Ok(())
+}
+
+/// Writes the training dataset `out` from the projected training drive `train` (its `gt/` the
+/// dense masks) and the validation drive `val` (images and `gt/`, all marked `val` in the
+/// manifest, so the trainer validates on them and never trains on them). Without `val`, the
+/// frames of `train` that its manifest marks `val` validate instead. Files are hard links
+/// (copies where linking fails). Returns the number of training samples.
+pub fn compose(out: &Path, train: &Path, val: Option<&Path>, what: Compose) -> Result<usize> {
+    let tr = trainer::data::Dataset::open(train)?;
+    let (tr_frames, va_frames): (Vec<_>, Vec<_>) = match val {
+        Some(v) => (tr.frames.clone(), trainer::data::Dataset::open(v)?.frames),
+        None => tr
+            .frames
+            .iter()
+            .cloned()
+            .partition(|f| f.split.as_deref() != Some("val")),
+    };
+    for sub in ["images", "road", "points", "gt"] {
+        std::fs::create_dir_all(out.join(sub))
+            .with_context(|| format!("creating {}", out.join(sub).display()))?;
+    }
+    let ext = |p: &Path| {
+        p.extension()
+            .map(|e| e.to_string_lossy().to_string())
+            .unwrap_or_else(|| "png".into())
+    };
+    let mut samples = Vec::new();
+    let mut n_train = 0;
+    for f in &tr_frames {
+        let name = format!("t{}", f.name);
+        if matches!(what, Compose::Projected | Compose::Both) {
+            let (Some(r), Some(p)) = (&f.road, &f.points) else {
+                continue;
+            };
+            link(
+                &f.image,
+                &out.join("images").join(format!("{name}.{}", ext(&f.image))),
+            )?;
+            link(r, &out.join("road").join(format!("{name}.png")))?;
+            link(p, &out.join("points").join(format!("{name}.png")))?;
+            samples.push(
+                serde_json::json!({"name": name, "split": "train", "supervision": "projected"}),
+            );
+            n_train += 1;
+        }
+        if matches!(what, Compose::Dense | Compose::Both) {
+            let Some(g) = &f.gt else {
+                anyhow::bail!("{}: frame {} has no gt/ mask", train.display(), f.name);
+            };
+            let dn = if what == Compose::Both {
+                format!("{name}_2d")
+            } else {
+                name.clone()
+            };
+            link(
+                &f.image,
+                &out.join("images").join(format!("{dn}.{}", ext(&f.image))),
+            )?;
+            link(g, &out.join("gt").join(format!("{dn}.png")))?;
+            samples.push(serde_json::json!({"name": dn, "split": "train", "supervision": "dense"}));
+            n_train += 1;
+        }
+    }
+    for f in &va_frames {
+        let Some(g) = &f.gt else { continue };
+        let name = format!("v{}", f.name);
+        link(
+            &f.image,
+            &out.join("images").join(format!("{name}.{}", ext(&f.image))),
+        )?;
+        link(g, &out.join("gt").join(format!("{name}.png")))?;
+        samples.push(serde_json::json!({"name": name, "split": "val", "supervision": "dense"}));
+    }
+    let manifest = serde_json::json!({
+        "composed_from": {"train": train.display().to_string(), "val": val.map(|v| v.display().to_string())},
+        "samples": samples,
+    });
+    write_atomic(
+        &out.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest)?.as_bytes(),
+    )?;
+    Ok(n_train)
+}
+
+/// Trains (or, after an interruption, resumes; or, when finished, just reads back) the run
+/// `run` on `data`. Returns every epoch's metrics.
+pub fn train_model(
+    data: &Path,
+    run: &Path,
+    params: &TrainParams,
+    what: &str,
+) -> Result<Vec<EpochMetrics>> {
+    let metrics = run.join("metrics.jsonl");
+    let last = run.join("last.safetensors");
+    let have = if metrics.is_file() {
+        train::read_metrics(&metrics)?
+    } else {
+        Vec::new()
+    };
+    if last.is_file() && have.len() >= params.epochs {
+        return Ok(have);
+    }
+    let resume = last.is_file();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let mut done_steps = 0u64;
+    let what = what.to_string();
+    train::train(data, run, params, resume, &mut |ev| match ev {
+        Event::Start {
+            start_epoch,
+            epochs,
+            steps_per_epoch,
+            ..
+        } => {
+            let b = crate::ui::progress((epochs * steps_per_epoch) as u64, &what);
+            done_steps = (start_epoch * steps_per_epoch) as u64;
+            b.set_position(done_steps);
+            bar = Some(b);
+        }
+        Event::Step { loss, .. } => {
+            if let Some(b) = &bar {
+                b.inc(1);
+                b.set_message(format!("loss {loss:.4}"));
+            }
+        }
+        Event::Epoch(m) => {
+            if let (Some(b), Some(v)) = (&bar, &m.val) {
+                b.set_message(format!("epoch {} val IoU {:.3}", m.epoch + 1, v.iou_mean));
+            }
+        }
+    })
+    .with_context(|| format!("training {}", run.display()))?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(train::read_metrics(&metrics)?)
+}
+
+/// The calibration of a drive: `drive/calib.txt`, else the per-frame folder `drive/calib/`.
+pub fn default_calib(drive: &Path) -> Result<PathBuf> {
+    let file = drive.join("calib.txt");
+    if file.is_file() {
+        Ok(file)
+    } else if drive.join("calib").is_dir() {
+        Ok(drive.join("calib"))
+    } else {
+        anyhow::bail!(
+            "no --calib given and neither {} nor {}/calib/ exists",
+            file.display(),
+            drive.display()
+        )
+    }
+}

@@ -1,0 +1,69 @@
+//! `stages.json`: which stages of a pipeline run have finished (and how long each took), so a
+//! rerun skips them. A stage is recorded only after all its outputs are written.
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// One finished stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageRecord {
+    /// Stage name (e.g. `label`, `train-proj`).
+    pub name: String,
+    /// Wall-clock seconds the stage took when it ran.
+    pub seconds: f64,
+}
+
+/// The finished stages of one output folder, in the order they finished.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stages {
+    /// Finished stages.
+    pub done: Vec<StageRecord>,
+    #[serde(skip)]
+    path: PathBuf,
+}
+
+impl Stages {
+    /// Reads `dir/stages.json` (none yet: no stage finished).
+    pub fn load(dir: &Path) -> Result<Self> {
+        let path = dir.join("stages.json");
+        let mut s = if path.is_file() {
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            serde_json::from_str::<Stages>(&text)
+                .with_context(|| format!("{}: not a stages file", path.display()))?
+        } else {
+            Stages::default()
+        };
+        s.path = path;
+        Ok(s)
+    }
+
+    /// Whether `name` finished.
+    pub fn is_done(&self, name: &str) -> bool {
+        self.done.iter().any(|r| r.name == name)
+    }
+
+    /// Records `name` as finished and writes the file atomically.
+    pub fn finish(&mut self, name: &str, seconds: f64) -> Result<()> {
+        self.done.retain(|r| r.name != name);
+        self.done.push(StageRecord {
+            name: name.to_string(),
+            seconds,
+        });
+        write_atomic(&self.path, serde_json::to_string_pretty(self)?.as_bytes())
+    }
+}
+
+/// Writes `path` atomically (`path.tmp`, then rename), creating its folder.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+}

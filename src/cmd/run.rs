@@ -1,0 +1,216 @@
+//! `roadlabel run DRIVE --out DIR`: the demo's chain on a user's drive (KITTI /
+//! SemanticKITTI layout: scans, images, calibration): label into `DIR/labels`, project into
+//! `DIR/dataset`, train into `DIR/train` (projected only; mixed with the dense masks when the
+//! drive has them). `DIR/stages.json` records the finished stages; a rerun continues from the
+//! first unfinished one (an interrupted training resumes from its last checkpoint).
+
+use crate::cmd::demo::stages::{write_atomic, Stages};
+use crate::cmd::demo::{compose, default_calib, label_drive, project_drive, train_model, Compose};
+use anyhow::{bail, Context, Result};
+use std::path::PathBuf;
+use std::time::Instant;
+use trainer::pspnet::Encoder;
+use trainer::train::TrainParams;
+
+/// Label, project and train on your own drive, resumably.
+#[derive(clap::Args)]
+#[command(after_help = "Examples:\n  \
+roadlabel run ../shared/data/semantickitti/sequences/00 --out runs/seq00\n  \
+roadlabel run ../shared/data/kitti-object/training --out runs/obj --calib ../shared/data/kitti-object/training/calib\n  \
+roadlabel run sim/sequences/00 --out runs/sim --epochs 4 --size 320x96 --encoder resnet18\n\n\
+Writes DIR/labels (labels/, summary.json, config.toml), DIR/dataset (the projected training\n\
+data; every 5th frame val), DIR/sets/mix when the drive has dense road masks, DIR/train (the run)\n\
+and DIR/stages.json. Ground-truth labels in DRIVE/labels (SemanticKITTI) are used only to score\n\
+the labeller.")]
+pub struct Args {
+    /// Drive folder (velodyne/, image_2/ ..., calib.txt or calib/; gt_road/ or gt_image_2/
+    /// dense masks optional).
+    pub drive: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Labeller preset: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32,
+    /// pandar64, hdl-32e.
+    #[arg(long, default_value = "hdl-64e")]
+    pub sensor: String,
+    /// Labeller params overriding the preset (TOML).
+    #[arg(long)]
+    pub label_config: Option<PathBuf>,
+    /// Calibration file or folder of per-frame files (default DRIVE/calib.txt, else DRIVE/calib/).
+    #[arg(long)]
+    pub calib: Option<PathBuf>,
+    /// TrainParams TOML; the flags below override it.
+    #[arg(long)]
+    pub train_config: Option<PathBuf>,
+    /// Training epochs (default 20).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Network input size WxH, multiples of 32 (default 512x256).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Encoder: resnet18, resnet34 (default) or resnet50.
+    #[arg(long)]
+    pub encoder: Option<String>,
+    /// Share of the frames with dense masks added as dense samples on top of all projected
+    /// frames (0..1; default 1 when the drive has dense masks).
+    #[arg(long = "mix-2d")]
+    pub mix_2d: Option<f64>,
+    /// Also write the labelled scans as coloured PLY (DIR/labels/ply).
+    #[arg(long)]
+    pub ply: bool,
+}
+
+fn train_params(a: &Args) -> Result<TrainParams> {
+    let mut p = match &a.train_config {
+        Some(c) => TrainParams::from_toml_file(c)?,
+        None => TrainParams::default(),
+    };
+    if let Some(e) = a.epochs {
+        p.epochs = e;
+    }
+    if let Some(s) = &a.size {
+        let (w, h) = s
+            .split_once(['x', 'X'])
+            .with_context(|| format!("--size {s}: expected WxH, e.g. 512x256"))?;
+        p.data.width = w.trim().parse().context("--size width")?;
+        p.data.height = h.trim().parse().context("--size height")?;
+    }
+    if let Some(e) = &a.encoder {
+        p.model.encoder = Encoder::parse(e)
+            .with_context(|| format!("--encoder {e}: expected resnet18, resnet34 or resnet50"))?;
+    }
+    p.validate()?;
+    Ok(p)
+}
+
+/// Run the subcommand.
+pub fn run(a: Args) -> Result<()> {
+    let t0 = Instant::now();
+    if !a.drive.is_dir() {
+        bail!("{}: no such drive folder", a.drive.display());
+    }
+    let mut tp = train_params(&a)?;
+    let calib = match &a.calib {
+        Some(c) => c.clone(),
+        None => default_calib(&a.drive)?,
+    };
+    let lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mut st = Stages::load(&a.out)?;
+    let run_stage =
+        |st: &mut Stages, name: &str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {
+            if st.is_done(name) {
+                eprintln!("{name}: done before, skipped");
+                return Ok(());
+            }
+            let t = Instant::now();
+            f().with_context(|| format!("stage {name}"))?;
+            let dt = t.elapsed().as_secs_f64();
+            eprintln!("{name}: {dt:.1} s");
+            st.finish(name, dt)
+        };
+    let labels = a.out.join("labels");
+    let truth = a.drive.join("labels");
+    run_stage(&mut st, "label", &mut || {
+        let s = label_drive(
+            &a.drive,
+            &lparams,
+            &labels,
+            if a.ply { usize::MAX } else { 0 },
+            truth.is_dir().then_some(truth.as_path()),
+        )?;
+        println!("labelled {} scans ({} road points)", s.frames, s.road);
+        if let Some(r) = s.road_prf {
+            println!(
+                "against {}: road precision {:.2}%, recall {:.2}%, IoU {:.2}%",
+                truth.display(),
+                r.precision,
+                r.recall,
+                r.iou
+            );
+        }
+        Ok(())
+    })?;
+    let dataset = a.out.join("dataset");
+    run_stage(&mut st, "project", &mut || {
+        let s = project_drive(
+            &a.drive,
+            &labels.join("labels"),
+            &calib,
+            &dataset,
+            &projector::ProjectParams::default(),
+            5,
+            "project",
+        )?;
+        println!(
+            "projected {} samples ({} kept points, {} road)",
+            s.manifest.samples.len(),
+            s.manifest.totals.kept,
+            s.manifest.totals.road_points
+        );
+        Ok(())
+    })?;
+    let ds = trainer::data::Dataset::open(&dataset)?;
+    let has_gt = ds.frames.iter().any(|f| f.gt.is_some());
+    let data = if has_gt {
+        let mix = a.out.join("sets/mix");
+        run_stage(&mut st, "compose", &mut || {
+            if mix.exists() {
+                std::fs::remove_dir_all(&mix)
+                    .with_context(|| format!("clearing {}", mix.display()))?;
+            }
+            compose(&mix, &dataset, None, Compose::Both).map(|_| ())
+        })?;
+        tp.data.mix_2d = a.mix_2d.unwrap_or(1.0);
+        mix
+    } else {
+        if a.mix_2d.is_some_and(|m| m > 0.0) {
+            bail!("--mix-2d: {} has no dense road masks", a.drive.display());
+        }
+        tp.data.mix_2d = 0.0;
+        dataset.clone()
+    };
+    tp.validate()?;
+    let run = a.out.join("train");
+    let cfg = serde_json::json!({
+        "drive": a.drive.display().to_string(),
+        "calib": calib.display().to_string(),
+        "sensor": a.sensor,
+        "training_data": data.display().to_string(),
+        "mixed": has_gt,
+    });
+    write_atomic(
+        &a.out.join("run.json"),
+        serde_json::to_string_pretty(&cfg)?.as_bytes(),
+    )?;
+    let mut last = Vec::new();
+    run_stage(&mut st, "train", &mut || {
+        last = train_model(&data, &run, &tp, "train")?;
+        Ok(())
+    })?;
+    if last.is_empty() {
+        last = trainer::train::read_metrics(&run.join("metrics.jsonl"))?;
+    }
+    let best = last
+        .iter()
+        .filter_map(|m| m.val.map(|v| v.iou_mean))
+        .fold(f64::NAN, f64::max);
+    println!(
+        "{}: {} ({} epochs{}) in {:.1} s; model {}",
+        a.out.display(),
+        if has_gt {
+            "mixed training"
+        } else {
+            "projected-only training"
+        },
+        last.len(),
+        if best.is_finite() {
+            format!(", best val IoU {best:.4}")
+        } else {
+            String::new()
+        },
+        t0.elapsed().as_secs_f64(),
+        run.join("last.safetensors").display()
+    );
+    Ok(())
+}
