@@ -9,8 +9,9 @@ road = gt 40 60 (44 not scored), predicted road = 40 (Patchwork++/LineFit: their
 they do not separate road from other ground). Pooled over the frames.
 Timing: median milliseconds per scan, single thread, the algorithm only (no file I/O):
 Patchwork++ = its own getTimeTaken(); LineFit = wall time around run(); roadlabel = its
-per-frame stats `ms_total` (RAYON_NUM_THREADS=1, `label --repeat`: the median of
-in-process repeats, warm as the Python loop is). Each scan is run --repeat times.
+per-frame stats `ms_total` (RAYON_NUM_THREADS=1, `label --repeat 3`: the median of warm
+in-process repeats, as the Python loop is). Patchwork++ and roadlabel alternate in --repeat
+rounds so that both are timed under the same machine load.
 """
 import argparse, json, os, statistics, subprocess, time
 import numpy as np
@@ -48,18 +49,35 @@ def main():
     gts = {f: np.fromfile(f"{a.seq}/labels/{f}.label", dtype=np.uint32) & 0xFFFF for f in a.frames}
     rows = {}
 
-    # Patchwork++ 1.4.1 with its default parameters.
+    # Patchwork++ 1.4.1 (default parameters) and roadlabel (single thread, through the CLI on a
+    # folder holding only these frames) are timed in alternating rounds, so that both see the
+    # same machine load; each round runs every scan 3 times in each.
     pw = pypatchworkpp.patchworkpp(pypatchworkpp.Parameters())
-    cg, cr, ms = np.zeros(3, np.int64), np.zeros(3, np.int64), []
+    src = os.path.join(a.work, "velodyne")
+    os.makedirs(src, exist_ok=True)
     for f in a.frames:
-        for k in range(a.repeat):
-            pw.estimateGround(scans[f])
-            ms.append(pw.getTimeTaken() / 1000.0)  # microseconds -> ms
+        dst = os.path.join(src, f + ".bin")
+        if not os.path.exists(dst):
+            os.symlink(os.path.abspath(f"{a.seq}/velodyne/{f}.bin"), dst)
+    out = os.path.join(a.work, "out")
+    env = dict(os.environ, RAYON_NUM_THREADS="1")
+    pw_ms, rl_ms = [], []
+    for rnd in range(a.repeat):
+        for f in a.frames:
+            for k in range(3):
+                pw.estimateGround(scans[f])
+                pw_ms.append(pw.getTimeTaken() / 1000.0)  # microseconds -> ms
+        subprocess.run([a.roadlabel, "label", a.work, "--out", out, "--force", "--repeat", "3"],
+                       check=True, env=env, stdout=subprocess.DEVNULL)
+        rl_ms += [json.load(open(f"{out}/stats/{f}.json"))["stats"]["ms_total"] for f in a.frames]
+    cg, cr = np.zeros(3, np.int64), np.zeros(3, np.int64)
+    for f in a.frames:
+        pw.estimateGround(scans[f])
         g = np.zeros(len(scans[f]), bool)
         g[np.asarray(pw.getGroundIndices(), dtype=np.int64)] = True
         cg += conf(gts[f], GROUND, g, GROUND_SKIP)
         cr += conf(gts[f], ROAD, g, ROAD_SKIP)
-    rows["patchwork++"] = (cg, cr, statistics.median(ms))
+    rows["patchwork++"] = (cg, cr, statistics.median(pw_ms))
 
     # LineFit with its default parameters.
     lf = linefit.ground_seg()
@@ -74,26 +92,14 @@ def main():
         cr += conf(gts[f], ROAD, g, ROAD_SKIP)
     rows["linefit"] = (cg, cr, statistics.median(ms))
 
-    # roadlabel, single thread, through the CLI on a folder holding only these frames.
-    src = os.path.join(a.work, "velodyne")
-    os.makedirs(src, exist_ok=True)
-    for f in a.frames:
-        dst = os.path.join(src, f + ".bin")
-        if not os.path.exists(dst):
-            os.symlink(os.path.abspath(f"{a.seq}/velodyne/{f}.bin"), dst)
-    out = os.path.join(a.work, "out")
-    env = dict(os.environ, RAYON_NUM_THREADS="1")
-    subprocess.run([a.roadlabel, "label", a.work, "--out", out, "--force", "--repeat", str(a.repeat)],
-                   check=True, env=env, stdout=subprocess.DEVNULL)
-    ms = [json.load(open(f"{out}/stats/{f}.json"))["stats"]["ms_total"] for f in a.frames]
     cg, cr = np.zeros(3, np.int64), np.zeros(3, np.int64)
     for f in a.frames:
         p = np.fromfile(f"{out}/labels/{f}.label", dtype=np.uint32) & 0xFFFF
         cg += conf(gts[f], GROUND, np.isin(p, [40, 49]), GROUND_SKIP)
         cr += conf(gts[f], ROAD, p == 40, ROAD_SKIP)
-    rows["roadlabel"] = (cg, cr, statistics.median(ms))
+    rows["roadlabel"] = (cg, cr, statistics.median(rl_ms))
 
-    print(f"frames {' '.join(a.frames)} of {a.seq}; median of {a.repeat} runs per scan, single thread")
+    print(f"frames {' '.join(a.frames)} of {a.seq}; median over {a.repeat} rounds x 3 runs per scan, single thread")
     print(f"{'method':<12} | {'gP':>6} {'gR':>6} {'gF1':>6} {'gIoU':>6} | {'rP':>6} {'rR':>6} {'rF1':>6} {'rIoU':>6} | {'ms/scan':>8}")
     for name, (cg, cr, m) in rows.items():
         g, r = prf(cg), prf(cr)

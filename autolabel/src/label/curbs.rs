@@ -1,12 +1,13 @@
 //! Road versus other ground: curbs, roughness and intensity bound the road.
 //!
-//! A cell is a curb cell when its ground heights spread like a step (standard deviation above
-//! `roughness.max_std_m`, which a 5-25 cm step inside the cell gives) or when it differs from a
-//! neighbour along its ring (same radial cell, next sector) or across rings by more than
-//! `curbs.min_step_m`. The road is grown from the ground cells of the vehicle's own lane
-//! (within `seed_range_m` ahead/behind and `seed_lateral_m` sideways) over smooth cells with
-//! height steps below `curbs.min_step_m` (plus a gentle slope term), and, when the cloud has
-//! intensity, with a mean intensity within `max_intensity_sigma` of the seed road's.
+//! A cell is rough when its ground heights spread like a step or grass (standard deviation
+//! above `roughness.max_std_m`, which a 5-25 cm step inside the cell gives); [`curb_cells`]
+//! marks cells that differ from a neighbour along their ring (same radial cell, next sector)
+//! or across rings by a curb-sized step (`curbs.min_step_m..=max_step_m`). The road is grown
+//! ([`grow_road`]) from the smooth ground cells of the vehicle's own lane ([`seed_cells`])
+//! over smooth cells whose height does not climb faster than a road does (`curbs.max_rise`,
+//! `rise_tol_m`), and, when the cloud has intensity, that are not brighter than the seed
+//! road's ground points by more than `roughness.max_intensity_sigma` robust spreads.
 
 use super::params::{CurbParams, RoughnessParams};
 use super::region_grow::{centre_distance, neighbours};

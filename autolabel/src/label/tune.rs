@@ -103,8 +103,8 @@ fn knobs(start: &LabelParams) -> Vec<Knob> {
         Knob {
             get: |p| p.roughness.max_intensity_sigma,
             set: |p, v| p.roughness.max_intensity_sigma = v,
-            lo: 1.0,
-            hi: 6.0,
+            lo: 0.3,
+            hi: 3.0,
         },
         Knob {
             get: |p| p.grow.point_above_m,
