@@ -138,6 +138,8 @@ fn apply_flags(p: &mut TrainParams, a: &Args) -> Result<()> {
 
 /// Run the subcommand.
 pub fn run(a: Args) -> Result<()> {
+    // Keep freed tensors' memory in the process: fewer page faults per step (see trainer::ops::alloc).
+    trainer::ops::tune_allocator();
     let (run_dir, params, resume) = match (&a.resume, &a.out) {
         (Some(r), out) => {
             if out.as_ref().is_some_and(|o| o != r) {
