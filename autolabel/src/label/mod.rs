@@ -291,14 +291,17 @@ impl Labeller {
         // Range and grid azimuth of every point (branch-free: vectorised), then cells and bins.
         let mut rr = filled(f3, n, 0f32);
         let mut az = filled(f4, n, 0f32);
-        for i in 0..n {
-            let (px, py) = (lx[i], ly[i]);
-            rr[i] = (px * px + py * py).sqrt();
-            let a = azimuth(py, px) - yaw;
-            az[i] = if a < 0.0 {
-                a + std::f32::consts::TAU
+        for ((r, a), (&px, &py)) in rr
+            .iter_mut()
+            .zip(az.iter_mut())
+            .zip(lx.iter().zip(ly.iter()))
+        {
+            *r = (px * px + py * py).sqrt();
+            let t = azimuth(py, px) - yaw;
+            *a = if t < 0.0 {
+                t + std::f32::consts::TAU
             } else {
-                a
+                t
             };
         }
         for i in 0..n {
