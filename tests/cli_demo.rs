@@ -258,3 +258,35 @@ fn run_on_kitti_object_sample_with_per_frame_calib() {
     assert_eq!(count(&out.join("dataset/road"), "png"), scans);
     assert!(out.join("train/last.safetensors").is_file());
 }
+
+#[test]
+fn demo_config_errors_name_the_file_and_the_field() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for (text, needle) in [
+        (
+            "train_frame = 3\n",
+            "unknown demo config field `train_frame`",
+        ),
+        ("frame_spacing_m = 0.0\n", "frame_spacing_m = 0 must be > 0"),
+        ("encoder = \"vgg\"\n", "encoder `vgg`"),
+        (
+            "sweep_fractions = [0.5, 1.5]\n",
+            "sweep fraction 1.5 must be in [0, 1]",
+        ),
+    ] {
+        let cfg = tmp.path().join("demo.toml");
+        std::fs::write(&cfg, text).expect("write config");
+        let o = Command::new(env!("CARGO_BIN_EXE_roadlabel"))
+            .args(["demo", "--config", cfg.to_str().expect("utf8"), "--out"])
+            .arg(tmp.path().join("out"))
+            .output()
+            .expect("running roadlabel");
+        assert_eq!(o.status.code(), Some(1), "{text}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{text}: {err}");
+        assert!(
+            !tmp.path().join("out").exists(),
+            "nothing written on a bad config"
+        );
+    }
+}

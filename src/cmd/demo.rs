@@ -96,6 +96,10 @@ pub struct DemoConfig {
     pub montage_frames: usize,
     /// Labelled training scans written as coloured PLY (the first N by name). Default 8.
     pub ply_frames: usize,
+    /// Probability of a parking lane along a road side, overriding the simulator's (0..1;
+    /// parking is flat asphalt the labeller calls road while the dense masks do not). Default
+    /// none: the simulator's own.
+    pub parking_probability: Option<f64>,
     /// 2D fractions of the `--sweep` (each 0..1; 0 is the projected-only and 1 the mix model).
     /// Default `[0, 0.25, 0.5, 1]`.
     pub sweep_fractions: Vec<f64>,
@@ -120,6 +124,7 @@ impl Default for DemoConfig {
             seed: 0,
             montage_frames: 4,
             ply_frames: 8,
+            parking_probability: None,
             sweep_fractions: vec![0.0, 0.25, 0.5, 1.0],
         }
     }
@@ -182,6 +187,9 @@ impl DemoConfig {
         p.camera.height = self.image[1];
         p.camera.intrinsics = None;
         p.ego.frame_rate = p.ego.speed / self.frame_spacing_m;
+        if let Some(v) = self.parking_probability {
+            p.road.parking_probability = v;
+        }
         p
     }
 
@@ -282,8 +290,13 @@ pub fn run(a: Args) -> Result<()> {
         let over: toml::Table =
             toml::from_str(&text).with_context(|| format!("{}: invalid TOML", c.display()))?;
         let mut base = toml::Table::try_from(&cfg)?;
+        // Every field name, the optional ones included.
+        let known = toml::Table::try_from(DemoConfig {
+            parking_probability: Some(0.0),
+            ..DemoConfig::default()
+        })?;
         for (k, v) in over {
-            if !base.contains_key(&k) {
+            if !known.contains_key(&k) {
                 bail!("{}: unknown demo config field `{k}`", c.display());
             }
             base.insert(k, v);
