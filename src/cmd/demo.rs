@@ -86,6 +86,10 @@ pub struct DemoConfig {
     /// Warm-up of the projected-only model, epochs (others: the same number of steps).
     /// Default 1.
     pub warmup_epochs: f64,
+    /// Learning rate at the last step as a fraction of the peak (linear decay): a small value
+    /// settles the weights, so the last checkpoint is not one noisy step of a high rate.
+    /// Default 0.05.
+    pub final_lr_factor: f64,
     /// Images per step. Default 4.
     pub batch: usize,
     /// Peak learning rate. Default 0.001.
@@ -119,6 +123,7 @@ impl Default for DemoConfig {
             encoder: "resnet18".into(),
             epochs: 24,
             warmup_epochs: 1.0,
+            final_lr_factor: 0.05,
             batch: 4,
             lr: 1e-3,
             seed: 0,
@@ -202,6 +207,7 @@ impl DemoConfig {
         let budget = self.epochs as f64 * spe_ref;
         p.epochs = ((budget / spe).round() as usize).max(1);
         p.warmup_epochs = self.warmup_epochs * spe_ref / spe;
+        p.final_lr_factor = self.final_lr_factor;
         p.batch = self.batch;
         p.seed = self.seed;
         p.adam.lr = self.lr;
