@@ -86,9 +86,8 @@ pub struct DemoConfig {
     /// Warm-up of the projected-only model, epochs (others: the same number of steps).
     /// Default 1.
     pub warmup_epochs: f64,
-    /// Learning rate at the last step as a fraction of the peak (linear decay): a small value
-    /// settles the weights, so the last checkpoint is not one noisy step of a high rate.
-    /// Default 0.05.
+    /// Learning rate at the last step as a fraction of the peak (linear decay). Default 0.5
+    /// (the trainer's; 0.05 measured no better on the default demo).
     pub final_lr_factor: f64,
     /// Images per step. Default 4.
     pub batch: usize,
@@ -123,7 +122,7 @@ impl Default for DemoConfig {
             encoder: "resnet18".into(),
             epochs: 24,
             warmup_epochs: 1.0,
-            final_lr_factor: 0.05,
+            final_lr_factor: 0.5,
             batch: 4,
             lr: 1e-3,
             seed: 0,
