@@ -37,6 +37,10 @@ enum Command {
     Predict(cmd::predict::Args),
     /// Score a trained model against a dataset's dense road masks.
     Eval(cmd::eval::Args),
+    /// The paper's experiment on simulated drives: auto-label, project, train 2D / projected / mix.
+    Demo(cmd::demo::Args),
+    /// Label, project and train on your own drive (resumable).
+    Run(cmd::run::Args),
 }
 
 fn main() {
@@ -52,6 +56,8 @@ fn main() {
         Command::Train(a) => cmd::train::run(a),
         Command::Predict(a) => cmd::predict::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Demo(a) => cmd::demo::run(a),
+        Command::Run(a) => cmd::run::run(a),
     };
     if let Err(e) = result {
         ui::print_error(&e);

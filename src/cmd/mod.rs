@@ -1,11 +1,13 @@
 //! One module per subcommand: each has an `Args` (clap) and `run(args) -> anyhow::Result<()>`.
 pub mod convert;
-pub mod info;
+pub mod demo;
+pub mod eval;
 pub mod eval_labels;
+pub mod info;
 pub mod label;
-pub mod tune;
+pub mod predict;
+pub mod project;
+pub mod run;
 pub mod simulate;
 pub mod train;
-pub mod predict;
-pub mod eval;
-pub mod project;
+pub mod tune;
