@@ -108,7 +108,13 @@ fn convert_bin_to_coloured_ply_and_back() {
     let scan = d.join("semantickitti/sequences/00/velodyne/000000.bin");
     let labels = d.join("semantickitti/sequences/00/labels/000000.label");
     let ply = tmp.path().join("s.ply");
-    let o = run(&["convert", scan.to_str().unwrap(), ply.to_str().unwrap(), "--labels", labels.to_str().unwrap()]);
+    let o = run(&[
+        "convert",
+        scan.to_str().unwrap(),
+        ply.to_str().unwrap(),
+        "--labels",
+        labels.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let head = std::fs::read(&ply).unwrap();
     let head = String::from_utf8_lossy(&head[..400]);
@@ -118,16 +124,28 @@ fn convert_bin_to_coloured_ply_and_back() {
     let o = run(&["convert", ply.to_str().unwrap(), back.to_str().unwrap()]);
     // The PLY holds labels, which a .bin cannot: that is a clear error, not a silent loss.
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("labels cannot be stored"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("labels cannot be stored"),
+        "{}",
+        stderr(&o)
+    );
     let pcd = tmp.path().join("back.pcd");
     let o = run(&["convert", ply.to_str().unwrap(), pcd.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v = json_of(&run(&["info", "--json", pcd.to_str().unwrap()]));
     assert_eq!(v["points"], 124_668);
     // Same bytes as the original scan after bin -> ply -> pcd -> bin.
-    let o = run(&["convert", scan.to_str().unwrap(), tmp.path().join("a.ply").to_str().unwrap()]);
+    let o = run(&[
+        "convert",
+        scan.to_str().unwrap(),
+        tmp.path().join("a.ply").to_str().unwrap(),
+    ]);
     assert!(o.status.success());
-    let o = run(&["convert", tmp.path().join("a.ply").to_str().unwrap(), back.to_str().unwrap()]);
+    let o = run(&[
+        "convert",
+        tmp.path().join("a.ply").to_str().unwrap(),
+        back.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read(&back).unwrap(), std::fs::read(&scan).unwrap());
 }
@@ -139,11 +157,20 @@ fn label_count_mismatch_names_both_files_and_counts() {
     let scan = d.join("semantickitti/sequences/00/velodyne/000000.bin");
     let bad = tmp.path().join("short.label");
     std::fs::write(&bad, vec![0u8; 40]).unwrap();
-    let o = run(&["convert", scan.to_str().unwrap(), tmp.path().join("o.ply").to_str().unwrap(), "--labels", bad.to_str().unwrap()]);
+    let o = run(&[
+        "convert",
+        scan.to_str().unwrap(),
+        tmp.path().join("o.ply").to_str().unwrap(),
+        "--labels",
+        bad.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
     assert!(e.contains("short.label") && e.contains("000000.bin"), "{e}");
-    assert!(e.contains("10 labels") && e.contains("124668 points"), "{e}");
+    assert!(
+        e.contains("10 labels") && e.contains("124668 points"),
+        "{e}"
+    );
 }
 
 /// Every bad input gives exit code 1 and a message naming the file and the problem.
@@ -173,7 +200,11 @@ fn bad_inputs_give_clear_errors() {
         b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n1 2 3\nnan nan nan\n",
     )
     .unwrap();
-    std::fs::write(p("calib.txt"), "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nP2: 1 0 0 0 0 1 0 0 0 0 1 0\nTr: 1 0 0 0 0 1 0 0 0\n").unwrap();
+    std::fs::write(
+        p("calib.txt"),
+        "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nP2: 1 0 0 0 0 1 0 0 0 0 1 0\nTr: 1 0 0 0 0 1 0 0 0\n",
+    )
+    .unwrap();
     let cases: [(&str, &[&str]); 6] = [
         ("odd.bin", &["not a multiple of 16"]),
         ("empty.bin", &["empty"]),
@@ -186,7 +217,10 @@ fn bad_inputs_give_clear_errors() {
         let o = run(&["info", p(name).to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(1), "{name}: {}", stderr(&o));
         let e = stderr(&o);
-        assert!(e.contains(name), "{name}: message does not name the file: {e}");
+        assert!(
+            e.contains(name),
+            "{name}: message does not name the file: {e}"
+        );
         for n in needles {
             assert!(e.contains(n), "{name}: message lacks {n:?}: {e}");
         }
@@ -194,10 +228,26 @@ fn bad_inputs_give_clear_errors() {
     // NaN points: counted by info, rejected by convert --non-finite reject, dropped by drop.
     let v = json_of(&run(&["info", "--json", p("nan.pcd").to_str().unwrap()]));
     assert_eq!(v["non_finite"], 1);
-    let o = run(&["convert", p("nan.pcd").to_str().unwrap(), p("o.bin").to_str().unwrap(), "--non-finite", "reject"]);
+    let o = run(&[
+        "convert",
+        p("nan.pcd").to_str().unwrap(),
+        p("o.bin").to_str().unwrap(),
+        "--non-finite",
+        "reject",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("point 1 has a non-finite coordinate"), "{}", stderr(&o));
-    let o = run(&["convert", p("nan.pcd").to_str().unwrap(), p("o.bin").to_str().unwrap(), "--non-finite", "drop"]);
+    assert!(
+        stderr(&o).contains("point 1 has a non-finite coordinate"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&[
+        "convert",
+        p("nan.pcd").to_str().unwrap(),
+        p("o.bin").to_str().unwrap(),
+        "--non-finite",
+        "drop",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::metadata(p("o.bin")).unwrap().len(), 16);
 }

@@ -37,7 +37,12 @@ impl PointCloud {
         x.truncate(n);
         y.truncate(n);
         z.truncate(n);
-        Self { x, y, z, ..Self::default() }
+        Self {
+            x,
+            y,
+            z,
+            ..Self::default()
+        }
     }
 
     /// Number of points.
@@ -94,7 +99,10 @@ impl PointCloud {
             y: pick_f(&self.y),
             z: pick_f(&self.z),
             intensity: self.intensity.as_ref().map(pick_f),
-            ring: self.ring.as_ref().map(|v| idx.iter().map(|&i| v[i]).collect()),
+            ring: self
+                .ring
+                .as_ref()
+                .map(|v| idx.iter().map(|&i| v[i]).collect()),
             time: self.time.as_ref().map(pick_f),
         }
     }
@@ -144,7 +152,11 @@ mod tests {
 
     #[test]
     fn bounds_skip_non_finite() {
-        let c = PointCloud::from_xyz(vec![0., f32::NAN, 2.], vec![1., 1., -1.], vec![0., 0., f32::INFINITY]);
+        let c = PointCloud::from_xyz(
+            vec![0., f32::NAN, 2.],
+            vec![1., 1., -1.],
+            vec![0., 0., f32::INFINITY],
+        );
         assert_eq!(c.count_non_finite(), 2);
         let (lo, hi) = c.bounds().unwrap();
         assert_eq!(lo, [0., 1., 0.]);

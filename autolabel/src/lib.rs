@@ -7,8 +7,10 @@
 
 pub mod classes;
 pub mod cloud;
-pub mod label;
 pub mod io;
+pub mod label;
 
 pub use cloud::PointCloud;
-pub use io::{read_cloud, read_cloud_with, write_cloud, FormatError, NonFinite, ReadOptions, ReadReport};
+pub use io::{
+    read_cloud, read_cloud_with, write_cloud, FormatError, NonFinite, ReadOptions, ReadReport,
+};

@@ -6,8 +6,10 @@ use std::path::PathBuf;
 
 /// Convert a scan between KITTI .bin, nuScenes .pcd.bin, PLY and PCD (chosen by extension).
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  roadlabel convert tests/data/seq/velodyne/000000.bin scan.ply \
---labels tests/data/seq/labels/000000.label\n  roadlabel convert cloud.pcd cloud.bin")]
+#[command(
+    after_help = "Examples:\n  roadlabel convert tests/data/seq/velodyne/000000.bin scan.ply \
+--labels tests/data/seq/labels/000000.label\n  roadlabel convert cloud.pcd cloud.bin"
+)]
 pub struct Args {
     /// Input scan (.bin, .pcd.bin, .ply, .pcd).
     pub input: PathBuf,
@@ -30,22 +32,39 @@ pub fn run(args: Args) -> Result<()> {
         _ => NonFinite::Keep,
     };
     // Labels embedded in the input (PLY/PCD `label`) unless a .label file is given.
-    let (cloud, embedded, _) = io::read_labelled_with(&args.input, &ReadOptions { non_finite: NonFinite::Keep })?;
+    let (cloud, embedded, _) = io::read_labelled_with(
+        &args.input,
+        &ReadOptions {
+            non_finite: NonFinite::Keep,
+        },
+    )?;
     let labels = match &args.labels {
         Some(l) => Some(io::labels::read_labels_for(l, &args.input, cloud.len())?),
         None => embedded,
     };
     let (cloud, labels, report) = io::apply_non_finite(&args.input, cloud, labels, policy)?;
-    io::write_cloud(&args.output, &cloud, labels.as_deref())
-        .with_context(|| format!("converting {} to {}", args.input.display(), args.output.display()))?;
+    io::write_cloud(&args.output, &cloud, labels.as_deref()).with_context(|| {
+        format!(
+            "converting {} to {}",
+            args.input.display(),
+            args.output.display()
+        )
+    })?;
     println!(
         "{} -> {}: {} points{}{}",
         args.input.display(),
         args.output.display(),
         cloud.len(),
-        if labels.is_some() { ", with labels" } else { "" },
+        if labels.is_some() {
+            ", with labels"
+        } else {
+            ""
+        },
         if report.non_finite > 0 {
-            format!(", {} non-finite ({} dropped)", report.non_finite, report.dropped)
+            format!(
+                ", {} non-finite ({} dropped)",
+                report.non_finite, report.dropped
+            )
         } else {
             String::new()
         }

@@ -7,8 +7,10 @@ use std::path::{Path, PathBuf};
 
 /// Describe scans, calibration files and drive folders.
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  roadlabel info tests/data/seq/velodyne/000000.bin\n  \
-roadlabel info tests/data/calib/kitti_object_000000.txt\n  roadlabel info ../shared/data/semantickitti/sequences/00 --json")]
+#[command(
+    after_help = "Examples:\n  roadlabel info tests/data/seq/velodyne/000000.bin\n  \
+roadlabel info tests/data/calib/kitti_object_000000.txt\n  roadlabel info ../shared/data/semantickitti/sequences/00 --json"
+)]
 pub struct Args {
     /// Scan files (.bin, .pcd.bin, .ply, .pcd), calibration files/folders, or drive folders.
     #[arg(required = true)]
@@ -39,7 +41,12 @@ pub fn run(args: Args) -> Result<()> {
     if failed.is_empty() {
         Ok(())
     } else {
-        anyhow::bail!("could not describe {} of {} paths: {}", failed.len(), args.paths.len(), failed.join(", "))
+        anyhow::bail!(
+            "could not describe {} of {} paths: {}",
+            failed.len(),
+            args.paths.len(),
+            failed.join(", ")
+        )
     }
 }
 
@@ -68,7 +75,12 @@ fn describe(p: &Path) -> Result<Value> {
 }
 
 fn describe_scan(p: &Path) -> Result<Value> {
-    let (cloud, report) = io::read_cloud_with(p, &ReadOptions { non_finite: NonFinite::Keep })?;
+    let (cloud, report) = io::read_cloud_with(
+        p,
+        &ReadOptions {
+            non_finite: NonFinite::Keep,
+        },
+    )?;
     let bounds = cloud.bounds().map(|(lo, hi)| json!({"min": lo, "max": hi}));
     Ok(json!({
         "path": p,
@@ -81,7 +93,8 @@ fn describe_scan(p: &Path) -> Result<Value> {
 }
 
 fn describe_calib(p: &Path) -> Result<Value> {
-    let (format, _) = calib::detect(p).with_context(|| format!("{}: not a scan, drive folder or calibration", p.display()))?;
+    let (format, _) = calib::detect(p)
+        .with_context(|| format!("{}: not a scan, drive folder or calibration", p.display()))?;
     let rig = calib::load(p)?;
     let cams: Vec<Value> = rig
         .cameras
@@ -112,11 +125,17 @@ fn looks_like_drive(p: &Path) -> bool {
 }
 
 fn stems(dir: &Path, suffixes: &[&str]) -> Vec<String> {
-    let Ok(rd) = std::fs::read_dir(dir) else { return Vec::new() };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
     let mut v: Vec<String> = rd
         .filter_map(|e| e.ok())
         .filter_map(|e| e.file_name().into_string().ok())
-        .filter_map(|n| suffixes.iter().find_map(|s| n.strip_suffix(s).map(str::to_string)))
+        .filter_map(|n| {
+            suffixes
+                .iter()
+                .find_map(|s| n.strip_suffix(s).map(str::to_string))
+        })
         .collect();
     v.sort();
     v
@@ -138,7 +157,10 @@ fn describe_drive(p: &Path) -> Result<Value> {
     }
     let frames = stems(&p.join("velodyne"), &[".bin", ".pcd", ".ply"]);
     let labels = stems(&p.join("labels"), &[".label"]);
-    let with_labels = frames.iter().filter(|f| labels.binary_search(f).is_ok()).count();
+    let with_labels = frames
+        .iter()
+        .filter(|f| labels.binary_search(f).is_ok())
+        .count();
     let mut images = serde_json::Map::new();
     for d in IMAGE_DIRS {
         let s = stems(&p.join(d), &[".png", ".jpg"]);
@@ -151,7 +173,10 @@ fn describe_drive(p: &Path) -> Result<Value> {
     let calib = if p.join("calib.txt").is_file() {
         json!("calib.txt")
     } else if p.join("calib").is_dir() {
-        json!(format!("calib/ ({} files)", stems(&p.join("calib"), &[".txt"]).len()))
+        json!(format!(
+            "calib/ ({} files)",
+            stems(&p.join("calib"), &[".txt"]).len()
+        ))
     } else {
         Value::Null
     };
@@ -173,17 +198,30 @@ fn print_text(v: &Value) {
     let path = v["path"].as_str().unwrap_or("?");
     match v["kind"].as_str() {
         Some("scan") => {
-            println!("{path}: scan, {} points, fields {}", v["points"], v["fields"]);
+            println!(
+                "{path}: scan, {} points, fields {}",
+                v["points"], v["fields"]
+            );
             println!("  non-finite points: {}", v["non_finite"]);
             if let Some(b) = v.get("bounds_m").filter(|b| !b.is_null()) {
                 println!("  bounds (m): min {} max {}", b["min"], b["max"]);
             }
         }
-        Some("labels") => println!("{path}: labels, {} points, classes {}", v["points"], v["classes"]),
+        Some("labels") => println!(
+            "{path}: labels, {} points, classes {}",
+            v["points"], v["classes"]
+        ),
         Some("calibration") => {
-            println!("{path}: calibration ({})", v["format"].as_str().unwrap_or("?"));
+            println!(
+                "{path}: calibration ({})",
+                v["format"].as_str().unwrap_or("?")
+            );
             for c in v["cameras"].as_array().into_iter().flatten() {
-                let size = if c["width"] == 0 { "size from the images".to_string() } else { format!("{}x{}", c["width"], c["height"]) };
+                let size = if c["width"] == 0 {
+                    "size from the images".to_string()
+                } else {
+                    format!("{}x{}", c["width"], c["height"])
+                };
                 println!(
                     "  {}: {size}, fx {:.3} fy {:.3} cx {:.3} cy {:.3}{}{}",
                     c["name"].as_str().unwrap_or("?"),
@@ -191,18 +229,37 @@ fn print_text(v: &Value) {
                     c["fy"].as_f64().unwrap_or(0.0),
                     c["cx"].as_f64().unwrap_or(0.0),
                     c["cy"].as_f64().unwrap_or(0.0),
-                    if c["distortion"].is_null() { "" } else { ", distorted" },
-                    if c["rectified"] == true { ", rectified" } else { "" },
+                    if c["distortion"].is_null() {
+                        ""
+                    } else {
+                        ", distorted"
+                    },
+                    if c["rectified"] == true {
+                        ", rectified"
+                    } else {
+                        ""
+                    },
                 );
                 for row in c["t_cam_lidar"].as_array().into_iter().flatten().take(3) {
-                    let r: Vec<String> = row.as_array().into_iter().flatten().map(|x| format!("{:>10.6}", x.as_f64().unwrap_or(0.0))).collect();
+                    let r: Vec<String> = row
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .map(|x| format!("{:>10.6}", x.as_f64().unwrap_or(0.0)))
+                        .collect();
                     println!("      T_cam_lidar [{}]", r.join(" "));
                 }
             }
         }
         Some("drive") => {
-            println!("{path}: drive, {} frames ({} .. {})", v["frames"], v["first_frame"], v["last_frame"]);
-            println!("  with labels: {}, with gt_road: {}", v["frames_with_labels"], v["frames_with_gt_road"]);
+            println!(
+                "{path}: drive, {} frames ({} .. {})",
+                v["frames"], v["first_frame"], v["last_frame"]
+            );
+            println!(
+                "  with labels: {}, with gt_road: {}",
+                v["frames_with_labels"], v["frames_with_gt_road"]
+            );
             println!("  with images: {}", v["frames_with_images"]);
             println!("  calibration: {}, poses: {}", v["calib"], v["poses"]);
         }

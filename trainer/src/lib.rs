@@ -17,7 +17,7 @@ pub mod metrics;
 pub mod ops;
 pub mod optim;
 pub mod plot;
-pub mod synthetic;
 pub mod pspnet;
+pub mod synthetic;
 pub mod train;
 pub mod weights;
