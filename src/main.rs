@@ -3,6 +3,7 @@
 //! (0 success, 1 the work failed, 2 bad usage).
 
 mod cmd;
+mod fsutil;
 mod ui;
 
 use clap::{Parser, Subcommand};

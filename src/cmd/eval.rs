@@ -1,6 +1,6 @@
 //! `roadlabel eval`: score a trained model on the frames of a dataset that have dense ground truth.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use trainer::data::Dataset;
 use trainer::eval::{self, Model};
@@ -48,10 +48,7 @@ pub fn run(a: Args) -> Result<()> {
     println!("precision     {:.4}", s.precision);
     println!("recall        {:.4}", s.recall);
     if let Some(path) = &a.json {
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(&ev)?)
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+        crate::fsutil::write_atomic(path, serde_json::to_string_pretty(&ev)?.as_bytes())?;
     }
     Ok(())
 }

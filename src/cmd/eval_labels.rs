@@ -103,10 +103,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(j) = &args.json {
         let v = json!({"frames": per, "pooled": {"ground": prf_json(&a), "road": prf_json(&b),
             "ground_confusion": pooled.ground, "road_confusion": pooled.road}, "units": "percent"});
-        let tmp = j.with_extension("json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(&v)?)
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, j).with_context(|| format!("renaming to {}", j.display()))?;
+        crate::fsutil::write_atomic(j, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
     Ok(())
 }

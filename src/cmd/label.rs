@@ -1,5 +1,6 @@
 //! `roadlabel label INPUT --out DIR`: label lidar scans as road / other ground / not ground.
 
+use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
 use autolabel::io;
 use autolabel::label::{presets, LabelParams, LabelResult, Labeller};
@@ -102,19 +103,6 @@ pub fn list_scans(input: &Path) -> Result<Vec<PathBuf>> {
         );
     }
     Ok(v)
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension()
-            .map(|e| e.to_string_lossy())
-            .unwrap_or_default()
-    ));
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
 }
 
 fn label_one(

@@ -1,6 +1,6 @@
 //! `roadlabel tune --scans DIR --labels DIR --out FILE.toml`: search the labeller's params.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use autolabel::io;
 use autolabel::label::tune::{tune, TuneOptions, TunedScores};
 use std::path::PathBuf;
@@ -95,11 +95,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     line("start", &r.start);
     line("tuned", &r.tuned);
-    let tmp = args.out.with_extension("toml.tmp");
-    std::fs::write(&tmp, r.params.to_toml_string())
-        .with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &args.out)
-        .with_context(|| format!("renaming to {}", args.out.display()))?;
+    crate::fsutil::write_atomic(&args.out, r.params.to_toml_string().as_bytes())?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `stages.json`: which stages of a pipeline run have finished (and how long each took), so a
 //! rerun skips them. A stage is recorded only after all its outputs are written.
 
+pub use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -53,17 +54,4 @@ impl Stages {
         });
         write_atomic(&self.path, serde_json::to_string_pretty(self)?.as_bytes())
     }
-}
-
-/// Writes `path` atomically (`path.tmp`, then rename), creating its folder.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
 }
