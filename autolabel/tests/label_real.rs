@@ -53,7 +53,6 @@ fn ground_f1_floor_and_road_f1_floor() {
 }
 
 #[test]
-#[ignore = "known shortfall: pooled road precision is 90.2, below the issue's 93.0 floor"]
 fn road_precision_floor() {
     let Some(fr) = frames() else { return };
     let r = pooled(&Labeller::new(LabelParams::default()).unwrap(), &fr, false)
@@ -67,7 +66,6 @@ fn road_precision_floor() {
 }
 
 #[test]
-#[ignore = "known shortfall: x, y, z only the road F1 is 72.8, below the issue's 88.0 floor"]
 fn xyz_only_road_floor() {
     let Some(fr) = frames() else { return };
     let r = pooled(&Labeller::new(LabelParams::default()).unwrap(), &fr, true)

@@ -12,6 +12,7 @@
 use super::params::{CurbParams, RoughnessParams};
 use super::region_grow::{centre_distance, neighbours};
 use super::roughness::CellStats;
+use super::surface::Surface;
 use super::zones::FineGrid;
 use std::collections::VecDeque;
 
@@ -56,6 +57,103 @@ pub fn curb_cells(
                 out[a] = true;
                 out[b] = true;
             }
+        }
+    }
+}
+
+/// Ground cells that stand more than `step_m` above a smooth ground cell within about
+/// `radius_m` (a window of the polar grid: `radius_m` radially and along the arc): the tops
+/// of curbs, sidewalks and islands next to a lower road, even where the curb between them is
+/// lowered (a crossing's ramp leaves the sidewalk beside it above the road next to it).
+/// Grades and camber change the height by less than `step_m` over `radius_m`.
+pub fn raised_cells(
+    grid: &FineGrid,
+    stats: &[CellStats],
+    ground: &[bool],
+    r: &RoughnessParams,
+    radius_m: f32,
+    step_m: f32,
+    out: &mut Vec<bool>,
+) {
+    let ns = grid.sectors as usize;
+    let nr = grid.radial();
+    let n = grid.n_cells();
+    out.clear();
+    out.resize(n, false);
+    let base: Vec<f32> = (0..n)
+        .map(|c| {
+            if ground[c] && !is_rough(&stats[c], r) && stats[c].n_ground >= 4 {
+                stats[c].mean_z
+            } else {
+                f32::INFINITY
+            }
+        })
+        .collect();
+    // Along the arc: per radial row, a window of +-k sectors.
+    let dtheta = std::f32::consts::TAU / ns as f32;
+    let mut arc = vec![f32::INFINITY; n];
+    let mut window = std::collections::VecDeque::new();
+    for ri in 0..nr {
+        let k = ((radius_m / (grid.centre_range(ri) * dtheta)).floor() as usize).min(ns / 2);
+        let row = &base[ri * ns..(ri + 1) * ns];
+        if row.iter().all(|v| v.is_infinite()) {
+            continue;
+        }
+        sliding_min_circular(row, k, &mut arc[ri * ns..(ri + 1) * ns], &mut window);
+    }
+    // Radially: rows whose centre range is within `radius_m`.
+    let mut lo = 0usize;
+    let mut hi = 0usize;
+    for ri in 0..nr {
+        let rc = grid.centre_range(ri);
+        while grid.centre_range(lo) < rc - radius_m {
+            lo += 1;
+        }
+        while hi + 1 < nr && grid.centre_range(hi + 1) <= rc + radius_m {
+            hi += 1;
+        }
+        for s in 0..ns {
+            let c = ri * ns + s;
+            if !ground[c] {
+                continue;
+            }
+            let mut m = f32::INFINITY;
+            for rj in lo..=hi {
+                m = m.min(arc[rj * ns + s]);
+            }
+            out[c] = stats[c].mean_z - m > step_m;
+        }
+    }
+}
+
+/// `out[s] = min(row[s - k ..= s + k])` on a circular row (indices wrap), in O(len + k)
+/// with a monotone deque.
+fn sliding_min_circular(
+    row: &[f32],
+    k: usize,
+    out: &mut [f32],
+    window: &mut std::collections::VecDeque<(usize, f32)>,
+) {
+    let n = row.len();
+    if 2 * k + 1 >= n {
+        let m = row.iter().copied().fold(f32::INFINITY, f32::min);
+        out.iter_mut().for_each(|o| *o = m);
+        return;
+    }
+    window.clear();
+    // Position j of the extended row is row[(j + n - k) % n]; out[s] covers j in s..=s+2k.
+    for j in 0..n + 2 * k {
+        let v = row[(j + n - k) % n];
+        while window.back().is_some_and(|&(_, b)| b >= v) {
+            window.pop_back();
+        }
+        window.push_back((j, v));
+        if j >= 2 * k {
+            let s = j - 2 * k;
+            while window.front().is_some_and(|&(i, _)| i < s) {
+                window.pop_front();
+            }
+            out[s] = window.front().map_or(f32::INFINITY, |&(_, b)| b);
         }
     }
 }
@@ -121,6 +219,8 @@ pub fn grow_road(
     c: &CurbParams,
     r: &RoughnessParams,
     intensity_ref: Option<(f32, f32)>,
+    surface: Option<&Surface>,
+    raised: Option<&[bool]>,
     road: &mut Vec<bool>,
 ) -> usize {
     let n = grid.n_cells();
@@ -158,6 +258,16 @@ pub fn grow_road(
             {
                 continue;
             }
+            if raised.is_some_and(|r| r[b]) {
+                continue;
+            }
+            if let Some(sf) = surface {
+                let [x, y] = centres[b];
+                let r = st.mean_z - sf.height(x, y);
+                if r > c.surface_above_m || -r > c.surface_below_m {
+                    continue;
+                }
+            }
             if use_intensity && (st.mean_i - ref_i[a]) > r.max_intensity_sigma * is {
                 continue;
             }
@@ -178,6 +288,102 @@ pub fn grow_road(
 mod tests {
     use super::super::params::LabelParams;
     use super::*;
+
+    #[test]
+    fn sidewalk_beside_a_lowered_curb_is_raised_and_the_road_is_not() {
+        // Road (|y| < 4 m, 2 % camber falling to the edges), a 12 cm sidewalk beyond y = 4 m,
+        // except a crossing's ramp at x in 9..11 m where the curb is lowered to road level
+        // and rises to the sidewalk over 1 m (y in 4..5 m).
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect();
+        let z_at = |x: f32, y: f32| {
+            let edge = -0.02 * 4.0;
+            if y <= 4.0 {
+                -0.02 * y.abs()
+            } else if (9.0..11.0).contains(&x) && y < 5.0 {
+                edge + 0.12 * (y - 4.0)
+            } else {
+                edge + 0.12
+            }
+        };
+        let st: Vec<CellStats> = cen
+            .iter()
+            .map(|&[x, y]| {
+                let z = z_at(x, y);
+                CellStats {
+                    n_all: 10,
+                    n_cand: 10,
+                    min_z: z,
+                    max_all: z,
+                    n_ground: 10,
+                    mean_z: z,
+                    std_z: 0.005,
+                    mean_i: 0.0,
+                }
+            })
+            .collect();
+        let ground = vec![true; grid.n_cells()];
+        let mut raised = Vec::new();
+        raised_cells(&grid, &st, &ground, &p.roughness, 1.2, 0.09, &mut raised);
+        let at = |x: f32, y: f32| {
+            grid.cell(
+                (x * x + y * y).sqrt(),
+                y.atan2(x).rem_euclid(std::f32::consts::TAU),
+            ) as usize
+        };
+        // Sidewalk right behind the ramp (y = 5.3 m) and beside it: raised.
+        assert!(raised[at(10.0, 5.3)]);
+        assert!(raised[at(12.0, 4.6)]);
+        // The road, crown and edge, is never raised.
+        for (c, &[x, y]) in cen.iter().enumerate() {
+            if y.abs() < 3.9 && x.abs() < 30.0 && x.abs() > 3.0 {
+                assert!(!raised[c], "road cell at ({x}, {y}) raised");
+            }
+        }
+        // Grown with the test, the road does not cross the ramp onto the sidewalk.
+        let seeds = seed_cells(&cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
+        let mut road = Vec::new();
+        grow_road(
+            &grid,
+            &cen,
+            &st,
+            &ground,
+            &seeds,
+            &p.curbs,
+            &p.roughness,
+            None,
+            None,
+            Some(&raised),
+            &mut road,
+        );
+        for (c, &[x, y]) in cen.iter().enumerate() {
+            if y > 5.2 {
+                assert!(!road[c], "sidewalk cell at ({x}, {y}) is road");
+            }
+        }
+        assert!(road[at(10.0, 3.5)]);
+    }
+
+    #[test]
+    fn sliding_min_matches_brute_force() {
+        let row: Vec<f32> = (0..37).map(|i| ((i * 7919) % 23) as f32 - 11.0).collect();
+        let mut w = std::collections::VecDeque::new();
+        for k in [0usize, 1, 3, 10, 18, 40] {
+            let mut out = vec![0f32; row.len()];
+            sliding_min_circular(&row, k, &mut out, &mut w);
+            for s in 0..row.len() {
+                let n = row.len() as isize;
+                let want = (-(k as isize)..=k as isize)
+                    .map(|d| row[(s as isize + d).rem_euclid(n) as usize])
+                    .fold(f32::INFINITY, f32::min);
+                assert_eq!(out[s], want, "k {k} s {s}");
+            }
+        }
+    }
 
     #[test]
     fn curb_bounds_the_road_at_its_place() {
@@ -212,6 +418,8 @@ mod tests {
             &seeds,
             &p.curbs,
             &p.roughness,
+            None,
+            None,
             None,
             &mut road,
         );

@@ -26,6 +26,7 @@ pub mod preprocess;
 pub mod presets;
 pub mod region_grow;
 pub mod roughness;
+pub mod surface;
 pub mod tune;
 pub mod zones;
 
@@ -441,8 +442,48 @@ impl Labeller {
             &p.curbs,
             &p.roughness,
             intensity_ref,
+            None,
+            None,
             &mut road,
         );
+        let raised = (p.curbs.raised_radius_m > 0.0 && (!use_i || p.curbs.raised_with_intensity))
+            .then(|| {
+                let mut r = Vec::new();
+                curbs::raised_cells(
+                    &self.fine,
+                    &stats,
+                    &ground,
+                    &p.roughness,
+                    p.curbs.raised_radius_m,
+                    p.curbs.raised_step_m,
+                    &mut r,
+                );
+                r
+            });
+        if p.curbs.surface_above_m > 0.0 {
+            if let Some(sf) = surface::fit(
+                &self.centres,
+                &stats,
+                &road,
+                &seeds,
+                p.curbs.surface_above_m,
+                p.curbs.surface_iterations,
+            ) {
+                curbs::grow_road(
+                    &self.fine,
+                    &self.centres,
+                    &stats,
+                    &ground,
+                    &seeds,
+                    &p.curbs,
+                    &p.roughness,
+                    intensity_ref,
+                    Some(&sf),
+                    raised.as_deref(),
+                    &mut road,
+                );
+            }
+        }
         let mut curb = cb2;
         curbs::curb_cells(
             &self.fine,

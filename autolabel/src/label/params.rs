@@ -306,6 +306,24 @@ pub struct CurbParams {
     pub max_rise: f32,
     /// A road cell lies at most this above the road's reference height, metres. Default 0.015.
     pub rise_tol_m: f32,
+    /// Road cells lie at most this above the fitted road surface ([`super::surface`]),
+    /// metres; 0 turns the surface off. Default 0.07.
+    pub surface_above_m: f32,
+    /// ... and at most this below it, metres. Default 0.15.
+    pub surface_below_m: f32,
+    /// Reweighting rounds of the surface fit. Default 6.
+    pub surface_iterations: u32,
+    /// A ground cell more than `raised_step_m` above a smooth ground cell (4 or more ground
+    /// points) within this radius is not road (a sidewalk or island next to a lower road,
+    /// also where the curb is lowered), metres; 0 turns the test off. Default 1.2.
+    pub raised_radius_m: f32,
+    /// See `raised_radius_m`, metres. Default 0.09.
+    pub raised_step_m: f32,
+    /// Apply the raised-cell test also when intensity is used. Default false: with intensity
+    /// the brightness gate bounds the road, and on the HDL-64E the test's height noise costs
+    /// more road than it saves (measured in BENCHMARKS.md); without intensity it is the main
+    /// bound of the road where curbs are lowered.
+    pub raised_with_intensity: bool,
 }
 
 impl Default for CurbParams {
@@ -318,6 +336,12 @@ impl Default for CurbParams {
             point_above_m: 0.03,
             max_rise: 0.03,
             rise_tol_m: 0.015,
+            surface_above_m: 0.07,
+            surface_below_m: 0.15,
+            surface_iterations: 6,
+            raised_radius_m: 1.2,
+            raised_step_m: 0.09,
+            raised_with_intensity: false,
         }
     }
 }
@@ -531,6 +555,24 @@ impl LabelParams {
         pos("curbs.point_above_m", c.point_above_m)?;
         nonneg("curbs.max_rise", c.max_rise)?;
         pos("curbs.rise_tol_m", c.rise_tol_m)?;
+        nonneg("curbs.surface_above_m", c.surface_above_m)?;
+        pos("curbs.surface_below_m", c.surface_below_m)?;
+        if c.surface_iterations > 100 {
+            return Err(bad(
+                "curbs.surface_iterations",
+                c.surface_iterations as f32,
+                "must be at most 100",
+            ));
+        }
+        nonneg("curbs.raised_radius_m", c.raised_radius_m)?;
+        if c.raised_radius_m > 10.0 {
+            return Err(bad(
+                "curbs.raised_radius_m",
+                c.raised_radius_m,
+                "must be at most 10 m",
+            ));
+        }
+        pos("curbs.raised_step_m", c.raised_step_m)?;
         let r = &self.roughness;
         pos("roughness.max_std_m", r.max_std_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
