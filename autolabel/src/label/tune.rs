@@ -113,6 +113,18 @@ fn knobs(start: &LabelParams) -> Vec<Knob> {
             hi: 0.3,
         },
         Knob {
+            get: |p| p.curbs.surface_above_m,
+            set: |p, v| p.curbs.surface_above_m = v,
+            lo: 0.04,
+            hi: 0.15,
+        },
+        Knob {
+            get: |p| p.curbs.raised_step_m,
+            set: |p, v| p.curbs.raised_step_m = v,
+            lo: 0.05,
+            hi: 0.2,
+        },
+        Knob {
             get: |p| p.gates.max_elevation_m,
             set: |p, v| p.gates.max_elevation_m = v,
             lo: 0.2,
