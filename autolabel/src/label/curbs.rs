@@ -28,13 +28,15 @@ pub fn is_rough(st: &CellStats, r: &RoughnessParams) -> bool {
     st.std_z > r.max_std_m
 }
 
-/// Cells whose height differs from a ground neighbour by a curb-sized step
-/// (`min_step_m..=max_step_m`, plus the slope over the centre distance): where curbs are.
+/// Cells on the road's border whose height differs from a ground neighbour by a curb-sized
+/// step (`min_step_m..=max_step_m`, plus the slope over the centre distance), where one of
+/// the two is road: the curbs that bound the road.
 pub fn curb_cells(
     grid: &FineGrid,
     centres: &[[f32; 2]],
     stats: &[CellStats],
     ground: &[bool],
+    road: &[bool],
     c: &CurbParams,
     out: &mut Vec<bool>,
 ) {
@@ -42,12 +44,12 @@ pub fn curb_cells(
     out.resize(grid.n_cells(), false);
     let mut nb = [0usize; 8];
     for a in 0..grid.n_cells() {
-        if !ground[a] {
+        if !road[a] {
             continue;
         }
         let k = neighbours(grid, a, &mut nb);
         for &b in &nb[..k] {
-            if !ground[b] || b < a {
+            if !ground[b] || road[b] {
                 continue;
             }
             let d = centre_distance(centres, a, b);
@@ -432,7 +434,7 @@ mod tests {
         let c = grid.cell((10.0f32 * 10.0 + 3.8 * 3.8).sqrt(), (3.8f32).atan2(10.0)) as usize;
         assert!(road[c]);
         let mut curbs = Vec::new();
-        curb_cells(&grid, &cen, &st, &ground, &p.curbs, &mut curbs);
+        curb_cells(&grid, &cen, &st, &ground, &road, &p.curbs, &mut curbs);
         // Every curb cell lies near y = 4 m.
         let n_curb = curbs.iter().filter(|&&b| b).count();
         assert!(n_curb > 50);

@@ -81,7 +81,7 @@ pub struct LabelStats {
     pub ground_cells: usize,
     /// Fine cells grown as road.
     pub road_cells: usize,
-    /// Fine cells next to a curb-sized step.
+    /// Fine cells on the road's border with a curb-sized step between road and ground.
     pub curb_cells: usize,
     /// Whether intensity was used.
     pub used_intensity: bool,
@@ -138,6 +138,9 @@ pub struct Labeller {
     bin_centre: Vec<(f32, f32)>,
     /// For each coarse bin the bin one ring further in at the same azimuth (`u32::MAX` none).
     bin_inner: Vec<u32>,
+    /// Coarse bin of each fine cell (the bin holding the cell's centre): a point's bin is
+    /// its cell's, with no second search per point.
+    cell_bin: Vec<u32>,
 }
 
 /// Per-thread buffers reused between scans (no page faults on fresh allocations per scan).
@@ -192,6 +195,16 @@ impl Labeller {
                 }
             }
         }
+        let ns = fine.sectors as usize;
+        let cell_bin = (0..fine.n_cells())
+            .map(|c| {
+                let a = (c % ns) as f32 + 0.5;
+                coarse.bin(
+                    fine.centre_range(c / ns),
+                    a * std::f32::consts::TAU / ns as f32,
+                )
+            })
+            .collect();
         Ok(Self {
             params,
             coarse,
@@ -199,6 +212,7 @@ impl Labeller {
             centres,
             bin_centre,
             bin_inner,
+            cell_bin,
         })
     }
 
@@ -317,7 +331,7 @@ impl Labeller {
             let c = self.fine.cell(rr[i], a);
             if c != u32::MAX {
                 cell[i] = c;
-                bin[i] = self.coarse.bin(rr[i], a);
+                bin[i] = self.cell_bin[c as usize];
             }
         }
         let ms_pre = ms(t0);
@@ -490,6 +504,7 @@ impl Labeller {
             &self.centres,
             &stats,
             &ground,
+            &road,
             &p.curbs,
             &mut curb,
         );

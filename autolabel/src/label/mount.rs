@@ -86,7 +86,7 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
     if band.len() < 50 {
         return None;
     }
-    let step = (band.len() / 4000).max(1);
+    let step = (band.len() / 1500).max(1);
     let sample: Vec<[f32; 3]> = band.iter().step_by(step).copied().collect();
     let (pl, _) = ransac(
         &sample,
@@ -128,7 +128,9 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
     };
     for _ in 0..3 {
         let mut m = Moments::default();
-        for &q in &band {
+        // Every second point of the band: the fit of a plane through tens of thousands of
+        // points does not need all of them.
+        for &q in band.iter().step_by(2) {
             if plane.height(q).abs() < p.est_inlier_m {
                 m.add(q);
             }

@@ -131,10 +131,16 @@ pub fn fit(
             let (u, v) = (x as f64 / scale, y as f64 / scale);
             let f = [1.0, u, v, u * u, u * v, v * v];
             for i in 0..6 {
-                for j in 0..6 {
-                    a[i][j] += w * f[i] * f[j];
+                let wf = w * f[i];
+                for j in i..6 {
+                    a[i][j] += wf * f[j];
                 }
-                b[i] += w * f[i] * z as f64;
+                b[i] += wf * z as f64;
+            }
+        }
+        for i in 1..6 {
+            for j in 0..i {
+                a[i][j] = a[j][i];
             }
         }
         // A light ridge on the curvature terms (1 % of their own weight) keeps nearly
