@@ -155,6 +155,63 @@ mod tests {
     }
 
     #[test]
+    fn neighbour_queries_match_brute_force() {
+        // The growth's neighbour query (8-neighbourhood of the polar grid) against a brute
+        // force search over every cell centre: each cell whose centre lies within the
+        // smaller of this cell's radial size and arc width is a grid neighbour, and no grid
+        // neighbour lies farther than the cells' diagonal allows.
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen = centres(&grid);
+        let ns = grid.sectors as usize;
+        let dtheta = std::f32::consts::TAU / ns as f32;
+        let mut nb = [0usize; 8];
+        let mut checked = 0;
+        for c in (0..grid.n_cells()).step_by(97) {
+            let ri = c / ns;
+            let k = neighbours(&grid, c, &mut nb);
+            let found = &nb[..k];
+            let r = grid.centre_range(ri);
+            let radial = grid
+                .cell_size(ri)
+                .min(if ri > 0 {
+                    grid.cell_size(ri - 1)
+                } else {
+                    f32::INFINITY
+                })
+                .min(if ri + 1 < grid.radial() {
+                    grid.cell_size(ri + 1)
+                } else {
+                    f32::INFINITY
+                });
+            let near = radial.min((r - grid.cell_size(ri)) * dtheta) * 0.999;
+            for m in 0..grid.n_cells() {
+                if m == c {
+                    continue;
+                }
+                let d = centre_distance(&cen, c, m);
+                if d < near {
+                    assert!(
+                        found.contains(&m),
+                        "cell {m} at {d} m of {c} not a neighbour"
+                    );
+                }
+            }
+            let (r_lo, r_hi) = (
+                grid.edges[ri.saturating_sub(1)],
+                grid.edges[(ri + 2).min(grid.radial())],
+            );
+            let far = (r_hi - r_lo) + 2.0 * r_hi * dtheta;
+            for &m in found {
+                let d = centre_distance(&cen, c, m);
+                assert!(d <= far, "neighbour {m} at {d} m of {c} (bound {far})");
+            }
+            checked += 1;
+        }
+        assert!(checked > 100);
+    }
+
+    #[test]
     fn neighbours_wrap_sectors() {
         let p = LabelParams::default();
         let grid = FineGrid::new(&p);
