@@ -197,14 +197,25 @@ fn kitti_road_gt_is_converted_magenta_to_255() {
         .to_luma8();
     // numpy: (np.array(Image.open('um_road_000000.png').convert('RGB')) == [255, 0, 255]).all(-1).sum()
     assert_eq!(gt.as_raw().iter().filter(|&&v| v == 255).count(), 61316);
+    // numpy: ... == [0, 0, 0]: KITTI's "don't care" pixels, void (128) in gt/.
+    assert_eq!(gt.as_raw().iter().filter(|&&v| v == 128).count(), 5470);
     assert_eq!(
-        gt.as_raw().iter().filter(|&&v| v != 0 && v != 255).count(),
+        gt.as_raw()
+            .iter()
+            .filter(|&&v| v != 0 && v != 128 && v != 255)
+            .count(),
         0
     );
+    // The paper's layout has no void: its masks hold road (255) and everything else (0).
     let sm = image::open(out.join("seg_masks/train/um_000000_image_2.png"))
         .unwrap()
         .to_luma8();
-    assert_eq!(sm, gt);
+    let binary: Vec<u8> = gt
+        .as_raw()
+        .iter()
+        .map(|&v| if v == 255 { 255 } else { 0 })
+        .collect();
+    assert_eq!(sm.as_raw(), &binary);
 }
 
 #[test]

@@ -4,7 +4,8 @@
 //! OUT/sequences/00/velodyne/NNNNNN.bin   KITTI scans (x, y, z, intensity as float32)
 //! OUT/sequences/00/labels/NNNNNN.label   SemanticKITTI labels (class | instance << 16)
 //! OUT/sequences/00/image_2/NNNNNN.png    camera images
-//! OUT/sequences/00/gt_road/NNNNNN.png    road masks (255 road and lane marking, 0 else)
+//! OUT/sequences/00/gt_road/NNNNNN.png    road masks (255 road and lane marking, 128 parking
+//!                                         bay: void, not scored; 0 else)
 //! OUT/sequences/00/calib.txt             P0..P3 and Tr, as KITTI writes them
 //! OUT/sequences/00/poses.txt             camera-0 poses in the first camera-0 frame (3x4 rows)
 //! OUT/sequences/00/scene.toml            every parameter of the run (resolved)

@@ -18,7 +18,8 @@ use crate::scene::{Hit, Scene, Surface};
 pub struct Rendered {
     /// Colour image (sRGB, 8 bits).
     pub image: RgbImage,
-    /// Road mask: 255 road or lane marking, 0 anything else.
+    /// Road mask: 255 road or lane marking, 128 parking bay (void: the project's road protocol,
+    /// as SemanticKITTI's, leaves parking unscored), 0 anything else.
     pub road_mask: GrayImage,
 }
 
@@ -152,6 +153,8 @@ pub fn render(scene: &Scene, cam: &CameraModel, frame: usize) -> Rendered {
                 Some(hit) => {
                     if hit.class == classes::ROAD || hit.class == classes::LANE_MARKING {
                         mask.put_pixel(col, row, image::Luma([255]));
+                    } else if hit.class == classes::PARKING {
+                        mask.put_pixel(col, row, image::Luma([128]));
                     }
                     let a = albedo(scene, &hit);
                     let n = hit.normal;

@@ -9,6 +9,23 @@ use simulate::{render, CameraModel, Scene, SceneParams, Surface};
 
 /// `(road points seen by the camera, of which on road pixels, occluded road points)`.
 fn agreement(scene: &Scene, cam: &CameraModel, frame: usize) -> (usize, usize, usize) {
+    agreement_of(
+        scene,
+        cam,
+        frame,
+        &[classes::ROAD, classes::LANE_MARKING],
+        255,
+    )
+}
+
+/// The same for the points of `wanted` classes and the mask value `value`.
+fn agreement_of(
+    scene: &Scene,
+    cam: &CameraModel,
+    frame: usize,
+    wanted: &[u16],
+    value: u8,
+) -> (usize, usize, usize) {
     let scan = simulate::lidar::scan(scene, frame);
     let mask = render::render(scene, cam, frame).road_mask;
     let world_from_lidar = scene.lidar_pose(frame);
@@ -16,7 +33,7 @@ fn agreement(scene: &Scene, cam: &CameraModel, frame: usize) -> (usize, usize, u
     let (mut seen, mut on_road, mut occluded) = (0, 0, 0);
     for k in 0..scan.cloud.len() {
         let class = classes::class_of(scan.labels[k]);
-        if class != classes::ROAD && class != classes::LANE_MARKING {
+        if !wanted.contains(&class) {
             continue;
         }
         let p = scan.cloud.xyz(k).map(|v| v as f64);
@@ -45,7 +62,7 @@ fn agreement(scene: &Scene, cam: &CameraModel, frame: usize) -> (usize, usize, u
             continue;
         }
         seen += 1;
-        if mask.get_pixel(col as u32, row as u32).0[0] == 255 {
+        if mask.get_pixel(col as u32, row as u32).0[0] == value {
             on_road += 1;
         }
     }
@@ -90,6 +107,33 @@ fn lidar_road_points_land_on_road_pixels() {
         p.lidar.azimuth_steps = Some(500);
         check(&p, &[0, 37], 2000);
     }
+}
+
+#[test]
+fn parking_points_land_on_void_pixels() {
+    // Parking bays are void (128) in the mask: not scored, like SemanticKITTI's parking.
+    let mut p = SceneParams {
+        seed: 3,
+        frames: 10,
+        ..Default::default()
+    };
+    p.road.parking_probability = 1.0;
+    p.lidar.azimuth_steps = Some(500);
+    let scene = Scene::generate(&p).unwrap();
+    let cam = CameraModel::new(&scene.params.camera);
+    let (mut seen, mut on) = (0, 0);
+    for f in [0, 5, 9] {
+        let (s, o, _) = agreement_of(&scene, &cam, f, &[classes::PARKING], 128);
+        seen += s;
+        on += o;
+    }
+    assert!(seen >= 100, "only {seen} parking points seen");
+    assert!(
+        on as f64 >= 0.95 * seen as f64,
+        "{on} of {seen} parking points on void pixels"
+    );
+    let mask = render::render(&scene, &cam, 0).road_mask;
+    assert!(mask.pixels().all(|p| [0, 128, 255].contains(&p.0[0])));
 }
 
 #[test]

@@ -100,9 +100,12 @@ pub struct DemoConfig {
     /// Labelled training scans written as coloured PLY (the first N by name). Default 8.
     pub ply_frames: usize,
     /// Probability of a parking lane along a road side, overriding the simulator's (0..1;
-    /// parking is flat asphalt the labeller calls road while the dense masks do not). Default
-    /// none: the simulator's own.
+    /// parking bays are void in the dense masks: not scored, not trained). Default none: the
+    /// simulator's own.
     pub parking_probability: Option<f64>,
+    /// Where the projected samples' random negatives go (`top-half`, the reference, or
+    /// `above-horizon`: above each column's highest lidar point). Default `top-half`.
+    pub negatives: trainer::data::Negatives,
     /// 2D fractions of the `--sweep` (each 0..1; 0 is the projected-only and 1 the mix model).
     /// Default `[0, 0.25, 0.5, 1]`.
     pub sweep_fractions: Vec<f64>,
@@ -129,6 +132,7 @@ impl Default for DemoConfig {
             montage_frames: 4,
             ply_frames: 8,
             parking_probability: None,
+            negatives: trainer::data::Negatives::TopHalf,
             sweep_fractions: vec![0.0, 0.25, 0.5, 1.0],
         }
     }
@@ -215,6 +219,7 @@ impl DemoConfig {
         p.data.width = self.net[0];
         p.data.height = self.net[1];
         p.data.mix_2d = mix_2d;
+        p.data.negatives = self.negatives;
         p
     }
 }

@@ -5,8 +5,9 @@
 //! A **sparse** (lidar) sample has mask 1 at every pixel where a kept lidar point fell
 //! (`points` = 255; target 1 where `road` = 255) plus random negatives (target 0): by default each
 //! pixel of the top half with probability 0.05, drawn afresh every time the sample is loaded
-//! (seeded by run seed, epoch and frame). A **dense** (2D) sample uses `gt` (255 = road) with
-//! mask 1 at every pixel that comes from the image. `mix_2d` picks which frames with `gt` are
+//! (seeded by run seed, epoch and frame). A **dense** (2D) sample uses `gt` (255 = road, 0 = not
+//! road, 128 = void, see [`gt_value`]) with mask 1 at every non-void pixel that comes from the
+//! image. `mix_2d` picks which frames with `gt` are
 //! trained dense.
 
 use crate::augment::{self, Affine, AugmentParams};
@@ -332,6 +333,18 @@ pub struct Item {
     pub valid: Vec<bool>,
 }
 
+/// The meaning of a dense mask value (`gt/*.png`, 8-bit grey): `Some(true)` road (192-255,
+/// written as 255), `Some(false)` not road (0-63, written as 0), `None` void (64-191, written
+/// as 128): not scored and not trained, like KITTI road's black "don't care" pixels or the
+/// simulator's parking bays (the project's road protocol leaves parking unscored).
+pub fn gt_value(v: u8) -> Option<bool> {
+    match v {
+        192..=255 => Some(true),
+        0..=63 => Some(false),
+        _ => None,
+    }
+}
+
 fn read_rgb(path: &Path) -> Result<RgbImage, DataError> {
     Ok(image::open(path).map_err(|e| io_err(path, e))?.to_rgb8())
 }
@@ -383,9 +396,9 @@ pub fn load_item(
                 .into_iter()
                 .enumerate()
             {
-                if let Some(v) = v {
+                if let Some(road) = v.and_then(gt_value) {
                     mask[i] = 1.0;
-                    target[i] = if v > 127 { 1.0 } else { 0.0 };
+                    target[i] = if road { 1.0 } else { 0.0 };
                 }
             }
         }

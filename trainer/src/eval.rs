@@ -139,15 +139,19 @@ pub fn predict_image(
 /// Scores of one evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
-    /// Overall scores.
+    /// Overall scores (void ground-truth pixels not scored).
     pub scores: Scores,
+    /// The same with void pixels scored as not road (present only when some pixel is void).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scores_void_as_not_road: Option<Scores>,
     /// Per frame: name and counts.
     pub frames: Vec<(String, Counts)>,
     /// Probability threshold for road.
     pub threshold: f32,
 }
 
-/// Reads a dense road mask (255 = road) as 0/1 values.
+/// Reads a dense road mask as 1 (road), 0 (not road) and NaN (void: not scored), per
+/// [`crate::data::gt_value`].
 pub fn read_gt(path: &Path, size: (u32, u32)) -> Result<Vec<f32>, DataError> {
     let m = image::open(path)
         .map_err(|e| DataError::Io {
@@ -163,7 +167,11 @@ pub fn read_gt(path: &Path, size: (u32, u32)) -> Result<Vec<f32>, DataError> {
         });
     }
     Ok(m.pixels()
-        .map(|p| if p.0[0] > 127 { 1.0 } else { 0.0 })
+        .map(|p| match crate::data::gt_value(p.0[0]) {
+            Some(true) => 1.0,
+            Some(false) => 0.0,
+            None => f32::NAN,
+        })
         .collect())
 }
 
@@ -182,6 +190,8 @@ pub fn evaluate_frames(
     each: &mut FrameCallback,
 ) -> Result<Evaluation, EvalError> {
     let mut frames = Vec::new();
+    let mut void_as_not_road = Vec::new();
+    let mut any_void = false;
     for &i in which {
         let f = &ds.frames[i];
         let Some(gt_path) = &f.gt else { continue };
@@ -198,13 +208,17 @@ pub fn evaluate_frames(
                 source,
             }
         })?;
-        let valid = vec![true; gt.len()];
+        let valid: Vec<bool> = gt.iter().map(|g| !g.is_nan()).collect();
+        let all = vec![true; gt.len()];
         frames.push((f.name.clone(), Counts::of(&prob, &gt, &valid, threshold)));
+        void_as_not_road.push(Counts::of(&prob, &gt, &all, threshold));
+        any_void |= valid.iter().any(|v| !v);
         each(i, &img, &prob, &gt);
     }
     let counts: Vec<Counts> = frames.iter().map(|(_, c)| *c).collect();
     Ok(Evaluation {
         scores: metrics::scores(&counts),
+        scores_void_as_not_road: any_void.then(|| metrics::scores(&void_as_not_road)),
         frames,
         threshold,
     })

@@ -69,12 +69,17 @@ pub fn curves(loss: &[f64], iou: &[f64]) -> RgbImage {
 }
 
 /// An overlay of a prediction on `canvas`: with ground truth, true positives green, false
-/// positives red, misses blue; without, predicted road green. Blended at 50%.
+/// positives red, misses blue (void truth, NaN, left as the image); without, predicted road
+/// green. Blended at 50%.
 pub fn overlay(canvas: &RgbImage, prob: &[f32], gt: Option<&[f32]>, threshold: f32) -> RgbImage {
     let mut out = canvas.clone();
     for (i, px) in out.pixels_mut().enumerate() {
         let pred = prob[i] >= threshold;
-        let colour = match gt.map(|g| g[i] >= 0.5) {
+        let truth = gt.map(|g| g[i]);
+        if truth.is_some_and(|t| t.is_nan()) {
+            continue; // void: not scored, left as the image
+        }
+        let colour = match truth.map(|t| t >= 0.5) {
             Some(true) if pred => Some([0u8, 200, 0]),
             Some(false) if pred => Some([220, 0, 0]),
             Some(true) => Some([0, 0, 230]),

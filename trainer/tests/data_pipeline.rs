@@ -166,6 +166,54 @@ fn dense_mask_excludes_letterbox_bars() {
 }
 
 #[test]
+fn void_pixels_of_a_dense_mask_are_not_trained_or_scored() {
+    // A gt mask with a void band (128, e.g. a parking bay) in rows 8..12: a dense sample masks
+    // those pixels out; the evaluation's reader gives NaN there, so they are not scored.
+    let dir = tempfile::tempdir().unwrap();
+    trainer::synthetic::write_dataset(dir.path(), 1, 3).unwrap();
+    let ds = Dataset::open(dir.path()).unwrap();
+    let f = &ds.frames[0];
+    let gpath = f.gt.as_ref().unwrap();
+    let mut g = image::open(gpath).unwrap().to_luma8();
+    for y in 8..12 {
+        for x in 0..64 {
+            g.put_pixel(x, y, image::Luma([128]));
+        }
+    }
+    g.save(gpath).unwrap();
+    let p = DataParams {
+        width: 64,
+        height: 32,
+        augment: no_aug(),
+        ..Default::default()
+    };
+    let it = load_item(f, Supervision::Dense, &p, false, 0).unwrap();
+    for y in 0..32 {
+        for x in 0..64 {
+            let i = y * 64 + x;
+            assert_eq!(it.mask[i], (!(8..12).contains(&y)) as u8 as f32, "row {y}");
+        }
+    }
+    let gt = trainer::eval::read_gt(gpath, (64, 32)).unwrap();
+    assert_eq!(gt.iter().filter(|v| v.is_nan()).count(), 4 * 64);
+    assert!(gt.iter().all(|&v| v.is_nan() || v == 0.0 || v == 1.0));
+    // The three bands of a grey mask value.
+    use trainer::data::gt_value;
+    assert_eq!(
+        [0u8, 63, 64, 128, 191, 192, 255].map(gt_value),
+        [
+            Some(false),
+            Some(false),
+            None,
+            None,
+            None,
+            Some(true),
+            Some(true)
+        ]
+    );
+}
+
+#[test]
 fn mask_size_mismatch_names_the_file() {
     let dir = tempfile::tempdir().unwrap();
     trainer::synthetic::write_dataset(dir.path(), 1, 4).unwrap();

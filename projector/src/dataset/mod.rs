@@ -4,7 +4,8 @@
 //! - `images/<frame>_<camera>.png`: the camera image (copied when it is a PNG);
 //! - `road/<...>.png`: 255 where a road point fell, else 0;
 //! - `points/<...>.png`: 255 where any kept point fell (the loss mask), else 0;
-//! - `gt/<...>.png`: the dense 2D road mask (255 road), when the drive has one (see [`drive`]);
+//! - `gt/<...>.png`: the dense 2D road mask (255 road, 0 not road, 128 void: not scored), when
+//!   the drive has one (see [`drive`]);
 //! - `overlay/<...>.png`: road points green, other points red, over the image;
 //! - `meta/<...>.json`: the [`SampleRecord`] of each sample (what makes a run resumable: a frame
 //!   whose records all exist is skipped unless `force`);
@@ -485,8 +486,12 @@ impl FrameCtx<'_> {
             let all = npy::encode_i64_pairs(&write::set_pixels(&masks.points));
             self.write(&format!("seg_points_total/{s}/{name}.npy"), &all)?;
             if let Some(g) = gt {
+                // The paper's layout has no void: road 255, everything else 0.
+                let mut b = g.clone();
+                b.pixels_mut()
+                    .for_each(|p| p.0[0] = if p.0[0] == drive::GT_ROAD { 255 } else { 0 });
                 let p = format!("seg_masks/{s}/{name}.png");
-                self.write(&p, &write::png_gray(g).map_err(self.io(Path::new(&p)))?)?;
+                self.write(&p, &write::png_gray(&b).map_err(self.io(Path::new(&p)))?)?;
             }
         }
         let record = SampleRecord {

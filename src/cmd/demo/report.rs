@@ -26,8 +26,11 @@ pub struct ModelRow {
     pub epochs: usize,
     /// Optimizer steps run.
     pub steps: usize,
-    /// Scores of the last checkpoint on the validation drive (threshold 0.5).
+    /// Scores of the last checkpoint on the validation drive (threshold 0.5; void pixels of the
+    /// dense masks, the parking bays, not scored).
     pub scores: Scores,
+    /// The same with the void pixels scored as not road (`None` when no pixel is void).
+    pub scores_void_as_not_road: Option<Scores>,
     /// Per-epoch validation IoU (per-image mean) during training.
     pub curve_iou: Vec<f64>,
     /// Per-epoch mean training loss.
@@ -55,6 +58,7 @@ impl ModelRow {
             epochs: metrics.len(),
             steps: metrics.len() * samples.div_ceil(batch),
             scores: ev.scores,
+            scores_void_as_not_road: ev.scores_void_as_not_road,
             curve_iou: metrics
                 .iter()
                 .map(|m| m.val.map(|v| v.iou_mean).unwrap_or(f64::NAN))
@@ -99,8 +103,9 @@ pub fn baselines(val: &Dataset, train_dense: &Dataset) -> Result<Vec<(String, Sc
         if image_size(&f.image)? != size {
             continue;
         }
+        // Void pixels count as not road in the prior.
         for (a, b) in freq.iter_mut().zip(read_mask(g, size)?) {
-            *a += b;
+            *a += if b.is_nan() { 0.0 } else { b };
         }
         k += 1.0;
     }
@@ -109,7 +114,7 @@ pub fn baselines(val: &Dataset, train_dense: &Dataset) -> Result<Vec<(String, Sc
     for f in frames {
         let s = image_size(&f.image)?;
         let gt = read_mask(f.gt.as_ref().expect("filtered on gt"), s)?;
-        let valid = vec![true; gt.len()];
+        let valid: Vec<bool> = gt.iter().map(|g| !g.is_nan()).collect();
         all.push(Counts::of(&vec![1.0; gt.len()], &gt, &valid, 0.5));
         if s == size {
             pri.push(Counts::of(&prior, &gt, &valid, 0.5));
@@ -241,7 +246,13 @@ fn save(img: &RgbImage, path: &Path) -> Result<()> {
 
 fn gray_to_rgb(g: &[f32], w: u32, h: u32) -> RgbImage {
     RgbImage::from_fn(w, h, |x, y| {
-        let v = (g[(y * w + x) as usize].clamp(0.0, 1.0) * 255.0) as u8;
+        let g = g[(y * w + x) as usize];
+        // Void (NaN) grey.
+        let v = if g.is_nan() {
+            128
+        } else {
+            (g.clamp(0.0, 1.0) * 255.0) as u8
+        };
         Rgb([v, v, v])
     })
 }
@@ -333,19 +344,22 @@ pub fn montage_png(val: &Dataset, frames: &[usize], models: &[&Model], path: &Pa
 /// The paper-style Markdown table of `rows` (IoU in percent).
 pub fn table_md(rows: &[&ModelRow]) -> String {
     let mut s = String::from(
-        "| Training labels | Samples/epoch | Steps | IoU per image (%) | IoU pooled (%) | Precision (%) | Recall (%) |\n\
-         |---|---:|---:|---:|---:|---:|---:|\n",
+        "| Training labels | Samples/epoch | Steps | IoU per image (%) | IoU pooled (%) | Precision (%) | Recall (%) | IoU per image, void as not road (%) |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         s += &format!(
-            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
             r.label,
             r.samples,
             r.steps,
             100.0 * r.scores.iou_mean,
             100.0 * r.scores.iou_pooled,
             100.0 * r.scores.precision,
-            100.0 * r.scores.recall
+            100.0 * r.scores.recall,
+            r.scores_void_as_not_road
+                .as_ref()
+                .map_or("-".to_string(), |v| format!("{:.2}", 100.0 * v.iou_mean))
         );
     }
     s
