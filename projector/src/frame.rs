@@ -5,8 +5,10 @@
 //!    "behind" (not counted as in front).
 //! 2. Points in front whose pixel (the `calib` convention, `(floor(u+0.5), floor(v+0.5))`) is
 //!    inside the image are "in image".
-//! 3. Occlusion (when on): all in-image points, whatever their label, fill a z-buffer holding the
-//!    smallest depth per pixel (unknown points are real surfaces too). A point of depth `d` is
+//! 3. Occlusion (when on): all in-image points, whatever their label (unknown points are real
+//!    surfaces too) except ground points when the scan has labels (see below and
+//!    [`ProjectParams::ground_occludes`]), fill a z-buffer holding the
+//!    smallest depth per pixel. A point of depth `d` is
 //!    dropped when the smallest depth `d_min` within the square of radius
 //!    [`ProjectParams::occlusion_radius_px`] around its pixel satisfies
 //!    `d - d_min > occlusion_depth_ratio * d`: something clearly nearer covers that part of the
@@ -19,7 +21,12 @@
 //!    when that exceeds the ratio the far road point is dropped although it is visible. With
 //!    `R = 3`, ratio 0.1, this starts at `d ~ 0.1 f h / (3.5 * 0.9)`, about 39 m on KITTI
 //!    (`f h ~ 1223 px m`), but there only if a lidar ring lies within `R` rows (KITTI's rings lie
-//!    about 5 px apart), so in practice little is lost. Smaller images need a smaller radius.
+//!    about 5 px apart), so on KITTI-sized images little is lost; on small images it is most of
+//!    the far road (at 320x96, `f h ~ 307 px m`, road beyond about 10 m). So by default ground
+//!    points (road, parking, sidewalk, other ground, lane marking, terrain) do not fill the
+//!    z-buffer when labels are given: the ground seen from above never hides the ground
+//!    beyond it (short of a crest), while vehicles, poles and walls still hide what is behind
+//!    them. Without labels every point fills it.
 //! 4. Of the remaining points, those labelled unknown (class 0) go to neither mask; the loss
 //!    ignores them. Road points (class 40, and 60 lane marking when
 //!    [`ProjectParams::lane_marking_is_road`]) go to both masks; every other labelled point to
@@ -153,8 +160,17 @@ pub fn project_frame(
 
     // Pass 2: occlusion.
     let visible = if params.occlusion {
+        // Which hits fill the z-buffer: all, or (with labels) all but the ground's.
+        let occluder: Vec<bool> = match labels {
+            Some(l) if !params.ground_occludes => hits
+                .iter()
+                .map(|&(_, _, i)| !is_ground((l[i as usize] & 0xFFFF) as u16))
+                .collect(),
+            _ => vec![true; hits.len()],
+        };
         visible_after_zbuffer(
             &hits,
+            &occluder,
             w,
             h,
             params.occlusion_radius_px,
@@ -229,9 +245,21 @@ pub fn project_frame(
     })
 }
 
-/// The z-buffer test of the module docs: `true` for each hit that is not occluded.
+/// Ground classes (SemanticKITTI): road, parking, sidewalk, other ground, lane marking,
+/// terrain; the labeller writes 40 and 49 of them.
+fn is_ground(c: u16) -> bool {
+    use autolabel::classes::*;
+    matches!(
+        c,
+        ROAD | PARKING | SIDEWALK | OTHER_GROUND | LANE_MARKING | TERRAIN
+    )
+}
+
+/// The z-buffer test of the module docs: `true` for each hit that is not occluded (only the
+/// hits with `occluder` set fill the z-buffer).
 fn visible_after_zbuffer(
     hits: &[(u32, f32, u32)],
+    occluder: &[bool],
     w: u32,
     h: u32,
     radius: u32,
@@ -239,7 +267,7 @@ fn visible_after_zbuffer(
 ) -> Vec<bool> {
     let (wu, hu) = (w as usize, h as usize);
     let mut zbuf = vec![f32::INFINITY; wu * hu];
-    for &(pix, d, _) in hits {
+    for (&(pix, d, _), _) in hits.iter().zip(occluder).filter(|(_, &o)| o) {
         let z = &mut zbuf[pix as usize];
         if d < *z {
             *z = d;

@@ -36,6 +36,11 @@ pub struct ProjectParams {
     /// nearest depth `d_min` in its neighbourhood satisfies `d - d_min > ratio * d`. Default 0.1
     /// (10 %: a road point 20 m away is dropped behind anything nearer than 18 m).
     pub occlusion_depth_ratio: f64,
+    /// With labels, whether ground points (road, parking, sidewalk, other ground, lane
+    /// marking, terrain) fill the z-buffer too. Default false: nearer ground lies below
+    /// farther ground in the image and, within the neighbourhood, would drop the far road as
+    /// hidden (see the `frame` module docs).
+    pub ground_occludes: bool,
     /// Radius of the disk each projected point is grown to, pixels; 0 = no dilation (default).
     pub dilate_radius_px: u32,
     /// Which points the dilation grows (`road` or `both`). Default `road`; has no effect while
@@ -54,6 +59,7 @@ impl Default for ProjectParams {
             occlusion: true,
             occlusion_radius_px: 3,
             occlusion_depth_ratio: 0.1,
+            ground_occludes: false,
             dilate_radius_px: 0,
             dilate: DilateTarget::Road,
             lane_marking_is_road: true,

@@ -81,3 +81,58 @@ proptest! {
         prop_assert!(m.pixels.iter().all(|p| kept_all.contains(&p.index)));
     }
 }
+
+#[test]
+fn far_road_is_not_hidden_by_nearer_road_but_by_a_car() {
+    // A flat road 1.7 m below a 64x32 camera (f = 40 px), two strips (y = 0 and y = 2 m)
+    // sampled every 0.5 m from 5 to 40 m: nearer road lies a few rows below farther road,
+    // within the z-buffer's 3-pixel neighbourhood. A car (class 10, 1 m tall) stands at
+    // (12, 2) in front of the y = 2 strip.
+    let (mut x, mut y, mut z, mut l) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for side in [0.0f32, 2.0] {
+        for k in 0..=70 {
+            x.push(5.0 + 0.5 * k as f32);
+            y.push(side);
+            z.push(-1.7);
+            l.push(40u32);
+        }
+    }
+    for k in 0..=10 {
+        x.push(12.0);
+        y.push(2.0);
+        z.push(-1.7 + 0.1 * k as f32);
+        l.push(10);
+    }
+    let cloud = PointCloud::from_xyz(x.clone(), y.clone(), z);
+    let cam = camera();
+    let kept = |m: &projector::FrameMasks, side: f32, lo: f32, hi: f32| {
+        m.pixels
+            .iter()
+            .filter(|p| {
+                let i = p.index as usize;
+                p.road && y[i] == side && (lo..hi).contains(&x[i])
+            })
+            .count()
+    };
+    let default = project_frame(&cloud, Some(&l), &cam, &ProjectParams::default()).unwrap();
+    let all_occlude = ProjectParams {
+        ground_occludes: true,
+        ..Default::default()
+    };
+    let old = project_frame(&cloud, Some(&l), &cam, &all_occlude).unwrap();
+    // With the ground in the z-buffer the far road of the free strip is dropped as "occluded"
+    // by nearer road; without it, kept.
+    assert_eq!(kept(&old, 0.0, 25.0, 41.0), 0);
+    assert!(
+        kept(&default, 0.0, 25.0, 41.0) >= 20,
+        "{}",
+        kept(&default, 0.0, 25.0, 41.0)
+    );
+    // The road behind the car (more than 10 % farther than it) stays hidden either way.
+    assert_eq!(kept(&default, 2.0, 13.5, 20.0), 0);
+    assert_eq!(kept(&old, 2.0, 13.5, 20.0), 0);
+    assert!(kept(&default, 0.0, 13.5, 20.0) > 0);
+    // Without labels every point occludes (nothing is known to be ground).
+    let unlabelled = project_frame(&cloud, None, &cam, &ProjectParams::default()).unwrap();
+    assert_eq!(unlabelled.counts.occluded, old.counts.occluded);
+}
