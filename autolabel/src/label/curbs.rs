@@ -210,7 +210,9 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
 /// below it, and (with intensity) its mean intensity is within `max_intensity_sigma` robust
 /// deviations of the seed road's. A curb climbs faster than any road, so even a low one (or
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
-/// the road, while grades and camber are followed.
+/// the road, while grades and camber are followed. With a `surface`, heights are taken
+/// relative to it, so its grades and camber are followed at any range; empty cells are
+/// crossed up to `curbs.max_gap_cells` in a row (far rings lie several cells apart).
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
     grid: &FineGrid,
@@ -230,11 +232,20 @@ pub fn grow_road(
     road.resize(n, false);
     let mut ref_h = vec![0f32; n];
     let mut queue = VecDeque::new();
+    // Heights are followed relative to the road surface when there is one (its grades and
+    // camber are then not climbs, at any range), else as they are.
+    let level = |c: usize| match surface {
+        Some(sf) => {
+            let [x, y] = centres[c];
+            stats[c].mean_z - sf.height(x, y)
+        }
+        None => stats[c].mean_z,
+    };
     for cell in 0..n {
         if seeds[cell] {
             road[cell] = true;
-            ref_h[cell] = stats[cell].mean_z;
-            queue.push_back(cell);
+            ref_h[cell] = level(cell);
+            queue.push_back((cell as u32, cell as u32, 0u8));
         }
     }
     let n_seeds = queue.len();
@@ -243,18 +254,35 @@ pub fn grow_road(
     let is = is.max(1e-6);
     let mut ref_i = vec![im; n];
     let mut nb = [0usize; 8];
-    while let Some(a) = queue.pop_front() {
-        let k = neighbours(grid, a, &mut nb);
+    // Empty cells (between far rings, in shadows) are crossed up to `max_gap_cells` in a
+    // row, carrying the last road cell's references; `gap_seen` keeps the fewest gaps with
+    // which an empty cell was entered.
+    let max_gap = c.max_gap_cells.min(254) as u8;
+    let mut gap_seen = vec![u8::MAX; if max_gap > 0 { n } else { 0 }];
+    while let Some((e, a, gaps)) = queue.pop_front() {
+        let (e, a) = (e as usize, a as usize);
+        let k = neighbours(grid, e, &mut nb);
         for &b in &nb[..k] {
-            if road[b] || !ground[b] {
+            if road[b] {
                 continue;
             }
             let st = &stats[b];
+            if st.n_all == 0 {
+                if gaps < max_gap && gaps + 1 < gap_seen[b] {
+                    gap_seen[b] = gaps + 1;
+                    queue.push_back((b as u32, a as u32, gaps + 1));
+                }
+                continue;
+            }
+            if !ground[b] {
+                continue;
+            }
             if is_rough(st, r) {
                 continue;
             }
             let d = centre_distance(centres, a, b);
-            let dh = st.mean_z - ref_h[a];
+            let h_b = level(b);
+            let dh = h_b - ref_h[a];
             if dh > c.rise_tol_m + c.max_rise * d.min(SLOPE_RUN_M)
                 || -dh > c.min_step_m + c.max_rise * d.min(SLOPE_RUN_M)
             {
@@ -276,11 +304,11 @@ pub fn grow_road(
             road[b] = true;
             ref_i[b] = ref_i[a] + r.intensity_follow * (st.mean_i - ref_i[a]);
             ref_h[b] = if dh < 0.0 {
-                st.mean_z
+                h_b
             } else {
                 ref_h[a] + dh.min(c.max_rise * d)
             };
-            queue.push_back(b);
+            queue.push_back((b as u32, b as u32, 0));
         }
     }
     n_seeds
@@ -368,6 +396,96 @@ mod tests {
             }
         }
         assert!(road[at(10.0, 3.5)]);
+    }
+
+    #[test]
+    fn road_growth_crosses_empty_rings_on_a_graded_road() {
+        // A straight road (|y| < 4 m) on a 4 % grade, seen only on rings every 9 m beyond
+        // 20 m (cells in between empty, as far lidar rings leave them): with the road surface
+        // and gap crossing, the growth reaches the far rings; with no gaps allowed, it stops.
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect();
+        let ns = grid.sectors as usize;
+        let st: Vec<CellStats> = cen
+            .iter()
+            .enumerate()
+            .map(|(c, &[x, _])| {
+                let r = grid.centre_range(c / ns);
+                let seen = r < 20.0 || (r % 9.0) < grid.cell_size(c / ns);
+                let z = 0.04 * x;
+                CellStats {
+                    n_all: if seen { 10 } else { 0 },
+                    n_cand: if seen { 10 } else { 0 },
+                    min_z: z,
+                    max_all: z,
+                    n_ground: if seen { 10 } else { 0 },
+                    mean_z: z,
+                    std_z: 0.005,
+                    mean_i: 0.0,
+                }
+            })
+            .collect();
+        let ground: Vec<bool> = st
+            .iter()
+            .zip(&cen)
+            .map(|(s, &[_, y])| s.n_all > 0 && y.abs() < 4.0)
+            .collect();
+        let seeds = seed_cells(&cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
+        let mut first = Vec::new();
+        grow_road(
+            &grid,
+            &cen,
+            &st,
+            &ground,
+            &seeds,
+            &p.curbs,
+            &p.roughness,
+            None,
+            None,
+            None,
+            &mut first,
+        );
+        let sf = super::super::surface::fit(&cen, &st, &first, &seeds, 0.07, 6).unwrap();
+        let far = |road: &[bool]| {
+            (0..grid.n_cells())
+                .filter(|&c| road[c] && cen[c][0] > 30.0 && cen[c][1].abs() < 2.0)
+                .count()
+        };
+        let mut road = Vec::new();
+        grow_road(
+            &grid,
+            &cen,
+            &st,
+            &ground,
+            &seeds,
+            &p.curbs,
+            &p.roughness,
+            None,
+            Some(&sf),
+            None,
+            &mut road,
+        );
+        assert!(far(&road) > 20, "far road cells {}", far(&road));
+        let mut no_gaps = p.curbs.clone();
+        no_gaps.max_gap_cells = 0;
+        grow_road(
+            &grid,
+            &cen,
+            &st,
+            &ground,
+            &seeds,
+            &no_gaps,
+            &p.roughness,
+            None,
+            Some(&sf),
+            None,
+            &mut road,
+        );
+        assert_eq!(far(&road), 0);
     }
 
     #[test]

@@ -324,6 +324,8 @@ pub struct CurbParams {
     /// more road than it saves (measured in BENCHMARKS.md); without intensity it is the main
     /// bound of the road where curbs are lowered.
     pub raised_with_intensity: bool,
+    /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
+    pub max_gap_cells: u32,
 }
 
 impl Default for CurbParams {
@@ -342,6 +344,7 @@ impl Default for CurbParams {
             raised_radius_m: 1.2,
             raised_step_m: 0.09,
             raised_with_intensity: false,
+            max_gap_cells: 3,
         }
     }
 }
