@@ -131,3 +131,56 @@ fn grade_is_kept_as_ground_with_the_given_mount() {
     let f = k as f64 / n as f64;
     assert!(f > 0.98, "ground kept {f:.4}");
 }
+
+/// Far ground the road does not reach: a flat road out to 70 m with a 12 cm sidewalk beyond
+/// |y| = 4 m. Near sidewalk is other ground (49); beyond `curbs.confident_range_m` (50 m) the
+/// smooth sidewalk interior is unknown (0), as the road growth's reach is no evidence there;
+/// with the range raised it is other ground again.
+#[test]
+fn far_unreached_smooth_ground_is_unknown() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+    while x.len() < 80_000 {
+        let r: f32 = rng.gen_range(2.8..70.0);
+        let a: f32 = rng.gen_range(-0.6f32..0.6);
+        let (px, py) = (r * a.cos(), r * a.sin());
+        if py.abs() > 12.0 {
+            continue;
+        }
+        x.push(px);
+        y.push(py);
+        z.push(ground(px, py, 0.0) - H + rng.gen_range(-0.005..0.005));
+    }
+    let cloud = PointCloud::from_xyz(x.clone(), y.clone(), z);
+    let count = |labels: &[u16], lo: f32, hi: f32, class: u16| {
+        (0..x.len())
+            .filter(|&i| (lo..hi).contains(&x[i]) && y[i].abs() > 6.0 && labels[i] == class)
+            .count()
+    };
+    let r = Labeller::new(LabelParams::default())
+        .unwrap()
+        .label(&cloud)
+        .unwrap();
+    let near_sidewalk = (0..x.len())
+        .filter(|&i| (20.0..40.0).contains(&x[i]) && y[i].abs() > 6.0)
+        .count();
+    assert!(
+        count(&r.labels, 20.0, 40.0, 49) * 10 >= near_sidewalk * 9,
+        "near sidewalk not 49"
+    );
+    let far = (0..x.len())
+        .filter(|&i| x[i] > 56.0 && y[i].abs() > 6.0)
+        .count();
+    assert!(far > 100);
+    assert!(
+        count(&r.labels, 56.0, 99.0, 0) * 10 >= far * 9,
+        "far sidewalk not unknown"
+    );
+    let mut p = LabelParams::default();
+    p.curbs.confident_range_m = 1e9;
+    let r = Labeller::new(p).unwrap().label(&cloud).unwrap();
+    assert!(
+        count(&r.labels, 56.0, 99.0, 49) * 10 >= far * 9,
+        "far sidewalk not 49 without the range"
+    );
+}

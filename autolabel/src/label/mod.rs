@@ -474,29 +474,32 @@ impl Labeller {
                 );
                 r
             });
-        if p.curbs.surface_above_m > 0.0 {
-            if let Some(sf) = surface::fit(
+        let surf = if p.curbs.surface_above_m > 0.0 {
+            surface::fit(
                 &self.centres,
                 &stats,
                 &road,
                 &seeds,
                 p.curbs.surface_above_m,
                 p.curbs.surface_iterations,
-            ) {
-                curbs::grow_road(
-                    &self.fine,
-                    &self.centres,
-                    &stats,
-                    &ground,
-                    &seeds,
-                    &p.curbs,
-                    &p.roughness,
-                    intensity_ref,
-                    Some(&sf),
-                    raised.as_deref(),
-                    &mut road,
-                );
-            }
+            )
+        } else {
+            None
+        };
+        if let Some(sf) = &surf {
+            curbs::grow_road(
+                &self.fine,
+                &self.centres,
+                &stats,
+                &ground,
+                &seeds,
+                &p.curbs,
+                &p.roughness,
+                intensity_ref,
+                Some(sf),
+                raised.as_deref(),
+                &mut road,
+            );
         }
         let mut curb = cb2;
         curbs::curb_cells(
@@ -532,6 +535,19 @@ impl Labeller {
                 road_h[c] = best;
             }
         }
+        // Far ground the road did not reach, yet smooth and not raised or a curb: at that range
+        // the growth (sparse rings, shadows, a surface fitted nearer) is no evidence that it is
+        // not road, so it is unknown rather than other ground (the trainer ignores unknown
+        // points; other ground would teach the far road as not road).
+        let far2 = p.curbs.confident_range_m * p.curbs.confident_range_m;
+        let unsure = |c: usize| {
+            let [x, y] = self.centres[c];
+            x * x + y * y > far2
+                && !road[c]
+                && !curb[c]
+                && !curbs::is_rough(&stats[c], &p.roughness)
+                && !raised.as_ref().is_some_and(|r| r[c])
+        };
         let mut labels = vec![UNKNOWN; n];
         let mut st = LabelStats {
             points: n,
@@ -557,6 +573,8 @@ impl Labeller {
                 NOT_GROUND
             } else if (lz[i] - road_h[c]) <= p.curbs.point_above_m {
                 ROAD
+            } else if unsure(c) {
+                UNKNOWN
             } else {
                 OTHER_GROUND
             };

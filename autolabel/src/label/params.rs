@@ -326,6 +326,10 @@ pub struct CurbParams {
     pub raised_with_intensity: bool,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
+    /// Beyond this horizontal range, ground outside the road that is smooth, not raised and
+    /// not a curb is unknown (0), not other ground: the road growth's reach is no evidence
+    /// there (a 64-beam sensor's rings lie more than 4 m apart beyond it). Metres; default 50.
+    pub confident_range_m: f32,
 }
 
 impl Default for CurbParams {
@@ -345,6 +349,7 @@ impl Default for CurbParams {
             raised_step_m: 0.09,
             raised_with_intensity: false,
             max_gap_cells: 3,
+            confident_range_m: 50.0,
         }
     }
 }
@@ -576,6 +581,7 @@ impl LabelParams {
             ));
         }
         pos("curbs.raised_step_m", c.raised_step_m)?;
+        pos("curbs.confident_range_m", c.confident_range_m)?;
         let r = &self.roughness;
         pos("roughness.max_std_m", r.max_std_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
