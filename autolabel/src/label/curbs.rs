@@ -211,7 +211,7 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
 /// deviations of the seed road's. A curb climbs faster than any road, so even a low one (or
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
-/// relative to it, so its grades and camber are followed at any range; empty cells are
+/// relative to it, so its grades and camber are followed at any range, and empty cells are
 /// crossed up to `curbs.max_gap_cells` in a row (far rings lie several cells apart).
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
@@ -234,11 +234,22 @@ pub fn grow_road(
     let mut queue = VecDeque::new();
     // Heights are followed relative to the road surface when there is one (its grades and
     // camber are then not climbs, at any range), else as they are.
+    // (the surface's height evaluated once per ground cell).
+    let sh: Vec<f32> = match surface {
+        Some(sf) => (0..n)
+            .map(|c| {
+                if ground[c] {
+                    let [x, y] = centres[c];
+                    sf.height(x, y)
+                } else {
+                    0.0
+                }
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     let level = |c: usize| match surface {
-        Some(sf) => {
-            let [x, y] = centres[c];
-            stats[c].mean_z - sf.height(x, y)
-        }
+        Some(_) => stats[c].mean_z - sh[c],
         None => stats[c].mean_z,
     };
     for cell in 0..n {
@@ -257,7 +268,13 @@ pub fn grow_road(
     // Empty cells (between far rings, in shadows) are crossed up to `max_gap_cells` in a
     // row, carrying the last road cell's references; `gap_seen` keeps the fewest gaps with
     // which an empty cell was entered.
-    let max_gap = c.max_gap_cells.min(254) as u8;
+    // Only the second growth (with a surface) crosses gaps: the first one only feeds the
+    // surface fit, which the near road determines.
+    let max_gap = if surface.is_some() {
+        c.max_gap_cells.min(254) as u8
+    } else {
+        0
+    };
     let mut gap_seen = vec![u8::MAX; if max_gap > 0 { n } else { 0 }];
     while let Some((e, a, gaps)) = queue.pop_front() {
         let (e, a) = (e as usize, a as usize);
@@ -291,9 +308,8 @@ pub fn grow_road(
             if raised.is_some_and(|r| r[b]) {
                 continue;
             }
-            if let Some(sf) = surface {
-                let [x, y] = centres[b];
-                let r = st.mean_z - sf.height(x, y);
+            if surface.is_some() {
+                let r = h_b;
                 if r > c.surface_above_m || -r > c.surface_below_m {
                     continue;
                 }
