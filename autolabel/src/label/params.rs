@@ -191,7 +191,7 @@ pub struct PlaneParams {
     pub inlier_m: f32,
     /// RANSAC iterations per bin. Default 16.
     pub ransac_iterations: u32,
-    /// PCA refinement iterations after RANSAC. Default 2.
+    /// PCA refinement iterations after RANSAC. Default 1.
     pub pca_iterations: u32,
     /// Seed of the per-bin RANSAC (each bin derives its own stream). Default 1.
     pub seed: u64,
@@ -205,7 +205,7 @@ impl Default for PlaneParams {
             below_ground_m: 0.6,
             inlier_m: 0.15,
             ransac_iterations: 16,
-            pca_iterations: 2,
+            pca_iterations: 1,
             seed: 1,
         }
     }
