@@ -33,16 +33,22 @@ fn count(dir: &Path, ext: &str) -> usize {
 }
 
 /// Per-image-mean IoU of predicting road everywhere, computed here from the gt PNGs: per image
-/// it is (road pixels) / (all pixels).
+/// it is (road pixels) / (pixels that are not void).
 fn all_road_iou(gt_dir: &Path) -> f64 {
     let mut ious = Vec::new();
     for e in std::fs::read_dir(gt_dir).expect("gt dir") {
         let img = image::open(e.expect("entry").path())
             .expect("gt png")
             .to_luma8();
-        let road = img.pixels().filter(|p| p.0[0] >= 128).count();
+        // 255 road, 0 not road, 128 void (parking bays: not scored): predicting road
+        // everywhere scores road / (pixels that are not void).
+        let road = img.pixels().filter(|p| p.0[0] >= 192).count();
+        let scored = img
+            .pixels()
+            .filter(|p| !(64..192).contains(&p.0[0]))
+            .count();
         if road > 0 {
-            ious.push(road as f64 / img.len() as f64);
+            ious.push(road as f64 / scored as f64);
         }
     }
     ious.iter().sum::<f64>() / ious.len() as f64
