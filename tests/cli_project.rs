@@ -226,9 +226,10 @@ fn label_count_mismatch_fails_that_frame_and_resume_skips_done_frames() {
     let m = manifest(&out);
     let rec = &m["samples"][0];
     assert_eq!(rec["frame"], "000001");
-    // Every point is road: the road mask is the points mask.
+    // Every point is road: the road mask is the points mask, and as ground never fills the
+    // occlusion z-buffer, no point is occluded.
     assert_eq!(rec["counts"]["road_pixels"], rec["counts"]["point_pixels"]);
-    assert!(rec["counts"]["occluded"].as_u64().unwrap() > 0);
+    assert_eq!(rec["counts"]["occluded"].as_u64().unwrap(), 0);
 
     // Fix the labels: the second run skips 000001 and does 000000.
     let n0 = std::fs::metadata(d.join("velodyne/000000.bin"))
@@ -288,8 +289,11 @@ fn gt_agreement(drive: &Path, out: &Path, extra: &[&str]) -> (u64, u64) {
 fn occlusion_filter_raises_agreement_with_gt_road_on_a_simulated_drive() {
     // The floor of issue 5: after the filter >= 98 % of the projected road points (ground-truth
     // classes 40 and 60 of the simulator) land on road pixels of the dense 2D mask, and the filter
-    // raises that share. (Measured when written: 3 frames, seed 7, vlp-32c, 640x192: 99.38 % without,
-    // 99.97 % with; hdl-64e seed 1, 4 frames: 99.73 % -> 99.81 %.)
+    // never lowers that share. (Measured when written, while ground points still filled the
+    // z-buffer: 3 frames, seed 7, vlp-32c, 640x192: 99.38 % without, 99.97 % with; the rise came
+    // from far road dropped as hidden behind nearer road, which also removed most of the far
+    // road on small images. Now ground does not occlude: 99.38 % both ways on this drive, whose
+    // road points no object hides from the camera, while hidden non-road points are dropped.)
     let tmp = tempfile::tempdir().unwrap();
     let sim = tmp.path().join("sim");
     let o = roadlabel(&[
@@ -313,7 +317,14 @@ fn occlusion_filter_raises_agreement_with_gt_road_on_a_simulated_drive() {
         100.0 * before,
         100.0 * after
     );
-    assert!(all1 > 1000 && all1 < all0, "{all0} {all1}");
+    assert!(all1 > 1000 && all1 <= all0, "{all0} {all1}");
     assert!(after >= 0.98, "after {after}");
-    assert!(after > before, "before {before} after {after}");
+    assert!(after >= before, "before {before} after {after}");
+    let occluded = |dir: &str| {
+        manifest(&tmp.path().join(dir))["totals"]["occluded"]
+            .as_u64()
+            .unwrap()
+    };
+    assert_eq!(occluded("off"), 0);
+    assert!(occluded("on") > 100, "{}", occluded("on"));
 }

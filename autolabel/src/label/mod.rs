@@ -12,6 +12,13 @@
 //! 5. [`region_grow`]: ground = cells connected to the vehicle's ground by bounded steps.
 //! 6. [`curbs`]: road = smooth ground connected to the vehicle's own lane, bounded by curbs,
 //!    rough ground and (with intensity) other surfaces.
+//! 7. [`surface`]: a quadratic road surface fitted from below to that road; the road is grown
+//!    again relative to it (grades and camber followed at any range, empty cells between far
+//!    rings crossed, nothing more than `curbs.surface_above_m` above it, and without intensity
+//!    no cell raised above nearby smooth ground: [`curbs::raised_cells`]).
+//! 8. Per point: ground near its cell's ground height; road when within `curbs.point_above_m`
+//!    of the road height of its cell or a road neighbour; smooth far ground the road did not
+//!    reach (beyond `curbs.confident_range_m`) unknown, other ground otherwise.
 //!
 //! [`Labeller`] holds validated params and the grids and is reused across scans (it is
 //! `Sync`: label frames in parallel with one labeller).
