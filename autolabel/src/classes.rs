@@ -62,6 +62,16 @@ pub fn color(class: u16) -> [u8; 3] {
     }
 }
 
+/// Whether `class` is ground in the Patchwork++ 2022 / SemanticKITTI sense: road, parking,
+/// sidewalk, other ground, lane marking, terrain (vegetation is not).
+#[inline]
+pub fn is_ground(class: u16) -> bool {
+    matches!(
+        class,
+        ROAD | PARKING | SIDEWALK | OTHER_GROUND | LANE_MARKING | TERRAIN
+    )
+}
+
 /// The class of a raw `.label` entry (low 16 bits).
 #[inline]
 pub fn class_of(raw: u32) -> u16 {

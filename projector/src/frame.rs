@@ -35,6 +35,7 @@
 //! 5. Optional dilation grows points into disks (see [`crate::DilateTarget`]); a dilated road disk
 //!    never covers a pixel that a non-road point hit directly.
 
+use autolabel::classes::{class_of, is_ground};
 use autolabel::PointCloud;
 use calib::Camera;
 use image::GrayImage;
@@ -164,7 +165,7 @@ pub fn project_frame(
         let occluder: Vec<bool> = match labels {
             Some(l) if !params.ground_occludes => hits
                 .iter()
-                .map(|&(_, _, i)| !is_ground((l[i as usize] & 0xFFFF) as u16))
+                .map(|&(_, _, i)| !is_ground(class_of(l[i as usize])))
                 .collect(),
             _ => vec![true; hits.len()],
         };
@@ -243,16 +244,6 @@ pub fn project_frame(
         pixels,
         counts,
     })
-}
-
-/// Ground classes (SemanticKITTI): road, parking, sidewalk, other ground, lane marking,
-/// terrain; the labeller writes 40 and 49 of them.
-fn is_ground(c: u16) -> bool {
-    use autolabel::classes::*;
-    matches!(
-        c,
-        ROAD | PARKING | SIDEWALK | OTHER_GROUND | LANE_MARKING | TERRAIN
-    )
 }
 
 /// The z-buffer test of the module docs: `true` for each hit that is not occluded (only the

@@ -360,16 +360,7 @@ mod tests {
             .iter()
             .map(|&[x, y]| {
                 let z = z_at(x, y);
-                CellStats {
-                    n_all: 10,
-                    n_cand: 10,
-                    min_z: z,
-                    max_all: z,
-                    n_ground: 10,
-                    mean_z: z,
-                    std_z: 0.005,
-                    mean_i: 0.0,
-                }
+                CellStats::level(z, 10, 0.005)
             })
             .collect();
         let ground = vec![true; grid.n_cells()];
@@ -433,16 +424,7 @@ mod tests {
                 let r = grid.centre_range(c / ns);
                 let seen = r < 20.0 || (r % 9.0) < grid.cell_size(c / ns);
                 let z = 0.04 * x;
-                CellStats {
-                    n_all: if seen { 10 } else { 0 },
-                    n_cand: if seen { 10 } else { 0 },
-                    min_z: z,
-                    max_all: z,
-                    n_ground: if seen { 10 } else { 0 },
-                    mean_z: z,
-                    std_z: 0.005,
-                    mean_i: 0.0,
-                }
+                CellStats::level(z, if seen { 10 } else { 0 }, 0.005)
             })
             .collect();
         let ground: Vec<bool> = st
@@ -532,16 +514,7 @@ mod tests {
             .collect();
         let st: Vec<CellStats> = cen
             .iter()
-            .map(|&[_, y]| CellStats {
-                n_all: 10,
-                n_cand: 10,
-                min_z: 0.0,
-                max_all: 0.0,
-                n_ground: 10,
-                mean_z: if y > 4.0 { 0.12 } else { 0.0 },
-                std_z: 0.01,
-                mean_i: 0.0,
-            })
+            .map(|&[_, y]| CellStats::level(if y > 4.0 { 0.12 } else { 0.0 }, 10, 0.01))
             .collect();
         let ground = vec![true; grid.n_cells()];
         let mut road = Vec::new();

@@ -8,9 +8,7 @@
 //!
 //! Only the low 16 bits (the class) of ground-truth entries count.
 
-use crate::classes::{
-    LANE_MARKING, OTHER_GROUND, OUTLIER, PARKING, ROAD, SIDEWALK, TERRAIN, UNKNOWN, VEGETATION,
-};
+use crate::classes::{LANE_MARKING, OTHER_GROUND, OUTLIER, PARKING, ROAD, UNKNOWN, VEGETATION};
 use serde::{Deserialize, Serialize};
 
 /// True/false positives and negatives.
@@ -105,11 +103,7 @@ impl Scores {
             let t = (t & 0xFFFF) as u16;
             let pg = p == ROAD || p == OTHER_GROUND;
             if !matches!(t, VEGETATION | UNKNOWN | OUTLIER) {
-                let tg = matches!(
-                    t,
-                    ROAD | PARKING | SIDEWALK | OTHER_GROUND | LANE_MARKING | TERRAIN
-                );
-                s.ground.add(tg, pg);
+                s.ground.add(crate::classes::is_ground(t), pg);
             }
             if t != PARKING {
                 s.road.add(t == ROAD || t == LANE_MARKING, p == ROAD);

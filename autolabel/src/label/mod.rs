@@ -454,19 +454,24 @@ impl Labeller {
             }
             None => None,
         };
-        curbs::grow_road(
-            &self.fine,
-            &self.centres,
-            &stats,
-            &ground,
-            &seeds,
-            &p.curbs,
-            &p.roughness,
-            intensity_ref,
-            None,
-            None,
-            &mut road,
-        );
+        // The road growth: first bare, then bounded by the surface fitted to its result.
+        let grow =
+            |surface: Option<&surface::Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
+                curbs::grow_road(
+                    &self.fine,
+                    &self.centres,
+                    &stats,
+                    &ground,
+                    &seeds,
+                    &p.curbs,
+                    &p.roughness,
+                    intensity_ref,
+                    surface,
+                    raised,
+                    road,
+                )
+            };
+        grow(None, None, &mut road);
         let raised = (p.curbs.raised_radius_m > 0.0 && (!use_i || p.curbs.raised_with_intensity))
             .then(|| {
                 let mut r = Vec::new();
@@ -494,19 +499,7 @@ impl Labeller {
             None
         };
         if let Some(sf) = &surf {
-            curbs::grow_road(
-                &self.fine,
-                &self.centres,
-                &stats,
-                &ground,
-                &seeds,
-                &p.curbs,
-                &p.roughness,
-                intensity_ref,
-                Some(sf),
-                raised.as_deref(),
-                &mut road,
-            );
+            grow(Some(sf), raised.as_deref(), &mut road);
         }
         let mut curb = cb2;
         curbs::curb_cells(

@@ -106,16 +106,7 @@ mod tests {
 
     fn flat_stats(grid: &FineGrid) -> Vec<CellStats> {
         (0..grid.n_cells())
-            .map(|_| CellStats {
-                n_all: 5,
-                n_cand: 5,
-                min_z: 0.0,
-                max_all: 0.0,
-                n_ground: 5,
-                mean_z: 0.0,
-                std_z: 0.01,
-                mean_i: 0.0,
-            })
+            .map(|_| CellStats::level(0.0, 5, 0.01))
             .collect()
     }
 

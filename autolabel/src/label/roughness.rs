@@ -39,6 +39,23 @@ impl Default for CellStats {
     }
 }
 
+#[cfg(test)]
+impl CellStats {
+    /// A test cell: `n` points, all ground candidates, at height `z` with spread `std_z`.
+    pub(crate) fn level(z: f32, n: u32, std_z: f32) -> Self {
+        Self {
+            n_all: n,
+            n_cand: n,
+            min_z: z,
+            max_all: z,
+            n_ground: n,
+            mean_z: z,
+            std_z,
+            mean_i: 0.0,
+        }
+    }
+}
+
 /// Compute the statistics of every cell. `cell[i]` is the cell of point `i` (`u32::MAX` for
 /// none), `cand[i]` whether it is a ground candidate, `band` the height above the cell's lowest
 /// candidate up to which candidates count as the cell's ground (metres).

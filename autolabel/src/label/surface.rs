@@ -161,16 +161,7 @@ mod tests {
     use super::*;
 
     fn cell(z: f32) -> CellStats {
-        CellStats {
-            n_all: 9,
-            n_cand: 9,
-            min_z: z,
-            max_all: z,
-            n_ground: 9,
-            mean_z: z,
-            std_z: 0.005,
-            mean_i: 0.0,
-        }
+        CellStats::level(z, 9, 0.005)
     }
 
     #[test]
