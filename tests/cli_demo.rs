@@ -139,6 +139,41 @@ fn quick_demo_writes_the_table_pictures_and_beats_the_all_road_baseline() {
         proj > all_road + 0.3,
         "projected-only IoU {proj} does not beat the all-road baseline {all_road} by 30 points"
     );
+    // 2D only and projected only train on the same frames of the training drive; the mix adds
+    // the lidar drive's auto-labels to the training drive's dense masks.
+    let train_samples = |set: &str| -> Vec<(String, String)> {
+        json(&out.join("sets").join(set).join("manifest.json"))["samples"]
+            .as_array()
+            .expect("samples")
+            .iter()
+            .filter(|s| s["split"] == "train")
+            .map(|s| {
+                (
+                    s["name"].as_str().expect("name").to_string(),
+                    s["supervision"].as_str().expect("supervision").to_string(),
+                )
+            })
+            .collect()
+    };
+    let (d2, pr, mx) = (
+        train_samples("2d"),
+        train_samples("proj"),
+        train_samples("mix"),
+    );
+    assert_eq!(d2.len(), 16);
+    let names = |v: &[(String, String)]| v.iter().map(|s| s.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&d2), names(&pr), "same frames, other labels");
+    assert!(d2.iter().all(|s| s.1 == "dense") && pr.iter().all(|s| s.1 == "projected"));
+    let from_lidar: Vec<_> = mx.iter().filter(|s| s.0.starts_with('l')).collect();
+    assert_eq!(from_lidar.len(), 16);
+    assert!(from_lidar.iter().all(|s| s.1 == "projected"));
+    assert_eq!(
+        mx.iter()
+            .filter(|s| s.0.starts_with('t'))
+            .map(|s| s.clone())
+            .collect::<Vec<_>>(),
+        d2
+    );
     // The labeller's scores on the simulated training scans (it has ground truth).
     let prf = &r["autolabel_train"]["road_prf"];
     for k in ["precision", "recall"] {
@@ -151,7 +186,9 @@ fn quick_demo_writes_the_table_pictures_and_beats_the_all_road_baseline() {
     let err = String::from_utf8_lossy(&o2.stderr);
     for s in [
         "simulate-train",
+        "simulate-lidar",
         "label-train",
+        "label-lidar",
         "project-val",
         "compose",
         "train-2d",

@@ -1,15 +1,19 @@
 //! `roadlabel demo`: the paper's experiment end to end on simulated drives, with no manual
-//! label anywhere. A training drive and a validation drive (other seed, other road layout) are
-//! simulated; every scan is auto-labelled by `autolabel` (the simulator's lidar classes only
-//! score the labeller); the labels are projected by `projector` (the simulator's dense road
-//! masks become the 2D ground truth); three models are trained with one step budget (2D only,
-//! projected only, mix) and scored on the validation drive's dense masks.
+//! label anywhere. Three drives are simulated, each with its own seed and road layout: the
+//! training drive (the "annotated" one: its dense masks stand for manual 2D labels), a lidar
+//! drive nobody annotated, and the validation drive. Every scan is auto-labelled by
+//! `autolabel` (the simulator's lidar classes only score the labeller) and projected by
+//! `projector`. Three models are trained with one step budget and scored on the validation
+//! drive's dense masks: 2D only (the training drive's masks), projected only (the training
+//! drive's auto-labels: the same frames, so the two differ only in their labels) and mix (the
+//! training drive's masks plus the lidar drive's auto-labels, as in the paper's mixing, where
+//! lidar-labelled frames are added to the 2D-labelled ones).
 //!
 //! Output folder: `config.toml` (the effective [`DemoConfig`]), `stages.json` (finished stages:
 //! a rerun skips them; an interrupted training resumes), `results.md`, `results.json`,
 //! `curves.png`, `montage.png`, `sweep.png` (with `--sweep`), and one sub-folder per stage:
-//! `sim/{train,val}` (drives, with `scene.toml`), `labels/{train,val}` (labels, `ply/`,
-//! `config.toml`, `summary.json` with the labeller's scores), `dataset/{train,val}`
+//! `sim/{train,lidar,val}` (drives, with `scene.toml`), `labels/{train,lidar,val}` (labels,
+//! `ply/`, `config.toml`, `summary.json` with the labeller's scores), `dataset/{train,lidar,val}`
 //! (projected), `sets/{2d,proj,mix}` (the composed training sets), `runs/<model>` (each
 //! training run) and `eval/<model>.json`.
 
@@ -19,7 +23,7 @@ pub mod stages;
 
 pub use pipeline::{
     compose, default_calib, label_drive, project_drive, simulate_drive, train_model, Compose,
-    LabelSummary,
+    LabelSummary, Source,
 };
 
 use anyhow::{bail, Context, Result};
@@ -38,7 +42,7 @@ use trainer::train::TrainParams;
 #[command(
     after_help = "Examples:\n  roadlabel demo                 (default size, under 20 minutes on 2 cores)\n  \
 roadlabel demo --quick --out runs/quick   (under 4 minutes; what CI runs)\n  \
-roadlabel demo --sweep          (adds 2D fractions 0.25 and 0.5 on top of all projected frames)\n\n\
+roadlabel demo --sweep          (adds 2D fractions 0, 0.25 and 0.5 on top of the lidar drive)\n\n\
 Writes DIR/results.md, results.json, curves.png, montage.png (sweep.png with --sweep) and each\n\
 stage's output in sub-folders. A rerun skips the stages recorded in DIR/stages.json."
 )]
@@ -61,14 +65,20 @@ pub struct Args {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DemoConfig {
-    /// Frames of the training drive (count). Default 48; `--quick` 16.
+    /// Frames of the training drive, the one whose dense masks stand for manual 2D labels
+    /// (count). Default 48; `--quick` 16.
     pub train_frames: usize,
+    /// Frames of the lidar drive, which nobody annotated: only its auto-labels train (the mix
+    /// and the sweep) (count). Default 48; `--quick` 16.
+    pub lidar_frames: usize,
     /// Frames of the validation drive (count). Default 16; `--quick` 8.
     pub val_frames: usize,
     /// Scene seed of the training drive. Default 1.
     pub train_seed: u64,
     /// Scene seed of the validation drive (another road layout). Default 2.
     pub val_seed: u64,
+    /// Scene seed of the lidar drive (a third road layout). Default 3.
+    pub lidar_seed: u64,
     /// Simulated lidar and labeller preset. Default `hdl-64e`.
     pub sensor: String,
     /// Camera image size `[width, height]`, pixels. Default `[320, 96]`.
@@ -106,8 +116,8 @@ pub struct DemoConfig {
     /// Where the projected samples' random negatives go (`top-half`, the reference, or
     /// `above-horizon`: above each column's highest lidar point). Default `top-half`.
     pub negatives: trainer::data::Negatives,
-    /// 2D fractions of the `--sweep` (each 0..1; 0 is the projected-only and 1 the mix model).
-    /// Default `[0, 0.25, 0.5, 1]`.
+    /// 2D fractions of the `--sweep`: that share of the training drive's dense masks on top of
+    /// the lidar drive's auto-labels (each 0..1; 1 is the mix model). Default `[0, 0.25, 0.5, 1]`.
     pub sweep_fractions: Vec<f64>,
 }
 
@@ -115,9 +125,11 @@ impl Default for DemoConfig {
     fn default() -> Self {
         Self {
             train_frames: 48,
+            lidar_frames: 48,
             val_frames: 16,
             train_seed: 1,
             val_seed: 2,
+            lidar_seed: 3,
             sensor: "hdl-64e".into(),
             image: [320, 96],
             frame_spacing_m: 8.0,
@@ -143,6 +155,7 @@ impl DemoConfig {
     pub fn quick() -> Self {
         Self {
             train_frames: 16,
+            lidar_frames: 16,
             val_frames: 8,
             epochs: 10,
             ply_frames: 4,
@@ -152,8 +165,8 @@ impl DemoConfig {
     }
 
     fn validate(&self) -> Result<()> {
-        if self.train_frames == 0 || self.val_frames == 0 {
-            bail!("demo config: train_frames and val_frames must be at least 1");
+        if self.train_frames == 0 || self.val_frames == 0 || self.lidar_frames == 0 {
+            bail!("demo config: train_frames, lidar_frames and val_frames must be at least 1");
         }
         if !(self.frame_spacing_m > 0.0) {
             bail!(
@@ -247,11 +260,11 @@ fn specs(cfg: &DemoConfig, sweep: bool) -> Vec<Spec> {
             label: "Projected only (auto-labels)".into(),
             set: "proj",
             mix_2d: 0.0,
-            fraction: Some(0.0),
+            fraction: None,
         },
         Spec {
             key: "mix".into(),
-            label: "Mix (all projected + all 2D)".into(),
+            label: "Mix (2D + lidar drive's auto-labels)".into(),
             set: "mix",
             mix_2d: 1.0,
             fraction: Some(1.0),
@@ -259,10 +272,14 @@ fn specs(cfg: &DemoConfig, sweep: bool) -> Vec<Spec> {
     ];
     if sweep {
         for &f in &cfg.sweep_fractions {
-            if f > 0.0 && f < 1.0 {
+            if (0.0..1.0).contains(&f) {
                 v.push(Spec {
                     key: format!("mix-{f}"),
-                    label: format!("Projected + {:.0}% of 2D", 100.0 * f),
+                    label: if f == 0.0 {
+                        "Lidar drive's auto-labels only".into()
+                    } else {
+                        format!("Lidar drive's auto-labels + {:.0}% of 2D", 100.0 * f)
+                    },
                     set: "mix",
                     mix_2d: f,
                     fraction: Some(f),
@@ -335,6 +352,7 @@ pub fn run(a: Args) -> Result<()> {
 
     for (w, seed, n) in [
         ("train", cfg.train_seed, cfg.train_frames),
+        ("lidar", cfg.lidar_seed, cfg.lidar_frames),
         ("val", cfg.val_seed, cfg.val_frames),
     ] {
         stage(&mut st, &format!("simulate-{w}"), || {
@@ -346,7 +364,7 @@ pub fn run(a: Args) -> Result<()> {
         })?;
     }
     let lparams = crate::cmd::label::load_params(&cfg.sensor, None)?;
-    for (w, ply) in [("train", cfg.ply_frames), ("val", 0)] {
+    for (w, ply) in [("train", cfg.ply_frames), ("lidar", 0), ("val", 0)] {
         stage(&mut st, &format!("label-{w}"), || {
             let s = label_drive(
                 &drive(w),
@@ -365,7 +383,7 @@ pub fn run(a: Args) -> Result<()> {
         })?;
     }
     let pparams = projector::ProjectParams::default();
-    for w in ["train", "val"] {
+    for w in ["train", "lidar", "val"] {
         stage(&mut st, &format!("project-{w}"), || {
             project_drive(
                 &drive(w),
@@ -379,19 +397,25 @@ pub fn run(a: Args) -> Result<()> {
             .map(|_| ())
         })?;
     }
-    let (ds_train, ds_val) = (out.join("dataset/train"), out.join("dataset/val"));
+    let (ds_train, ds_lidar, ds_val) = (
+        out.join("dataset/train"),
+        out.join("dataset/lidar"),
+        out.join("dataset/val"),
+    );
     stage(&mut st, "compose", || {
-        for (name, how) in [
-            ("2d", Compose::Dense),
-            ("proj", Compose::Projected),
-            ("mix", Compose::Both),
+        let src = |dataset, tag, what| Source { dataset, tag, what };
+        let dense = src(&ds_train, "t", Compose::Dense);
+        for (name, sources) in [
+            ("2d", vec![dense]),
+            ("proj", vec![src(&ds_train, "t", Compose::Projected)]),
+            ("mix", vec![dense, src(&ds_lidar, "l", Compose::Projected)]),
         ] {
             let dir = out.join("sets").join(name);
             if dir.exists() {
                 std::fs::remove_dir_all(&dir)
                     .with_context(|| format!("clearing {}", dir.display()))?;
             }
-            compose(&dir, &ds_train, Some(&ds_val), how)?;
+            compose(&dir, &sources, Some(&ds_val))?;
         }
         Ok(())
     })?;
@@ -477,14 +501,18 @@ pub fn run(a: Args) -> Result<()> {
     )?;
     let mut md = format!(
         "# roadlabel demo{}\n\nRoad IoU on the {} frames of the validation drive (seed {}, dense simulated \
-         road masks), last checkpoint of each model, threshold 0.5. Training drive: {} frames \
-         (seed {}), auto-labelled by `autolabel` ({} preset); every model {} steps of {} images at {}x{}, \
-         {}, seed {}.\n\n",
+         road masks), last checkpoint (moving average of the weights) of each model, threshold 0.5. \
+         Training drive: {} frames (seed {}), its dense masks training 2D only and mix, its \
+         auto-labels projected only; lidar drive: {} frames (seed {}), its auto-labels added in the \
+         mix; every scan auto-labelled by `autolabel` ({} preset); every model {} steps of {} images \
+         at {}x{}, {}, seed {}.\n\n",
         if a.quick { " (--quick)" } else { "" },
         d2.images,
         cfg.val_seed,
         cfg.train_frames,
         cfg.train_seed,
+        cfg.lidar_frames,
+        cfg.lidar_seed,
         cfg.sensor,
         rows[1].steps,
         cfg.batch,
@@ -515,7 +543,7 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     if a.sweep {
-        md += "\n## Mixing sweep (2D fraction on top of all projected frames)\n\n";
+        md += "\n## Mixing sweep (share of the training drive's 2D masks on top of the lidar drive's auto-labels)\n\n";
         md += &report::table_md(&sweep_rows);
     }
     md += "\nPictures: `curves.png` (top: validation IoU per epoch, axis 0..1; bottom: training loss; x: share of \

@@ -5,7 +5,9 @@
 //! first unfinished one (an interrupted training resumes from its last checkpoint).
 
 use crate::cmd::demo::stages::{write_atomic, Stages};
-use crate::cmd::demo::{compose, default_calib, label_drive, project_drive, train_model, Compose};
+use crate::cmd::demo::{
+    compose, default_calib, label_drive, project_drive, train_model, Compose, Source,
+};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -159,7 +161,16 @@ pub fn run(a: Args) -> Result<()> {
                 std::fs::remove_dir_all(&mix)
                     .with_context(|| format!("clearing {}", mix.display()))?;
             }
-            compose(&mix, &dataset, None, Compose::Both).map(|_| ())
+            compose(
+                &mix,
+                &[Source {
+                    dataset: &dataset,
+                    tag: "t",
+                    what: Compose::Both,
+                }],
+                None,
+            )
+            .map(|_| ())
         })?;
         tp.data.mix_2d = a.mix_2d.unwrap_or(1.0);
         mix

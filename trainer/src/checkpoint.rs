@@ -50,7 +50,15 @@ pub struct Meta {
     pub width: u32,
     /// Network input height (pixels).
     pub height: u32,
+    /// Whether the variables under their own names are the moving average of the weights
+    /// ([`crate::ema`]), the ones to predict with; the optimizer's own iterate is then stored
+    /// under `train.<name>` (for resuming). Absent in older files: false.
+    #[serde(default)]
+    pub ema: bool,
 }
+
+/// Prefix of the optimizer's iterate in a checkpoint whose variables are the moving average.
+pub const TRAIN_PREFIX: &str = "train.";
 
 const META_KEY: &str = "roadlabel";
 
@@ -113,6 +121,16 @@ pub fn restore_vars(
     varmap: &VarMap,
     tensors: &HashMap<String, Tensor>,
 ) -> Result<(), CheckpointError> {
+    restore_vars_prefixed(path, varmap, tensors, "")
+}
+
+/// As [`restore_vars`], reading variable `name` from the tensor `<prefix><name>`.
+pub fn restore_vars_prefixed(
+    path: &Path,
+    varmap: &VarMap,
+    tensors: &HashMap<String, Tensor>,
+    prefix: &str,
+) -> Result<(), CheckpointError> {
     let content = |msg: String| CheckpointError::Content {
         path: path.to_path_buf(),
         msg,
@@ -122,9 +140,10 @@ pub fn restore_vars(
     names.sort();
     for name in names {
         let var = &data[name];
+        let key = format!("{prefix}{name}");
         let t = tensors
-            .get(name)
-            .ok_or_else(|| content(format!("missing tensor {name}")))?;
+            .get(&key)
+            .ok_or_else(|| content(format!("missing tensor {key}")))?;
         if t.dims() != var.dims() {
             return Err(content(format!(
                 "tensor {name} has shape {:?}, the network expects {:?}",

@@ -1,7 +1,8 @@
 //! trainer: the camera road segmenter of "Lidar Annotation Is All You Need" (Sharafutdinov et
 //! al., 2023) in candle: a PSPNet with a ResNet encoder ([`pspnet`]), the masked BCE loss on
 //! projected lidar labels ([`loss`]), the projector's dataset with augmentation ([`data`],
-//! [`augment`]), training with checkpoints and exact resume ([`train`]), prediction and
+//! [`augment`]), training with checkpoints, exact resume ([`train`]) and a moving average of the weights
+//! ([`ema`]), prediction and
 //! evaluation ([`eval`]). Layer ops with correct gradients live in [`ops`].
 //!
 //! GPU: the `cuda` feature forwards to candle's CUDA backend; build it where the CUDA toolkit
@@ -11,6 +12,7 @@
 pub mod augment;
 pub mod checkpoint;
 pub mod data;
+pub mod ema;
 pub mod eval;
 pub mod loss;
 pub mod metrics;

@@ -14,6 +14,7 @@
 
 use crate::checkpoint::{self, Meta};
 use crate::data::{DataError, DataParams, Dataset, Job, Loader};
+use crate::ema::Ema;
 use crate::eval::{self, EvalError};
 use crate::loss::{self, LossParams};
 use crate::metrics::Scores;
@@ -48,6 +49,10 @@ pub struct TrainParams {
     pub final_lr_factor: f64,
     /// Validation overlays written per epoch (count). Default 3.
     pub overlays: usize,
+    /// Decay of the moving average of the weights ([`crate::ema`]) that is validated,
+    /// checkpointed and predicted with (0..1; 0 = off, the last iterate is used). Default 0.99
+    /// (an average over roughly the last 100 steps).
+    pub ema_decay: f64,
     /// Torchvision-named ResNet weights (safetensors) loaded into the encoder before training.
     /// Default none (random init).
     pub encoder_weights: Option<PathBuf>,
@@ -72,6 +77,7 @@ impl Default for TrainParams {
             warmup_epochs: 1.0,
             final_lr_factor: 0.5,
             overlays: 3,
+            ema_decay: 0.99,
             encoder_weights: None,
             device: "cpu".into(),
             model: Config::default(),
@@ -144,6 +150,9 @@ impl TrainParams {
                 "model dropout {} in [0, 1) and psp_channels > 0 required",
                 self.model.dropout
             ));
+        }
+        if !(0.0..1.0).contains(&self.ema_decay) {
+            return bad(format!("ema_decay {} must be in [0, 1)", self.ema_decay));
         }
         if !(self.loss.pos_weight > 0.0) {
             return bad(format!(
@@ -281,7 +290,13 @@ pub fn train(
     if let (Some(w), false) = (&p.encoder_weights, resume) {
         report = Some(weights::load_encoder_weights(&varmap, w)?);
     }
-    let (trainable, _buffers) = weights::split_vars(&varmap);
+    let (trainable, buffers) = weights::split_vars(&varmap);
+    let mut ema = if p.ema_decay > 0.0 {
+        let all: Vec<_> = trainable.iter().chain(&buffers).cloned().collect();
+        Some(Ema::new(all, p.ema_decay)?)
+    } else {
+        None
+    };
     let mut adam = Adam::new(trainable, p.adam)?;
 
     let mut start_epoch = 0;
@@ -289,6 +304,15 @@ pub fn train(
     if resume {
         let (tensors, meta) = checkpoint::load(&last)?;
         checkpoint::restore_vars(&last, &varmap, &tensors)?;
+        if meta.ema {
+            // The names hold the average; the iterate is under `train.`.
+            if let Some(e) = ema.as_mut() {
+                e.load(&|n| tensors.get(n).cloned())?;
+            }
+            checkpoint::restore_vars_prefixed(&last, &varmap, &tensors, checkpoint::TRAIN_PREFIX)?;
+        } else if let Some(e) = ema.as_mut() {
+            *e = Ema::new(e.named_vars(), p.ema_decay)?;
+        }
         adam.load_state(&tensors, meta.step)?;
         net.set_dropout_draws(meta.dropout_draws);
         start_epoch = meta.epochs_done;
@@ -348,6 +372,9 @@ pub fn train(
             let l = loss::masked_bce_with_logits(&logits, &y, &m, &p.loss)?;
             let grads = l.backward()?;
             adam.step(&grads)?;
+            if let Some(e) = ema.as_mut() {
+                e.update(adam.step_count())?;
+            }
             let lv = l.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             loss_sum += lv;
             images += b.len;
@@ -360,6 +387,10 @@ pub fn train(
             });
         }
         let train_secs = t0.elapsed().as_secs_f64();
+        // From here to the checkpoint the variables hold the moving average.
+        if let Some(e) = ema.as_mut() {
+            e.swap()?;
+        }
         let val = if val_idx.is_empty() {
             None
         } else {
@@ -415,11 +446,21 @@ pub fn train(
             model: p.model.clone(),
             width: p.data.width,
             height: p.data.height,
+            ema: ema.is_some(),
         };
-        let (state, _) = adam.state();
+        let (mut state, _) = adam.state();
+        if let Some(e) = &ema {
+            // Swapped: the averages hold the iterate now.
+            for (name, t) in e.named() {
+                state.insert(format!("{}{name}", checkpoint::TRAIN_PREFIX), t.clone());
+            }
+        }
         checkpoint::save(&last, &varmap, &state, &meta)?;
         if is_best {
             checkpoint::save(&run.join("best.safetensors"), &varmap, &state, &meta)?;
+        }
+        if let Some(e) = ema.as_mut() {
+            e.swap()?;
         }
         on_event(Event::Epoch(&metrics));
         done.push(metrics);

@@ -142,6 +142,57 @@ fn resume_equals_uninterrupted() {
 }
 
 #[test]
+fn checkpoint_holds_the_moving_average_and_the_iterate() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
+    // With the average on, the file's variables are the average (what Model::load predicts
+    // with) and `train.<name>` the optimizer's iterate: after 2 steps they differ.
+    let a = dir.path().join("a");
+    train(&data, &a, &tiny_params(1), false, &mut |_| {}).unwrap();
+    let (ta, ma) = trainer::checkpoint::load(&a.join("last.safetensors")).unwrap();
+    assert!(ma.ema);
+    let name = "encoder.layer1.0.conv1.weight";
+    let (avg, it) = (&ta[name], &ta[&format!("train.{name}")]);
+    let diff = (avg - it).unwrap().abs().unwrap().sum_all().unwrap();
+    assert!(diff.to_scalar::<f32>().unwrap() > 0.0);
+    // Off: only the iterate, under its own name.
+    let b = dir.path().join("b");
+    let p = TrainParams {
+        ema_decay: 0.0,
+        ..tiny_params(1)
+    };
+    train(&data, &b, &p, false, &mut |_| {}).unwrap();
+    let (tb, mb) = trainer::checkpoint::load(&b.join("last.safetensors")).unwrap();
+    assert!(!mb.ema);
+    assert!(!tb.keys().any(|k| k.starts_with("train.")));
+    // Same seed and data: the run without the average ends at the first run's iterate.
+    let d = (&tb[name] - it)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_keepdim(0)
+        .unwrap();
+    let worst = d
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert!(worst < 1e-6, "iterate differs by {worst}");
+    // ema_decay outside [0, 1) is refused.
+    let bad = TrainParams {
+        ema_decay: 1.0,
+        ..tiny_params(1)
+    };
+    let e = train(&data, &dir.path().join("c"), &bad, false, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ema_decay"), "{e}");
+}
+
+#[test]
 fn encoder_weights_load_by_torchvision_name() {
     let vm = VarMap::new();
     let cfg = Config {

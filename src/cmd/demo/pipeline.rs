@@ -163,17 +163,28 @@ pub fn project_drive(
     Ok(summary)
 }
 
-/// Which supervision of the training frames a composed dataset carries.
+/// Which supervision of a source's training frames a composed dataset carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Compose {
-    /// Images and dense masks only (the 2D-only model).
+    /// Images and dense masks only.
     Dense,
-    /// Images and lidar masks only (the projected-only model).
+    /// Images and lidar masks only.
     Projected,
     /// Every frame as a lidar sample and, under the name `<name>_2d`, as a dense sample: with
     /// the trainer's `mix_2d = f`, a share `f` of the dense copies is added on top of all the
-    /// projected frames (the paper's mixing).
+    /// projected frames (`roadlabel run` on a drive with 2D masks).
     Both,
+}
+
+/// One projected dataset a composed training set takes frames from.
+#[derive(Debug, Clone, Copy)]
+pub struct Source<'a> {
+    /// The projected dataset (the projector's output folder).
+    pub dataset: &'a Path,
+    /// Prefix of its sample names in the composed set (keeps sources apart).
+    pub tag: &'a str,
+    /// Which of its labels are used.
+    pub what: Compose,
 }
 
 fn link(src: &Path, dst: &Path) -> Result<()> {
@@ -187,21 +198,12 @@ fn link(src: &Path, dst: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Writes the training dataset `out` from the projected training drive `train` (its `gt/` the
-/// dense masks) and the validation drive `val` (images and `gt/`, all marked `val` in the
+/// Writes the training dataset `out` from the projected datasets `sources` (their `gt/` the
+/// dense masks) and the validation dataset `val` (images and `gt/`, all marked `val` in the
 /// manifest, so the trainer validates on them and never trains on them). Without `val`, the
-/// frames of `train` that its manifest marks `val` validate instead. Files are hard links
-/// (copies where linking fails). Returns the number of training samples.
-pub fn compose(out: &Path, train: &Path, val: Option<&Path>, what: Compose) -> Result<usize> {
-    let tr = trainer::data::Dataset::open(train)?;
-    let (tr_frames, va_frames): (Vec<_>, Vec<_>) = match val {
-        Some(v) => (tr.frames.clone(), trainer::data::Dataset::open(v)?.frames),
-        None => tr
-            .frames
-            .iter()
-            .cloned()
-            .partition(|f| f.split.as_deref() != Some("val")),
-    };
+/// frames the sources' manifests mark `val` validate instead. Files are hard links (copies
+/// where linking fails). Returns the number of training samples.
+pub fn compose(out: &Path, sources: &[Source], val: Option<&Path>) -> Result<usize> {
     for sub in ["images", "road", "points", "gt"] {
         std::fs::create_dir_all(out.join(sub))
             .with_context(|| format!("creating {}", out.join(sub).display()))?;
@@ -213,39 +215,59 @@ pub fn compose(out: &Path, train: &Path, val: Option<&Path>, what: Compose) -> R
     };
     let mut samples = Vec::new();
     let mut n_train = 0;
-    for f in &tr_frames {
-        let name = format!("t{}", f.name);
-        if matches!(what, Compose::Projected | Compose::Both) {
-            let (Some(r), Some(p)) = (&f.road, &f.points) else {
-                continue;
-            };
-            link(
-                &f.image,
-                &out.join("images").join(format!("{name}.{}", ext(&f.image))),
-            )?;
-            link(r, &out.join("road").join(format!("{name}.png")))?;
-            link(p, &out.join("points").join(format!("{name}.png")))?;
-            samples.push(
-                serde_json::json!({"name": name, "split": "train", "supervision": "projected"}),
-            );
-            n_train += 1;
-        }
-        if matches!(what, Compose::Dense | Compose::Both) {
-            let Some(g) = &f.gt else {
-                anyhow::bail!("{}: frame {} has no gt/ mask", train.display(), f.name);
-            };
-            let dn = if what == Compose::Both {
-                format!("{name}_2d")
-            } else {
-                name.clone()
-            };
-            link(
-                &f.image,
-                &out.join("images").join(format!("{dn}.{}", ext(&f.image))),
-            )?;
-            link(g, &out.join("gt").join(format!("{dn}.png")))?;
-            samples.push(serde_json::json!({"name": dn, "split": "train", "supervision": "dense"}));
-            n_train += 1;
+    let mut va_frames = match val {
+        Some(v) => trainer::data::Dataset::open(v)?.frames,
+        None => Vec::new(),
+    };
+    for src in sources {
+        let tr = trainer::data::Dataset::open(src.dataset)?;
+        let (tr_frames, manifest_val): (Vec<_>, Vec<_>) = tr
+            .frames
+            .iter()
+            .cloned()
+            .partition(|f| val.is_some() || f.split.as_deref() != Some("val"));
+        va_frames.extend(manifest_val);
+        let what = src.what;
+        for f in &tr_frames {
+            let name = format!("{}{}", src.tag, f.name);
+            if matches!(what, Compose::Projected | Compose::Both) {
+                let (Some(r), Some(p)) = (&f.road, &f.points) else {
+                    continue;
+                };
+                link(
+                    &f.image,
+                    &out.join("images").join(format!("{name}.{}", ext(&f.image))),
+                )?;
+                link(r, &out.join("road").join(format!("{name}.png")))?;
+                link(p, &out.join("points").join(format!("{name}.png")))?;
+                samples.push(
+                    serde_json::json!({"name": name, "split": "train", "supervision": "projected"}),
+                );
+                n_train += 1;
+            }
+            if matches!(what, Compose::Dense | Compose::Both) {
+                let Some(g) = &f.gt else {
+                    anyhow::bail!(
+                        "{}: frame {} has no gt/ mask",
+                        src.dataset.display(),
+                        f.name
+                    );
+                };
+                let dn = if what == Compose::Both {
+                    format!("{name}_2d")
+                } else {
+                    name.clone()
+                };
+                link(
+                    &f.image,
+                    &out.join("images").join(format!("{dn}.{}", ext(&f.image))),
+                )?;
+                link(g, &out.join("gt").join(format!("{dn}.png")))?;
+                samples.push(
+                    serde_json::json!({"name": dn, "split": "train", "supervision": "dense"}),
+                );
+                n_train += 1;
+            }
         }
     }
     for f in &va_frames {
@@ -259,7 +281,14 @@ pub fn compose(out: &Path, train: &Path, val: Option<&Path>, what: Compose) -> R
         samples.push(serde_json::json!({"name": name, "split": "val", "supervision": "dense"}));
     }
     let manifest = serde_json::json!({
-        "composed_from": {"train": train.display().to_string(), "val": val.map(|v| v.display().to_string())},
+        "composed_from": {
+            "train": sources.iter().map(|s| serde_json::json!({
+                "dataset": s.dataset.display().to_string(),
+                "tag": s.tag,
+                "labels": format!("{:?}", s.what).to_lowercase(),
+            })).collect::<Vec<_>>(),
+            "val": val.map(|v| v.display().to_string()),
+        },
         "samples": samples,
     });
     write_atomic(
