@@ -40,7 +40,7 @@ use trainer::train::TrainParams;
 /// projected-only / mixed models, compare on held-out dense ground truth.
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  roadlabel demo                 (default size, under 20 minutes on 2 cores)\n  \
+    after_help = "Examples:\n  roadlabel demo                 (default size, 3 training seeds per model, under 20 minutes on 2 cores)\n  \
 roadlabel demo --quick --out runs/quick   (under 4 minutes; what CI runs)\n  \
 roadlabel demo --sweep          (adds 2D fractions 0, 0.25 and 0.5 on top of the lidar drive)\n\n\
 Writes DIR/results.md, results.json, curves.png, montage.png (sweep.png with --sweep) and each\n\
@@ -105,6 +105,10 @@ pub struct DemoConfig {
     pub lr: f64,
     /// Training seed (same for every model). Default 0.
     pub seed: u64,
+    /// Training runs per model, with seeds `seed`, `seed + 1`, ...: the table reports the mean
+    /// per-image IoU ± its standard deviation over the runs, and the floors use the means
+    /// (every run's scores are in results.json). Default 3; `--quick` 1.
+    pub repeats: usize,
     /// Validation frames in the montage (count, spread over the drive). Default 4.
     pub montage_frames: usize,
     /// Labelled training scans written as coloured PLY (the first N by name). Default 8.
@@ -141,6 +145,7 @@ impl Default for DemoConfig {
             batch: 4,
             lr: 1e-3,
             seed: 0,
+            repeats: 3,
             montage_frames: 4,
             ply_frames: 8,
             parking_probability: None,
@@ -160,6 +165,7 @@ impl DemoConfig {
             epochs: 10,
             ply_frames: 4,
             montage_frames: 3,
+            repeats: 1,
             ..Self::default()
         }
     }
@@ -180,8 +186,8 @@ impl DemoConfig {
                 self.encoder
             );
         }
-        if self.epochs == 0 || self.batch == 0 {
-            bail!("demo config: epochs and batch must be at least 1");
+        if self.epochs == 0 || self.batch == 0 || self.repeats == 0 {
+            bail!("demo config: epochs, batch and repeats must be at least 1");
         }
         if let Some(f) = self
             .sweep_fractions
@@ -434,20 +440,42 @@ pub fn run(a: Args) -> Result<()> {
         let ds = Dataset::open(&data)?;
         let (tr, _) = ds.split(0.2, cfg.seed);
         let samples = ds.supervision(&tr, s.mix_2d, cfg.seed).len();
-        let tp = cfg.train_params(samples, ref_samples, s.mix_2d);
-        let run = out.join("runs").join(&s.key);
-        let name = format!("train-{}", s.key);
-        stage(&mut st, &name, || {
-            train_model(&data, &run, &tp, &s.key).map(|_| ())
-        })?;
-        let metrics = trainer::train::read_metrics(&run.join("metrics.jsonl"))?;
-        let (model, ev) = report::evaluate_run(&run, &val)?;
-        write_atomic(
-            &out.join("eval").join(format!("{}.json", s.key)),
-            serde_json::to_string_pretty(&ev)?.as_bytes(),
-        )?;
+        let mut first = None;
+        let mut runs = Vec::new();
+        for r in 0..cfg.repeats {
+            let seed = cfg.seed + r as u64;
+            let mut tp = cfg.train_params(samples, ref_samples, s.mix_2d);
+            tp.seed = seed;
+            // The first run keeps the plain names; further seeds get a suffix.
+            let key = if r == 0 {
+                s.key.clone()
+            } else {
+                format!("{}-seed{seed}", s.key)
+            };
+            let run = out.join("runs").join(&key);
+            stage(&mut st, &format!("train-{key}"), || {
+                train_model(&data, &run, &tp, &key).map(|_| ())
+            })?;
+            let (model, ev) = report::evaluate_run(&run, &val)?;
+            write_atomic(
+                &out.join("eval").join(format!("{key}.json")),
+                serde_json::to_string_pretty(&ev)?.as_bytes(),
+            )?;
+            runs.push(report::RunScores {
+                seed,
+                scores: ev.scores,
+                scores_void_as_not_road: ev.scores_void_as_not_road,
+            });
+            if r == 0 {
+                let metrics = trainer::train::read_metrics(&run.join("metrics.jsonl"))?;
+                first = Some((model, ev, metrics));
+            }
+        }
+        let Some((model, ev, metrics)) = first else {
+            bail!("demo config: repeats must be at least 1");
+        };
         rows.push(ModelRow::new(
-            &s.key, &s.label, s.fraction, samples, cfg.batch, &metrics, ev,
+            &s.key, &s.label, s.fraction, samples, cfg.batch, &metrics, ev, runs,
         ));
         if models.len() < 3 {
             models.push(model);

@@ -40,7 +40,8 @@ impl Counts {
         (u > 0).then(|| self.tp as f64 / u as f64)
     }
 
-    fn add(&mut self, o: &Counts) {
+    /// Adds another set of counts to these.
+    pub fn add(&mut self, o: &Counts) {
         self.tp += o.tp;
         self.fp += o.fp;
         self.fn_ += o.fn_;

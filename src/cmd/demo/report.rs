@@ -37,10 +37,62 @@ pub struct ModelRow {
     pub curve_loss: Vec<f64>,
     /// Per-frame pixel counts on the validation drive.
     pub frames: Vec<(String, Counts)>,
+    /// Every training run of this model (one per training seed); `scores` and
+    /// `scores_void_as_not_road` are their means when there are several, the curves and the
+    /// frames those of the first.
+    pub runs: Vec<RunScores>,
+}
+
+/// One training run's scores.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunScores {
+    /// Training seed.
+    pub seed: u64,
+    /// Scores on the validation drive.
+    pub scores: Scores,
+    /// The same with void pixels scored as not road.
+    pub scores_void_as_not_road: Option<Scores>,
+}
+
+/// The mean of several runs' scores: per-image IoU, pooled IoU, precision and recall averaged;
+/// counts summed over the runs; `images` of the first.
+pub fn mean_scores(all: &[Scores]) -> Option<Scores> {
+    let first = all.first()?;
+    let n = all.len() as f64;
+    let mean = |f: fn(&Scores) -> f64| all.iter().map(f).sum::<f64>() / n;
+    let mut counts = Counts::default();
+    for s in all {
+        counts.add(&s.counts);
+    }
+    Some(Scores {
+        iou_mean: mean(|s| s.iou_mean),
+        iou_pooled: mean(|s| s.iou_pooled),
+        precision: mean(|s| s.precision),
+        recall: mean(|s| s.recall),
+        images: first.images,
+        counts,
+    })
+}
+
+/// Sample standard deviation of the runs' per-image IoU (0 for one run).
+pub fn sd_iou(runs: &[RunScores]) -> f64 {
+    let n = runs.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let m = runs.iter().map(|r| r.scores.iou_mean).sum::<f64>() / n as f64;
+    (runs
+        .iter()
+        .map(|r| (r.scores.iou_mean - m).powi(2))
+        .sum::<f64>()
+        / (n - 1) as f64)
+        .sqrt()
 }
 
 impl ModelRow {
-    /// A row from the run's metrics and its evaluation.
+    /// A row from the first run's metrics and evaluation and every run's scores (`runs`,
+    /// which the row's scores average; empty: the first run's only).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         key: &str,
         label: &str,
@@ -49,7 +101,18 @@ impl ModelRow {
         batch: usize,
         metrics: &[EpochMetrics],
         ev: Evaluation,
+        runs: Vec<RunScores>,
     ) -> Self {
+        let (scores, void) = if runs.len() > 1 {
+            let s: Vec<Scores> = runs.iter().map(|r| r.scores).collect();
+            let v: Option<Vec<Scores>> = runs.iter().map(|r| r.scores_void_as_not_road).collect();
+            (
+                mean_scores(&s).unwrap_or(ev.scores),
+                v.and_then(|v| mean_scores(&v)),
+            )
+        } else {
+            (ev.scores, ev.scores_void_as_not_road)
+        };
         Self {
             key: key.into(),
             label: label.into(),
@@ -57,14 +120,15 @@ impl ModelRow {
             samples,
             epochs: metrics.len(),
             steps: metrics.len() * samples.div_ceil(batch),
-            scores: ev.scores,
-            scores_void_as_not_road: ev.scores_void_as_not_road,
+            scores,
+            scores_void_as_not_road: void,
             curve_iou: metrics
                 .iter()
                 .map(|m| m.val.map(|v| v.iou_mean).unwrap_or(f64::NAN))
                 .collect(),
             curve_loss: metrics.iter().map(|m| m.train_loss).collect(),
             frames: ev.frames,
+            runs,
         }
     }
 }
@@ -348,12 +412,22 @@ pub fn table_md(rows: &[&ModelRow]) -> String {
          |---|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
+        let iou = if r.runs.len() > 1 {
+            format!(
+                "{:.2} ± {:.2} ({} seeds)",
+                100.0 * r.scores.iou_mean,
+                100.0 * sd_iou(&r.runs),
+                r.runs.len()
+            )
+        } else {
+            format!("{:.2}", 100.0 * r.scores.iou_mean)
+        };
         s += &format!(
-            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {} |\n",
             r.label,
             r.samples,
             r.steps,
-            100.0 * r.scores.iou_mean,
+            iou,
             100.0 * r.scores.iou_pooled,
             100.0 * r.scores.precision,
             100.0 * r.scores.recall,
@@ -363,4 +437,49 @@ pub fn table_md(rows: &[&ModelRow]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scores(iou: f64, pooled: f64, tp: u64) -> Scores {
+        Scores {
+            iou_mean: iou,
+            iou_pooled: pooled,
+            precision: 0.9,
+            recall: 0.8,
+            images: 4,
+            counts: Counts {
+                tp,
+                fp: 1,
+                fn_: 2,
+                tn: 3,
+            },
+        }
+    }
+
+    #[test]
+    fn mean_and_sd_over_runs_by_hand() {
+        let a = scores(0.90, 0.80, 10);
+        let b = scores(0.92, 0.86, 20);
+        let m = mean_scores(&[a, b]).expect("two runs");
+        assert!((m.iou_mean - 0.91).abs() < 1e-12);
+        assert!((m.iou_pooled - 0.83).abs() < 1e-12);
+        assert_eq!((m.counts.tp, m.counts.fp, m.images), (30, 2, 4));
+        assert!(mean_scores(&[]).is_none());
+        let runs = |v: &[Scores]| -> Vec<RunScores> {
+            v.iter()
+                .enumerate()
+                .map(|(i, s)| RunScores {
+                    seed: i as u64,
+                    scores: *s,
+                    scores_void_as_not_road: None,
+                })
+                .collect()
+        };
+        // Sample sd of (0.90, 0.92): |0.02| / sqrt(2).
+        assert!((sd_iou(&runs(&[a, b])) - 0.02 / 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(sd_iou(&runs(&[a])), 0.0);
+    }
 }
