@@ -486,7 +486,18 @@ impl Labeller {
                 );
                 r
             });
-        let surf = if p.curbs.surface_above_m > 0.0 {
+        let surf = if p.curbs.surface_above_m > 0.0 && p.curbs.surface_profile_m > 0.0 {
+            surface::fit_profile(
+                &self.centres,
+                &stats,
+                &road,
+                &seeds,
+                p.curbs.surface_above_m,
+                p.curbs.surface_iterations,
+                p.curbs.surface_profile_m,
+                p.curbs.seed_lateral_m,
+            )
+        } else if p.curbs.surface_above_m > 0.0 {
             surface::fit(
                 &self.centres,
                 &stats,

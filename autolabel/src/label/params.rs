@@ -313,6 +313,11 @@ pub struct CurbParams {
     pub surface_below_m: f32,
     /// Reweighting rounds of the surface fit. Default 6.
     pub surface_iterations: u32,
+    /// Knot spacing of the surface's longitudinal profile (grade changes within the scan,
+    /// such as the road climbing out of a sag ahead; see [`super::surface::fit_profile`]),
+    /// metres; 0 fits the quadratic alone. Default 10 (on SemanticKITTI 00 frames 0-2: road
+    /// precision 93.34 -> 93.71, F1 94.28 -> 94.49; 5 m: F1 94.02, 15 m: 94.33).
+    pub surface_profile_m: f32,
     /// A ground cell more than `raised_step_m` above a smooth ground cell (4 or more ground
     /// points) within this radius is not road (a sidewalk or island next to a lower road,
     /// also where the curb is lowered), metres; 0 turns the test off. Default 1.2.
@@ -345,6 +350,7 @@ impl Default for CurbParams {
             surface_above_m: 0.07,
             surface_below_m: 0.15,
             surface_iterations: 6,
+            surface_profile_m: 10.0,
             raised_radius_m: 1.2,
             raised_step_m: 0.09,
             raised_with_intensity: false,
@@ -572,6 +578,7 @@ impl LabelParams {
                 "must be at most 100",
             ));
         }
+        nonneg("curbs.surface_profile_m", c.surface_profile_m)?;
         nonneg("curbs.raised_radius_m", c.raised_radius_m)?;
         if c.raised_radius_m > 10.0 {
             return Err(bad(

@@ -13,12 +13,30 @@ use super::roughness::CellStats;
 
 /// A quadratic height field `z = c0 + c1 u + c2 v + c3 u^2 + c4 u v + c5 v^2` with
 /// `u = x / scale`, `v = y / scale`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Surface {
     /// Coefficients (metres).
     pub c: [f64; 6],
     /// Coordinate scale, metres.
     pub scale: f64,
+    /// Longitudinal profile added to the quadratic: heights (metres) at the knots
+    /// `x = -PROFILE_HALF_M + k * profile_step`, linearly interpolated along x (constant
+    /// beyond the ends). Empty: no profile.
+    pub profile: Vec<f64>,
+    /// Knot spacing of `profile`, metres.
+    pub profile_step: f64,
+}
+
+/// Half-extent along x covered by the profile's knots, metres.
+pub const PROFILE_HALF_M: f64 = 100.0;
+
+/// The profile's hat-basis weights at `x`: `(k, w)` such that the profile is
+/// `(1 - w) g[k] + w g[k + 1]` (`k + 1` clamped to the last knot).
+#[inline]
+fn hat(x: f64, step: f64, n: usize) -> (usize, f64) {
+    let t = ((x + PROFILE_HALF_M) / step).clamp(0.0, (n - 1) as f64);
+    let k = (t.floor() as usize).min(n.saturating_sub(2));
+    (k, t - k as f64)
 }
 
 impl Surface {
@@ -27,7 +45,12 @@ impl Surface {
     pub fn height(&self, x: f32, y: f32) -> f32 {
         let (u, v) = (x as f64 / self.scale, y as f64 / self.scale);
         let c = &self.c;
-        (c[0] + c[1] * u + c[2] * v + c[3] * u * u + c[4] * u * v + c[5] * v * v) as f32
+        let mut z = c[0] + c[1] * u + c[2] * v + c[3] * u * u + c[4] * u * v + c[5] * v * v;
+        if self.profile.len() >= 2 {
+            let (k, w) = hat(x as f64, self.profile_step, self.profile.len());
+            z += (1.0 - w) * self.profile[k] + w * self.profile[k + 1];
+        }
+        z as f32
     }
 }
 
@@ -63,6 +86,8 @@ fn seed_plane(
     Some(Surface {
         c: solve6(a, b)?,
         scale,
+        profile: Vec::new(),
+        profile_step: 0.0,
     })
 }
 
@@ -151,9 +176,190 @@ pub fn fit(
         surf = Some(Surface {
             c: solve6(a, b)?,
             scale,
+            profile: Vec::new(),
+            profile_step: 0.0,
         });
     }
     surf
+}
+
+/// Dense symmetric solve by Gaussian elimination with partial pivoting (`None` if singular).
+fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
+    for k in 0..n {
+        let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
+        if a[p][k].abs() < 1e-12 {
+            return None;
+        }
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..n {
+            let f = a[i][k] / a[k][k];
+            if f == 0.0 {
+                continue;
+            }
+            for j in k..n {
+                a[i][j] -= f * a[k][j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    let mut x = vec![0f64; n];
+    for k in (0..n).rev() {
+        let s: f64 = (k + 1..n).map(|j| a[k][j] * x[j]).sum();
+        x[k] = (b[k] - s) / a[k][k];
+    }
+    Some(x)
+}
+
+/// One weighted least-squares solve of the quadratic plus longitudinal profile over `cells`
+/// with per-cell weights `w` (0 leaves a cell out). `free` selects which of the six
+/// quadratic terms are fitted (the others are pinned to 0). The profile is regularised by a
+/// second-difference penalty (`smooth` times the mean weight; it extrapolates linearly
+/// where there are no cells) and a tiny ridge (it shares its constant and slope with the
+/// quadratic).
+#[allow(clippy::too_many_arguments)]
+fn solve_profile(
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    cells: &[usize],
+    w: &[f64],
+    free: [bool; 6],
+    step: f64,
+    scale: f64,
+    smooth: f64,
+) -> Option<Surface> {
+    let nk = ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2);
+    let n = 6 + nk;
+    let mut a = vec![vec![0f64; n]; n];
+    let mut b = vec![0f64; n];
+    let mut wsum = 0.0;
+    let mut used = 0usize;
+    for (i, &c) in cells.iter().enumerate() {
+        let wi = w[i];
+        if wi <= 0.0 {
+            continue;
+        }
+        let [x, y] = centres[c];
+        let z = stats[c].mean_z as f64;
+        let (u, v) = (x as f64 / scale, y as f64 / scale);
+        let q = [1.0, u, v, u * u, u * v, v * v];
+        let (k, t) = hat(x as f64, step, nk);
+        // Sparse feature vector: the free quadratic terms and two hats.
+        let mut f: Vec<(usize, f64)> = (0..6).filter(|&j| free[j]).map(|j| (j, q[j])).collect();
+        f.push((6 + k, 1.0 - t));
+        f.push((6 + k + 1, t));
+        for &(i1, v1) in &f {
+            for &(i2, v2) in &f {
+                a[i1][i2] += wi * v1 * v2;
+            }
+            b[i1] += wi * v1 * z;
+        }
+        wsum += wi;
+        used += 1;
+    }
+    if used < 12 {
+        return None;
+    }
+    let lam = smooth * wsum / used as f64;
+    for k in 1..nk - 1 {
+        let idx = [6 + k - 1, 6 + k, 6 + k + 1];
+        let coef = [1.0, -2.0, 1.0];
+        for (p, &ip) in idx.iter().enumerate() {
+            for (q, &iq) in idx.iter().enumerate() {
+                a[ip][iq] += lam * coef[p] * coef[q];
+            }
+        }
+    }
+    for k in 0..nk {
+        a[6 + k][6 + k] += 1e-6 * lam.max(1e-9);
+    }
+    for j in 0..6 {
+        if !free[j] {
+            a[j][j] = 1.0;
+        } else if j >= 3 {
+            a[j][j] *= 1.01;
+        }
+    }
+    let x = solve(a, b)?;
+    let mut c = [0f64; 6];
+    c.copy_from_slice(&x[..6]);
+    Some(Surface {
+        c,
+        scale,
+        profile: x[6..].to_vec(),
+        profile_step: step,
+    })
+}
+
+/// As [`fit`], with a longitudinal profile (knots every `step_m` along x, see [`Surface`])
+/// added to the quadratic, for roads whose grade changes within the scan (a sag or a crest
+/// a few metres ahead, which a quadratic dominated by the many near cells cannot follow).
+/// The start is the profile of the road cells in the lane strip `|y| <= strip_m` (no
+/// sidewalk lies there), not the seed plane (flat, it would discount the road climbing
+/// out of a sag as if it were a sidewalk); the seed plane when the strip has too few cells.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_profile(
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    road: &[bool],
+    seeds: &[bool],
+    above_m: f32,
+    iterations: u32,
+    step_m: f32,
+    strip_m: f32,
+) -> Option<Surface> {
+    let cells: Vec<usize> = (0..road.len()).filter(|&c| road[c]).collect();
+    if cells.len() < 12 {
+        return None;
+    }
+    let scale = 20.0f64;
+    let step = step_m.max(1.0) as f64;
+    let smooth = 1.0;
+    let base: Vec<f64> = cells
+        .iter()
+        .map(|&c| (stats[c].n_ground as f64).sqrt())
+        .collect();
+    let strip_w: Vec<f64> = cells
+        .iter()
+        .zip(&base)
+        .map(|(&c, &w)| {
+            if centres[c][1].abs() <= strip_m {
+                w
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    // Start: the lane strip's profile with a cross slope (no curvature across).
+    let mut surf = solve_profile(
+        centres,
+        stats,
+        &cells,
+        &strip_w,
+        [true, true, true, false, false, false],
+        step,
+        scale,
+        smooth,
+    )
+    .or_else(|| seed_plane(centres, stats, seeds, scale))?;
+    let cut = above_m;
+    for _ in 0..iterations.max(1) {
+        let w: Vec<f64> = cells
+            .iter()
+            .zip(&base)
+            .map(|(&c, &w)| {
+                let [x, y] = centres[c];
+                if stats[c].mean_z - surf.height(x, y) > cut {
+                    w * 1e-3
+                } else {
+                    w
+                }
+            })
+            .collect();
+        surf = solve_profile(centres, stats, &cells, &w, [true; 6], step, scale, smooth)?;
+    }
+    Some(surf)
 }
 
 #[cfg(test)]
@@ -162,6 +368,60 @@ mod tests {
 
     fn cell(z: f32) -> CellStats {
         CellStats::level(z, 9, 0.005)
+    }
+
+    #[test]
+    fn profile_follows_a_road_climbing_out_of_a_sag_the_quadratic_does_not() {
+        // Road flat up to x = 8 m, then into a 6 % climb through a 20 m vertical curve (the
+        // simulator's sags: grade changes of up to 8 % over 30 m), camber 3 cm; sidewalks for
+        // |y| in 4..7 m stand 12 cm above the road's edge. Cells every 1 m along x (-20..50)
+        // and 0.5 m across.
+        let profile = |x: f32| {
+            let t = (x - 8.0).clamp(0.0, 20.0);
+            0.06 * t * t / 40.0 + 0.06 * (x - 28.0).max(0.0)
+        };
+        let road_z = |x: f32, y: f32| profile(x) - 0.03 * (y / 4.0).powi(2);
+        let (mut cen, mut st, mut is_sw) = (Vec::new(), Vec::new(), Vec::new());
+        for i in -20..=50 {
+            for j in -14..=14 {
+                let (x, y) = (i as f32, j as f32 * 0.5);
+                let sw = y.abs() > 4.0;
+                let z = if sw {
+                    road_z(x, 4.0) + 0.12
+                } else {
+                    road_z(x, y)
+                };
+                cen.push([x, y]);
+                st.push(cell(z));
+                is_sw.push(sw);
+            }
+        }
+        let all = vec![true; cen.len()];
+        let seeds: Vec<bool> = cen
+            .iter()
+            .map(|&[x, y]| x.abs() < 6.0 && y.abs() < 2.0)
+            .collect();
+        let p = fit_profile(&cen, &st, &all, &seeds, 0.07, 6, 10.0, 2.0).unwrap();
+        for (k, &[x, y]) in cen.iter().enumerate() {
+            if !is_sw[k] {
+                let e = p.height(x, y) - road_z(x, y);
+                // Within 3 cm: inside the admission margin (7 cm), so the second growth
+                // keeps the road.
+                assert!(e.abs() < 0.03, "road residual {e} at ({x}, {y})");
+            } else if y.abs() <= 5.5 {
+                // The sidewalk beside the curb, where a growth would leak onto it (its far
+                // edge, where the fit extrapolates the camber, sits 6-7 cm under it).
+                let r = st[k].mean_z - p.height(x, y);
+                assert!(r > 0.07, "sidewalk only {r} above at ({x}, {y})");
+            }
+        }
+        // The quadratic from the seed lane's plane discounts the climb like a sidewalk: at
+        // 40 m the road lies far more than the 7 cm margin above it.
+        let q = fit(&cen, &st, &all, &seeds, 0.07, 6).unwrap();
+        assert!(road_z(40.0, 0.0) - q.height(40.0, 0.0) > 0.3);
+        // Without lane-strip cells (none within 0.1 m of the axis), the start falls back to
+        // the seed plane, and the result is still a surface.
+        assert!(fit_profile(&cen, &st, &all, &seeds, 0.07, 6, 10.0, 0.1).is_some());
     }
 
     #[test]
