@@ -183,83 +183,133 @@ pub fn fit(
     surf
 }
 
-/// Dense symmetric solve by Gaussian elimination with partial pivoting (`None` if singular).
-fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
-    let n = b.len();
+/// Dense solve of the `n x n` row-major system by Gaussian elimination with partial
+/// pivoting (`None` if singular).
+fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
     for k in 0..n {
-        let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
-        if a[p][k].abs() < 1e-12 {
+        let p = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))?;
+        if a[p * n + k].abs() < 1e-12 {
             return None;
         }
-        a.swap(k, p);
-        b.swap(k, p);
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+            b.swap(k, p);
+        }
         for i in k + 1..n {
-            let f = a[i][k] / a[k][k];
+            let f = a[i * n + k] / a[k * n + k];
             if f == 0.0 {
                 continue;
             }
             for j in k..n {
-                a[i][j] -= f * a[k][j];
+                a[i * n + j] -= f * a[k * n + j];
             }
             b[i] -= f * b[k];
         }
     }
     let mut x = vec![0f64; n];
     for k in (0..n).rev() {
-        let s: f64 = (k + 1..n).map(|j| a[k][j] * x[j]).sum();
-        x[k] = (b[k] - s) / a[k][k];
+        let s: f64 = (k + 1..n).map(|j| a[k * n + j] * x[j]).sum();
+        x[k] = (b[k] - s) / a[k * n + k];
     }
     Some(x)
 }
 
-/// One weighted least-squares solve of the quadratic plus longitudinal profile over `cells`
-/// with per-cell weights `w` (0 leaves a cell out). `free` selects which of the six
-/// quadratic terms are fitted (the others are pinned to 0). The profile is regularised by a
-/// second-difference penalty (`smooth` times the mean weight; it extrapolates linearly
-/// where there are no cells) and a tiny ridge (it shares its constant and slope with the
-/// quadratic).
-#[allow(clippy::too_many_arguments)]
-fn solve_profile(
+/// A cell's design row for [`solve_profile`]: the six quadratic terms, its profile knot
+/// `k` with the interpolation weight `t` (`(1 - t)` on knot `k`, `t` on `k + 1`), its height.
+#[derive(Clone, Copy)]
+struct Row {
+    q: [f64; 6],
+    k: usize,
+    t: f64,
+    z: f64,
+}
+
+fn rows(
     centres: &[[f32; 2]],
     stats: &[CellStats],
     cells: &[usize],
+    step: f64,
+    nk: usize,
+    scale: f64,
+) -> Vec<Row> {
+    cells
+        .iter()
+        .map(|&c| {
+            let [x, y] = centres[c];
+            let (u, v) = (x as f64 / scale, y as f64 / scale);
+            let (k, t) = hat(x as f64, step, nk);
+            Row {
+                q: [1.0, u, v, u * u, u * v, v * v],
+                k,
+                t,
+                z: stats[c].mean_z as f64,
+            }
+        })
+        .collect()
+}
+
+/// One weighted least-squares solve of the quadratic plus longitudinal profile over the
+/// design `rows` with per-row weights `w` (0 leaves a row out). `free` selects which of the
+/// six quadratic terms are fitted (the others are pinned to 0). The profile (`nk` knots
+/// `step` apart) is regularised by a second-difference penalty (`smooth` times the mean
+/// weight; it extrapolates linearly where there are no cells) and a tiny ridge (it shares
+/// its constant and slope with the quadratic).
+#[allow(clippy::too_many_arguments)]
+fn solve_profile(
+    rows: &[Row],
     w: &[f64],
     free: [bool; 6],
+    nk: usize,
     step: f64,
     scale: f64,
     smooth: f64,
 ) -> Option<Surface> {
-    let nk = ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2);
     let n = 6 + nk;
-    let mut a = vec![vec![0f64; n]; n];
+    // Normal equations, flat row-major; the quadratic block (upper triangle), the quadratic x
+    // profile block and the profile's tridiagonal band are accumulated separately.
+    let mut a = vec![0f64; n * n];
     let mut b = vec![0f64; n];
+    let mut qq = [[0f64; 6]; 6];
     let mut wsum = 0.0;
     let mut used = 0usize;
-    for (i, &c) in cells.iter().enumerate() {
-        let wi = w[i];
+    for (r, &wi) in rows.iter().zip(w) {
         if wi <= 0.0 {
             continue;
         }
-        let [x, y] = centres[c];
-        let z = stats[c].mean_z as f64;
-        let (u, v) = (x as f64 / scale, y as f64 / scale);
-        let q = [1.0, u, v, u * u, u * v, v * v];
-        let (k, t) = hat(x as f64, step, nk);
-        // Sparse feature vector: the free quadratic terms and two hats.
-        let mut f: Vec<(usize, f64)> = (0..6).filter(|&j| free[j]).map(|j| (j, q[j])).collect();
-        f.push((6 + k, 1.0 - t));
-        f.push((6 + k + 1, t));
-        for &(i1, v1) in &f {
-            for &(i2, v2) in &f {
-                a[i1][i2] += wi * v1 * v2;
+        let (h0, h1) = (1.0 - r.t, r.t);
+        let (k0, k1) = (6 + r.k, 6 + r.k + 1);
+        for i in 0..6 {
+            let wq = wi * r.q[i];
+            for j in i..6 {
+                qq[i][j] += wq * r.q[j];
             }
-            b[i1] += wi * v1 * z;
+            a[i * n + k0] += wq * h0;
+            a[i * n + k1] += wq * h1;
+            b[i] += wq * r.z;
         }
+        a[k0 * n + k0] += wi * h0 * h0;
+        a[k0 * n + k1] += wi * h0 * h1;
+        a[k1 * n + k1] += wi * h1 * h1;
+        b[k0] += wi * h0 * r.z;
+        b[k1] += wi * h1 * r.z;
         wsum += wi;
         used += 1;
     }
     if used < 12 {
         return None;
+    }
+    for i in 0..6 {
+        for j in i..6 {
+            a[i * n + j] = qq[i][j];
+        }
+    }
+    // Mirror the upper triangle (the profile band's lower half included).
+    for i in 0..n {
+        for j in 0..i {
+            a[i * n + j] = a[j * n + i];
+        }
     }
     let lam = smooth * wsum / used as f64;
     for k in 1..nk - 1 {
@@ -267,21 +317,26 @@ fn solve_profile(
         let coef = [1.0, -2.0, 1.0];
         for (p, &ip) in idx.iter().enumerate() {
             for (q, &iq) in idx.iter().enumerate() {
-                a[ip][iq] += lam * coef[p] * coef[q];
+                a[ip * n + iq] += lam * coef[p] * coef[q];
             }
         }
     }
     for k in 0..nk {
-        a[6 + k][6 + k] += 1e-6 * lam.max(1e-9);
+        a[(6 + k) * n + 6 + k] += 1e-6 * lam.max(1e-9);
     }
     for j in 0..6 {
         if !free[j] {
-            a[j][j] = 1.0;
+            for i in 0..n {
+                a[i * n + j] = 0.0;
+                a[j * n + i] = 0.0;
+            }
+            a[j * n + j] = 1.0;
+            b[j] = 0.0;
         } else if j >= 3 {
-            a[j][j] *= 1.01;
+            a[j * n + j] *= 1.01;
         }
     }
-    let x = solve(a, b)?;
+    let x = solve(a, b, n)?;
     let mut c = [0f64; 6];
     c.copy_from_slice(&x[..6]);
     Some(Surface {
@@ -316,6 +371,8 @@ pub fn fit_profile(
     let scale = 20.0f64;
     let step = step_m.max(1.0) as f64;
     let smooth = 1.0;
+    let nk = ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2);
+    let design = rows(centres, stats, &cells, step, nk, scale);
     let base: Vec<f64> = cells
         .iter()
         .map(|&c| (stats[c].n_ground as f64).sqrt())
@@ -333,11 +390,10 @@ pub fn fit_profile(
         .collect();
     // Start: the lane strip's profile with a cross slope (no curvature across).
     let mut surf = solve_profile(
-        centres,
-        stats,
-        &cells,
+        &design,
         &strip_w,
         [true, true, true, false, false, false],
+        nk,
         step,
         scale,
         smooth,
@@ -345,19 +401,24 @@ pub fn fit_profile(
     .or_else(|| seed_plane(centres, stats, seeds, scale))?;
     let cut = above_m;
     for _ in 0..iterations.max(1) {
-        let w: Vec<f64> = cells
+        // Residuals from the design rows (no division per cell).
+        let g = &surf.profile;
+        let w: Vec<f64> = design
             .iter()
             .zip(&base)
-            .map(|(&c, &w)| {
-                let [x, y] = centres[c];
-                if stats[c].mean_z - surf.height(x, y) > cut {
+            .map(|(r, &w)| {
+                let mut h: f64 = r.q.iter().zip(&surf.c).map(|(q, c)| q * c).sum();
+                if g.len() == nk {
+                    h += (1.0 - r.t) * g[r.k] + r.t * g[r.k + 1];
+                }
+                if r.z - h > cut as f64 {
                     w * 1e-3
                 } else {
                     w
                 }
             })
             .collect();
-        surf = solve_profile(centres, stats, &cells, &w, [true; 6], step, scale, smooth)?;
+        surf = solve_profile(&design, &w, [true; 6], nk, step, scale, smooth)?;
     }
     Some(surf)
 }
