@@ -71,6 +71,7 @@ fn xyz_only_road_floor() {
     let r = pooled(&Labeller::new(LabelParams::default()).unwrap(), &fr, true)
         .road
         .prf();
+    eprintln!("xyz-only road {r:?}");
     assert!(r.f1 >= 88.0, "xyz-only road F1 {:.2} < 88.0 ({r:?})", r.f1);
 }
 

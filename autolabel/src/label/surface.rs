@@ -8,6 +8,12 @@
 //! below the current fit and discounts those above it (what stands above the road is not
 //! road; the road is the lower envelope of the smooth ground next to it). The road is then
 //! grown again, admitting only cells close to the surface.
+//!
+//! A quadratic dominated by the many near cells cannot follow a grade change a few metres
+//! ahead (the road climbing out of a sag), and from the seed lane's flat plane the climb
+//! starts above the fit and is discounted like a sidewalk. [`fit_profile`] (the default,
+//! `curbs.surface_profile_m`) adds a piecewise-linear longitudinal profile and starts from
+//! the profile of the lane strip's road cells, where no sidewalk lies.
 
 use super::roughness::CellStats;
 
