@@ -224,6 +224,17 @@ fn bad_train_arguments_are_reported() {
     let o = run(&[
         "train",
         "--data",
+        d,
+        "--out",
+        out.to_str().unwrap(),
+        "--ema-decay",
+        "1.5",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("ema_decay"), "{}", text(&o.stderr));
+    let o = run(&[
+        "train",
+        "--data",
         "/nonexistent/ds",
         "--out",
         out.to_str().unwrap(),

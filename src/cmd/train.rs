@@ -59,6 +59,10 @@ pub struct Args {
     /// Peak learning rate.
     #[arg(long)]
     pub lr: Option<f64>,
+    /// Decay of the moving average of the weights that is validated and saved (0..1; 0 = off,
+    /// the last iterate). Default 0.99.
+    #[arg(long)]
+    pub ema_decay: Option<f64>,
     /// Run seed.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -121,6 +125,9 @@ fn apply_flags(p: &mut TrainParams, a: &Args) -> Result<()> {
     if let Some(v) = a.lr {
         p.adam.lr = v;
     }
+    if let Some(v) = a.ema_decay {
+        p.ema_decay = v;
+    }
     if let Some(v) = a.seed {
         p.seed = v;
     }
@@ -160,6 +167,7 @@ pub fn run(a: Args) -> Result<()> {
                 || a.negatives.is_some()
                 || a.weighting.is_some()
                 || a.lr.is_some()
+                || a.ema_decay.is_some()
                 || a.seed.is_some()
                 || a.no_augment;
             if changed {
