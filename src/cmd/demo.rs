@@ -533,7 +533,7 @@ pub fn run(a: Args) -> Result<()> {
          Training drive: {} frames (seed {}), its dense masks training 2D only and mix, its \
          auto-labels projected only; lidar drive: {} frames (seed {}), its auto-labels added in the \
          mix; every scan auto-labelled by `autolabel` ({} preset); every model {} steps of {} images \
-         at {}x{}, {}, seed {}.\n\n",
+         at {}x{}, {}, {}.\n\n",
         if a.quick { " (--quick)" } else { "" },
         d2.images,
         cfg.val_seed,
@@ -547,7 +547,16 @@ pub fn run(a: Args) -> Result<()> {
         cfg.net[0],
         cfg.net[1],
         cfg.encoder,
-        cfg.seed
+        if cfg.repeats > 1 {
+            format!(
+                "training seeds {} to {} (every figure the mean over them; per-image IoU ± its \
+                 standard deviation)",
+                cfg.seed,
+                cfg.seed + cfg.repeats as u64 - 1
+            )
+        } else {
+            format!("training seed {}", cfg.seed)
+        }
     );
     md += &report::table_md(&main);
     md += &format!(
