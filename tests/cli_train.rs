@@ -202,54 +202,31 @@ fn bad_train_arguments_are_reported() {
     let data = dir.path().join("data");
     trainer::synthetic::write_dataset(&data, 2, 1).unwrap();
     let d = data.to_str().unwrap();
-    let o = run(&["train", "--data", d]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o.stderr).contains("--out RUN"), "{}", text(&o.stderr));
     let out = dir.path().join("r");
-    let o = run(&[
-        "train",
-        "--data",
-        d,
-        "--out",
-        out.to_str().unwrap(),
-        "--size",
-        "63x32",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(
-        text(&o.stderr).contains("multiples of 32"),
-        "{}",
-        text(&o.stderr)
-    );
-    let o = run(&[
-        "train",
-        "--data",
-        d,
-        "--out",
-        out.to_str().unwrap(),
-        "--ema-decay",
-        "1.5",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o.stderr).contains("ema_decay"), "{}", text(&o.stderr));
-    let o = run(&[
-        "train",
-        "--data",
-        "/nonexistent/ds",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(
-        text(&o.stderr).contains("/nonexistent/ds/images"),
-        "{}",
-        text(&o.stderr)
-    );
-    let o = run(&["eval", "--model", "/nonexistent/m.safetensors", "--data", d]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(
-        text(&o.stderr).contains("/nonexistent/m.safetensors"),
-        "{}",
-        text(&o.stderr)
-    );
+    let o = out.to_str().unwrap();
+    let train = |extra: &[&'static str]| -> Vec<&str> {
+        let mut a = vec!["train", "--data", d, "--out", o];
+        a.extend_from_slice(extra);
+        a
+    };
+    // (arguments, what the error must name); every one exits with status 1.
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["train", "--data", d], "--out RUN"),
+        (train(&["--size", "63x32"]), "multiples of 32"),
+        (train(&["--ema-decay", "1.5"]), "ema_decay"),
+        (
+            vec!["train", "--data", "/nonexistent/ds", "--out", o],
+            "/nonexistent/ds/images",
+        ),
+        (
+            vec!["eval", "--model", "/nonexistent/m.safetensors", "--data", d],
+            "/nonexistent/m.safetensors",
+        ),
+    ];
+    for (args, want) in cases {
+        let r = run(&args);
+        let e = text(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains(want), "{args:?}: {e}");
+    }
 }

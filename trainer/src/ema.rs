@@ -41,11 +41,6 @@ impl Ema {
         })
     }
 
-    /// The variables averaged (name, variable).
-    pub fn named_vars(&self) -> Vec<(String, Var)> {
-        self.vars.clone()
-    }
-
     /// The averages with their variables' names.
     pub fn named(&self) -> impl Iterator<Item = (&str, &Tensor)> {
         self.vars

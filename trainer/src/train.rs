@@ -303,15 +303,17 @@ pub fn train(
     let mut best = -1.0;
     if resume {
         let (tensors, meta) = checkpoint::load(&last)?;
-        checkpoint::restore_vars(&last, &varmap, &tensors)?;
-        if meta.ema {
-            // The names hold the average; the iterate is under `train.`.
-            if let Some(e) = ema.as_mut() {
-                e.load(&|n| tensors.get(n).cloned())?;
-            }
-            checkpoint::restore_vars_prefixed(&last, &varmap, &tensors, checkpoint::TRAIN_PREFIX)?;
-        } else if let Some(e) = ema.as_mut() {
-            *e = Ema::new(e.named_vars(), p.ema_decay)?;
+        // A run with the average checkpoints it under the names and the iterate under
+        // `train.`; one without, the iterate under the names.
+        let prefix = if meta.ema {
+            checkpoint::TRAIN_PREFIX
+        } else {
+            ""
+        };
+        checkpoint::restore_vars_prefixed(&last, &varmap, &tensors, prefix)?;
+        if let Some(e) = ema.as_mut() {
+            // The average (from a run without one: the restored weights, where it restarts).
+            e.load(&|n| tensors.get(n).cloned())?;
         }
         adam.load_state(&tensors, meta.step)?;
         net.set_dropout_draws(meta.dropout_draws);

@@ -141,6 +141,66 @@ fn resume_equals_uninterrupted() {
     );
 }
 
+/// Largest absolute difference between two tensors.
+fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
+    (a - b)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+}
+
+#[test]
+fn resume_with_the_average_switched_on_or_off_keeps_the_iterate() {
+    // The optimizer's iterate does not depend on the average: a run resumed with the average
+    // switched on, or off, ends at the iterate of a run without it throughout. Resuming must
+    // take the iterate from `train.<name>` when the checkpoint holds the average, from the
+    // names when it does not.
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
+    let off = |epochs| TrainParams {
+        ema_decay: 0.0,
+        ..tiny_params(epochs)
+    };
+    let a = dir.path().join("a");
+    train(&data, &a, &off(2), false, &mut |_| {}).unwrap();
+    let ta = tensors(&a.join("last.safetensors"));
+    // Off for one epoch, then on.
+    let b = dir.path().join("b");
+    train(&data, &b, &off(1), false, &mut |_| {}).unwrap();
+    train(&data, &b, &tiny_params(2), true, &mut |_| {}).unwrap();
+    let (tb, mb) = trainer::checkpoint::load(&b.join("last.safetensors")).unwrap();
+    assert!(mb.ema);
+    // On for one epoch, then off.
+    let c = dir.path().join("c");
+    train(&data, &c, &tiny_params(1), false, &mut |_| {}).unwrap();
+    train(&data, &c, &off(2), true, &mut |_| {}).unwrap();
+    let (tc, mc) = trainer::checkpoint::load(&c.join("last.safetensors")).unwrap();
+    assert!(!mc.ema);
+    let (mut worst_b, mut worst_c, mut avg_moved) = (0f32, 0f32, 0f32);
+    for (k, va) in ta.iter().filter(|(k, _)| !k.starts_with("adam.")) {
+        worst_b = worst_b.max(max_diff(va, &tb[&format!("train.{k}")]));
+        worst_c = worst_c.max(max_diff(va, &tc[k]));
+        avg_moved = avg_moved.max(max_diff(va, &tb[k]));
+    }
+    assert!(
+        worst_b < 1e-5,
+        "iterate after switching on differs by {worst_b}"
+    );
+    assert!(
+        worst_c < 1e-5,
+        "iterate after switching off differs by {worst_c}"
+    );
+    // The average restarted at the resumed weights and trails the iterate.
+    assert!(avg_moved > 0.0);
+}
+
 #[test]
 fn checkpoint_holds_the_moving_average_and_the_iterate() {
     let dir = tempfile::tempdir().unwrap();

@@ -335,17 +335,59 @@ mod tests {
     use super::super::params::LabelParams;
     use super::*;
 
+    /// The default parameters, their fine grid and its cell centres.
+    struct Fixture {
+        p: LabelParams,
+        grid: FineGrid,
+        cen: Vec<[f32; 2]>,
+    }
+
+    impl Fixture {
+        fn new() -> Self {
+            let p = LabelParams::default();
+            let grid = FineGrid::new(&p);
+            let cen = (0..grid.n_cells())
+                .map(|c| grid.centre_xy(c))
+                .map(|(x, y)| [x, y])
+                .collect();
+            Self { p, grid, cen }
+        }
+
+        /// [`grow_road`] without intensity, with the default roughness params.
+        fn grow(
+            &self,
+            st: &[CellStats],
+            ground: &[bool],
+            seeds: &[bool],
+            c: &CurbParams,
+            surface: Option<&Surface>,
+            raised: Option<&[bool]>,
+        ) -> Vec<bool> {
+            let mut road = Vec::new();
+            grow_road(
+                &self.grid,
+                &self.cen,
+                st,
+                ground,
+                seeds,
+                c,
+                &self.p.roughness,
+                None,
+                surface,
+                raised,
+                &mut road,
+            );
+            road
+        }
+    }
+
     #[test]
     fn sidewalk_beside_a_lowered_curb_is_raised_and_the_road_is_not() {
         // Road (|y| < 4 m, 2 % camber falling to the edges), a 12 cm sidewalk beyond y = 4 m,
         // except a crossing's ramp at x in 9..11 m where the curb is lowered to road level
         // and rises to the sidewalk over 1 m (y in 4..5 m).
-        let p = LabelParams::default();
-        let grid = FineGrid::new(&p);
-        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
-            .map(|c| grid.centre_xy(c))
-            .map(|(x, y)| [x, y])
-            .collect();
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
         let z_at = |x: f32, y: f32| {
             let edge = -0.02 * 4.0;
             if y <= 4.0 {
@@ -365,7 +407,7 @@ mod tests {
             .collect();
         let ground = vec![true; grid.n_cells()];
         let mut raised = Vec::new();
-        raised_cells(&grid, &st, &ground, &p.roughness, 1.2, 0.09, &mut raised);
+        raised_cells(grid, &st, &ground, &p.roughness, 1.2, 0.09, &mut raised);
         let at = |x: f32, y: f32| {
             grid.cell(
                 (x * x + y * y).sqrt(),
@@ -382,21 +424,8 @@ mod tests {
             }
         }
         // Grown with the test, the road does not cross the ramp onto the sidewalk.
-        let seeds = seed_cells(&cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
-        let mut road = Vec::new();
-        grow_road(
-            &grid,
-            &cen,
-            &st,
-            &ground,
-            &seeds,
-            &p.curbs,
-            &p.roughness,
-            None,
-            None,
-            Some(&raised),
-            &mut road,
-        );
+        let seeds = seed_cells(cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
+        let road = f.grow(&st, &ground, &seeds, &p.curbs, None, Some(&raised));
         for (c, &[x, y]) in cen.iter().enumerate() {
             if y > 5.2 {
                 assert!(!road[c], "sidewalk cell at ({x}, {y}) is road");
@@ -410,12 +439,8 @@ mod tests {
         // A straight road (|y| < 4 m) on a 4 % grade, seen only on rings every 9 m beyond
         // 20 m (cells in between empty, as far lidar rings leave them): with the road surface
         // and gap crossing, the growth reaches the far rings; with no gaps allowed, it stops.
-        let p = LabelParams::default();
-        let grid = FineGrid::new(&p);
-        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
-            .map(|c| grid.centre_xy(c))
-            .map(|(x, y)| [x, y])
-            .collect();
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
         let ns = grid.sectors as usize;
         let st: Vec<CellStats> = cen
             .iter()
@@ -429,60 +454,22 @@ mod tests {
             .collect();
         let ground: Vec<bool> = st
             .iter()
-            .zip(&cen)
+            .zip(cen)
             .map(|(s, &[_, y])| s.n_all > 0 && y.abs() < 4.0)
             .collect();
-        let seeds = seed_cells(&cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
-        let mut first = Vec::new();
-        grow_road(
-            &grid,
-            &cen,
-            &st,
-            &ground,
-            &seeds,
-            &p.curbs,
-            &p.roughness,
-            None,
-            None,
-            None,
-            &mut first,
-        );
-        let sf = super::super::surface::fit(&cen, &st, &first, &seeds, 0.07, 6).unwrap();
+        let seeds = seed_cells(cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
+        let first = f.grow(&st, &ground, &seeds, &p.curbs, None, None);
+        let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None).unwrap();
         let far = |road: &[bool]| {
             (0..grid.n_cells())
                 .filter(|&c| road[c] && cen[c][0] > 30.0 && cen[c][1].abs() < 2.0)
                 .count()
         };
-        let mut road = Vec::new();
-        grow_road(
-            &grid,
-            &cen,
-            &st,
-            &ground,
-            &seeds,
-            &p.curbs,
-            &p.roughness,
-            None,
-            Some(&sf),
-            None,
-            &mut road,
-        );
+        let mut road = f.grow(&st, &ground, &seeds, &p.curbs, Some(&sf), None);
         assert!(far(&road) > 20, "far road cells {}", far(&road));
         let mut no_gaps = p.curbs.clone();
         no_gaps.max_gap_cells = 0;
-        grow_road(
-            &grid,
-            &cen,
-            &st,
-            &ground,
-            &seeds,
-            &no_gaps,
-            &p.roughness,
-            None,
-            Some(&sf),
-            None,
-            &mut road,
-        );
+        road = f.grow(&st, &ground, &seeds, &no_gaps, Some(&sf), None);
         assert_eq!(far(&road), 0);
     }
 
@@ -506,32 +493,15 @@ mod tests {
     #[test]
     fn curb_bounds_the_road_at_its_place() {
         // Flat road for |y| < 4 m, a 12 cm curb at y = 4 m, sidewalk beyond.
-        let p = LabelParams::default();
-        let grid = FineGrid::new(&p);
-        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
-            .map(|c| grid.centre_xy(c))
-            .map(|(x, y)| [x, y])
-            .collect();
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
         let st: Vec<CellStats> = cen
             .iter()
             .map(|&[_, y]| CellStats::level(if y > 4.0 { 0.12 } else { 0.0 }, 10, 0.01))
             .collect();
         let ground = vec![true; grid.n_cells()];
-        let mut road = Vec::new();
-        let seeds = seed_cells(&cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
-        grow_road(
-            &grid,
-            &cen,
-            &st,
-            &ground,
-            &seeds,
-            &p.curbs,
-            &p.roughness,
-            None,
-            None,
-            None,
-            &mut road,
-        );
+        let seeds = seed_cells(cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
+        let road = f.grow(&st, &ground, &seeds, &p.curbs, None, None);
         for (c, &[x, y]) in cen.iter().enumerate() {
             if y > 4.0 {
                 assert!(!road[c], "sidewalk cell at ({x}, {y}) is road");
@@ -541,7 +511,7 @@ mod tests {
         let c = grid.cell((10.0f32 * 10.0 + 3.8 * 3.8).sqrt(), (3.8f32).atan2(10.0)) as usize;
         assert!(road[c]);
         let mut curbs = Vec::new();
-        curb_cells(&grid, &cen, &st, &ground, &road, &p.curbs, &mut curbs);
+        curb_cells(grid, cen, &st, &ground, &road, &p.curbs, &mut curbs);
         // Every curb cell lies near y = 4 m.
         let n_curb = curbs.iter().filter(|&&b| b).count();
         assert!(n_curb > 50);

@@ -12,9 +12,9 @@
 //! 5. [`region_grow`]: ground = cells connected to the vehicle's ground by bounded steps.
 //! 6. [`curbs`]: road = smooth ground connected to the vehicle's own lane, bounded by curbs,
 //!    rough ground and (with intensity) other surfaces.
-//! 7. [`surface`]: a quadratic road surface fitted from below to that road; the road is grown
-//!    again relative to it (grades and camber followed at any range, empty cells between far
-//!    rings crossed, nothing more than `curbs.surface_above_m` above it, and without intensity
+//! 7. [`surface`]: a road surface (a quadratic plus a longitudinal profile) fitted from below
+//!    to that road; the road is grown again relative to it (grades, camber and grade changes
+//!    followed at any range, empty cells between far rings crossed, nothing more than `curbs.surface_above_m` above it, and without intensity
 //!    no cell raised above nearby smooth ground: [`curbs::raised_cells`]).
 //! 8. Per point: ground near its cell's ground height; road when within `curbs.point_above_m`
 //!    of the road height of its cell or a road neighbour; smooth far ground the road did not
@@ -486,29 +486,22 @@ impl Labeller {
                 );
                 r
             });
-        let surf = if p.curbs.surface_above_m > 0.0 && p.curbs.surface_profile_m > 0.0 {
-            surface::fit_profile(
-                &self.centres,
-                &stats,
-                &road,
-                &seeds,
-                p.curbs.surface_above_m,
-                p.curbs.surface_iterations,
-                p.curbs.surface_profile_m,
-                p.curbs.seed_lateral_m,
-            )
-        } else if p.curbs.surface_above_m > 0.0 {
-            surface::fit(
-                &self.centres,
-                &stats,
-                &road,
-                &seeds,
-                p.curbs.surface_above_m,
-                p.curbs.surface_iterations,
-            )
-        } else {
-            None
-        };
+        let surf = (p.curbs.surface_above_m > 0.0)
+            .then(|| {
+                surface::fit(
+                    &self.centres,
+                    &stats,
+                    &road,
+                    &seeds,
+                    p.curbs.surface_above_m,
+                    p.curbs.surface_iterations,
+                    (p.curbs.surface_profile_m > 0.0).then_some(surface::Profile {
+                        step_m: p.curbs.surface_profile_m,
+                        strip_m: p.curbs.seed_lateral_m,
+                    }),
+                )
+            })
+            .flatten();
         if let Some(sf) = &surf {
             grow(Some(sf), raised.as_deref(), &mut road);
         }

@@ -314,7 +314,7 @@ pub struct CurbParams {
     /// Reweighting rounds of the surface fit. Default 6.
     pub surface_iterations: u32,
     /// Knot spacing of the surface's longitudinal profile (grade changes within the scan,
-    /// such as the road climbing out of a sag ahead; see [`super::surface::fit_profile`]),
+    /// such as the road climbing out of a sag ahead; see [`super::surface::fit`]),
     /// metres; 0 fits the quadratic alone. Default 10 (on SemanticKITTI 00 frames 0-2: road
     /// precision 93.34 -> 93.71, F1 94.28 -> 94.49; 5 m: F1 94.02, 15 m: 94.33).
     pub surface_profile_m: f32,

@@ -11,8 +11,8 @@
 //!
 //! A quadratic dominated by the many near cells cannot follow a grade change a few metres
 //! ahead (the road climbing out of a sag), and from the seed lane's flat plane the climb
-//! starts above the fit and is discounted like a sidewalk. [`fit_profile`] (the default,
-//! `curbs.surface_profile_m`) adds a piecewise-linear longitudinal profile and starts from
+//! starts above the fit and is discounted like a sidewalk. [`fit`] with a [`Profile`] (the
+//! default, `curbs.surface_profile_m`) adds a piecewise-linear longitudinal profile and starts from
 //! the profile of the lane strip's road cells, where no sidewalk lies.
 
 use super::roughness::CellStats;
@@ -60,133 +60,14 @@ impl Surface {
     }
 }
 
-/// Least-squares plane through the seed cells, as a [`Surface`] with no curvature.
-fn seed_plane(
-    centres: &[[f32; 2]],
-    stats: &[CellStats],
-    seeds: &[bool],
-    scale: f64,
-) -> Option<Surface> {
-    let mut a = [[0f64; 6]; 6];
-    let mut b = [0f64; 6];
-    let mut n = 0;
-    for c in (0..seeds.len()).filter(|&c| seeds[c]) {
-        let [x, y] = centres[c];
-        let w = (stats[c].n_ground as f64).sqrt();
-        let f = [1.0, x as f64 / scale, y as f64 / scale];
-        for i in 0..3 {
-            for j in 0..3 {
-                a[i][j] += w * f[i] * f[j];
-            }
-            b[i] += w * f[i] * stats[c].mean_z as f64;
-        }
-        n += 1;
-    }
-    if n < 3 {
-        return None;
-    }
-    // Curvature unknowns pinned to zero.
-    for (i, row) in a.iter_mut().enumerate().skip(3) {
-        row[i] = 1.0;
-    }
-    Some(Surface {
-        c: solve6(a, b)?,
-        scale,
-        profile: Vec::new(),
-        profile_step: 0.0,
-    })
-}
-
-fn solve6(mut a: [[f64; 6]; 6], mut b: [f64; 6]) -> Option<[f64; 6]> {
-    for k in 0..6 {
-        let p = (k..6).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
-        if a[p][k].abs() < 1e-12 {
-            return None;
-        }
-        a.swap(k, p);
-        b.swap(k, p);
-        for i in k + 1..6 {
-            let f = a[i][k] / a[k][k];
-            for j in k..6 {
-                a[i][j] -= f * a[k][j];
-            }
-            b[i] -= f * b[k];
-        }
-    }
-    let mut x = [0f64; 6];
-    for k in (0..6).rev() {
-        let s: f64 = (k + 1..6).map(|j| a[k][j] * x[j]).sum();
-        x[k] = (b[k] - s) / a[k][k];
-    }
-    Some(x)
-}
-
-/// Fit the road surface to the cells with `road[c]` set (weights: square root of the ground
-/// points per cell), starting from a plane through the `seeds` cells (the vehicle's own
-/// lane, which is road). `above_m` is the residual above the current fit beyond which a
-/// cell leaves the fit (weight 1e-3), `iterations` the reweighting rounds.
-/// `None` with fewer than 12 road cells, fewer than 3 seeds or a singular system.
-///
-/// The start matters: a quadratic fitted to a road with raised sidewalks on both sides
-/// bends up into them (a U across the street fits the mixture), and reweighting from there
-/// never finds the road; from the seed lane's plane the sidewalks start a curb's height
-/// above the fit and are discounted from the first round.
-pub fn fit(
-    centres: &[[f32; 2]],
-    stats: &[CellStats],
-    road: &[bool],
-    seeds: &[bool],
-    above_m: f32,
-    iterations: u32,
-) -> Option<Surface> {
-    let cells: Vec<usize> = (0..road.len()).filter(|&c| road[c]).collect();
-    if cells.len() < 12 {
-        return None;
-    }
-    let scale = 20.0f64;
-    let mut surf = Some(seed_plane(centres, stats, seeds, scale)?);
-    for _ in 0..iterations.max(1) {
-        let mut a = [[0f64; 6]; 6];
-        let mut b = [0f64; 6];
-        for &c in &cells {
-            let [x, y] = centres[c];
-            let z = stats[c].mean_z;
-            let mut w = (stats[c].n_ground as f64).sqrt();
-            if let Some(s) = &surf {
-                let r = z - s.height(x, y);
-                if r > above_m {
-                    // Above the road: (almost) out of the fit.
-                    w *= 1e-3;
-                }
-            }
-            let (u, v) = (x as f64 / scale, y as f64 / scale);
-            let f = [1.0, u, v, u * u, u * v, v * v];
-            for i in 0..6 {
-                let wf = w * f[i];
-                for j in i..6 {
-                    a[i][j] += wf * f[j];
-                }
-                b[i] += wf * z as f64;
-            }
-        }
-        for i in 1..6 {
-            for j in 0..i {
-                a[i][j] = a[j][i];
-            }
-        }
-        // A light ridge on the curvature terms (1 % of their own weight) keeps nearly
-        // degenerate fits (a road seen along one line only) from bending wildly.
-        for i in 3..6 {
-            a[i][i] *= 1.01;
-        }
-        surf = Some(Surface {
-            c: solve6(a, b)?,
-            scale,
-            profile: Vec::new(),
-            profile_step: 0.0,
-        });
-    }
-    surf
+/// The longitudinal profile of [`fit`]: knots every `step_m` metres along x (at least 1 m),
+/// started from the road cells in the lane strip `|y| <= strip_m`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Profile {
+    /// Knot spacing, metres.
+    pub step_m: f32,
+    /// Half-width of the lane strip the start is fitted to, metres.
+    pub strip_m: f32,
 }
 
 /// Dense solve of the `n x n` row-major system by Gaussian elimination with partial
@@ -222,8 +103,9 @@ fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
     Some(x)
 }
 
-/// A cell's design row for [`solve_profile`]: the six quadratic terms, its profile knot
-/// `k` with the interpolation weight `t` (`(1 - t)` on knot `k`, `t` on `k + 1`), its height.
+/// A cell's design row for [`solve_surface`]: the six quadratic terms, its profile knot
+/// `k` with the interpolation weight `t` (`(1 - t)` on knot `k`, `t` on `k + 1`; unused
+/// without a profile), its height.
 #[derive(Clone, Copy)]
 struct Row {
     q: [f64; 6],
@@ -232,12 +114,18 @@ struct Row {
     z: f64,
 }
 
+/// The knot layout of a surface: `nk` knots `step` metres apart (`nk = 0`: no profile).
+#[derive(Clone, Copy)]
+struct Knots {
+    nk: usize,
+    step: f64,
+}
+
 fn rows(
     centres: &[[f32; 2]],
     stats: &[CellStats],
     cells: &[usize],
-    step: f64,
-    nk: usize,
+    knots: Knots,
     scale: f64,
 ) -> Vec<Row> {
     cells
@@ -245,7 +133,11 @@ fn rows(
         .map(|&c| {
             let [x, y] = centres[c];
             let (u, v) = (x as f64 / scale, y as f64 / scale);
-            let (k, t) = hat(x as f64, step, nk);
+            let (k, t) = if knots.nk >= 2 {
+                hat(x as f64, knots.step, knots.nk)
+            } else {
+                (0, 0.0)
+            };
             Row {
                 q: [1.0, u, v, u * u, u * v, v * v],
                 k,
@@ -256,22 +148,24 @@ fn rows(
         .collect()
 }
 
-/// One weighted least-squares solve of the quadratic plus longitudinal profile over the
-/// design `rows` with per-row weights `w` (0 leaves a row out). `free` selects which of the
-/// six quadratic terms are fitted (the others are pinned to 0). The profile (`nk` knots
-/// `step` apart) is regularised by a second-difference penalty (`smooth` times the mean
-/// weight; it extrapolates linearly where there are no cells) and a tiny ridge (it shares
-/// its constant and slope with the quadratic).
-#[allow(clippy::too_many_arguments)]
-fn solve_profile(
+/// One weighted least-squares solve of the quadratic (plus the longitudinal profile when
+/// `knots.nk >= 2`) over the design `rows` with per-row weights `w` (0 leaves a row out).
+/// `free` selects which of the six quadratic terms are fitted (the others are pinned to 0);
+/// the free curvature terms carry a light ridge (1 % of their own weight), which keeps nearly
+/// degenerate fits (a road seen along one line only) from bending wildly. The profile is
+/// regularised by a second-difference penalty (`smooth` times the mean weight; it
+/// extrapolates linearly where there are no cells) and a tiny ridge (it shares its constant
+/// and slope with the quadratic). `None` with no weighted row or a singular system; callers
+/// check that enough rows carry weight.
+fn solve_surface(
     rows: &[Row],
     w: &[f64],
     free: [bool; 6],
-    nk: usize,
-    step: f64,
+    knots: Knots,
     scale: f64,
     smooth: f64,
 ) -> Option<Surface> {
+    let nk = if knots.nk >= 2 { knots.nk } else { 0 };
     let n = 6 + nk;
     // Normal equations, flat row-major; the quadratic block (upper triangle), the quadratic x
     // profile block and the profile's tridiagonal band are accumulated separately.
@@ -284,26 +178,31 @@ fn solve_profile(
         if wi <= 0.0 {
             continue;
         }
-        let (h0, h1) = (1.0 - r.t, r.t);
-        let (k0, k1) = (6 + r.k, 6 + r.k + 1);
         for i in 0..6 {
             let wq = wi * r.q[i];
             for j in i..6 {
                 qq[i][j] += wq * r.q[j];
             }
-            a[i * n + k0] += wq * h0;
-            a[i * n + k1] += wq * h1;
             b[i] += wq * r.z;
         }
-        a[k0 * n + k0] += wi * h0 * h0;
-        a[k0 * n + k1] += wi * h0 * h1;
-        a[k1 * n + k1] += wi * h1 * h1;
-        b[k0] += wi * h0 * r.z;
-        b[k1] += wi * h1 * r.z;
+        if nk > 0 {
+            let (h0, h1) = (1.0 - r.t, r.t);
+            let (k0, k1) = (6 + r.k, 6 + r.k + 1);
+            for i in 0..6 {
+                let wq = wi * r.q[i];
+                a[i * n + k0] += wq * h0;
+                a[i * n + k1] += wq * h1;
+            }
+            a[k0 * n + k0] += wi * h0 * h0;
+            a[k0 * n + k1] += wi * h0 * h1;
+            a[k1 * n + k1] += wi * h1 * h1;
+            b[k0] += wi * h0 * r.z;
+            b[k1] += wi * h1 * r.z;
+        }
         wsum += wi;
         used += 1;
     }
-    if used < 12 {
+    if used == 0 {
         return None;
     }
     for i in 0..6 {
@@ -317,18 +216,20 @@ fn solve_profile(
             a[i * n + j] = a[j * n + i];
         }
     }
-    let lam = smooth * wsum / used as f64;
-    for k in 1..nk - 1 {
-        let idx = [6 + k - 1, 6 + k, 6 + k + 1];
-        let coef = [1.0, -2.0, 1.0];
-        for (p, &ip) in idx.iter().enumerate() {
-            for (q, &iq) in idx.iter().enumerate() {
-                a[ip * n + iq] += lam * coef[p] * coef[q];
+    if nk > 0 {
+        let lam = smooth * wsum / used as f64;
+        for k in 1..nk - 1 {
+            let idx = [6 + k - 1, 6 + k, 6 + k + 1];
+            let coef = [1.0, -2.0, 1.0];
+            for (p, &ip) in idx.iter().enumerate() {
+                for (q, &iq) in idx.iter().enumerate() {
+                    a[ip * n + iq] += lam * coef[p] * coef[q];
+                }
             }
         }
-    }
-    for k in 0..nk {
-        a[(6 + k) * n + 6 + k] += 1e-6 * lam.max(1e-9);
+        for k in 0..nk {
+            a[(6 + k) * n + 6 + k] += 1e-6 * lam.max(1e-9);
+        }
     }
     for j in 0..6 {
         if !free[j] {
@@ -349,63 +250,98 @@ fn solve_profile(
         c,
         scale,
         profile: x[6..].to_vec(),
-        profile_step: step,
+        profile_step: if nk > 0 { knots.step } else { 0.0 },
     })
 }
 
-/// As [`fit`], with a longitudinal profile (knots every `step_m` along x, see [`Surface`])
-/// added to the quadratic, for roads whose grade changes within the scan (a sag or a crest
-/// a few metres ahead, which a quadratic dominated by the many near cells cannot follow).
-/// The start is the profile of the road cells in the lane strip `|y| <= strip_m` (no
-/// sidewalk lies there), not the seed plane (flat, it would discount the road climbing
-/// out of a sag as if it were a sidewalk); the seed plane when the strip has too few cells.
-#[allow(clippy::too_many_arguments)]
-pub fn fit_profile(
+/// Fit the road surface to the cells with `road[c]` set (weights: square root of the ground
+/// points per cell) by iteratively reweighted least squares: `above_m` is the residual
+/// above the current fit beyond which a cell leaves the fit (weight 1e-3), `iterations` the
+/// reweighting rounds. `None` with fewer than 12 road cells (with ground points), no start (below) or a singular
+/// system.
+///
+/// The start matters: a quadratic fitted to a road with raised sidewalks on both sides
+/// bends up into them (a U across the street fits the mixture), and reweighting from there
+/// never finds the road. Without a profile the start is the least-squares plane through the
+/// `seeds` cells (the vehicle's own lane, which is road; at least 3 needed): the sidewalks
+/// start a curb's height above it and are discounted from the first round.
+///
+/// With a `profile` (see [`Surface`]), for roads whose grade changes within the scan (a sag
+/// or a crest a few metres ahead, which a quadratic dominated by the many near cells cannot
+/// follow), the start is the profile of the road cells in the lane strip (no sidewalk lies
+/// there; at least 12 cells needed), fitted with a cross slope and no curvature: the seed
+/// plane, flat, would discount the road climbing out of a sag as if it were a sidewalk. It
+/// falls back to the seed plane when the strip has too few cells.
+pub fn fit(
     centres: &[[f32; 2]],
     stats: &[CellStats],
     road: &[bool],
     seeds: &[bool],
     above_m: f32,
     iterations: u32,
-    step_m: f32,
-    strip_m: f32,
+    profile: Option<Profile>,
 ) -> Option<Surface> {
-    let cells: Vec<usize> = (0..road.len()).filter(|&c| road[c]).collect();
-    if cells.len() < 12 {
+    const MIN_CELLS: usize = 12;
+    let scale = 20.0f64;
+    let smooth = 1.0;
+    let cells: Vec<usize> = (0..road.len())
+        .filter(|&c| road[c] && stats[c].n_ground > 0)
+        .collect();
+    if cells.len() < MIN_CELLS {
         return None;
     }
-    let scale = 20.0f64;
-    let step = step_m.max(1.0) as f64;
-    let smooth = 1.0;
-    let nk = ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2);
-    let design = rows(centres, stats, &cells, step, nk, scale);
-    let base: Vec<f64> = cells
-        .iter()
-        .map(|&c| (stats[c].n_ground as f64).sqrt())
-        .collect();
-    let strip_w: Vec<f64> = cells
-        .iter()
-        .zip(&base)
-        .map(|(&c, &w)| {
-            if centres[c][1].abs() <= strip_m {
-                w
-            } else {
-                0.0
+    let knots = match profile {
+        Some(p) => {
+            let step = p.step_m.max(1.0) as f64;
+            Knots {
+                nk: ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2),
+                step,
             }
-        })
-        .collect();
-    // Start: the lane strip's profile with a cross slope (no curvature across).
-    let mut surf = solve_profile(
-        &design,
-        &strip_w,
-        [true, true, true, false, false, false],
-        nk,
-        step,
-        scale,
-        smooth,
-    )
-    .or_else(|| seed_plane(centres, stats, seeds, scale))?;
-    let cut = above_m;
+        }
+        None => Knots { nk: 0, step: 0.0 },
+    };
+    let weight = |c: usize| (stats[c].n_ground as f64).sqrt();
+    let design = rows(centres, stats, &cells, knots, scale);
+    let base: Vec<f64> = cells.iter().map(|&c| weight(c)).collect();
+    let plane = [true, true, true, false, false, false];
+    // Start: the lane strip's profile, with a cross slope and no curvature.
+    let strip = profile.and_then(|p| {
+        let w: Vec<f64> = cells
+            .iter()
+            .zip(&base)
+            .map(|(&c, &w)| {
+                if centres[c][1].abs() <= p.strip_m {
+                    w
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let n = w.iter().filter(|&&w| w > 0.0).count();
+        (n >= MIN_CELLS)
+            .then(|| solve_surface(&design, &w, plane, knots, scale, smooth))
+            .flatten()
+    });
+    // Else the seed lane's plane.
+    let mut surf = match strip {
+        Some(s) => s,
+        None => {
+            let sc: Vec<usize> = (0..seeds.len()).filter(|&c| seeds[c]).collect();
+            if sc.len() < 3 {
+                return None;
+            }
+            let w: Vec<f64> = sc.iter().map(|&c| weight(c)).collect();
+            let none = Knots { nk: 0, step: 0.0 };
+            solve_surface(
+                &rows(centres, stats, &sc, none, scale),
+                &w,
+                plane,
+                none,
+                scale,
+                smooth,
+            )?
+        }
+    };
     for _ in 0..iterations.max(1) {
         // Residuals from the design rows (no division per cell).
         let g = &surf.profile;
@@ -414,17 +350,18 @@ pub fn fit_profile(
             .zip(&base)
             .map(|(r, &w)| {
                 let mut h: f64 = r.q.iter().zip(&surf.c).map(|(q, c)| q * c).sum();
-                if g.len() == nk {
+                if g.len() >= 2 && g.len() == knots.nk {
                     h += (1.0 - r.t) * g[r.k] + r.t * g[r.k + 1];
                 }
-                if r.z - h > cut as f64 {
+                if r.z - h > above_m as f64 {
+                    // Above the road: (almost) out of the fit.
                     w * 1e-3
                 } else {
                     w
                 }
             })
             .collect();
-        surf = solve_profile(&design, &w, [true; 6], nk, step, scale, smooth)?;
+        surf = solve_surface(&design, &w, [true; 6], knots, scale, smooth)?;
     }
     Some(surf)
 }
@@ -433,23 +370,25 @@ pub fn fit_profile(
 mod tests {
     use super::*;
 
-    fn cell(z: f32) -> CellStats {
-        CellStats::level(z, 9, 0.005)
+    /// A street: road cells for `|y| <= 4` m at `road_z(x, y)`, sidewalks for `|y|` in
+    /// 4..7 m standing 12 cm above the road's edge; cells every 1 m along x (`xs`) and 0.5 m
+    /// across, 9 ground points each. Returns the centres, the stats, which cells are
+    /// sidewalk, and the seed lane (`|x| < 6`, `|y| < 2`).
+    struct Street {
+        cen: Vec<[f32; 2]>,
+        st: Vec<CellStats>,
+        is_sw: Vec<bool>,
+        seeds: Vec<bool>,
     }
 
-    #[test]
-    fn profile_follows_a_road_climbing_out_of_a_sag_the_quadratic_does_not() {
-        // Road flat up to x = 8 m, then into a 6 % climb through a 20 m vertical curve (the
-        // simulator's sags: grade changes of up to 8 % over 30 m), camber 3 cm; sidewalks for
-        // |y| in 4..7 m stand 12 cm above the road's edge. Cells every 1 m along x (-20..50)
-        // and 0.5 m across.
-        let profile = |x: f32| {
-            let t = (x - 8.0).clamp(0.0, 20.0);
-            0.06 * t * t / 40.0 + 0.06 * (x - 28.0).max(0.0)
+    fn street(xs: std::ops::RangeInclusive<i32>, road_z: impl Fn(f32, f32) -> f32) -> Street {
+        let mut s = Street {
+            cen: Vec::new(),
+            st: Vec::new(),
+            is_sw: Vec::new(),
+            seeds: Vec::new(),
         };
-        let road_z = |x: f32, y: f32| profile(x) - 0.03 * (y / 4.0).powi(2);
-        let (mut cen, mut st, mut is_sw) = (Vec::new(), Vec::new(), Vec::new());
-        for i in -20..=50 {
+        for i in xs {
             for j in -14..=14 {
                 let (x, y) = (i as f32, j as f32 * 0.5);
                 let sw = y.abs() > 4.0;
@@ -458,17 +397,39 @@ mod tests {
                 } else {
                     road_z(x, y)
                 };
-                cen.push([x, y]);
-                st.push(cell(z));
-                is_sw.push(sw);
+                s.cen.push([x, y]);
+                s.st.push(CellStats::level(z, 9, 0.005));
+                s.is_sw.push(sw);
+                s.seeds.push(x.abs() < 6.0 && y.abs() < 2.0);
             }
         }
+        s
+    }
+
+    #[test]
+    fn profile_follows_a_road_climbing_out_of_a_sag_the_quadratic_does_not() {
+        // Road flat up to x = 8 m, then into a 6 % climb through a 20 m vertical curve (the
+        // simulator's sags: grade changes of up to 8 % over 30 m), camber 3 cm.
+        let profile = |x: f32| {
+            let t = (x - 8.0).clamp(0.0, 20.0);
+            0.06 * t * t / 40.0 + 0.06 * (x - 28.0).max(0.0)
+        };
+        let road_z = |x: f32, y: f32| profile(x) - 0.03 * (y / 4.0).powi(2);
+        let Street {
+            cen,
+            st,
+            is_sw,
+            seeds,
+        } = street(-20..=50, road_z);
         let all = vec![true; cen.len()];
-        let seeds: Vec<bool> = cen
-            .iter()
-            .map(|&[x, y]| x.abs() < 6.0 && y.abs() < 2.0)
-            .collect();
-        let p = fit_profile(&cen, &st, &all, &seeds, 0.07, 6, 10.0, 2.0).unwrap();
+        let pr = |strip_m| {
+            Some(Profile {
+                step_m: 10.0,
+                strip_m,
+            })
+        };
+        let p = fit(&cen, &st, &all, &seeds, 0.07, 6, pr(2.0)).unwrap();
+        assert_eq!(p.profile.len(), 21);
         for (k, &[x, y]) in cen.iter().enumerate() {
             if !is_sw[k] {
                 let e = p.height(x, y) - road_z(x, y);
@@ -484,40 +445,33 @@ mod tests {
         }
         // The quadratic from the seed lane's plane discounts the climb like a sidewalk: at
         // 40 m the road lies far more than the 7 cm margin above it.
-        let q = fit(&cen, &st, &all, &seeds, 0.07, 6).unwrap();
+        let q = fit(&cen, &st, &all, &seeds, 0.07, 6, None).unwrap();
+        assert!(q.profile.is_empty());
         assert!(road_z(40.0, 0.0) - q.height(40.0, 0.0) > 0.3);
         // Without lane-strip cells (none within 0.1 m of the axis), the start falls back to
-        // the seed plane, and the result is still a surface.
-        assert!(fit_profile(&cen, &st, &all, &seeds, 0.07, 6, 10.0, 0.1).is_some());
+        // the seed plane, and the result is still a surface with a profile.
+        let f = fit(&cen, &st, &all, &seeds, 0.07, 6, pr(0.1)).unwrap();
+        assert_eq!(f.profile.len(), 21);
+        // Neither a strip nor seeds: no start, no surface.
+        let none = vec![false; cen.len()];
+        assert!(fit(&cen, &st, &all, &none, 0.07, 6, pr(0.1)).is_none());
+        assert!(fit(&cen, &st, &all, &none, 0.07, 6, pr(2.0)).is_some());
     }
 
     #[test]
     fn fit_recovers_a_graded_cambered_road_under_raised_sidewalks() {
         // Road: 2 % grade along x, parabolic camber across y (crown 5 cm above |y| = 4 m);
-        // sidewalks for |y| in 4..7 m stand 12 cm above the road's edge and make up 3/7 of
-        // the cells. The fit must follow the road, not the mixture.
+        // the sidewalks make up 3/7 of the cells. The fit must follow the road, not the
+        // mixture.
         let road_z = |x: f32, y: f32| 0.02 * x - 0.05 * (y / 4.0).powi(2);
-        let (mut cen, mut st, mut is_sw) = (Vec::new(), Vec::new(), Vec::new());
-        for i in -30..=30 {
-            for j in -14..=14 {
-                let (x, y) = (i as f32, j as f32 * 0.5);
-                let sw = y.abs() > 4.0;
-                let z = if sw {
-                    road_z(x, 4.0) + 0.12
-                } else {
-                    road_z(x, y)
-                };
-                cen.push([x, y]);
-                st.push(cell(z));
-                is_sw.push(sw);
-            }
-        }
+        let Street {
+            cen,
+            st,
+            is_sw,
+            seeds,
+        } = street(-30..=30, road_z);
         let all = vec![true; cen.len()];
-        let seeds: Vec<bool> = cen
-            .iter()
-            .map(|&[x, y]| x.abs() < 6.0 && y.abs() < 2.0)
-            .collect();
-        let s = fit(&cen, &st, &all, &seeds, 0.04, 6).unwrap();
+        let s = fit(&cen, &st, &all, &seeds, 0.04, 6, None).unwrap();
         for (k, &[x, y]) in cen.iter().enumerate() {
             if !is_sw[k] {
                 let e = s.height(x, y) - road_z(x, y);
@@ -530,10 +484,17 @@ mod tests {
         // Plain least squares from a flat start (no seed plane, no reweighting) bends up into
         // the sidewalks: the road's edge sits 6 cm under it.
         let flat = vec![true; cen.len()];
-        let ls = fit(&cen, &st, &all, &flat, 1e3, 1).unwrap();
+        let ls = fit(&cen, &st, &all, &flat, 1e3, 1, None).unwrap();
         assert!(ls.height(0.0, 4.0) - road_z(0.0, 4.0) > 0.04);
         // Too few cells or seeds: no surface.
-        assert!(fit(&cen[..5], &st[..5], &all[..5], &seeds[..5], 0.04, 6).is_none());
-        assert!(fit(&cen, &st, &all, &vec![false; cen.len()], 0.04, 6).is_none());
+        assert!(fit(&cen[..5], &st[..5], &all[..5], &seeds[..5], 0.04, 6, None).is_none());
+        let none = vec![false; cen.len()];
+        assert!(fit(&cen, &st, &all, &none, 0.04, 6, None).is_none());
+        // Road cells without ground points do not count towards the 12.
+        let mut empty = st.clone();
+        for e in empty.iter_mut().skip(5) {
+            *e = CellStats::default();
+        }
+        assert!(fit(&cen, &empty, &all, &seeds, 0.04, 6, None).is_none());
     }
 }

@@ -90,8 +90,8 @@ pub fn sd_iou(runs: &[RunScores]) -> f64 {
 }
 
 impl ModelRow {
-    /// A row from the first run's metrics and evaluation and every run's scores (`runs`,
-    /// which the row's scores average; empty: the first run's only).
+    /// A row from the first run's metrics and evaluation and every run's scores (`runs`, the
+    /// first included, which the row's scores average; empty: the first run's scores).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         key: &str,
@@ -103,15 +103,11 @@ impl ModelRow {
         ev: Evaluation,
         runs: Vec<RunScores>,
     ) -> Self {
-        let (scores, void) = if runs.len() > 1 {
-            let s: Vec<Scores> = runs.iter().map(|r| r.scores).collect();
-            let v: Option<Vec<Scores>> = runs.iter().map(|r| r.scores_void_as_not_road).collect();
-            (
-                mean_scores(&s).unwrap_or(ev.scores),
-                v.and_then(|v| mean_scores(&v)),
-            )
-        } else {
-            (ev.scores, ev.scores_void_as_not_road)
+        let s: Vec<Scores> = runs.iter().map(|r| r.scores).collect();
+        let v: Option<Vec<Scores>> = runs.iter().map(|r| r.scores_void_as_not_road).collect();
+        let (scores, void) = match mean_scores(&s) {
+            Some(m) => (m, v.and_then(|v| mean_scores(&v))),
+            None => (ev.scores, ev.scores_void_as_not_road),
         };
         Self {
             key: key.into(),
