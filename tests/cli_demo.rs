@@ -170,7 +170,7 @@ fn quick_demo_writes_the_table_pictures_and_beats_the_all_road_baseline() {
     assert_eq!(
         mx.iter()
             .filter(|s| s.0.starts_with('t'))
-            .map(|s| s.clone())
+            .cloned()
             .collect::<Vec<_>>(),
         d2
     );

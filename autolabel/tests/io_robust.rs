@@ -45,8 +45,8 @@ fn valid_files() -> Vec<(&'static str, usize, Vec<u8>, bool)> {
          property float z\nproperty uint label\nend_header\n",
         c.len()
     );
-    for i in 0..c.len() {
-        ply_ascii += &format!("{} {} {} {}\n", c.x[i], c.y[i], c.z[i], l[i]);
+    for (i, li) in l.iter().enumerate().take(c.len()) {
+        ply_ascii += &format!("{} {} {} {}\n", c.x[i], c.y[i], c.z[i], li);
     }
     let mut nus = c.clone();
     nus.x[6] = 1.0;

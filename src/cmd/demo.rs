@@ -174,7 +174,7 @@ impl DemoConfig {
         if self.train_frames == 0 || self.val_frames == 0 || self.lidar_frames == 0 {
             bail!("demo config: train_frames, lidar_frames and val_frames must be at least 1");
         }
-        if !(self.frame_spacing_m > 0.0) {
+        if self.frame_spacing_m.is_nan() || self.frame_spacing_m <= 0.0 {
             bail!(
                 "demo config: frame_spacing_m = {} must be > 0",
                 self.frame_spacing_m
@@ -200,9 +200,11 @@ impl DemoConfig {
     }
 
     fn scene(&self, seed: u64, frames: usize) -> simulate::SceneParams {
-        let mut p = simulate::SceneParams::default();
-        p.seed = seed;
-        p.frames = frames;
+        let mut p = simulate::SceneParams {
+            seed,
+            frames,
+            ..Default::default()
+        };
         if p.lidar.sensor != self.sensor {
             p.lidar.sensor = self.sensor.clone();
             p.lidar.elevations_deg = None;

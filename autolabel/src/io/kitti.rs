@@ -19,7 +19,7 @@ pub fn read_bin(path: impl AsRef<Path>) -> Result<PointCloud, FormatError> {
 /// Parse the bytes of a KITTI `.bin` file; `path` only names the file in errors.
 /// Zero bytes is an empty cloud here (the file readers reject 0-byte files).
 pub fn parse_bin(path: &Path, bytes: &[u8]) -> Result<PointCloud, FormatError> {
-    if bytes.len() % RECORD != 0 {
+    if !bytes.len().is_multiple_of(RECORD) {
         return Err(FormatError::BadSize {
             path: path.to_path_buf(),
             size: bytes.len() as u64,

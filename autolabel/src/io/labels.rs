@@ -15,7 +15,7 @@ pub fn read_labels(path: impl AsRef<Path>) -> Result<Vec<u32>, FormatError> {
 
 /// Parse the bytes of a `.label` file; `path` only names the file in errors.
 pub fn parse_labels(path: &Path, bytes: &[u8]) -> Result<Vec<u32>, FormatError> {
-    if bytes.len() % 4 != 0 {
+    if !bytes.len().is_multiple_of(4) {
         return Err(FormatError::BadSize {
             path: path.to_path_buf(),
             size: bytes.len() as u64,

@@ -20,7 +20,7 @@ pub fn read_pcd_bin(path: impl AsRef<Path>) -> Result<PointCloud, FormatError> {
 /// Parse the bytes of a nuScenes `.pcd.bin` file; `path` only names the file in errors.
 /// A ring value that is not an integer in 0..=65535 is an error.
 pub fn parse_pcd_bin(path: &Path, bytes: &[u8]) -> Result<PointCloud, FormatError> {
-    if bytes.len() % RECORD != 0 {
+    if !bytes.len().is_multiple_of(RECORD) {
         return Err(FormatError::BadSize {
             path: path.to_path_buf(),
             size: bytes.len() as u64,

@@ -237,7 +237,7 @@ impl Labeller {
     /// and tests).
     pub fn inspect(&self, cloud: &PointCloud) -> Result<(LabelResult, Inspection), LabelError> {
         self.run(cloud, true)
-            .map(|(r, i)| (r, i.unwrap_or_else(|| empty_inspection())))
+            .map(|(r, i)| (r, i.unwrap_or_else(empty_inspection)))
     }
 
     /// The fine grid in use.
@@ -532,7 +532,7 @@ impl Labeller {
                 let k = region_grow::neighbours(&self.fine, c, &mut nb);
                 let mut best = f32::NAN;
                 for &m in &nb[..k] {
-                    if road[m] && !(stats[m].mean_z >= best) {
+                    if road[m] && (best.is_nan() || stats[m].mean_z < best) {
                         best = stats[m].mean_z;
                     }
                 }

@@ -180,8 +180,8 @@ fn solve_surface(
         }
         for i in 0..6 {
             let wq = wi * r.q[i];
-            for j in i..6 {
-                qq[i][j] += wq * r.q[j];
+            for (qij, &qj) in qq[i][i..].iter_mut().zip(&r.q[i..]) {
+                *qij += wq * qj;
             }
             b[i] += wq * r.z;
         }

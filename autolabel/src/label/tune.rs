@@ -160,8 +160,8 @@ pub fn tune(
     opt: &TuneOptions,
 ) -> Result<TuneResult, LabelError> {
     start.validate()?;
-    let (mut train, mut val): (Vec<(&PointCloud, &[u32])>, Vec<(&PointCloud, &[u32])>) =
-        (Vec::new(), Vec::new());
+    let mut train: Vec<(&PointCloud, &[u32])> = Vec::new();
+    let mut val: Vec<(&PointCloud, &[u32])> = Vec::new();
     for (i, (c, l)) in frames.iter().enumerate() {
         if opt.holdout_every > 0
             && frames.len() > 1
