@@ -194,7 +194,7 @@ pub fn project_frame(
                 occluded += 1;
                 continue;
             }
-            let class = labels.map(|l| (l[i as usize] & 0xFFFF) as u16);
+            let class = labels.map(|l| class_of(l[i as usize]));
             if class == Some(UNKNOWN) {
                 unknown += 1;
                 continue;

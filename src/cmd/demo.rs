@@ -423,7 +423,7 @@ pub fn run(a: Args) -> Result<()> {
                 std::fs::remove_dir_all(&dir)
                     .with_context(|| format!("clearing {}", dir.display()))?;
             }
-            compose(&dir, &sources, Some(&ds_val))?;
+            println!("{}", compose(&dir, &sources, Some(&ds_val))?.describe(&dir));
         }
         Ok(())
     })?;

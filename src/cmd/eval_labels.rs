@@ -67,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         let pred: Vec<u16> = io::labels::read_labels(f)?
             .iter()
-            .map(|&l| (l & 0xFFFF) as u16)
+            .map(|&l| autolabel::classes::class_of(l))
             .collect();
         let truth = io::labels::read_labels(&g)?;
         let s = Scores::score(&pred, &truth)

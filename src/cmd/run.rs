@@ -161,7 +161,7 @@ pub fn run(a: Args) -> Result<()> {
                 std::fs::remove_dir_all(&mix)
                     .with_context(|| format!("clearing {}", mix.display()))?;
             }
-            compose(
+            let c = compose(
                 &mix,
                 &[Source {
                     dataset: &dataset,
@@ -169,8 +169,9 @@ pub fn run(a: Args) -> Result<()> {
                     what: Compose::Both,
                 }],
                 None,
-            )
-            .map(|_| ())
+            )?;
+            println!("{}", c.describe(&mix));
+            Ok(())
         })?;
         tp.data.mix_2d = a.mix_2d.unwrap_or(1.0);
         mix

@@ -4,7 +4,7 @@
 //! Written atomically.
 
 use crate::pspnet::Config;
-use candle_core::{Device, Tensor};
+use candle_core::{Device, Tensor, Var};
 use candle_nn::VarMap;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -131,31 +131,84 @@ pub fn restore_vars_prefixed(
     tensors: &HashMap<String, Tensor>,
     prefix: &str,
 ) -> Result<(), CheckpointError> {
-    let content = |msg: String| CheckpointError::Content {
-        path: path.to_path_buf(),
-        msg,
-    };
     let data = varmap.data().lock().unwrap_or_else(|e| e.into_inner());
     let mut names: Vec<&String> = data.keys().collect();
     names.sort();
     for name in names {
         let var = &data[name];
         let key = format!("{prefix}{name}");
-        let t = tensors
-            .get(&key)
-            .ok_or_else(|| content(format!("missing tensor {key}")))?;
-        if t.dims() != var.dims() {
-            return Err(content(format!(
-                "tensor {name} has shape {:?}, the network expects {:?}",
-                t.dims(),
-                var.dims()
-            )));
-        }
-        let t = t
-            .to_dtype(var.dtype())
-            .and_then(|t| t.to_device(var.device()))
-            .map_err(|e| content(format!("{name}: {e}")))?;
-        var.set(&t).map_err(|e| content(format!("{name}: {e}")))?;
+        let t = tensor_for(path, tensors, &key, var)?;
+        var.set(&t).map_err(|e| CheckpointError::Content {
+            path: path.to_path_buf(),
+            msg: format!("{key}: {e}"),
+        })?;
     }
     Ok(())
+}
+
+/// The checkpoint's tensor `key` (of the file `path`), checked against the shape of `var` and
+/// converted to its dtype and device; an error naming the file and the tensor when it is
+/// missing or shaped otherwise.
+pub fn tensor_for(
+    path: &Path,
+    tensors: &HashMap<String, Tensor>,
+    key: &str,
+    var: &Var,
+) -> Result<Tensor, CheckpointError> {
+    let content = |msg: String| CheckpointError::Content {
+        path: path.to_path_buf(),
+        msg,
+    };
+    let t = tensors
+        .get(key)
+        .ok_or_else(|| content(format!("missing tensor {key}")))?;
+    if t.dims() != var.dims() {
+        return Err(content(format!(
+            "tensor {key} has shape {:?}, the network expects {:?}",
+            t.dims(),
+            var.dims()
+        )));
+    }
+    t.to_dtype(var.dtype())
+        .and_then(|t| t.to_device(var.device()))
+        .map_err(|e| content(format!("{key}: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tensor_for_names_the_file_and_the_tensor() {
+        let path = Path::new("/runs/a/last.safetensors");
+        let var = Var::zeros((2, 3), candle_core::DType::F32, &Device::Cpu).unwrap();
+        let tensors: HashMap<String, Tensor> = [
+            (
+                "ok".to_string(),
+                Tensor::ones((2, 3), candle_core::DType::F64, &Device::Cpu).unwrap(),
+            ),
+            (
+                "flat".to_string(),
+                Tensor::ones(6, candle_core::DType::F32, &Device::Cpu).unwrap(),
+            ),
+        ]
+        .into();
+        let t = tensor_for(path, &tensors, "ok", &var).unwrap();
+        assert_eq!(
+            (t.dims(), t.dtype()),
+            (&[2usize, 3][..], candle_core::DType::F32)
+        );
+        for (key, want) in [
+            ("gone", "missing tensor gone"),
+            ("flat", "tensor flat has shape [6]"),
+        ] {
+            let e = tensor_for(path, &tensors, key, &var)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("/runs/a/last.safetensors") && e.contains(want),
+                "{e}"
+            );
+        }
+    }
 }

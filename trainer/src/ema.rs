@@ -80,20 +80,14 @@ impl Ema {
         self.swapped
     }
 
-    /// Replaces the averages with `get(name)` for every variable (a checkpoint's), checking
-    /// shapes.
-    pub fn load(&mut self, get: &dyn Fn(&str) -> Option<Tensor>) -> Result<()> {
+    /// Replaces the averages with `get(name, var)` for every variable (a checkpoint's, read
+    /// and checked by the caller: [`crate::checkpoint::tensor_for`]).
+    pub fn load<E>(
+        &mut self,
+        get: impl Fn(&str, &Var) -> std::result::Result<Tensor, E>,
+    ) -> std::result::Result<(), E> {
         for ((name, var), a) in self.vars.iter().zip(self.avg.iter_mut()) {
-            let t = get(name)
-                .ok_or_else(|| candle_core::Error::Msg(format!("EMA state lacks {name}")))?;
-            if t.dims() != var.dims() {
-                candle_core::bail!(
-                    "EMA state {name} has shape {:?}, expected {:?}",
-                    t.dims(),
-                    var.dims()
-                );
-            }
-            *a = t.to_dtype(var.dtype())?.to_device(var.device())?;
+            *a = get(name, var)?;
         }
         Ok(())
     }

@@ -313,7 +313,7 @@ pub fn train(
         checkpoint::restore_vars_prefixed(&last, &varmap, &tensors, prefix)?;
         if let Some(e) = ema.as_mut() {
             // The average (from a run without one: the restored weights, where it restarts).
-            e.load(&|n| tensors.get(n).cloned())?;
+            e.load(|name, var| checkpoint::tensor_for(&last, &tensors, name, var))?;
         }
         adam.load_state(&tensors, meta.step)?;
         net.set_dropout_draws(meta.dropout_draws);

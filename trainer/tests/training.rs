@@ -32,11 +32,18 @@ fn tiny_params(epochs: usize) -> TrainParams {
     }
 }
 
-#[test]
-fn loss_falls_and_iou_rises() {
+/// A synthetic dataset of `frames` frames in a fresh temporary folder (kept alive by the
+/// returned guard).
+fn dataset(frames: usize, seed: u64) -> (tempfile::TempDir, std::path::PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    trainer::synthetic::write_dataset(&data, 10, 11).unwrap();
+    trainer::synthetic::write_dataset(&data, frames, seed).unwrap();
+    (dir, data)
+}
+
+#[test]
+fn loss_falls_and_iou_rises() {
+    let (dir, data) = dataset(10, 11);
     let run = dir.path().join("run");
     let p = tiny_params(8); // 8 frames train (2 steps per epoch), 2 validate: 16 steps.
     let s = train(&data, &run, &p, false, &mut |_| {}).unwrap();
@@ -91,11 +98,23 @@ fn tensors(path: &std::path::Path) -> HashMap<String, Tensor> {
     trainer::checkpoint::load(path).unwrap().0
 }
 
+/// Largest absolute difference between two tensors.
+fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
+    (a - b)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+}
+
 #[test]
 fn resume_equals_uninterrupted() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
+    let (dir, data) = dataset(6, 5);
     let p2 = tiny_params(2);
     let a = dir.path().join("a");
     train(&data, &a, &p2, false, &mut |_| {}).unwrap();
@@ -113,18 +132,10 @@ fn resume_equals_uninterrupted() {
         tensors(&b.join("last.safetensors")),
     );
     assert_eq!(ta.len(), tb.len());
-    let mut worst = 0f32;
-    for (k, va) in &ta {
-        let d = (va - &tb[k])
-            .unwrap()
-            .abs()
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .max(0)
-            .unwrap();
-        worst = worst.max(d.to_scalar::<f32>().unwrap());
-    }
+    let worst = ta
+        .iter()
+        .map(|(k, va)| max_diff(va, &tb[k]))
+        .fold(0f32, f32::max);
     assert!(worst < 1e-5, "max weight difference {worst}");
     let (_, ma) = trainer::checkpoint::load(&a.join("last.safetensors")).unwrap();
     let (_, mb) = trainer::checkpoint::load(&b.join("last.safetensors")).unwrap();
@@ -141,29 +152,13 @@ fn resume_equals_uninterrupted() {
     );
 }
 
-/// Largest absolute difference between two tensors.
-fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
-    (a - b)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .flatten_all()
-        .unwrap()
-        .max(0)
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap()
-}
-
 #[test]
 fn resume_with_the_average_switched_on_or_off_keeps_the_iterate() {
     // The optimizer's iterate does not depend on the average: a run resumed with the average
     // switched on, or off, ends at the iterate of a run without it throughout. Resuming must
     // take the iterate from `train.<name>` when the checkpoint holds the average, from the
     // names when it does not.
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
+    let (dir, data) = dataset(6, 5);
     let off = |epochs| TrainParams {
         ema_decay: 0.0,
         ..tiny_params(epochs)
@@ -203,9 +198,7 @@ fn resume_with_the_average_switched_on_or_off_keeps_the_iterate() {
 
 #[test]
 fn checkpoint_holds_the_moving_average_and_the_iterate() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
+    let (dir, data) = dataset(6, 5);
     // With the average on, the file's variables are the average (what Model::load predicts
     // with) and `train.<name>` the optimizer's iterate: after 2 steps they differ.
     let a = dir.path().join("a");
@@ -227,19 +220,7 @@ fn checkpoint_holds_the_moving_average_and_the_iterate() {
     assert!(!mb.ema);
     assert!(!tb.keys().any(|k| k.starts_with("train.")));
     // Same seed and data: the run without the average ends at the first run's iterate.
-    let d = (&tb[name] - it)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_keepdim(0)
-        .unwrap();
-    let worst = d
-        .flatten_all()
-        .unwrap()
-        .max(0)
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let worst = max_diff(&tb[name], it);
     assert!(worst < 1e-6, "iterate differs by {worst}");
     // ema_decay outside [0, 1) is refused.
     let bad = TrainParams {

@@ -100,7 +100,7 @@ impl Scores {
         }
         let mut s = Scores::default();
         for (&p, &t) in pred.iter().zip(truth) {
-            let t = (t & 0xFFFF) as u16;
+            let t = crate::classes::class_of(t);
             let pg = p == ROAD || p == OTHER_GROUND;
             if !matches!(t, VEGETATION | UNKNOWN | OUTLIER) {
                 s.ground.add(crate::classes::is_ground(t), pg);

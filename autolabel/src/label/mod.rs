@@ -14,8 +14,9 @@
 //!    rough ground and (with intensity) other surfaces.
 //! 7. [`surface`]: a road surface (a quadratic plus a longitudinal profile) fitted from below
 //!    to that road; the road is grown again relative to it (grades, camber and grade changes
-//!    followed at any range, empty cells between far rings crossed, nothing more than `curbs.surface_above_m` above it, and without intensity
-//!    no cell raised above nearby smooth ground: [`curbs::raised_cells`]).
+//!    followed at any range, empty cells between far rings crossed, nothing more than
+//!    `curbs.surface_above_m` above it, and without intensity no cell raised above nearby
+//!    smooth ground: [`curbs::raised_cells`]).
 //! 8. Per point: ground near its cell's ground height; road when within `curbs.point_above_m`
 //!    of the road height of its cell or a road neighbour; smooth far ground the road did not
 //!    reach (beyond `curbs.confident_range_m`) unknown, other ground otherwise.

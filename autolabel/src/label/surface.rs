@@ -114,11 +114,25 @@ struct Row {
     z: f64,
 }
 
-/// The knot layout of a surface: `nk` knots `step` metres apart (`nk = 0`: no profile).
+/// The knot layout of a surface: `nk` knots `step` metres apart (`nk = 0`: no profile,
+/// else at least 2).
 #[derive(Clone, Copy)]
 struct Knots {
     nk: usize,
     step: f64,
+}
+
+impl Knots {
+    const NONE: Knots = Knots { nk: 0, step: 0.0 };
+
+    /// Knots every `step_m` metres (at least 1 m) over `[-PROFILE_HALF_M, PROFILE_HALF_M]`.
+    fn every(step_m: f32) -> Self {
+        let step = step_m.max(1.0) as f64;
+        Knots {
+            nk: ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2),
+            step,
+        }
+    }
 }
 
 fn rows(
@@ -133,7 +147,7 @@ fn rows(
         .map(|&c| {
             let [x, y] = centres[c];
             let (u, v) = (x as f64 / scale, y as f64 / scale);
-            let (k, t) = if knots.nk >= 2 {
+            let (k, t) = if knots.nk > 0 {
                 hat(x as f64, knots.step, knots.nk)
             } else {
                 (0, 0.0)
@@ -149,7 +163,7 @@ fn rows(
 }
 
 /// One weighted least-squares solve of the quadratic (plus the longitudinal profile when
-/// `knots.nk >= 2`) over the design `rows` with per-row weights `w` (0 leaves a row out).
+/// `knots.nk > 0`) over the design `rows` with per-row weights `w` (0 leaves a row out).
 /// `free` selects which of the six quadratic terms are fitted (the others are pinned to 0);
 /// the free curvature terms carry a light ridge (1 % of their own weight), which keeps nearly
 /// degenerate fits (a road seen along one line only) from bending wildly. The profile is
@@ -165,7 +179,7 @@ fn solve_surface(
     scale: f64,
     smooth: f64,
 ) -> Option<Surface> {
-    let nk = if knots.nk >= 2 { knots.nk } else { 0 };
+    let nk = knots.nk;
     let n = 6 + nk;
     // Normal equations, flat row-major; the quadratic block (upper triangle), the quadratic x
     // profile block and the profile's tridiagonal band are accumulated separately.
@@ -178,21 +192,20 @@ fn solve_surface(
         if wi <= 0.0 {
             continue;
         }
+        let (h0, h1) = (1.0 - r.t, r.t);
+        let (k0, k1) = (6 + r.k, 6 + r.k + 1);
         for i in 0..6 {
             let wq = wi * r.q[i];
             for (qij, &qj) in qq[i][i..].iter_mut().zip(&r.q[i..]) {
                 *qij += wq * qj;
             }
             b[i] += wq * r.z;
-        }
-        if nk > 0 {
-            let (h0, h1) = (1.0 - r.t, r.t);
-            let (k0, k1) = (6 + r.k, 6 + r.k + 1);
-            for i in 0..6 {
-                let wq = wi * r.q[i];
+            if nk > 0 {
                 a[i * n + k0] += wq * h0;
                 a[i * n + k1] += wq * h1;
             }
+        }
+        if nk > 0 {
             a[k0 * n + k0] += wi * h0 * h0;
             a[k0 * n + k1] += wi * h0 * h1;
             a[k1 * n + k1] += wi * h1 * h1;
@@ -250,7 +263,7 @@ fn solve_surface(
         c,
         scale,
         profile: x[6..].to_vec(),
-        profile_step: if nk > 0 { knots.step } else { 0.0 },
+        profile_step: knots.step,
     })
 }
 
@@ -290,16 +303,7 @@ pub fn fit(
     if cells.len() < MIN_CELLS {
         return None;
     }
-    let knots = match profile {
-        Some(p) => {
-            let step = p.step_m.max(1.0) as f64;
-            Knots {
-                nk: ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2),
-                step,
-            }
-        }
-        None => Knots { nk: 0, step: 0.0 },
-    };
+    let knots = profile.map_or(Knots::NONE, |p| Knots::every(p.step_m));
     let weight = |c: usize| (stats[c].n_ground as f64).sqrt();
     let design = rows(centres, stats, &cells, knots, scale);
     let base: Vec<f64> = cells.iter().map(|&c| weight(c)).collect();
@@ -331,12 +335,11 @@ pub fn fit(
                 return None;
             }
             let w: Vec<f64> = sc.iter().map(|&c| weight(c)).collect();
-            let none = Knots { nk: 0, step: 0.0 };
             solve_surface(
-                &rows(centres, stats, &sc, none, scale),
+                &rows(centres, stats, &sc, Knots::NONE, scale),
                 &w,
                 plane,
-                none,
+                Knots::NONE,
                 scale,
                 smooth,
             )?
@@ -350,7 +353,7 @@ pub fn fit(
             .zip(&base)
             .map(|(r, &w)| {
                 let mut h: f64 = r.q.iter().zip(&surf.c).map(|(q, c)| q * c).sum();
-                if g.len() >= 2 && g.len() == knots.nk {
+                if !g.is_empty() {
                     h += (1.0 - r.t) * g[r.k] + r.t * g[r.k + 1];
                 }
                 if r.z - h > above_m as f64 {

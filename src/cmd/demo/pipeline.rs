@@ -198,12 +198,59 @@ fn link(src: &Path, dst: &Path) -> Result<()> {
     Ok(())
 }
 
+/// What [`compose`] wrote, and what it left out.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Composed {
+    /// Training samples with lidar masks.
+    pub projected: usize,
+    /// Training samples with dense masks.
+    pub dense: usize,
+    /// Validation frames (each with its dense mask).
+    pub val: usize,
+    /// Frames that were to give a lidar sample but have no lidar masks (the projector found
+    /// no point in their image): no lidar sample.
+    pub no_lidar: usize,
+    /// Frames of a [`Compose::Both`] source, or validation frames, without a dense mask (a
+    /// drive annotated in part): no dense sample, not validated.
+    pub no_gt: usize,
+}
+
+impl Composed {
+    /// Training samples in all.
+    pub fn train(&self) -> usize {
+        self.projected + self.dense
+    }
+
+    /// One line for the CLI: what went in, and what was left out.
+    pub fn describe(&self, out: &Path) -> String {
+        let mut s = format!(
+            "{}: {} training samples ({} lidar, {} dense), {} validation frames",
+            out.display(),
+            self.train(),
+            self.projected,
+            self.dense,
+            self.val
+        );
+        if self.no_lidar > 0 {
+            s += &format!("; {} frames without lidar masks left out", self.no_lidar);
+        }
+        if self.no_gt > 0 {
+            s += &format!("; {} frames without a dense mask left out", self.no_gt);
+        }
+        s
+    }
+}
+
 /// Writes the training dataset `out` from the projected datasets `sources` (their `gt/` the
 /// dense masks) and the validation dataset `val` (images and `gt/`, all marked `val` in the
 /// manifest, so the trainer validates on them and never trains on them). Without `val`, the
 /// frames the sources' manifests mark `val` validate instead. Files are hard links (copies
-/// where linking fails). Returns the number of training samples.
-pub fn compose(out: &Path, sources: &[Source], val: Option<&Path>) -> Result<usize> {
+/// where linking fails).
+///
+/// A frame without lidar masks gives no lidar sample, and one without a dense mask no dense
+/// sample of a [`Compose::Both`] source and no validation; both are counted in the result. A
+/// [`Compose::Dense`] source must have every frame's dense mask (an error names the frame).
+pub fn compose(out: &Path, sources: &[Source], val: Option<&Path>) -> Result<Composed> {
     for sub in ["images", "road", "points", "gt"] {
         std::fs::create_dir_all(out.join(sub))
             .with_context(|| format!("creating {}", out.join(sub).display()))?;
@@ -213,8 +260,17 @@ pub fn compose(out: &Path, sources: &[Source], val: Option<&Path>) -> Result<usi
             .map(|e| e.to_string_lossy().to_string())
             .unwrap_or_else(|| "png".into())
     };
+    // Links a frame's image under `name` and records the sample.
     let mut samples = Vec::new();
-    let mut n_train = 0;
+    let mut add = |f: &trainer::data::Frame, name: &str, split: &str, supervision: &str| {
+        link(
+            &f.image,
+            &out.join("images").join(format!("{name}.{}", ext(&f.image))),
+        )?;
+        samples.push(serde_json::json!({"name": name, "split": split, "supervision": supervision}));
+        anyhow::Ok(())
+    };
+    let mut done = Composed::default();
     let mut va_frames = match val {
         Some(v) => trainer::data::Dataset::open(v)?.frames,
         None => Vec::new(),
@@ -223,62 +279,52 @@ pub fn compose(out: &Path, sources: &[Source], val: Option<&Path>) -> Result<usi
         let tr = trainer::data::Dataset::open(src.dataset)?;
         let (tr_frames, manifest_val): (Vec<_>, Vec<_>) = tr
             .frames
-            .iter()
-            .cloned()
+            .into_iter()
             .partition(|f| val.is_some() || f.split.as_deref() != Some("val"));
         va_frames.extend(manifest_val);
-        let what = src.what;
         for f in &tr_frames {
             let name = format!("{}{}", src.tag, f.name);
-            if matches!(what, Compose::Projected | Compose::Both) {
-                let (Some(r), Some(p)) = (&f.road, &f.points) else {
-                    continue;
-                };
-                link(
-                    &f.image,
-                    &out.join("images").join(format!("{name}.{}", ext(&f.image))),
-                )?;
-                link(r, &out.join("road").join(format!("{name}.png")))?;
-                link(p, &out.join("points").join(format!("{name}.png")))?;
-                samples.push(
-                    serde_json::json!({"name": name, "split": "train", "supervision": "projected"}),
-                );
-                n_train += 1;
+            if matches!(src.what, Compose::Projected | Compose::Both) {
+                if let (Some(r), Some(p)) = (&f.road, &f.points) {
+                    add(f, &name, "train", "projected")?;
+                    link(r, &out.join("road").join(format!("{name}.png")))?;
+                    link(p, &out.join("points").join(format!("{name}.png")))?;
+                    done.projected += 1;
+                } else {
+                    done.no_lidar += 1;
+                }
             }
-            if matches!(what, Compose::Dense | Compose::Both) {
-                let Some(g) = &f.gt else {
-                    anyhow::bail!(
-                        "{}: frame {} has no gt/ mask",
-                        src.dataset.display(),
-                        f.name
-                    );
-                };
-                let dn = if what == Compose::Both {
+            if matches!(src.what, Compose::Dense | Compose::Both) {
+                let dn = if src.what == Compose::Both {
                     format!("{name}_2d")
                 } else {
                     name.clone()
                 };
-                link(
-                    &f.image,
-                    &out.join("images").join(format!("{dn}.{}", ext(&f.image))),
-                )?;
-                link(g, &out.join("gt").join(format!("{dn}.png")))?;
-                samples.push(
-                    serde_json::json!({"name": dn, "split": "train", "supervision": "dense"}),
-                );
-                n_train += 1;
+                match &f.gt {
+                    Some(g) => {
+                        add(f, &dn, "train", "dense")?;
+                        link(g, &out.join("gt").join(format!("{dn}.png")))?;
+                        done.dense += 1;
+                    }
+                    None if src.what == Compose::Dense => anyhow::bail!(
+                        "{}: frame {} has no gt/ mask",
+                        src.dataset.display(),
+                        f.name
+                    ),
+                    None => done.no_gt += 1,
+                }
             }
         }
     }
     for f in &va_frames {
-        let Some(g) = &f.gt else { continue };
+        let Some(g) = &f.gt else {
+            done.no_gt += 1;
+            continue;
+        };
         let name = format!("v{}", f.name);
-        link(
-            &f.image,
-            &out.join("images").join(format!("{name}.{}", ext(&f.image))),
-        )?;
+        add(f, &name, "val", "dense")?;
         link(g, &out.join("gt").join(format!("{name}.png")))?;
-        samples.push(serde_json::json!({"name": name, "split": "val", "supervision": "dense"}));
+        done.val += 1;
     }
     let manifest = serde_json::json!({
         "composed_from": {
@@ -290,12 +336,13 @@ pub fn compose(out: &Path, sources: &[Source], val: Option<&Path>) -> Result<usi
             "val": val.map(|v| v.display().to_string()),
         },
         "samples": samples,
+        "left_out": {"no_lidar_masks": done.no_lidar, "no_dense_mask": done.no_gt},
     });
     write_atomic(
         &out.join("manifest.json"),
         serde_json::to_string_pretty(&manifest)?.as_bytes(),
     )?;
-    Ok(n_train)
+    Ok(done)
 }
 
 /// Trains (or, after an interruption, resumes; or, when finished, just reads back) the run
@@ -364,5 +411,79 @@ pub fn default_calib(drive: &Path) -> Result<PathBuf> {
             file.display(),
             drive.display()
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compose_leaves_out_frames_without_masks_and_counts_them() {
+        // A drive annotated in part: frame 1 has no dense mask, frame 2 no lidar masks (the
+        // projector found no point in it). Validation drive: frame 0 lacks its mask.
+        let tmp = tempfile::tempdir().unwrap();
+        let (a, v) = (tmp.path().join("a"), tmp.path().join("v"));
+        trainer::synthetic::write_dataset(&a, 5, 1).unwrap();
+        trainer::synthetic::write_dataset(&v, 3, 2).unwrap();
+        let f = |i: usize| format!("{i:06}_image_2.png");
+        std::fs::remove_file(a.join("gt").join(f(1))).unwrap();
+        std::fs::remove_file(a.join("road").join(f(2))).unwrap();
+        std::fs::remove_file(a.join("points").join(f(2))).unwrap();
+        std::fs::remove_file(v.join("gt").join(f(0))).unwrap();
+        let src = |what| Source {
+            dataset: &a,
+            tag: "t",
+            what,
+        };
+        let out = tmp.path().join("both");
+        let c = compose(&out, &[src(Compose::Both)], Some(&v)).unwrap();
+        assert_eq!(
+            c,
+            Composed {
+                projected: 4,
+                dense: 4,
+                val: 2,
+                no_lidar: 1,
+                no_gt: 2,
+            }
+        );
+        let d = c.describe(&out);
+        assert!(
+            d.contains("8 training samples (4 lidar, 4 dense), 2 validation frames"),
+            "{d}"
+        );
+        assert!(d.contains("1 frames without lidar masks"), "{d}");
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+        let names: Vec<&str> = m["samples"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(names.len(), 10);
+        assert!(names.contains(&"t000001_image_2"));
+        assert!(!names.contains(&"t000001_image_2_2d"));
+        assert!(names.contains(&"t000002_image_2_2d"));
+        assert!(!names.contains(&"t000002_image_2"));
+        assert!(!names.contains(&"v000000_image_2"));
+        assert_eq!(m["left_out"]["no_dense_mask"], 2);
+        // The trainer reads the composed set back: one frame per sample, 2 validating.
+        let ds = trainer::data::Dataset::open(&out).unwrap();
+        assert_eq!(ds.frames.len(), 10);
+        let val_frames = ds
+            .frames
+            .iter()
+            .filter(|f| f.split.as_deref() == Some("val"));
+        assert_eq!(val_frames.count(), 2);
+        // A 2D-only set needs every mask: the error names the dataset and the frame.
+        let e = compose(&tmp.path().join("dense"), &[src(Compose::Dense)], None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("000001_image_2") && e.contains(&a.display().to_string()),
+            "{e}"
+        );
     }
 }

@@ -38,8 +38,8 @@ pub struct ModelRow {
     /// Per-frame pixel counts on the validation drive.
     pub frames: Vec<(String, Counts)>,
     /// Every training run of this model (one per training seed); `scores` and
-    /// `scores_void_as_not_road` are their means when there are several, the curves and the
-    /// frames those of the first.
+    /// `scores_void_as_not_road` are their means, the curves and the frames those of the
+    /// first.
     pub runs: Vec<RunScores>,
 }
 
