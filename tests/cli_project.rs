@@ -286,7 +286,7 @@ fn gt_agreement(drive: &Path, out: &Path, extra: &[&str]) -> (u64, u64) {
 }
 
 #[test]
-fn occlusion_filter_raises_agreement_with_gt_road_on_a_simulated_drive() {
+fn occlusion_filter_drops_hidden_points_without_lowering_gt_road_agreement() {
     // The floor of issue 5: after the filter >= 98 % of the projected road points (ground-truth
     // classes 40 and 60 of the simulator) land on road pixels of the dense 2D mask, and the filter
     // never lowers that share. (Measured when written, while ground points still filled the
