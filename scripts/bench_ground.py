@@ -5,7 +5,7 @@ Usage: bench_ground.py --seq DIR --frames 000000 000001 000002 --roadlabel BIN -
 
 Scoring (the Patchwork++ 2022 protocol, as `roadlabel eval-labels`): ground = gt 40 44 48 49
 60 72 (70, 0, 1 not scored), predicted ground = 40 or 49 (Patchwork++/LineFit: their ground);
-road = gt 40 60 (44 not scored), predicted road = 40 (Patchwork++/LineFit: their ground, as
+road = gt 40 60 (44, 0, 1 not scored), predicted road = 40 (Patchwork++/LineFit: their ground, as
 they do not separate road from other ground). Pooled over the frames.
 Timing: median milliseconds per scan, single thread, the algorithm only (no file I/O):
 Patchwork++ = its own getTimeTaken(); LineFit = wall time around run(); roadlabel = its
@@ -19,7 +19,7 @@ import numpy as np
 GROUND = [40, 44, 48, 49, 60, 72]
 GROUND_SKIP = [70, 0, 1]
 ROAD = [40, 60]
-ROAD_SKIP = [44]
+ROAD_SKIP = [44, 0, 1]
 
 
 def conf(gt, positive, pred, skip):

@@ -114,7 +114,7 @@ fn street_on_a_grade_with_estimated_mount() {
 #[test]
 fn grade_is_kept_as_ground_with_the_given_mount() {
     // Bins far ahead lie 1.6 m above the expected ground at 40 m; the ground is still ground.
-    // (The road itself grows uphill at up to `curbs.max_rise`, 3 %: steeper grades need the
+    // (The road itself grows uphill at up to `road.max_rise`, 3 %: steeper grades need the
     // mount estimated, as above, or that raised.)
     let (cloud, truth) = scene(7, 0.04);
     let r = Labeller::new(LabelParams::default())
@@ -133,7 +133,7 @@ fn grade_is_kept_as_ground_with_the_given_mount() {
 }
 
 /// Far ground the road does not reach: a flat road out to 70 m with a 12 cm sidewalk beyond
-/// |y| = 4 m. Near sidewalk is other ground (49); beyond `curbs.confident_range_m` (50 m) the
+/// |y| = 4 m. Near sidewalk is other ground (49); beyond `road.confident_range_m` (50 m) the
 /// smooth sidewalk interior is unknown (0), as the road growth's reach is no evidence there;
 /// with the range raised it is other ground again.
 #[test]
@@ -177,7 +177,7 @@ fn far_unreached_smooth_ground_is_unknown() {
         "far sidewalk not unknown"
     );
     let mut p = LabelParams::default();
-    p.curbs.confident_range_m = 1e9;
+    p.road.confident_range_m = 1e9;
     let r = Labeller::new(p).unwrap().label(&cloud).unwrap();
     assert!(
         count(&r.labels, 56.0, 99.0, 49) * 10 >= far * 9,

@@ -8,7 +8,7 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 
 /// Score predicted .label files against SemanticKITTI ground truth: ground (gt 40 44 48 49 60
-/// 72; 70, 0, 1 not scored; predicted 40 or 49) and road (gt 40 60; 44 not scored; predicted 40).
+/// 72; 70, 0, 1 not scored; predicted 40 or 49) and road (gt 40 60; 44, 0, 1 not scored; predicted 40).
 #[derive(clap::Args)]
 #[command(
     after_help = "Examples:\n  roadlabel eval-labels --pred out/seq00 --gt ../shared/data/semantickitti/sequences/00\n  \

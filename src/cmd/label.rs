@@ -3,7 +3,8 @@
 use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
 use autolabel::io;
-use autolabel::label::{presets, LabelParams, LabelResult, Labeller};
+use autolabel::label::params::CheckParams;
+use autolabel::label::{checks, presets, LabelParams, LabelResult, Labeller, Mount};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -138,6 +139,8 @@ fn label_one(
         "scan": scan.display().to_string(),
         "stats": r.stats,
         "mount": r.mount,
+        "mount_estimate": r.mount_estimate,
+        "warnings": r.warnings,
         "planes": r.planes,
         "units": {"ms_*": "milliseconds", "height_m": "metres", "roll_deg/pitch_deg": "degrees",
                   "planes": "levelled frame: normal up, normal . p + offset = height above the plane"},
@@ -211,9 +214,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut ms: Vec<f64> = done.iter().map(|(_, s)| s.ms_total).collect();
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
-    let sum = |f: fn(&autolabel::label::LabelStats) -> usize| {
-        done.iter().map(|(_, s)| f(s)).sum::<usize>()
-    };
+    let folder = FolderSummary::read(&args.out, &scans, &params.checks)?;
     let summary = json!({
         "input": args.input.display().to_string(),
         "sensor": args.sensor,
@@ -221,26 +222,34 @@ pub fn run(args: Args) -> Result<()> {
         "labelled": done.len(),
         "skipped_done": skipped,
         "failed": failures,
-        "points": sum(|s| s.points),
-        "road": sum(|s| s.road),
-        "other_ground": sum(|s| s.other_ground),
-        "not_ground": sum(|s| s.not_ground),
-        "unknown": sum(|s| s.unknown),
+        "frames_with_labels": folder.frames,
+        "points": folder.counts[0],
+        "road": folder.counts[1],
+        "other_ground": folder.counts[2],
+        "not_ground": folder.counts[3],
+        "unknown": folder.counts[4],
+        "warnings": folder.by_name,
+        "frames_with_warnings": folder.warned,
         "median_ms_per_scan": median,
         "wall_s": wall,
         "threads": rayon::current_num_threads(),
+        "units": {"wall_s": "seconds", "median_ms_per_scan": "milliseconds (this invocation's frames)",
+                  "points/road/...": "points, over every labelled frame of the folder"},
     });
     write_atomic(
         &args.out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     println!(
-        "labelled {} frames ({} already done, {} failed) in {:.2} s; median {:.2} ms/scan; output {}",
+        "labelled {} frames ({} already done, {} failed) in {:.2} s; median {:.2} ms/scan; {} warnings on {} frames{}; output {}",
         done.len(),
         skipped,
         failures.len(),
         wall,
         median,
+        folder.total_warnings(),
+        folder.warned.len(),
+        folder.names_line(),
         args.out.display()
     );
     if failures.is_empty() {
@@ -252,5 +261,82 @@ pub fn run(args: Args) -> Result<()> {
             todo.len(),
             failures.join(", ")
         )
+    }
+}
+
+/// The folder's totals over every frame with labels (this run's and earlier runs'), from
+/// the per-frame stats files, and the self-check warnings, including mount jumps between
+/// consecutive frames (name order).
+struct FolderSummary {
+    /// Frames with a stats file.
+    frames: usize,
+    /// Points, road, other ground, not ground, unknown.
+    counts: [u64; 5],
+    /// Warning name -> number of frames with it.
+    by_name: std::collections::BTreeMap<String, usize>,
+    /// Frame -> its warnings.
+    warned: std::collections::BTreeMap<String, Vec<serde_json::Value>>,
+}
+
+impl FolderSummary {
+    fn read(out: &Path, scans: &[PathBuf], checks: &CheckParams) -> Result<Self> {
+        let mut f = FolderSummary {
+            frames: 0,
+            counts: [0; 5],
+            by_name: Default::default(),
+            warned: Default::default(),
+        };
+        let mut prev: Option<Mount> = None;
+        for scan in scans {
+            let name = frame_name(scan);
+            let path = out.join("stats").join(format!("{name}.json"));
+            let Ok(text) = std::fs::read_to_string(&path) else {
+                prev = None;
+                continue;
+            };
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a stats file", path.display()))?;
+            f.frames += 1;
+            for (k, key) in ["points", "road", "other_ground", "not_ground", "unknown"]
+                .iter()
+                .enumerate()
+            {
+                f.counts[k] += v["stats"][key].as_u64().unwrap_or(0);
+            }
+            let mut w: Vec<serde_json::Value> =
+                v["warnings"].as_array().cloned().unwrap_or_default();
+            let est: Option<Mount> = serde_json::from_value(v["mount_estimate"].clone()).ok();
+            if let (Some(a), Some(b)) = (&prev, &est) {
+                if let Some(j) = checks::mount_jump(a, b, checks) {
+                    w.push(serde_json::to_value(j)?);
+                }
+            }
+            prev = est;
+            for x in &w {
+                let n = x["warning"].as_str().unwrap_or("unknown").to_string();
+                *f.by_name.entry(n).or_default() += 1;
+            }
+            if !w.is_empty() {
+                f.warned.insert(name, w);
+            }
+        }
+        Ok(f)
+    }
+
+    fn total_warnings(&self) -> usize {
+        self.by_name.values().sum()
+    }
+
+    /// ` (name: count, ...)` or nothing.
+    fn names_line(&self) -> String {
+        if self.by_name.is_empty() {
+            return String::new();
+        }
+        let parts: Vec<String> = self
+            .by_name
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect();
+        format!(" ({})", parts.join(", "))
     }
 }

@@ -5,11 +5,11 @@
 //! marks cells that differ from a neighbour along their ring (same radial cell, next sector)
 //! or across rings by a curb-sized step (`curbs.min_step_m..=max_step_m`). The road is grown
 //! ([`grow_road`]) from the smooth ground cells of the vehicle's own lane ([`seed_cells`])
-//! over smooth cells whose height does not climb faster than a road does (`curbs.max_rise`,
+//! over smooth cells whose height does not climb faster than a road does (`road.max_rise`,
 //! `rise_tol_m`), and, when the cloud has intensity, that are not brighter than the seed
 //! road's ground points by more than `roughness.max_intensity_sigma` robust spreads.
 
-use super::params::{CurbParams, RoughnessParams};
+use super::params::{CurbParams, LabelParams, RaisedParams, RoughnessParams};
 use super::region_grow::{centre_distance, neighbours};
 use super::roughness::CellStats;
 use super::surface::Surface;
@@ -73,10 +73,10 @@ pub fn raised_cells(
     stats: &[CellStats],
     ground: &[bool],
     r: &RoughnessParams,
-    radius_m: f32,
-    step_m: f32,
+    rp: &RaisedParams,
     out: &mut Vec<bool>,
 ) {
+    let (radius_m, step_m) = (rp.radius_m, rp.step_m);
     let ns = grid.sectors as usize;
     let nr = grid.radial();
     let n = grid.n_cells();
@@ -167,10 +167,10 @@ pub fn seed_cells(
     centres: &[[f32; 2]],
     stats: &[CellStats],
     ground: &[bool],
-    c: &CurbParams,
-    r: &RoughnessParams,
+    p: &LabelParams,
     grid_yaw: f32,
 ) -> Vec<bool> {
+    let (c, r) = (&p.road, &p.roughness);
     let (sy, cy) = grid_yaw.sin_cos();
     (0..centres.len())
         .map(|cell| {
@@ -212,7 +212,7 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
 /// relative to it, so its grades and camber are followed at any range, and empty cells are
-/// crossed up to `curbs.max_gap_cells` in a row (far rings lie several cells apart).
+/// crossed up to `road.max_gap_cells` in a row (far rings lie several cells apart).
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
     grid: &FineGrid,
@@ -220,13 +220,13 @@ pub fn grow_road(
     stats: &[CellStats],
     ground: &[bool],
     seeds: &[bool],
-    c: &CurbParams,
-    r: &RoughnessParams,
+    p: &LabelParams,
     intensity_ref: Option<(f32, f32)>,
     surface: Option<&Surface>,
     raised: Option<&[bool]>,
     road: &mut Vec<bool>,
 ) -> usize {
+    let (c, r) = (&p.road, &p.roughness);
     let n = grid.n_cells();
     road.clear();
     road.resize(n, false);
@@ -301,7 +301,7 @@ pub fn grow_road(
             let h_b = level(b);
             let dh = h_b - ref_h[a];
             if dh > c.rise_tol_m + c.max_rise * d.min(SLOPE_RUN_M)
-                || -dh > c.min_step_m + c.max_rise * d.min(SLOPE_RUN_M)
+                || -dh > p.curbs.min_step_m + c.max_rise * d.min(SLOPE_RUN_M)
             {
                 continue;
             }
@@ -309,8 +309,7 @@ pub fn grow_road(
                 continue;
             }
             if surface.is_some() {
-                let r = h_b;
-                if r > c.surface_above_m || -r > c.surface_below_m {
+                if h_b > p.surface.above_m || -h_b > p.surface.below_m {
                     continue;
                 }
             }
@@ -359,23 +358,13 @@ mod tests {
             st: &[CellStats],
             ground: &[bool],
             seeds: &[bool],
-            c: &CurbParams,
+            p: &LabelParams,
             surface: Option<&Surface>,
             raised: Option<&[bool]>,
         ) -> Vec<bool> {
             let mut road = Vec::new();
             grow_road(
-                &self.grid,
-                &self.cen,
-                st,
-                ground,
-                seeds,
-                c,
-                &self.p.roughness,
-                None,
-                surface,
-                raised,
-                &mut road,
+                &self.grid, &self.cen, st, ground, seeds, p, None, surface, raised, &mut road,
             );
             road
         }
@@ -407,7 +396,12 @@ mod tests {
             .collect();
         let ground = vec![true; grid.n_cells()];
         let mut raised = Vec::new();
-        raised_cells(grid, &st, &ground, &p.roughness, 1.2, 0.09, &mut raised);
+        let rp = RaisedParams {
+            radius_m: 1.2,
+            step_m: 0.09,
+            with_intensity: false,
+        };
+        raised_cells(grid, &st, &ground, &p.roughness, &rp, &mut raised);
         let at = |x: f32, y: f32| {
             grid.cell(
                 (x * x + y * y).sqrt(),
@@ -424,8 +418,8 @@ mod tests {
             }
         }
         // Grown with the test, the road does not cross the ramp onto the sidewalk.
-        let seeds = seed_cells(cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
-        let road = f.grow(&st, &ground, &seeds, &p.curbs, None, Some(&raised));
+        let seeds = seed_cells(cen, &st, &ground, p, 0.0);
+        let road = f.grow(&st, &ground, &seeds, p, None, Some(&raised));
         for (c, &[x, y]) in cen.iter().enumerate() {
             if y > 5.2 {
                 assert!(!road[c], "sidewalk cell at ({x}, {y}) is road");
@@ -457,18 +451,18 @@ mod tests {
             .zip(cen)
             .map(|(s, &[_, y])| s.n_all > 0 && y.abs() < 4.0)
             .collect();
-        let seeds = seed_cells(cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
-        let first = f.grow(&st, &ground, &seeds, &p.curbs, None, None);
+        let seeds = seed_cells(cen, &st, &ground, p, 0.0);
+        let first = f.grow(&st, &ground, &seeds, p, None, None);
         let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None).unwrap();
         let far = |road: &[bool]| {
             (0..grid.n_cells())
                 .filter(|&c| road[c] && cen[c][0] > 30.0 && cen[c][1].abs() < 2.0)
                 .count()
         };
-        let mut road = f.grow(&st, &ground, &seeds, &p.curbs, Some(&sf), None);
+        let mut road = f.grow(&st, &ground, &seeds, p, Some(&sf), None);
         assert!(far(&road) > 20, "far road cells {}", far(&road));
-        let mut no_gaps = p.curbs.clone();
-        no_gaps.max_gap_cells = 0;
+        let mut no_gaps = p.clone();
+        no_gaps.road.max_gap_cells = 0;
         road = f.grow(&st, &ground, &seeds, &no_gaps, Some(&sf), None);
         assert_eq!(far(&road), 0);
     }
@@ -500,8 +494,8 @@ mod tests {
             .map(|&[_, y]| CellStats::level(if y > 4.0 { 0.12 } else { 0.0 }, 10, 0.01))
             .collect();
         let ground = vec![true; grid.n_cells()];
-        let seeds = seed_cells(cen, &st, &ground, &p.curbs, &p.roughness, 0.0);
-        let road = f.grow(&st, &ground, &seeds, &p.curbs, None, None);
+        let seeds = seed_cells(cen, &st, &ground, p, 0.0);
+        let road = f.grow(&st, &ground, &seeds, p, None, None);
         for (c, &[x, y]) in cen.iter().enumerate() {
             if y > 4.0 {
                 assert!(!road[c], "sidewalk cell at ({x}, {y}) is road");

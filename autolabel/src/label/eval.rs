@@ -3,8 +3,8 @@
 //! - **Ground** (the Patchwork++ 2022 protocol): ground truth 40, 44, 48, 49, 60, 72 is
 //!   positive; vegetation (70), unlabelled (0) and outliers (1) are not scored; everything else
 //!   is negative. Predicted ground = 40 or 49.
-//! - **Road**: ground truth 40 and 60 positive; parking (44) not scored; everything else
-//!   negative. Predicted road = 40.
+//! - **Road**: ground truth 40 and 60 positive; parking (44), unlabelled (0) and outliers (1)
+//!   not scored; everything else negative. Predicted road = 40.
 //!
 //! Only the low 16 bits (the class) of ground-truth entries count.
 
@@ -105,7 +105,7 @@ impl Scores {
             if !matches!(t, VEGETATION | UNKNOWN | OUTLIER) {
                 s.ground.add(crate::classes::is_ground(t), pg);
             }
-            if t != PARKING {
+            if !matches!(t, PARKING | UNKNOWN | OUTLIER) {
                 s.road.add(t == ROAD || t == LANE_MARKING, p == ROAD);
             }
         }
@@ -155,5 +155,9 @@ mod tests {
         assert!((r.f1 - 200.0 / 6.0).abs() < 1e-9);
         assert!((r.iou - 20.0).abs() < 1e-9);
         assert!(Scores::score(&pred[..3], &truth).is_err());
+        // Unlabelled (0) and outlier (1) truth is scored for neither ground nor road.
+        let s0 = Scores::score(&[40, 40, 49], &[0, 1, 1 | (7 << 16)]).unwrap();
+        assert_eq!(s0.ground, Confusion::default());
+        assert_eq!(s0.road, Confusion::default());
     }
 }

@@ -40,7 +40,7 @@ pub enum LabelError {
 
 /// Preprocessing: which points are considered at all. Points outside get label 0 (unknown).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PreprocessParams {
     /// Smallest horizontal range kept, metres (sensor frame, `hypot(x, y)`). Default 2.7.
     pub min_range_m: f32,
@@ -66,11 +66,22 @@ impl Default for PreprocessParams {
 
 /// Sensor mount: height above the road and tilt, given or estimated from the scan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct MountParams {
-    /// Estimate height, roll and pitch from the scan (true) or use the values below (false).
-    /// Default false (the HDL-64E mount on the KITTI car is known).
+    /// Always level with the mount estimated from the scan (true), or use the values below
+    /// as a prior that `check` verifies (false). Default false.
     pub estimate: bool,
+    /// Estimate the mount from every scan and compare it with the values below (the
+    /// prior): where the height differs by more than `max_height_diff_m` or the road normal
+    /// by more than `max_tilt_diff_deg`, the estimate levels the scan and the scan carries
+    /// the warning `mount_disagrees`. Default true.
+    pub check: bool,
+    /// See `check`, metres. Default 0.15 (the labeller tolerates a mount 0.3 m off on
+    /// flat ground; the estimator's scatter on a road is a few centimetres).
+    pub max_height_diff_m: f32,
+    /// See `check`, degrees. Default 3: above the tilt that the road's own grade and camber
+    /// within the estimation band give (grade changes up to 4 % and 2 % camber, 2.6 deg).
+    pub max_tilt_diff_deg: f32,
     /// Sensor height above the road, metres. Default 1.73 (KITTI).
     pub height_m: f32,
     /// Sensor roll (rotation about x, right-hand), degrees. Default 0.
@@ -95,6 +106,9 @@ impl Default for MountParams {
     fn default() -> Self {
         Self {
             estimate: false,
+            check: true,
+            max_height_diff_m: 0.15,
+            max_tilt_diff_deg: 3.0,
             height_m: 1.73,
             roll_deg: 0.0,
             pitch_deg: 0.0,
@@ -110,6 +124,7 @@ impl Default for MountParams {
 
 /// One concentric zone of the coarse plane-fitting grid (Patchwork's concentric zone model).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Zone {
     /// Outer horizontal range of the zone, metres (the inner is the previous zone's outer,
     /// or `preprocess.min_range_m` for the first).
@@ -123,7 +138,7 @@ pub struct Zone {
 /// Partition around the sensor: coarse zones for plane fits and a fine polar grid for
 /// region growing, curbs and roughness.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ZoneParams {
     /// Coarse zones, inner to outer; the last `outer_m` should reach `preprocess.max_range_m`.
     /// Default: Patchwork++'s HDL-64E zones (2.7-12.4-22-41.4-80 m; 2/4/4/4 rings;
@@ -178,7 +193,7 @@ impl Default for ZoneParams {
 
 /// Per-bin robust plane fit: lowest-point seeds, RANSAC, PCA refinement.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PlaneParams {
     /// Number of lowest points averaged for the seed height. Default 20.
     pub lowest_points: u32,
@@ -213,7 +228,7 @@ impl Default for PlaneParams {
 
 /// Gates a bin's plane must pass to be ground.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct GateParams {
     /// Largest angle between the plane normal and the levelled vertical, degrees. Default 25.
     pub max_tilt_deg: f32,
@@ -243,7 +258,7 @@ impl Default for GateParams {
 
 /// Region growing of the ground over the fine grid, from confident ground near the vehicle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct GrowParams {
     /// Seed cells lie within this horizontal range, metres. Default 8.
     pub seed_range_m: f32,
@@ -289,12 +304,28 @@ impl Default for GrowParams {
 
 /// Curbs: height steps between the road and what borders it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct CurbParams {
     /// Smallest height step that is a curb, metres. Default 0.06.
     pub min_step_m: f32,
     /// Largest height step that is a curb (more is an obstacle), metres. Default 0.3.
     pub max_step_m: f32,
+}
+
+impl Default for CurbParams {
+    fn default() -> Self {
+        Self {
+            min_step_m: 0.06,
+            max_step_m: 0.3,
+        }
+    }
+}
+
+/// Road growth: from the vehicle's own lane over smooth ground that climbs no faster than a
+/// road does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RoadParams {
     /// Road cells start within this horizontal range of the sensor, metres. Default 6.
     pub seed_range_m: f32,
     /// ... and within this lateral offset of the vehicle's axis (its own lane), metres. Default 2.
@@ -306,29 +337,6 @@ pub struct CurbParams {
     pub max_rise: f32,
     /// A road cell lies at most this above the road's reference height, metres. Default 0.015.
     pub rise_tol_m: f32,
-    /// Road cells lie at most this above the fitted road surface ([`super::surface`]),
-    /// metres; 0 turns the surface off. Default 0.07.
-    pub surface_above_m: f32,
-    /// ... and at most this below it, metres. Default 0.15.
-    pub surface_below_m: f32,
-    /// Reweighting rounds of the surface fit. Default 6.
-    pub surface_iterations: u32,
-    /// Knot spacing of the surface's longitudinal profile (grade changes within the scan,
-    /// such as the road climbing out of a sag ahead; see [`super::surface::fit`]),
-    /// metres; 0 fits the quadratic alone. Default 10 (on SemanticKITTI 00 frames 0-2: road
-    /// precision 93.34 -> 93.71, F1 94.28 -> 94.49; 5 m: F1 94.02, 15 m: 94.33).
-    pub surface_profile_m: f32,
-    /// A ground cell more than `raised_step_m` above a smooth ground cell (4 or more ground
-    /// points) within this radius is not road (a sidewalk or island next to a lower road,
-    /// also where the curb is lowered), metres; 0 turns the test off. Default 1.2.
-    pub raised_radius_m: f32,
-    /// See `raised_radius_m`, metres. Default 0.09.
-    pub raised_step_m: f32,
-    /// Apply the raised-cell test also when intensity is used. Default false: with intensity
-    /// the brightness gate bounds the road, and on the HDL-64E the test's height noise costs
-    /// more road than it saves (measured in BENCHMARKS.md); without intensity it is the main
-    /// bound of the road where curbs are lowered.
-    pub raised_with_intensity: bool,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
     /// Beyond this horizontal range, ground outside the road that is smooth, not raised and
@@ -337,32 +345,80 @@ pub struct CurbParams {
     pub confident_range_m: f32,
 }
 
-impl Default for CurbParams {
+impl Default for RoadParams {
     fn default() -> Self {
         Self {
-            min_step_m: 0.06,
-            max_step_m: 0.3,
             seed_range_m: 6.0,
             seed_lateral_m: 2.0,
             point_above_m: 0.03,
             max_rise: 0.03,
             rise_tol_m: 0.015,
-            surface_above_m: 0.07,
-            surface_below_m: 0.15,
-            surface_iterations: 6,
-            surface_profile_m: 10.0,
-            raised_radius_m: 1.2,
-            raised_step_m: 0.09,
-            raised_with_intensity: false,
             max_gap_cells: 3,
             confident_range_m: 50.0,
         }
     }
 }
 
+/// The road surface fitted from below to the first road growth ([`super::surface`]); the
+/// road is grown again relative to it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SurfaceParams {
+    /// Road cells lie at most this above the fitted road surface, metres; 0 turns the
+    /// surface off. Default 0.07.
+    pub above_m: f32,
+    /// ... and at most this below it, metres. Default 0.15.
+    pub below_m: f32,
+    /// Reweighting rounds of the surface fit. Default 6.
+    pub iterations: u32,
+    /// Knot spacing of the surface's longitudinal profile (grade changes within the scan,
+    /// such as the road climbing out of a sag ahead; see [`super::surface::fit`]),
+    /// metres; 0 fits the quadratic alone. Default 10 (on SemanticKITTI 00 frames 0-2: road
+    /// precision 93.34 -> 93.71, F1 94.28 -> 94.49; 5 m: F1 94.02, 15 m: 94.33).
+    pub profile_m: f32,
+}
+
+impl Default for SurfaceParams {
+    fn default() -> Self {
+        Self {
+            above_m: 0.07,
+            below_m: 0.15,
+            iterations: 6,
+            profile_m: 10.0,
+        }
+    }
+}
+
+/// Raised cells: ground standing above nearby smooth ground (sidewalks, islands), not road
+/// even where the curb between them is lowered ([`super::curbs::raised_cells`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RaisedParams {
+    /// A ground cell more than `step_m` above a smooth ground cell (4 or more ground
+    /// points) within this radius is not road, metres; 0 turns the test off. Default 1.2.
+    pub radius_m: f32,
+    /// See `radius_m`, metres. Default 0.09.
+    pub step_m: f32,
+    /// Apply the test also when intensity is used. Default false: with intensity the
+    /// brightness gate bounds the road, and on the HDL-64E the test's height noise costs
+    /// more road than it saves (measured in BENCHMARKS.md); without intensity it is the main
+    /// bound of the road where curbs are lowered.
+    pub with_intensity: bool,
+}
+
+impl Default for RaisedParams {
+    fn default() -> Self {
+        Self {
+            radius_m: 1.2,
+            step_m: 0.09,
+            with_intensity: false,
+        }
+    }
+}
+
 /// Roughness and intensity: what smooth road looks like.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct RoughnessParams {
     /// Largest standard deviation of a road cell's ground heights, metres. Default 0.03.
     pub max_std_m: f32,
@@ -389,9 +445,41 @@ impl Default for RoughnessParams {
     }
 }
 
+/// Self-checks of every labelled scan: results that are implausible for the sensor carry
+/// named warnings (see [`super::checks`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CheckParams {
+    /// Fewest ground points (road and other ground) per considered point, 0..1. Default 0.1.
+    pub min_ground_share: f32,
+    /// Most ground points per considered point, 0..1. Default 0.97.
+    pub max_ground_share: f32,
+    /// An intensity channel with fewer distinct values than this (among up to 4096 sampled
+    /// points) carries no information: the intensity cues are off for that scan. Default 16.
+    pub min_intensity_values: u32,
+    /// Largest change of the estimated mount height between consecutive scans of a drive,
+    /// metres. Default 0.1.
+    pub max_mount_jump_m: f32,
+    /// Largest change of the estimated road normal between consecutive scans, degrees.
+    /// Default 2.
+    pub max_mount_jump_deg: f32,
+}
+
+impl Default for CheckParams {
+    fn default() -> Self {
+        Self {
+            min_ground_share: 0.1,
+            max_ground_share: 0.97,
+            min_intensity_values: 16,
+            max_mount_jump_m: 0.1,
+            max_mount_jump_deg: 2.0,
+        }
+    }
+}
+
 /// All parameters of the labeller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct LabelParams {
     /// Preprocessing.
     pub preprocess: PreprocessParams,
@@ -405,10 +493,18 @@ pub struct LabelParams {
     pub gates: GateParams,
     /// Ground region growing.
     pub grow: GrowParams,
-    /// Curbs and road growing.
+    /// Curb steps.
     pub curbs: CurbParams,
+    /// Road growth.
+    pub road: RoadParams,
+    /// Road surface.
+    pub surface: SurfaceParams,
+    /// Raised cells.
+    pub raised: RaisedParams,
     /// Roughness and intensity.
     pub roughness: RoughnessParams,
+    /// Self-checks.
+    pub checks: CheckParams,
 }
 
 fn bad(field: &'static str, value: impl ToString, why: &'static str) -> LabelError {
@@ -475,9 +571,15 @@ impl LabelParams {
                 "must exceed est_min_range_m",
             ));
         }
-        if m.est_iterations == 0 {
-            return Err(bad("mount.est_iterations", 0, "must be >= 1"));
+        if m.est_iterations == 0 || m.est_iterations > 100_000 {
+            return Err(bad(
+                "mount.est_iterations",
+                m.est_iterations,
+                "must be 1..=100000",
+            ));
         }
+        pos("mount.max_height_diff_m", m.max_height_diff_m)?;
+        pos("mount.max_tilt_diff_deg", m.max_tilt_diff_deg)?;
         let z = &self.zones;
         if z.zones.is_empty() {
             return Err(bad("zones.zones", "[]", "needs at least one zone"));
@@ -532,6 +634,16 @@ impl LabelParams {
         nonneg("plane.seed_margin_m", pl.seed_margin_m)?;
         pos("plane.below_ground_m", pl.below_ground_m)?;
         pos("plane.inlier_m", pl.inlier_m)?;
+        if pl.ransac_iterations > 10_000 || pl.pca_iterations > 100 || pl.lowest_points > 100_000 {
+            return Err(bad(
+                "plane.ransac_iterations/pca_iterations/lowest_points",
+                format!(
+                    "{}/{}/{}",
+                    pl.ransac_iterations, pl.pca_iterations, pl.lowest_points
+                ),
+                "must be at most 10000 / 100 / 100000",
+            ));
+        }
         let g = &self.gates;
         if !(g.max_tilt_deg > 0.0 && g.max_tilt_deg < 90.0) {
             return Err(bad(
@@ -564,31 +676,44 @@ impl LabelParams {
                 "must exceed min_step_m",
             ));
         }
-        pos("curbs.seed_range_m", c.seed_range_m)?;
-        pos("curbs.seed_lateral_m", c.seed_lateral_m)?;
-        pos("curbs.point_above_m", c.point_above_m)?;
-        nonneg("curbs.max_rise", c.max_rise)?;
-        pos("curbs.rise_tol_m", c.rise_tol_m)?;
-        nonneg("curbs.surface_above_m", c.surface_above_m)?;
-        pos("curbs.surface_below_m", c.surface_below_m)?;
-        if c.surface_iterations > 100 {
+        let rd = &self.road;
+        pos("road.seed_range_m", rd.seed_range_m)?;
+        pos("road.seed_lateral_m", rd.seed_lateral_m)?;
+        pos("road.point_above_m", rd.point_above_m)?;
+        nonneg("road.max_rise", rd.max_rise)?;
+        pos("road.rise_tol_m", rd.rise_tol_m)?;
+        pos("road.confident_range_m", rd.confident_range_m)?;
+        let sf = &self.surface;
+        nonneg("surface.above_m", sf.above_m)?;
+        pos("surface.below_m", sf.below_m)?;
+        if sf.iterations > 100 {
             return Err(bad(
-                "curbs.surface_iterations",
-                c.surface_iterations as f32,
+                "surface.iterations",
+                sf.iterations as f32,
                 "must be at most 100",
             ));
         }
-        nonneg("curbs.surface_profile_m", c.surface_profile_m)?;
-        nonneg("curbs.raised_radius_m", c.raised_radius_m)?;
-        if c.raised_radius_m > 10.0 {
+        nonneg("surface.profile_m", sf.profile_m)?;
+        let ra = &self.raised;
+        nonneg("raised.radius_m", ra.radius_m)?;
+        if ra.radius_m > 10.0 {
+            return Err(bad("raised.radius_m", ra.radius_m, "must be at most 10 m"));
+        }
+        pos("raised.step_m", ra.step_m)?;
+        let ck = &self.checks;
+        let share = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+        if !(share(ck.min_ground_share)
+            && share(ck.max_ground_share)
+            && ck.min_ground_share < ck.max_ground_share)
+        {
             return Err(bad(
-                "curbs.raised_radius_m",
-                c.raised_radius_m,
-                "must be at most 10 m",
+                "checks.min_ground_share/max_ground_share",
+                format!("{}/{}", ck.min_ground_share, ck.max_ground_share),
+                "must be within [0, 1], min below max",
             ));
         }
-        pos("curbs.raised_step_m", c.raised_step_m)?;
-        pos("curbs.confident_range_m", c.confident_range_m)?;
+        pos("checks.max_mount_jump_m", ck.max_mount_jump_m)?;
+        pos("checks.max_mount_jump_deg", ck.max_mount_jump_deg)?;
         let r = &self.roughness;
         pos("roughness.max_std_m", r.max_std_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;

@@ -1,13 +1,16 @@
-//! Preprocessing: which points are considered (finite, within the range limits, outside the
-//! ego-vehicle box) and their coordinates in the levelled frame.
+//! Stage 1, preprocessing: which points are considered (finite, within the range limits,
+//! outside the ego-vehicle box), their coordinates in the levelled frame, and their fine
+//! cell and coarse bin.
 
+use super::grids::Grids;
 use super::mount::Mount;
 use super::params::PreprocessParams;
+use super::zones::azimuth;
 use crate::PointCloud;
 
 /// The considered points in the levelled frame (x, y horizontal, z = height above the expected
-/// ground plane), structure of arrays in input order. Points not considered have `valid = false`
-/// and unspecified coordinates.
+/// ground plane), structure of arrays in input order. Points not considered have
+/// `valid = false`, zero coordinates and no cell.
 #[derive(Debug, Clone, Default)]
 pub struct Levelled {
     /// Levelled x, metres.
@@ -18,10 +21,16 @@ pub struct Levelled {
     pub z: Vec<f32>,
     /// Horizontal range in the levelled frame, metres.
     pub r: Vec<f32>,
+    /// Grid azimuth, radians in `[0, 2 pi]` (`yaw` subtracted).
+    pub az: Vec<f32>,
     /// Whether the point is considered.
     pub valid: Vec<bool>,
-    /// Number of valid points.
-    pub n_valid: usize,
+    /// Fine cell of each point (`u32::MAX`: none).
+    pub cell: Vec<u32>,
+    /// Coarse bin of each point (`u32::MAX`: none).
+    pub bin: Vec<u32>,
+    /// Azimuth of the grid's origin in the levelled vehicle frame, radians.
+    pub yaw: f32,
 }
 
 /// Whether a sensor-frame point passes the range limits and the ego box.
@@ -37,63 +46,123 @@ pub fn keep(p: &PreprocessParams, x: f32, y: f32, z: f32) -> bool {
     !(x.abs() < p.ego_half_length_m && y.abs() < p.ego_half_width_m)
 }
 
-/// Level the cloud with the mount's rotation and height.
-pub fn level(cloud: &PointCloud, p: &PreprocessParams, mount: &Mount) -> Levelled {
-    let n = cloud.len();
-    let mut out = Levelled {
-        x: vec![0.0; n],
-        y: vec![0.0; n],
-        z: vec![0.0; n],
-        r: vec![0.0; n],
-        valid: vec![false; n],
-        n_valid: 0,
-    };
-    let m = mount.rotation();
-    let h = mount.height_m;
-    for i in 0..n {
-        let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
-        if !keep(p, x, y, z) {
-            continue;
+fn refill<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
+    v.clear();
+    v.resize(n, x);
+}
+
+impl Levelled {
+    /// Level `cloud` with the mount's rotation and height and bin every point (reusing this
+    /// value's buffers).
+    pub fn compute(&mut self, cloud: &PointCloud, p: &PreprocessParams, mount: &Mount, g: &Grids) {
+        let n = cloud.len();
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.r,
+            &mut self.az,
+        ] {
+            refill(v, n, 0f32);
         }
-        let lx = m[0][0] * x + m[0][1] * y + m[0][2] * z;
-        let ly = m[1][0] * x + m[1][1] * y + m[1][2] * z;
-        let lz = m[2][0] * x + m[2][1] * y + m[2][2] * z + h;
-        out.x[i] = lx;
-        out.y[i] = ly;
-        out.z[i] = lz;
-        out.r[i] = (lx * lx + ly * ly).sqrt();
-        out.valid[i] = true;
-        out.n_valid += 1;
+        refill(&mut self.valid, n, false);
+        refill(&mut self.cell, n, u32::MAX);
+        refill(&mut self.bin, n, u32::MAX);
+        let m = mount.rotation();
+        let h0 = mount.height_m;
+        // Second moments of the horizontal positions (for the grid's yaw, see below).
+        let (mut sxx, mut sxy, mut syy) = (0f64, 0f64, 0f64);
+        for i in 0..n {
+            let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
+            if !keep(p, x, y, z) {
+                continue;
+            }
+            let px = m[0][0] * x + m[0][1] * y + m[0][2] * z;
+            let py = m[1][0] * x + m[1][1] * y + m[1][2] * z;
+            self.x[i] = px;
+            self.y[i] = py;
+            self.z[i] = m[2][0] * x + m[2][1] * y + m[2][2] * z + h0;
+            self.valid[i] = true;
+            if mount.estimated {
+                sxx += (px * px) as f64;
+                sxy += (px * py) as f64;
+                syy += (py * py) as f64;
+            }
+        }
+        // With an estimated mount the levelling rotation's yaw is a convention that a tilted
+        // copy of the scan would not reproduce exactly (it differs at second order in the
+        // tilt); the grid's azimuth origin is then taken from the data (the principal axis of
+        // the points' horizontal positions), which any levelled copy of the scan shares.
+        self.yaw = if mount.estimated {
+            (0.5 * (2.0 * sxy).atan2(sxx - syy)) as f32
+        } else {
+            0.0
+        };
+        self.bin_points(g);
     }
-    out
+
+    /// Range, grid azimuth, fine cell and coarse bin of every valid point.
+    fn bin_points(&mut self, g: &Grids) {
+        let yaw = self.yaw;
+        // Branch-free (vectorised) range and azimuth, then cells and bins.
+        for ((r, a), (&px, &py)) in self
+            .r
+            .iter_mut()
+            .zip(self.az.iter_mut())
+            .zip(self.x.iter().zip(self.y.iter()))
+        {
+            *r = (px * px + py * py).sqrt();
+            let t = azimuth(py, px) - yaw;
+            *a = if t < 0.0 {
+                t + std::f32::consts::TAU
+            } else {
+                t
+            };
+        }
+        for i in 0..self.x.len() {
+            if !self.valid[i] {
+                continue;
+            }
+            let a = if self.az[i] >= std::f32::consts::TAU {
+                self.az[i] - std::f32::consts::TAU
+            } else {
+                self.az[i]
+            };
+            let c = g.fine.cell(self.r[i], a);
+            if c != u32::MAX {
+                self.cell[i] = c;
+                self.bin[i] = g.cell_bin[c as usize];
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::params::LabelParams;
     use super::*;
 
     #[test]
     fn drops_non_finite_ego_and_out_of_range() {
-        let p = PreprocessParams::default();
+        let params = LabelParams::default();
         let c = PointCloud::from_xyz(
             vec![f32::NAN, 1.0, 0.5, 10.0, 100.0, f32::INFINITY],
             vec![0.0, 1.5, 0.5, 0.0, 0.0, 0.0],
             vec![0.0, -1.7, -1.7, -1.7, -1.7, 0.0],
         );
-        let l = level(
-            &c,
-            &p,
-            &Mount {
-                height_m: 1.7,
-                roll_deg: 0.0,
-                pitch_deg: 0.0,
-                estimated: false,
-            },
-        );
+        let mut l = Levelled::default();
+        let mount = Mount {
+            height_m: 1.7,
+            roll_deg: 0.0,
+            pitch_deg: 0.0,
+            estimated: false,
+        };
+        l.compute(&c, &params.preprocess, &mount, &Grids::new(&params));
         // 1.0/1.5 is inside the ego box (|x| < 2.5, |y| < 1.2)? |y| = 1.5 is not: kept only if
         // its range 1.8 m passes min_range 2.7: it does not.
         assert_eq!(l.valid, vec![false, false, false, true, false, false]);
         assert!((l.z[3] - 0.0).abs() < 1e-6);
         assert!((l.r[3] - 10.0).abs() < 1e-6);
+        assert!(l.cell[3] != u32::MAX && l.cell[0] == u32::MAX);
     }
 }

@@ -12,7 +12,7 @@
 //! A quadratic dominated by the many near cells cannot follow a grade change a few metres
 //! ahead (the road climbing out of a sag), and from the seed lane's flat plane the climb
 //! starts above the fit and is discounted like a sidewalk. [`fit`] with a [`Profile`] (the
-//! default, `curbs.surface_profile_m`) adds a piecewise-linear longitudinal profile and starts from
+//! default, `surface.profile_m`) adds a piecewise-linear longitudinal profile and starts from
 //! the profile of the lane strip's road cells, where no sidewalk lies.
 
 use super::roughness::CellStats;

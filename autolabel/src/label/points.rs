@@ -1,0 +1,94 @@
+//! Stage 5, per-point labels: ground near its cell's ground height; road when within
+//! `road.point_above_m` of the road height of its cell or a road neighbour; smooth far ground
+//! the road did not reach (beyond `road.confident_range_m`) unknown, other ground otherwise.
+
+use super::candidates::Candidates;
+use super::curbs;
+use super::grids::Grids;
+use super::ground::GroundCells;
+use super::params::LabelParams;
+use super::preprocess::Levelled;
+use super::road::RoadCells;
+use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
+
+/// Counts of the labels of one scan.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counts {
+    /// Points labelled road (40).
+    pub road: usize,
+    /// Points labelled other ground (49).
+    pub other_ground: usize,
+    /// Points labelled not ground (99).
+    pub not_ground: usize,
+    /// Points labelled unknown (0).
+    pub unknown: usize,
+}
+
+impl Counts {
+    /// Count `labels`.
+    pub fn of(labels: &[u16]) -> Self {
+        let mut c = Self::default();
+        for &l in labels {
+            match l {
+                ROAD => c.road += 1,
+                OTHER_GROUND => c.other_ground += 1,
+                NOT_GROUND => c.not_ground += 1,
+                _ => c.unknown += 1,
+            }
+        }
+        c
+    }
+}
+
+/// One SemanticKITTI class id per point, input order.
+pub fn assign(
+    lev: &Levelled,
+    cand: &Candidates,
+    gc: &GroundCells,
+    rc: &RoadCells,
+    g: &Grids,
+    p: &LabelParams,
+) -> Vec<u16> {
+    let (stats, ground) = (&gc.stats, &gc.ground);
+    // Far ground the road did not reach, yet smooth and not raised or a curb: at that range
+    // the growth (sparse rings, shadows, a surface fitted nearer) is no evidence that it is
+    // not road, so it is unknown rather than other ground (the trainer ignores unknown
+    // points; other ground would teach the far road as not road).
+    let far2 = p.road.confident_range_m * p.road.confident_range_m;
+    let unsure = |c: usize| {
+        let [x, y] = g.centres[c];
+        x * x + y * y > far2
+            && !rc.road[c]
+            && !rc.curb[c]
+            && !curbs::is_rough(&stats[c], &p.roughness)
+            && !rc.raised.as_ref().is_some_and(|r| r[c])
+    };
+    let mut labels = vec![UNKNOWN; lev.cell.len()];
+    for (i, label) in labels.iter_mut().enumerate() {
+        let c = lev.cell[i];
+        if c == u32::MAX || cand.below[i] {
+            continue;
+        }
+        let c = c as usize;
+        let s = &stats[c];
+        // In a cell that also holds something tall (a wall, a car's side, a trunk), only
+        // the points close to the cell's ground are ground.
+        let above = if s.max_all - s.min_z > p.grow.obstacle_height_m {
+            p.grow.obstacle_point_above_m
+        } else {
+            p.grow.point_above_m
+        };
+        let z = lev.z[i];
+        let is_ground = cand.cand[i] && ground[c] && z - s.min_z <= above;
+        *label = if !is_ground {
+            NOT_GROUND
+        } else if (z - rc.road_h[c]) <= p.road.point_above_m {
+            ROAD
+        } else if unsure(c) {
+            UNKNOWN
+        } else {
+            OTHER_GROUND
+        };
+    }
+    labels
+}

@@ -1,0 +1,151 @@
+//! Stage 4, road cells: road = smooth ground connected to the vehicle's own lane, bounded by
+//! curbs, rough ground and (with intensity) brighter surfaces ([`super::curbs`]); a road
+//! surface fitted from below to that first growth ([`super::surface`]) then bounds a second
+//! growth (grades, camber and grade changes followed at any range, empty cells between far
+//! rings crossed, nothing more than `surface.above_m` above it, and where the raised-cell
+//! test is on no cell raised above nearby smooth ground).
+
+use super::candidates::Candidates;
+use super::curbs;
+use super::grids::Grids;
+use super::ground::GroundCells;
+use super::params::LabelParams;
+use super::preprocess::Levelled;
+use super::region_grow;
+use super::surface::{self, Surface};
+
+/// The road cells of one scan.
+#[derive(Debug, Clone, Default)]
+pub struct RoadCells {
+    /// Seed cells (smooth ground of the vehicle's own lane).
+    pub seeds: Vec<bool>,
+    /// Cells grown as road.
+    pub road: Vec<bool>,
+    /// Cells next to a curb-sized step on the road's border.
+    pub curb: Vec<bool>,
+    /// Cells raised above nearby smooth ground (when the test is on).
+    pub raised: Option<Vec<bool>>,
+    /// Road height seen from each ground cell: its own (road cells) or its lowest road
+    /// neighbour's (NaN: none), metres.
+    pub road_h: Vec<f32>,
+    /// The fitted road surface, when there is one.
+    pub surface: Option<Surface>,
+}
+
+impl RoadCells {
+    /// Grow the road (reusing this value's buffers). `intensity` is the scan's intensity
+    /// channel when the intensity cues are used for it.
+    pub fn compute(
+        &mut self,
+        lev: &Levelled,
+        cand: &Candidates,
+        gc: &GroundCells,
+        intensity: Option<&[f32]>,
+        g: &Grids,
+        p: &LabelParams,
+    ) {
+        let (stats, ground) = (&gc.stats, &gc.ground);
+        self.seeds = curbs::seed_cells(&g.centres, stats, ground, p, lev.yaw);
+        let intensity_ref =
+            intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p));
+        let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
+            curbs::grow_road(
+                &g.fine,
+                &g.centres,
+                stats,
+                ground,
+                &self.seeds,
+                p,
+                intensity_ref,
+                surface,
+                raised,
+                road,
+            )
+        };
+        let mut road = std::mem::take(&mut self.road);
+        grow(None, None, &mut road);
+        let with_raised = intensity.is_none() || p.raised.with_intensity;
+        self.raised = (p.raised.radius_m > 0.0 && with_raised).then(|| {
+            let mut r = Vec::new();
+            curbs::raised_cells(&g.fine, stats, ground, &p.roughness, &p.raised, &mut r);
+            r
+        });
+        self.surface = (p.surface.above_m > 0.0)
+            .then(|| {
+                surface::fit(
+                    &g.centres,
+                    stats,
+                    &road,
+                    &self.seeds,
+                    p.surface.above_m,
+                    p.surface.iterations,
+                    (p.surface.profile_m > 0.0).then_some(surface::Profile {
+                        step_m: p.surface.profile_m,
+                        strip_m: p.road.seed_lateral_m,
+                    }),
+                )
+            })
+            .flatten();
+        if let Some(sf) = &self.surface {
+            grow(Some(sf), self.raised.as_deref(), &mut road);
+        }
+        self.road = road;
+        curbs::curb_cells(
+            &g.fine,
+            &g.centres,
+            stats,
+            ground,
+            &self.road,
+            &p.curbs,
+            &mut self.curb,
+        );
+        self.road_heights(gc, g);
+    }
+
+    /// Road height seen from each cell: its own (road cells) or a road neighbour's.
+    fn road_heights(&mut self, gc: &GroundCells, g: &Grids) {
+        let n = g.fine.n_cells();
+        self.road_h.clear();
+        self.road_h.resize(n, f32::NAN);
+        let mut nb = [0usize; 8];
+        for c in 0..n {
+            if !gc.ground[c] {
+                continue;
+            }
+            if self.road[c] {
+                self.road_h[c] = gc.stats[c].mean_z;
+            } else {
+                let k = region_grow::neighbours(&g.fine, c, &mut nb);
+                let mut best = f32::NAN;
+                for &m in &nb[..k] {
+                    if self.road[m] && (best.is_nan() || gc.stats[m].mean_z < best) {
+                        best = gc.stats[m].mean_z;
+                    }
+                }
+                self.road_h[c] = best;
+            }
+        }
+    }
+}
+
+/// The seed road's intensity: median and robust spread of its ground points' intensities.
+fn seed_intensity(
+    lev: &Levelled,
+    cand: &Candidates,
+    gc: &GroundCells,
+    seeds: &[bool],
+    it: &[f32],
+    p: &LabelParams,
+) -> Option<(f32, f32)> {
+    let mut v: Vec<f32> = (0..lev.cell.len())
+        .filter(|&i| {
+            let c = lev.cell[i];
+            c != u32::MAX
+                && seeds[c as usize]
+                && cand.cand[i]
+                && lev.z[i] - gc.stats[c as usize].min_z <= p.grow.point_above_m
+        })
+        .map(|i| it[i])
+        .collect();
+    curbs::robust_stats(&mut v)
+}
