@@ -65,14 +65,20 @@ impl Mount {
     }
 }
 
+/// Points of a scan looked at by the estimation (every `len / BAND_POINTS`-th).
+const BAND_POINTS: usize = 12_000;
+
 /// Estimate the mount from the scan; `None` when no plausible road plane is found.
 pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> Option<Mount> {
     let (r0, r1) = (
         p.est_min_range_m * p.est_min_range_m,
         p.est_max_range_m * p.est_max_range_m,
     );
-    let mut band: Vec<[f32; 3]> = Vec::with_capacity(cloud.len() / 2);
-    for i in 0..cloud.len() {
+    // Every `stride`-th point: a plane and a height histogram over the road band need a few
+    // thousand points, not a whole scan's (an HDL-64E scan has about 40k in the band; 1 in 10 of its points are looked at).
+    let stride = (cloud.len() / BAND_POINTS).max(1);
+    let mut band: Vec<[f32; 3]> = Vec::with_capacity(cloud.len() / stride / 2 + 1);
+    for i in (0..cloud.len()).step_by(stride) {
         let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
         if !keep(pre, x, y, z) {
             continue;
@@ -86,7 +92,7 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
     if band.len() < 50 {
         return None;
     }
-    let step = (band.len() / 1500).max(1);
+    let step = (band.len() / 600).max(1);
     let sample: Vec<[f32; 3]> = band.iter().step_by(step).copied().collect();
     let (pl, _) = ransac(
         &sample,
@@ -128,9 +134,7 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
     };
     for _ in 0..3 {
         let mut m = Moments::default();
-        // Every second point of the band: the fit of a plane through tens of thousands of
-        // points does not need all of them.
-        for &q in band.iter().step_by(2) {
+        for &q in &band {
             if plane.height(q).abs() < p.est_inlier_m {
                 m.add(q);
             }

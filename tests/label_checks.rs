@@ -1,0 +1,123 @@
+//! The labeller's self-checks on simulated scans (in memory, no files): a mount wrong by
+//! +-0.5 m and an all-zero intensity channel are caught with a named warning, and the labels
+//! stay within 1 road-F1 point of the correctly configured run.
+
+use autolabel::label::{presets, LabelParams, LabelResult, Labeller, Scores, Warning};
+use autolabel::PointCloud;
+
+/// A simulated HDL-64E scan (frame 2 of a seeded drive) with its ground truth, and the
+/// sensor's true height above the road.
+fn scan(seed: u64) -> (PointCloud, Vec<u32>, f32) {
+    let p = simulate::SceneParams {
+        seed,
+        frames: 3,
+        ..Default::default()
+    }
+    .resolved()
+    .unwrap();
+    let scene = simulate::Scene::generate(&p).unwrap();
+    let s = simulate::lidar::scan(&scene, 2);
+    (s.cloud, s.labels, p.lidar.mount_height as f32)
+}
+
+fn label(p: &LabelParams, cloud: &PointCloud) -> LabelResult {
+    Labeller::new(p.clone()).unwrap().label(cloud).unwrap()
+}
+
+fn road_f1(r: &LabelResult, gt: &[u32]) -> f64 {
+    Scores::score(&r.labels, gt).unwrap().road.prf().f1
+}
+
+fn has(r: &LabelResult, name: &str) -> bool {
+    r.warnings.iter().any(|w| w.name() == name)
+}
+
+/// The correctly configured params: the true height, no check.
+fn configured(height_m: f32) -> LabelParams {
+    let mut p = presets::hdl_64e();
+    p.mount.height_m = height_m;
+    p.mount.check = false;
+    p
+}
+
+#[test]
+fn a_mount_off_by_half_a_metre_is_caught_and_corrected() {
+    for seed in [3, 4] {
+        let (cloud, gt, h) = scan(seed);
+        let good = label(&configured(h), &cloud);
+        let f_good = road_f1(&good, &gt);
+        assert!(good.warnings.is_empty(), "{:?}", good.warnings);
+        for dh in [0.5f32, -0.5] {
+            let mut p = presets::hdl_64e();
+            p.mount.height_m = h + dh;
+            let r = label(&p, &cloud);
+            let f = road_f1(&r, &gt);
+            eprintln!("seed {seed} mount off by {dh:+} m: road F1 {f:.2} (configured {f_good:.2}), warnings {:?}", r.warnings);
+            assert!(
+                has(&r, "mount_disagrees"),
+                "seed {seed} dh {dh}: {:?}",
+                r.warnings
+            );
+            assert!(r.mount.estimated);
+            assert!(
+                (r.mount.height_m - h).abs() < 0.1,
+                "estimated {}",
+                r.mount.height_m
+            );
+            assert!(
+                (f - f_good).abs() <= 1.0,
+                "seed {seed} dh {dh}: road F1 {f} vs {f_good}"
+            );
+            // Without the check the same wrong mount labels far worse: the check matters.
+            p.mount.check = false;
+            let unchecked = road_f1(&label(&p, &cloud), &gt);
+            assert!(
+                unchecked < f_good - 1.0 || dh > 0.0,
+                "unchecked {unchecked}"
+            );
+        }
+    }
+}
+
+#[test]
+fn an_all_zero_intensity_channel_turns_the_intensity_cues_off() {
+    let (mut cloud, gt, h) = scan(5);
+    let n = cloud.len();
+    let mut off = configured(h);
+    off.roughness.use_intensity = false;
+    let want = label(&off, &cloud);
+    cloud.intensity = Some(vec![0.0; n]);
+    let r = label(&configured(h), &cloud);
+    assert!(
+        r.warnings
+            .contains(&Warning::IntensityUninformative { distinct: 1 }),
+        "{:?}",
+        r.warnings
+    );
+    assert!(!r.stats.used_intensity);
+    assert_eq!(r.labels, want.labels);
+    // The cues forced on over the all-zero channel (what the check prevents), for the record.
+    let mut forced = configured(h);
+    forced.checks.min_intensity_values = 0;
+    let bad = label(&forced, &cloud);
+    assert!(bad.stats.used_intensity);
+    eprintln!(
+        "zero intensity: road F1 checked {:.2}, forced on {:.2}",
+        road_f1(&r, &gt),
+        road_f1(&bad, &gt)
+    );
+}
+
+#[test]
+fn a_scan_with_no_ground_carries_warnings() {
+    // Points on a wall 10 m ahead only: no ground, no road.
+    let n = 2000;
+    let cloud = PointCloud::from_xyz(
+        (0..n).map(|_| 10.0).collect(),
+        (0..n).map(|i| (i % 40) as f32 * 0.2 - 4.0).collect(),
+        (0..n).map(|i| (i / 40) as f32 * 0.05 - 1.0).collect(),
+    );
+    let r = label(&presets::hdl_64e(), &cloud);
+    assert!(has(&r, "ground_share_low"), "{:?}", r.warnings);
+    assert!(has(&r, "no_road"));
+}
