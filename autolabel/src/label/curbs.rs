@@ -4,7 +4,7 @@
 //! above `roughness.max_std_m`, which a 5-25 cm step inside the cell gives); [`curb_cells`]
 //! marks cells that differ from a neighbour along their ring (same radial cell, next sector)
 //! or across rings by a curb-sized step (`curbs.min_step_m..=max_step_m`). The road is grown
-//! ([`grow_road`]) from the smooth ground cells of the vehicle's own lane ([`seed_cells`])
+//! ([`grow_road`]) from the smooth ground cells of the vehicle's own lane ([`super::seeds::seed_cells`])
 //! over smooth cells whose height does not climb faster than a road does (`road.max_rise`,
 //! `rise_tol_m`), and, when the cloud has intensity, that are not brighter than the seed
 //! road's ground points by more than `roughness.max_intensity_sigma` robust spreads.
@@ -160,30 +160,6 @@ fn sliding_min_circular(
     }
 }
 
-/// The seed cells of the road: smooth ground cells of the vehicle's own lane (within
-/// `seed_range_m` ahead/behind and `seed_lateral_m` sideways, in the vehicle frame).
-/// `grid_yaw` (radians) is the azimuth of the grid's origin in the vehicle frame.
-pub fn seed_cells(
-    centres: &[[f32; 2]],
-    stats: &[CellStats],
-    ground: &[bool],
-    p: &LabelParams,
-    grid_yaw: f32,
-) -> Vec<bool> {
-    let (c, r) = (&p.road, &p.roughness);
-    let (sy, cy) = grid_yaw.sin_cos();
-    (0..centres.len())
-        .map(|cell| {
-            let [gx, gy] = centres[cell];
-            let (x, y) = (cy * gx - sy * gy, sy * gx + cy * gy);
-            ground[cell]
-                && x.abs() <= c.seed_range_m
-                && y.abs() <= c.seed_lateral_m
-                && !is_rough(&stats[cell], r)
-        })
-        .collect()
-}
-
 /// Median and robust spread (1.4826 x median absolute deviation) of `values`, or `None` for
 /// fewer than 20 values. Medians of many points are stable under small changes of the seed
 /// set, which a threshold derived from them needs.
@@ -200,7 +176,7 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
 }
 
 /// Grow the road over the ground cells; `road[c]` is set for road cells. Returns the number
-/// of seed cells (`seeds`, from [`seed_cells`]). `intensity_ref` is the seed road's
+/// of seed cells (`seeds`, from [`super::seeds::seed_cells`]). `intensity_ref` is the seed road's
 /// intensity (median, robust spread) when intensity is used.
 ///
 /// Breadth-first growth (8-neighbourhood) from the smooth ground cells of the vehicle's own
@@ -247,6 +223,15 @@ pub fn grow_road(
             })
             .collect(),
         None => Vec::new(),
+    };
+    // Relative to the fitted surface the road does not climb (its grades and camber are the
+    // surface's): the rise followed there is the surface's own error, and none at all where
+    // no intensity bounds the road (a low kerb's step, spread over two cells, is otherwise
+    // climbed as a grade).
+    let max_rise = match (surface, intensity_ref.is_some()) {
+        (None, _) => c.max_rise,
+        (Some(_), true) => p.surface.max_rise,
+        (Some(_), false) => p.surface.max_rise_without_intensity,
     };
     let level = |c: usize| match surface {
         Some(_) => stats[c].mean_z - sh[c],
@@ -300,8 +285,8 @@ pub fn grow_road(
             let d = centre_distance(centres, a, b);
             let h_b = level(b);
             let dh = h_b - ref_h[a];
-            if dh > c.rise_tol_m + c.max_rise * d.min(SLOPE_RUN_M)
-                || -dh > p.curbs.min_step_m + c.max_rise * d.min(SLOPE_RUN_M)
+            if dh > c.rise_tol_m + max_rise * d.min(SLOPE_RUN_M)
+                || -dh > p.curbs.min_step_m + max_rise * d.min(SLOPE_RUN_M)
             {
                 continue;
             }
@@ -321,7 +306,7 @@ pub fn grow_road(
             ref_h[b] = if dh < 0.0 {
                 h_b
             } else {
-                ref_h[a] + dh.min(c.max_rise * d)
+                ref_h[a] + dh.min(max_rise * d)
             };
             queue.push_back((b as u32, b as u32, 0));
         }
@@ -332,6 +317,7 @@ pub fn grow_road(
 #[cfg(test)]
 mod tests {
     use super::super::params::LabelParams;
+    use super::super::seeds::seed_cells;
     use super::*;
 
     /// The default parameters, their fine grid and its cell centres.

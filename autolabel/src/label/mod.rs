@@ -37,6 +37,7 @@ pub mod region_grow;
 pub mod result;
 pub mod road;
 pub mod roughness;
+pub mod seeds;
 pub mod segmenter;
 pub mod surface;
 pub mod tune;

@@ -371,6 +371,15 @@ pub struct SurfaceParams {
     pub below_m: f32,
     /// Reweighting rounds of the surface fit. Default 6.
     pub iterations: u32,
+    /// Fastest rise followed by the second road growth, relative to the surface, rise
+    /// over run, where intensity bounds the road too: the surface's own error, not a road
+    /// grade (the surface has the grades and camber). Default 0.03.
+    pub max_rise: f32,
+    /// The same where the road has no intensity cue (x, y, z only): then the height is the
+    /// only bound of a sidewalk behind a low (3-8 cm) kerb. Default 0 (chosen on simulated
+    /// tuning seeds 100-102 with 3-8 cm kerbs: sidewalk labelled road 94.5 / 45.5 / 95.2 %
+    /// -> 10.2 / 4.8 / 3.5 %; with 8-25 cm kerbs road recall 96.3 -> 90.6 %).
+    pub max_rise_without_intensity: f32,
     /// Knot spacing of the surface's longitudinal profile (grade changes within the scan,
     /// such as the road climbing out of a sag ahead; see [`super::surface::fit`]),
     /// metres; 0 fits the quadratic alone. Default 10 (on SemanticKITTI 00 frames 0-2: road
@@ -384,6 +393,8 @@ impl Default for SurfaceParams {
             above_m: 0.07,
             below_m: 0.15,
             iterations: 6,
+            max_rise: 0.03,
+            max_rise_without_intensity: 0.0,
             profile_m: 10.0,
         }
     }
@@ -694,6 +705,11 @@ impl LabelParams {
             ));
         }
         nonneg("surface.profile_m", sf.profile_m)?;
+        nonneg("surface.max_rise", sf.max_rise)?;
+        nonneg(
+            "surface.max_rise_without_intensity",
+            sf.max_rise_without_intensity,
+        )?;
         let ra = &self.raised;
         nonneg("raised.radius_m", ra.radius_m)?;
         if ra.radius_m > 10.0 {

@@ -12,6 +12,7 @@ use super::ground::GroundCells;
 use super::params::LabelParams;
 use super::preprocess::Levelled;
 use super::region_grow;
+use super::seeds;
 use super::surface::{self, Surface};
 
 /// The road cells of one scan.
@@ -45,7 +46,7 @@ impl RoadCells {
         p: &LabelParams,
     ) {
         let (stats, ground) = (&gc.stats, &gc.ground);
-        self.seeds = curbs::seed_cells(&g.centres, stats, ground, p, lev.yaw);
+        self.seeds = seeds::seed_cells(&g.centres, stats, ground, p, lev.yaw);
         let intensity_ref =
             intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p));
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
