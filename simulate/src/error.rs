@@ -16,6 +16,14 @@ pub enum SimError {
         /// The known names, comma-separated.
         known: String,
     },
+    /// An unknown scene family name.
+    #[error("unknown scene family `{name}` (known: {known})")]
+    UnknownFamily {
+        /// The name given.
+        name: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
     /// A scene file could not be parsed.
     #[error("cannot parse scene file {path}: {msg}")]
     Parse {

@@ -1,5 +1,7 @@
-//! The ground as an analytic height field: road surface with camber and lane markings,
-//! parking bays flush with the road, curbs and sidewalks, crossing roads, and rough terrain.
+//! The ground as an analytic height field: road surface (asphalt with lane markings, or
+//! gravel) with camber and one or more lanes each way, shoulders, parking bays flush with the
+//! road, curbs of several kinds (normal, low, lowered, none) and sidewalks, or terrain flush
+//! with the road edge, crossing roads, and rough terrain.
 //! [`Ground::sample`] gives the height, class and material at any `(x, y)`;
 //! [`Ground::cast`] intersects a ray with it by marching and bisection.
 
@@ -7,7 +9,7 @@ use autolabel::classes;
 use rand::Rng;
 
 use crate::noise;
-use crate::params::RoadParams;
+use crate::params::{RoadParams, RoadSurface};
 use crate::route::{RoadCoord, Route};
 
 /// Surface materials of the ground (they set colour, texture and lidar reflectivity).
@@ -23,6 +25,8 @@ pub enum GroundMaterial {
     Concrete,
     /// Grass and soil.
     Grass,
+    /// Gravel or dirt of an unpaved track.
+    Gravel,
 }
 
 /// The ground at one `(x, y)`.
@@ -73,7 +77,7 @@ pub struct Ground {
     pub blocks: Vec<[SideBlock; 2]>,
     /// Crossing roads.
     pub crossings: Vec<Crossing>,
-    /// Half width of the main carriageway (one lane each way), metres.
+    /// Half width of the main carriageway (lanes each way plus the shoulder), metres.
     pub half_width: f64,
     p: RoadParams,
     seed: u64,
@@ -94,7 +98,7 @@ impl Ground {
     /// piece and per block), so a longer route starts with the same layout.
     pub fn generate(p: &RoadParams, route: Route, seed: u64) -> Ground {
         let rng = &mut crate::route::stream(seed, 4);
-        let half_width = p.lane_width;
+        let half_width = p.lanes as f64 * p.lane_width + p.shoulder_width;
         // Crossings: at the middle of straight pieces, with probability length / spacing.
         let mut crossings = Vec::new();
         for &(s0, s1) in &route.straights {
@@ -139,9 +143,13 @@ impl Ground {
             };
             blocks.push([side(0), side(1)]);
         }
+        if !p.curb_kinds.is_empty() || p.sidewalk_probability < 1.0 {
+            mix_curb_kinds(p, &mut blocks, seed);
+        }
         // Slope bound: grade, dips and ramps (~0.12), camber, terrain noise (value noise of
         // wavelength 4 m and 1.5 m: slope <= 1.5 * amplitude * (1/4 + 2.7/4) * 2/3 per metre).
-        let max_slope = p.max_grade + 0.12 + p.camber + 1.5 * p.terrain_roughness;
+        let max_slope =
+            p.max_grade + 0.12 + p.camber + 1.5 * p.terrain_roughness + 1.5 * p.surface_roughness;
         Ground {
             route,
             blocks,
@@ -174,6 +182,12 @@ impl Ground {
     pub fn curb_offset(&self, s: f64, side: usize) -> f64 {
         let (_, _, parking) = self.side_at(s, side);
         self.half_width + if parking { self.p.parking_width } else { 0.0 }
+    }
+
+    /// Lateral offset of the centre of lane `lane` (0 = the outer lane) of the right-hand
+    /// carriageway from the centreline, metres (positive: the left-hand carriageway's mirror).
+    pub fn lane_centre(&self, lane: u32) -> f64 {
+        (self.p.lanes as f64 - 0.5 - lane as f64) * self.p.lane_width
     }
 
     /// Road coordinates of a point.
@@ -213,29 +227,24 @@ impl Ground {
         let w = self.half_width;
         let m = rc.n.abs();
         let side = (rc.n > 0.0) as usize;
-        let road_z = |m: f64| rc.z - p.camber * m;
+        let rough = p.surface_roughness > 0.0;
+        let bumps = if rough {
+            p.surface_roughness * noise::fbm2(self.seed ^ 0x9a7e1, x, y, 1.5)
+        } else {
+            0.0
+        };
+        let road_z = |m: f64| {
+            let z = rc.z - p.camber * m;
+            if rough {
+                z + bumps
+            } else {
+                z
+            }
+        };
         let cross = self.crossing_at(x, y);
         if m <= w {
-            // Main carriageway: asphalt with a dashed centre line and solid edge lines.
-            let mw = 0.5 * p.marking_width;
             let in_cross = cross.is_some_and(|(a, _, c)| a.abs() <= c.half_width + 1.0);
-            let period = p.dash_gap[0] + p.dash_gap[1];
-            let centre = m < mw && rc.s.rem_euclid(period) < p.dash_gap[0];
-            let edge = (m - (w - 0.3)).abs() < mw;
-            let paint = !in_cross && (centre || edge);
-            return GroundSample {
-                z: road_z(m) + if paint { 0.002 } else { 0.0 },
-                class: if paint {
-                    classes::LANE_MARKING
-                } else {
-                    classes::ROAD
-                },
-                material: if paint {
-                    GroundMaterial::Paint
-                } else {
-                    GroundMaterial::Asphalt
-                },
-            };
+            return self.carriageway(rc.s, m, in_cross, road_z(m));
         }
         let (curb, sidewalk, parking) = self.side_at(rc.s, side);
         if let Some((across, along, c)) = cross {
@@ -292,6 +301,52 @@ impl Ground {
             z: base + fade * (h + 0.5 * p.terrain_roughness),
             class: classes::TERRAIN,
             material: GroundMaterial::Grass,
+        }
+    }
+
+    /// The main carriageway at `(s, |n| = m)` with surface height `z`: asphalt with a dashed
+    /// centre line, dashed lines between lanes and solid edge lines (at the lane's outer edge
+    /// when there is a shoulder), no lines where a crossing road meets it; or gravel.
+    fn carriageway(&self, s: f64, m: f64, in_cross: bool, z: f64) -> GroundSample {
+        let p = &self.p;
+        if p.surface == RoadSurface::Gravel {
+            return GroundSample {
+                z,
+                class: classes::OTHER_GROUND,
+                material: GroundMaterial::Gravel,
+            };
+        }
+        let w = self.half_width;
+        let mw = 0.5 * p.marking_width;
+        let period = p.dash_gap[0] + p.dash_gap[1];
+        let dash = s.rem_euclid(period) < p.dash_gap[0];
+        let centre = m < mw && dash;
+        let lanes_w = p.lanes as f64 * p.lane_width;
+        let edge_at = if p.shoulder_width > 0.0 {
+            lanes_w + mw
+        } else {
+            w - 0.3
+        };
+        let edge = (m - edge_at).abs() < mw;
+        let k = (m / p.lane_width).round();
+        let between_lanes = p.lanes > 1
+            && k >= 1.0
+            && k < p.lanes as f64
+            && (m - k * p.lane_width).abs() < mw
+            && dash;
+        let paint = !in_cross && (centre || edge || between_lanes);
+        GroundSample {
+            z: z + if paint { 0.002 } else { 0.0 },
+            class: if paint {
+                classes::LANE_MARKING
+            } else {
+                classes::ROAD
+            },
+            material: if paint {
+                GroundMaterial::Paint
+            } else {
+                GroundMaterial::Asphalt
+            },
         }
     }
 
@@ -383,6 +438,31 @@ impl Ground {
             g0 = g1;
             if climbing {
                 return None;
+            }
+        }
+    }
+}
+
+/// Redraw the curbs of block sides from [`RoadParams::curb_kinds`] and take away sidewalks
+/// (curb and sidewalk width 0: terrain flush with the road edge) with probability
+/// `1 - sidewalk_probability`. Draws come from stream 6 of `seed`, so the layout drawn before
+/// (stream 5) is the same with and without curb kinds.
+fn mix_curb_kinds(p: &RoadParams, blocks: &mut [[SideBlock; 2]], seed: u64) {
+    let rng = &mut crate::route::stream(seed, 6);
+    for block in blocks.iter_mut() {
+        for side in block.iter_mut() {
+            let (u, v, keep) = (rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>());
+            let mut acc = 0.0;
+            for kind in &p.curb_kinds {
+                acc += kind.probability;
+                if u < acc {
+                    side.curb = kind.height[0] + v * (kind.height[1] - kind.height[0]);
+                    break;
+                }
+            }
+            if keep >= p.sidewalk_probability {
+                side.curb = 0.0;
+                side.sidewalk = 0.0;
             }
         }
     }

@@ -3,6 +3,8 @@
 //! mask, and both sensors see the same scene from different places.
 //!
 //! - [`params`]: [`SceneParams`], every parameter of a drive (written as `scene.toml`).
+//! - [`family`]: [`Family`], named kinds of drive (urban, highway, rural, offroad, hills)
+//!   that draw a [`SceneParams`] per seed.
 //! - [`route`], [`ground`]: the main road (curves, grades, dips, ramps) and the analytic
 //!   height field around it (camber, lane markings, parking bays, curbs, sidewalks, crossing
 //!   roads, rough terrain), intersected by ray marching.
@@ -21,6 +23,7 @@
 
 pub mod camera;
 pub mod error;
+pub mod family;
 pub mod ground;
 pub mod lidar;
 pub mod noise;
@@ -33,6 +36,7 @@ pub mod scene;
 
 pub use camera::CameraModel;
 pub use error::SimError;
+pub use family::{Family, FAMILY_NAMES};
 pub use lidar::{LidarPreset, Scan, PRESET_NAMES};
 pub use output::{simulate_frame, write_sequence, Frame, FrameStats};
 pub use params::SceneParams;

@@ -127,6 +127,7 @@ pub fn reflectivity(s: Surface, scene: &Scene) -> f64 {
             GroundMaterial::ParkingAsphalt => 0.26,
             GroundMaterial::Concrete => 0.38,
             GroundMaterial::Grass => 0.32,
+            GroundMaterial::Gravel => 0.28,
         },
         Surface::Object(i) => match scene.objects.items[i].material {
             ObjectMaterial::CarPaint => 0.3,
@@ -143,6 +144,7 @@ pub fn reflectivity(s: Surface, scene: &Scene) -> f64 {
 
 /// Scan the scene from the lidar pose of frame `frame`. Deterministic in
 /// `(scene, frame)`; points are in firing order (azimuth-major, from behind, clockwise).
+/// With `lidar.zero_intensity` every intensity is 0.
 pub fn scan(scene: &Scene, frame: usize) -> Scan {
     let l = &scene.params.lidar;
     let el = l.elevations_deg.as_deref().unwrap_or(&[]);
@@ -196,7 +198,11 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
             x.push((t * dl.x) as f32);
             y.push((t * dl.y) as f32);
             z.push((t * dl.z) as f32);
-            inten.push(i.clamp(0.0, 1.0) as f32);
+            inten.push(if l.zero_intensity {
+                0.0
+            } else {
+                i.clamp(0.0, 1.0) as f32
+            });
             ring.push(r as u16);
             labels.push(classes::pack(hit.class, hit.instance));
         }

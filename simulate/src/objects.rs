@@ -170,6 +170,9 @@ const FACADE_COLOURS: [[f32; 3]; 5] = [
     [0.8, 0.7, 0.4],
 ];
 
+/// Distance between guard rail posts, metres.
+pub const RAIL_POST_SPACING: f64 = 2.0;
+
 struct Placer<'a> {
     g: &'a Ground,
     items: Vec<Object>,
@@ -331,6 +334,64 @@ impl Placer<'_> {
             ObjectMaterial::Metal,
             [0.45, 0.46, 0.48],
         );
+    }
+
+    /// A guard rail along side `side` (0 right, 1 left) of the whole road, `offset` metres
+    /// beyond the carriageway edge: posts every [`RAIL_POST_SPACING`] metres and a rail
+    /// 0.45-0.75 m above the ground between them, one instance per 40 m, skipped across
+    /// crossing roads.
+    fn guard_rail(&mut self, side: usize, offset: f64) {
+        let g = self.g;
+        let sg = if side == 1 { 1.0 } else { -1.0 };
+        let n = sg * (g.half_width + offset);
+        let len = g.route.length();
+        let (mut inst, mut inst_block) = (0, None);
+        let mut s = 1.0;
+        while s + RAIL_POST_SPACING < len {
+            let (q, d) = self.at(s, n);
+            let (q1, _) = self.at(s + RAIL_POST_SPACING, n);
+            let crossing =
+                g.crossing_at(q[0], q[1]).is_some() || g.crossing_at(q1[0], q1[1]).is_some();
+            if crossing {
+                s += RAIL_POST_SPACING;
+                continue;
+            }
+            let block = (s / crate::ground::BLOCK) as u32;
+            if inst_block != Some(block) {
+                self.key = (block as f64 * crate::ground::BLOCK, 10 + side as u32);
+                inst = self.instance();
+                inst_block = Some(block);
+            }
+            let yaw = d[1].atan2(d[0]) as f32;
+            let z0 = g.height(q[0], q[1]);
+            let post = Cuboid::new(Vec3::new(0.05, 0.05, 0.375));
+            self.push(
+                ObjectShape::Cuboid(post),
+                Pose::from_parts(v3([q[0], q[1], z0 + 0.375]), Rot3::from_rotation_z(yaw)),
+                classes::FENCE,
+                inst,
+                ObjectMaterial::Metal,
+                [0.55, 0.56, 0.58],
+            );
+            // The rail from this post to the next, straight between them.
+            let mid = [0.5 * (q[0] + q1[0]), 0.5 * (q[1] + q1[1])];
+            let (dx, dy) = (q1[0] - q[0], q1[1] - q[1]);
+            let half = 0.5 * (dx * dx + dy * dy).sqrt() + 0.02;
+            let z1 = g.height(q1[0], q1[1]);
+            let rail = Cuboid::new(Vec3::new(half as f32, 0.03, 0.15));
+            self.push(
+                ObjectShape::Cuboid(rail),
+                Pose::from_parts(
+                    v3([mid[0], mid[1], 0.5 * (z0 + z1) + 0.6]),
+                    Rot3::from_rotation_z(dy.atan2(dx) as f32),
+                ),
+                classes::FENCE,
+                inst,
+                ObjectMaterial::Metal,
+                [0.6, 0.61, 0.63],
+            );
+            s += RAIL_POST_SPACING;
+        }
     }
 
     fn tree(&mut self, p: [f64; 2], towards_road: [f64; 2], rng: &mut ChaCha8Rng) {
@@ -536,11 +597,16 @@ pub fn place(g: &Ground, p: &ObjectParams, seed: u64) -> Vec<Object> {
             s0 += 25.0;
         }
     }
-    // Cars stopped in the opposite lane.
+    if let Some(offset) = p.guard_rail_offset {
+        for side in 0..2 {
+            pl.guard_rail(side, offset);
+        }
+    }
+    // Cars stopped in the opposite lane (the outer one of the left-hand carriageway).
     let rng = &mut crate::route::stream(seed, 99);
     let mut s = poisson_step(rng, p.oncoming_cars);
     while s < len - 5.0 {
-        let (q, d) = pl.at(s, 0.5 * w);
+        let (q, d) = pl.at(s, g.lane_centre(0));
         let yaw = d[1].atan2(d[0]) + std::f64::consts::PI;
         pl.key = (s, 1000);
         pl.car(q, yaw, rng);

@@ -12,8 +12,12 @@ use crate::lidar::LidarPreset;
 
 /// All parameters of one simulated sequence.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SceneParams {
+    /// Name of the scene family these parameters were drawn from (see [`crate::family`]);
+    /// a record only, the scene is built from the values below. Default none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub family: Option<String>,
     /// Seed of every random choice (scene layout, noise). Default 0.
     pub seed: u64,
     /// Number of frames to write. Default 10.
@@ -35,6 +39,7 @@ pub struct SceneParams {
 impl Default for SceneParams {
     fn default() -> Self {
         Self {
+            family: None,
             seed: 0,
             frames: 10,
             road: RoadParams::default(),
@@ -49,7 +54,7 @@ impl Default for SceneParams {
 
 /// Road layout and ground shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct RoadParams {
     /// Width of one lane, metres. Default 3.5.
     pub lane_width: f64,
@@ -87,6 +92,75 @@ pub struct RoadParams {
     pub terrain_roughness: f64,
     /// Mean number of dips and speed ramps per 100 m of road. Default 0.8.
     pub bumps_per_100m: f64,
+    /// Lanes in each direction of the main road (lane markings between them). Default 1.
+    #[serde(skip_serializing_if = "is_one")]
+    pub lanes: u32,
+    /// Paved shoulder beyond the outer lane on each side (road class, edge line at the lane's
+    /// outer edge), metres. Default 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub shoulder_width: f64,
+    /// Curb kinds mixed in per block side: kind `k` is drawn with probability
+    /// `curb_kinds[k].probability`, the remaining probability keeps the curb drawn from
+    /// `curb_height`. Default none (every curb from `curb_height`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub curb_kinds: Vec<CurbKind>,
+    /// Probability that a block side has a sidewalk; without one the terrain begins flush at
+    /// the road edge, with no curb. Default 1.
+    #[serde(skip_serializing_if = "is_one_f")]
+    pub sidewalk_probability: f64,
+    /// Surface of the main carriageway. Default asphalt.
+    #[serde(skip_serializing_if = "is_default")]
+    pub surface: RoadSurface,
+    /// Amplitude of the height noise of the carriageway (gravel, ruts), metres. Default 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub surface_roughness: f64,
+}
+
+/// A kind of curb, drawn per block side (see [`RoadParams::curb_kinds`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CurbKind {
+    /// Probability that a block side gets this kind. Default 0.
+    pub probability: f64,
+    /// Curb height drawn uniformly in `[min, max]`, metres (0 = sidewalk flush with the
+    /// road). Default `[0, 0]`.
+    pub height: [f64; 2],
+}
+
+impl Default for CurbKind {
+    fn default() -> Self {
+        Self {
+            probability: 0.0,
+            height: [0.0, 0.0],
+        }
+    }
+}
+
+/// Surface of the main carriageway.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RoadSurface {
+    /// Asphalt with painted lines: SemanticKITTI road (40) and lane marking (60).
+    #[default]
+    Asphalt,
+    /// Gravel or dirt, no lines: SemanticKITTI other-ground (49).
+    Gravel,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+fn is_one(v: &u32) -> bool {
+    *v == 1
+}
+fn is_one_f(v: &f64) -> bool {
+    *v == 1.0
+}
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 impl Default for RoadParams {
@@ -110,13 +184,19 @@ impl Default for RoadParams {
             dash_gap: [3.0, 6.0],
             terrain_roughness: 0.06,
             bumps_per_100m: 0.8,
+            lanes: 1,
+            shoulder_width: 0.0,
+            curb_kinds: Vec::new(),
+            sidewalk_probability: 1.0,
+            surface: RoadSurface::Asphalt,
+            surface_roughness: 0.0,
         }
     }
 }
 
 /// Density of the objects along the road (all counts per 100 m of road and per side unless said).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ObjectParams {
     /// Probability that a parking place (6 m) of a bay holds a car. Default 0.6.
     pub parked_car_fill: f64,
@@ -132,6 +212,11 @@ pub struct ObjectParams {
     pub building_probability: f64,
     /// Probability that a 25 m lot without a building has a fence. Default 0.4.
     pub fence_probability: f64,
+    /// Guard rails (metal rail 0.45-0.75 m high on posts every 2 m, SemanticKITTI fence) along
+    /// both edges of the main road, this far beyond the carriageway edge, metres; `None` =
+    /// no guard rails. Default `None`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub guard_rail_offset: Option<f64>,
 }
 
 impl Default for ObjectParams {
@@ -144,13 +229,14 @@ impl Default for ObjectParams {
             trees: 4.0,
             building_probability: 0.6,
             fence_probability: 0.4,
+            guard_rail_offset: None,
         }
     }
 }
 
 /// Ego vehicle motion along the right lane of the main road.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct EgoParams {
     /// Speed, metres per second. Default 8.
     pub speed: f64,
@@ -159,6 +245,14 @@ pub struct EgoParams {
     /// Distance along the road of the first frame, metres (the road starts at 0, so this much
     /// road lies behind the first scan). Default 100.
     pub start: f64,
+    /// Lane driven, counted from the outer (right) lane: 0 is the outer lane, at most
+    /// `road.lanes - 1`. Default 0.
+    #[serde(skip_serializing_if = "is_zero_u")]
+    pub lane: u32,
+}
+
+fn is_zero_u(v: &u32) -> bool {
+    *v == 0
 }
 
 impl Default for EgoParams {
@@ -167,13 +261,14 @@ impl Default for EgoParams {
             speed: 8.0,
             frame_rate: 10.0,
             start: 100.0,
+            lane: 0,
         }
     }
 }
 
 /// Lidar model: a preset plus mounting and noise. Unset (`None`) values come from the preset.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct LidarParams {
     /// Sensor preset name (see [`crate::lidar::PRESET_NAMES`]). Default `hdl-64e`.
     pub sensor: String,
@@ -181,6 +276,13 @@ pub struct LidarParams {
     pub mount_height: f64,
     /// Forward tilt (pitch, nose down positive) of the lidar, degrees. Default 0.
     pub tilt_deg: f64,
+    /// Sideways tilt (roll about the forward axis, left side up positive) of the lidar,
+    /// applied after the pitch, degrees. Default 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub roll_deg: f64,
+    /// Write every intensity as 0 (sensors or converters that drop the channel). Default false.
+    #[serde(skip_serializing_if = "is_false")]
+    pub zero_intensity: bool,
     /// Beam elevation angles, degrees; `None` = the preset's table.
     pub elevations_deg: Option<Vec<f64>>,
     /// Firings per revolution; `None` = the preset's.
@@ -205,6 +307,8 @@ impl Default for LidarParams {
             sensor: "hdl-64e".into(),
             mount_height: 1.73,
             tilt_deg: 0.0,
+            roll_deg: 0.0,
+            zero_intensity: false,
             elevations_deg: None,
             azimuth_steps: None,
             max_range: None,
@@ -220,7 +324,7 @@ impl Default for LidarParams {
 /// Camera model (KITTI `image_2`-like by default). Unset intrinsics are KITTI sequence 00's
 /// `P2` intrinsics scaled to the image size.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct CameraParams {
     /// Image width, pixels. Default 640.
     pub width: u32,
@@ -254,7 +358,7 @@ impl Default for CameraParams {
 
 /// Image rendering: light, exposure and noise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct RenderParams {
     /// Sun elevation above the horizon, degrees. Default 40.
     pub sun_elevation_deg: f64,
@@ -393,7 +497,14 @@ impl SceneParams {
                 r.intersection_spacing
             ));
         }
+        self.validate_road_kinds()?;
         let e = &self.ego;
+        if e.lane >= r.lanes {
+            return bad(format!(
+                "ego.lane = {} must be below road.lanes = {}",
+                e.lane, r.lanes
+            ));
+        }
         if !(e.speed >= 0.0 && e.speed < 60.0 && e.frame_rate > 0.0 && e.start >= 0.0) {
             return bad(format!(
                 "ego speed {} m/s, frame_rate {} Hz, start {} m out of range",
@@ -424,10 +535,14 @@ impl SceneParams {
                 "lidar.dropout, dropout_far must be in [0, 1], intensity_noise >= 0".into(),
             );
         }
-        if !(l.mount_height > 0.3 && l.mount_height < 5.0 && l.tilt_deg.abs() < 45.0) {
+        if !(l.mount_height > 0.3
+            && l.mount_height < 5.0
+            && l.tilt_deg.abs() < 45.0
+            && l.roll_deg.abs() < 45.0)
+        {
             return bad(format!(
-                "lidar mount_height {} m / tilt {} deg out of range",
-                l.mount_height, l.tilt_deg
+                "lidar mount_height {} m / tilt {} deg / roll {} deg out of range",
+                l.mount_height, l.tilt_deg, l.roll_deg
             ));
         }
         let c = &self.camera;
@@ -461,10 +576,63 @@ impl SceneParams {
                 "objects: probabilities in [0, 1], pole_spacing > 1 m, densities >= 0".into(),
             );
         }
+        if matches!(o.guard_rail_offset, Some(d) if !(0.0..=10.0).contains(&d)) {
+            return bad(format!(
+                "objects.guard_rail_offset = {:?} m must be in [0, 10]",
+                o.guard_rail_offset
+            ));
+        }
         if !(self.render.max_distance > 1.0 && self.render.sun_elevation_deg.abs() <= 90.0) {
             return bad(
                 "render.max_distance must exceed 1 m, sun elevation within [-90, 90]".into(),
             );
+        }
+        Ok(())
+    }
+
+    /// Check the lane, shoulder, curb-kind, sidewalk and surface parameters of the road.
+    fn validate_road_kinds(&self) -> Result<(), SimError> {
+        let bad = |m: String| Err(SimError::Invalid(m));
+        let r = &self.road;
+        if !(1..=5).contains(&r.lanes) {
+            return bad(format!("road.lanes = {} must be in [1, 5]", r.lanes));
+        }
+        if !(r.shoulder_width >= 0.0 && r.shoulder_width <= 5.0) {
+            return bad(format!(
+                "road.shoulder_width = {} m must be in [0, 5]",
+                r.shoulder_width
+            ));
+        }
+        let mut total = 0.0;
+        for (k, c) in r.curb_kinds.iter().enumerate() {
+            if !(c.probability >= 0.0
+                && c.height[0] >= 0.0
+                && c.height[1] >= c.height[0]
+                && c.height[1] <= 0.5)
+            {
+                return bad(format!(
+                    "road.curb_kinds[{k}]: probability {} must be >= 0, height {:?} m ordered within [0, 0.5]",
+                    c.probability, c.height
+                ));
+            }
+            total += c.probability;
+        }
+        if total > 1.0 + 1e-9 {
+            return bad(format!(
+                "road.curb_kinds: probabilities sum to {total}, at most 1"
+            ));
+        }
+        if !(0.0..=1.0).contains(&r.sidewalk_probability) {
+            return bad(format!(
+                "road.sidewalk_probability = {} must be in [0, 1]",
+                r.sidewalk_probability
+            ));
+        }
+        if !(r.surface_roughness >= 0.0 && r.surface_roughness <= 0.1) {
+            return bad(format!(
+                "road.surface_roughness = {} m must be in [0, 0.1]",
+                r.surface_roughness
+            ));
         }
         Ok(())
     }

@@ -56,6 +56,10 @@ fn albedo(scene: &Scene, hit: &Hit) -> [f64; 3] {
                             + 0.08 * noise::fbm2(seed ^ 18, p[0], p[1], 2.0)),
                 )
             }
+            GroundMaterial::Gravel => {
+                let f = 1.0 + 0.3 * noise::fbm2(seed ^ 22, p[0], p[1], 0.8) + 0.45 * sp(0.03, 23);
+                mul([0.36, 0.32, 0.27], f)
+            }
             GroundMaterial::Grass => {
                 let soil = noise::fbm2(seed ^ 19, p[0], p[1], 6.0) > 0.35;
                 let base = if soil {

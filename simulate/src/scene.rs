@@ -101,13 +101,13 @@ impl Scene {
     }
 
     /// Pose of the vehicle (road contact point under the lidar, x forward, y left, z up) in the
-    /// world at frame `i`: driving the right lane's centre, pitched with the grade and rolled
+    /// world at frame `i`: driving the centre of lane `ego.lane` (0 = the outer right lane), pitched with the grade and rolled
     /// with the camber.
     pub fn vehicle_pose(&self, i: usize) -> Isometry3<f64> {
         let e = &self.params.ego;
         let s = e.start + i as f64 * e.speed / e.frame_rate;
         let (c, d, _) = self.ground.route.at(s);
-        let off = 0.5 * self.ground.half_width;
+        let off = self.ground.lane_centre(e.lane);
         let p = [c[0] + d[1] * off, c[1] - d[0] * off];
         let z = self.ground.height(p[0], p[1]);
         let yaw = d[1].atan2(d[0]);
@@ -119,13 +119,15 @@ impl Scene {
         Isometry3::from_parts(Translation3::new(p[0], p[1], z), r)
     }
 
-    /// Pose of the lidar in the world at frame `i` (`world_from_lidar`).
+    /// Pose of the lidar in the world at frame `i` (`world_from_lidar`): the vehicle pose, then
+    /// the mount height, the pitch `tilt_deg` and the roll `roll_deg`.
     pub fn lidar_pose(&self, i: usize) -> Isometry3<f64> {
         let l = &self.params.lidar;
-        let mount = Isometry3::from_parts(
-            Translation3::new(0.0, 0.0, l.mount_height),
-            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), l.tilt_deg.to_radians()),
-        );
+        let mut tilt = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), l.tilt_deg.to_radians());
+        if l.roll_deg != 0.0 {
+            tilt *= UnitQuaternion::from_axis_angle(&Vector3::x_axis(), l.roll_deg.to_radians());
+        }
+        let mount = Isometry3::from_parts(Translation3::new(0.0, 0.0, l.mount_height), tilt);
         self.vehicle_pose(i) * mount
     }
 }

@@ -143,3 +143,63 @@ fn bad_scene_file_names_the_file() {
         .to_string()
         .contains("nope.toml"));
 }
+
+#[test]
+fn a_misspelt_key_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    for (text, key) in [
+        ("[road]\ncurb_heigth = [0.1, 0.2]\n", "curb_heigth"),
+        ("seeed = 3\n", "seeed"),
+        ("[lidar]\nzero_intensty = true\n", "zero_intensty"),
+        ("[[road.curb_kinds]]\nprobabilty = 0.5\n", "probabilty"),
+    ] {
+        let f = dir.path().join("scene.toml");
+        std::fs::write(&f, text).unwrap();
+        let e = SceneParams::from_toml_file(&f).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("scene.toml"), "{e}");
+    }
+}
+
+#[test]
+fn the_default_scene_file_names_none_of_the_family_parameters() {
+    // The default drive's scene.toml is byte-identical to the one written before families
+    // existed: every family parameter is left out at its default.
+    let text = SceneParams::default()
+        .resolved()
+        .unwrap()
+        .to_toml()
+        .unwrap();
+    for key in [
+        "family",
+        "lanes",
+        "shoulder_width",
+        "curb_kinds",
+        "sidewalk_probability",
+        "surface",
+        "guard_rail_offset",
+        "lane =",
+        "roll_deg",
+        "zero_intensity",
+    ] {
+        assert!(!text.contains(key), "{key} in\n{text}");
+    }
+}
+
+#[test]
+fn family_parameters_are_validated() {
+    let mut p = SceneParams::default();
+    p.road.lanes = 0;
+    assert!(p.resolved().unwrap_err().to_string().contains("road.lanes"));
+    let mut p = SceneParams::default();
+    p.ego.lane = 1;
+    assert!(p.resolved().unwrap_err().to_string().contains("ego.lane"));
+    let mut p = SceneParams::default();
+    p.road.curb_kinds = vec![
+        simulate::params::CurbKind {
+            probability: 0.7,
+            height: [0.0, 0.03],
+        };
+        2
+    ];
+    assert!(p.resolved().unwrap_err().to_string().contains("sum to"));
+}

@@ -11,8 +11,12 @@ use anyhow::{Context, Result};
 #[command(
     after_help = "Examples:\n  roadlabel simulate --out sim --frames 20\n  \
 roadlabel simulate --out sim16 --frames 50 --sensor vlp-16 --seed 3\n  \
-roadlabel simulate --out sim --scene sim/sequences/00/scene.toml   (re-run a recorded scene)\n\n\
+roadlabel simulate --out sim --scene sim/sequences/00/scene.toml   (re-run a recorded scene)\n  \
+roadlabel simulate --out hw --family highway --seed 200 --sensor vlp-32c --frames 4\n  \
+roadlabel simulate --out u --family urban --seed 3 --mount-height 1.3 --tilt-deg 0 --zero-intensity\n\n\
 Sensors: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32, pandar64, hdl-32e.\n\
+Families: urban, highway, rural, offroad, hills (each draws its road, sides, objects and the\n\
+lidar mount, 1.2-2.2 m high and tilted up to 5 degrees, from the seed; see docs/protocol.md).\n\
 Writes OUT/sequences/00/{velodyne,labels,image_2,gt_road}/NNNNNN.*, calib.txt, poses.txt,\n\
 scene.toml (every parameter used) and stats.json."
 )]
@@ -33,8 +37,26 @@ pub struct Args {
     #[arg(long, value_parser = parse_size)]
     pub image: Option<(u32, u32)>,
     /// Scene file (TOML, as written to scene.toml); flags override its values.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "family")]
     pub scene: Option<PathBuf>,
+    /// Scene family: its scene for the seed (road, sides, objects and lidar mount drawn from
+    /// the family's ranges); flags override its values.
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(simulate::FAMILY_NAMES))]
+    pub family: Option<String>,
+    /// Lidar height above the road, metres (default: the family's draw, the scene file's, else 1.73).
+    #[arg(long)]
+    pub mount_height: Option<f64>,
+    /// Lidar pitch (nose down positive), degrees; also sets the roll to 0 (default: the
+    /// family's draw, the scene file's, else 0).
+    #[arg(long, allow_hyphen_values = true)]
+    pub tilt_deg: Option<f64>,
+    /// Lidar roll (left side up positive), degrees (default: the family's draw, the scene
+    /// file's, else 0; with --tilt-deg, 0).
+    #[arg(long, allow_hyphen_values = true)]
+    pub roll_deg: Option<f64>,
+    /// Write every intensity as 0 (as from sensors or converters that drop the channel).
+    #[arg(long)]
+    pub zero_intensity: bool,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -54,10 +76,24 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let mut p = match &args.scene {
-        Some(f) => simulate::SceneParams::from_toml_file(f)?,
-        None => simulate::SceneParams::default(),
+    let mut p = match (&args.scene, &args.family) {
+        (Some(f), _) => simulate::SceneParams::from_toml_file(f)?,
+        (None, Some(name)) => simulate::Family::by_name(name)?.params(args.seed.unwrap_or(0))?,
+        (None, None) => simulate::SceneParams::default(),
     };
+    if let Some(h) = args.mount_height {
+        p.lidar.mount_height = h;
+    }
+    if let Some(t) = args.tilt_deg {
+        p.lidar.tilt_deg = t;
+        p.lidar.roll_deg = 0.0;
+    }
+    if let Some(r) = args.roll_deg {
+        p.lidar.roll_deg = r;
+    }
+    if args.zero_intensity {
+        p.lidar.zero_intensity = true;
+    }
     if let Some(n) = args.frames {
         p.frames = n;
     }
@@ -91,8 +127,13 @@ pub fn run(args: Args) -> Result<()> {
     let n = stats.len().max(1) as f64;
     let mean =
         |f: fn(&simulate::FrameStats) -> usize| stats.iter().map(f).sum::<usize>() as f64 / n;
+    let family = p
+        .family
+        .as_ref()
+        .map(|f| format!(", family {f}"))
+        .unwrap_or_default();
     println!(
-        "wrote {} frames ({}, {}x{}) to {} in {:.1} s ({:.2} frames/s)",
+        "wrote {} frames ({}{family}, {}x{}) to {} in {:.1} s ({:.2} frames/s)",
         stats.len(),
         p.lidar.sensor,
         p.camera.width,

@@ -1,0 +1,197 @@
+//! Scene families: each family's scans carry the ground-truth classes it promises, the mount
+//! is drawn within its ranges, and the zero-intensity switch empties the channel.
+
+use autolabel::classes;
+use simulate::family::{MAX_TILT_DEG, MOUNT_HEIGHT_M};
+use simulate::{lidar, Family, Scene, SceneParams, FAMILY_NAMES};
+
+/// A scene of `family` for `seed`, one frame from a VLP-16 (quick to scan).
+fn scene(family: &str, seed: u64) -> Scene {
+    let mut p = Family::by_name(family).unwrap().params(seed).unwrap();
+    p.frames = 1;
+    p.lidar.sensor = "vlp-16".into();
+    Scene::generate(&p).unwrap()
+}
+
+/// World position and class of every point of frame 0.
+fn world_points(sc: &Scene) -> Vec<([f64; 3], u16)> {
+    let s = lidar::scan(sc, 0);
+    let pose = sc.lidar_pose(0);
+    (0..s.cloud.len())
+        .map(|k| {
+            let q = s.cloud.xyz(k);
+            let w = pose * nalgebra::Point3::new(q[0] as f64, q[1] as f64, q[2] as f64);
+            ([w.x, w.y, w.z], classes::class_of(s.labels[k]))
+        })
+        .collect()
+}
+
+#[test]
+fn every_family_draws_its_mount_within_range_and_round_trips_through_toml() {
+    for name in FAMILY_NAMES {
+        for seed in 0..12 {
+            let p = Family::by_name(name).unwrap().params(seed).unwrap();
+            assert_eq!(p.family.as_deref(), Some(name));
+            let l = &p.lidar;
+            assert!(
+                (MOUNT_HEIGHT_M[0]..=MOUNT_HEIGHT_M[1]).contains(&l.mount_height),
+                "{name} {seed}: mount {}",
+                l.mount_height
+            );
+            let tilt = l.tilt_deg.hypot(l.roll_deg);
+            assert!(tilt <= MAX_TILT_DEG + 1e-9, "{name} {seed}: tilt {tilt}");
+            let back: SceneParams = toml::from_str(&p.to_toml().unwrap()).unwrap();
+            assert_eq!(back, p, "{name} {seed}");
+        }
+    }
+    let e = Family::by_name("suburb").unwrap_err().to_string();
+    assert!(e.contains("suburb") && e.contains("highway"), "{e}");
+}
+
+#[test]
+fn families_draw_different_mounts_per_seed() {
+    let h: Vec<f64> = (0..6)
+        .map(|s| Family::Urban.params(s).unwrap().lidar.mount_height)
+        .collect();
+    assert!(h.windows(2).any(|w| (w[0] - w[1]).abs() > 0.05), "{h:?}");
+}
+
+#[test]
+fn highway_has_guard_rails_above_the_ground_and_no_sidewalk() {
+    let sc = scene("highway", 3);
+    let pts = world_points(&sc);
+    assert!(pts.iter().all(|(_, c)| *c != classes::SIDEWALK));
+    assert!(pts.iter().all(|(_, c)| *c != classes::PARKING));
+    let rails: Vec<f64> = pts
+        .iter()
+        .filter(|(_, c)| *c == classes::FENCE)
+        .map(|(w, _)| w[2] - sc.ground.height(w[0], w[1]))
+        .collect();
+    assert!(rails.len() > 50, "{} guard rail points", rails.len());
+    let above = rails.iter().filter(|&&h| h > 0.2).count();
+    assert!(above * 10 >= rails.len() * 9, "{above} of {}", rails.len());
+    // Road points reach well beyond one lane: the carriageway is 2-3 lanes plus a shoulder.
+    let widest = pts
+        .iter()
+        .filter(|(_, c)| *c == classes::ROAD)
+        .map(|(w, _)| sc.ground.coord(w[0], w[1]).n.abs())
+        .fold(0.0, f64::max);
+    assert!(widest > 9.0, "road reaches {widest} m from the centreline");
+}
+
+#[test]
+fn rural_terrain_is_flush_with_the_road_edge() {
+    let sc = scene("rural", 5);
+    let g = &sc.ground;
+    let pts = world_points(&sc);
+    assert!(pts.iter().all(|(_, c)| *c != classes::SIDEWALK));
+    let mut near = 0;
+    for (w, c) in &pts {
+        let rc = g.coord(w[0], w[1]);
+        let beyond = rc.n.abs() - g.half_width;
+        if *c != classes::TERRAIN || !(0.0..0.5).contains(&beyond) {
+            continue;
+        }
+        let (o, d, _) = g.route.at(rc.s);
+        let m = rc.n.signum() * (g.half_width - 0.01);
+        let edge = g.height(o[0] - d[1] * m, o[1] + d[0] * m);
+        let dz = g.height(w[0], w[1]) - edge;
+        assert!(
+            dz.abs() < 0.05,
+            "terrain {dz} m off the road edge at s {}",
+            rc.s
+        );
+        near += 1;
+    }
+    assert!(
+        near > 20,
+        "{near} terrain points within 0.5 m of the road edge"
+    );
+}
+
+#[test]
+fn urban_has_sidewalks_behind_lowered_curbs() {
+    let sc = scene("urban", 1);
+    let g = &sc.ground;
+    let pts = world_points(&sc);
+    let lowered = pts
+        .iter()
+        .filter(|(w, c)| {
+            let rc = g.coord(w[0], w[1]);
+            *c == classes::SIDEWALK
+                && g.crossing_at(w[0], w[1]).is_none()
+                && g.side_at(rc.s, (rc.n > 0.0) as usize).0 < 0.03
+        })
+        .count();
+    assert!(
+        lowered > 20,
+        "{lowered} sidewalk points behind curbs under 3 cm"
+    );
+    let low = (0..g.blocks.len())
+        .flat_map(|k| g.blocks[k])
+        .filter(|b| (0.03..0.08).contains(&b.curb))
+        .count();
+    assert!(low > 0, "no low curb (3-8 cm) in the layout");
+}
+
+#[test]
+fn offroad_is_gravel_and_terrain_without_road() {
+    let sc = scene("offroad", 2);
+    let pts = world_points(&sc);
+    let n = |k: u16| pts.iter().filter(|(_, c)| *c == k).count();
+    assert_eq!(n(classes::ROAD) + n(classes::LANE_MARKING), 0);
+    assert!(
+        n(classes::OTHER_GROUND) > 200,
+        "{}",
+        n(classes::OTHER_GROUND)
+    );
+    assert!(n(classes::TERRAIN) > 200, "{}", n(classes::TERRAIN));
+}
+
+#[test]
+fn hills_reach_steep_grades() {
+    let steepest = (0..3)
+        .map(|seed| {
+            let sc = scene("hills", seed);
+            let r = &sc.ground.route;
+            (0..(r.length() as usize))
+                .map(|s| r.grade(s as f64).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    assert!(steepest > 0.06, "steepest grade {steepest}");
+}
+
+#[test]
+fn zero_intensity_writes_only_zeros_and_keeps_the_geometry() {
+    let mut p = Family::Rural.params(7).unwrap();
+    p.frames = 1;
+    p.lidar.sensor = "vlp-16".into();
+    let a = lidar::scan(&Scene::generate(&p).unwrap(), 0);
+    p.lidar.zero_intensity = true;
+    let b = lidar::scan(&Scene::generate(&p).unwrap(), 0);
+    let ia = a.cloud.intensity.as_ref().unwrap();
+    let ib = b.cloud.intensity.as_ref().unwrap();
+    assert!(ia.iter().any(|&v| v > 0.0));
+    assert!(ib.iter().all(|&v| v == 0.0));
+    assert_eq!((a.cloud.x, a.labels), (b.cloud.x, b.labels));
+}
+
+#[test]
+fn every_matrix_sensor_scans_every_family() {
+    for name in FAMILY_NAMES {
+        for sensor in ["hdl-64e", "vlp-16", "vlp-32c", "os1-64"] {
+            let mut p = Family::by_name(name).unwrap().params(11).unwrap();
+            p.frames = 1;
+            p.lidar.sensor = sensor.into();
+            p.lidar.azimuth_steps = Some(360);
+            let s = lidar::scan(&Scene::generate(&p).unwrap(), 0);
+            let ground = s
+                .labels
+                .iter()
+                .filter(|&&l| classes::is_ground(classes::class_of(l)))
+                .count();
+            assert!(ground > 500, "{name} {sensor}: {ground} ground points");
+        }
+    }
+}
