@@ -15,12 +15,12 @@ Scoring (scripts/bench_ground.py's rules, the Patchwork++ 2022 protocol): ground
 49 60 72 (70, 0, 1 not scored), predicted ground = 40 or 49 (Patchwork++: its ground); road =
 gt 40 60 (44, 0, 1 not scored), predicted road = 40 (Patchwork++: its ground). Sidewalk as road
 = the share of gt-sidewalk (48) points labelled road (40). Counts are pooled over the frames and
-seeds of a row; the pooled line pools every row.
+seeds of a row; the pooled lines pool every row, the rows of one intensity, the rows of one family.
 
 Seed sets (docs/protocol.md): tuning = 100-104, test = 200-204; --quick uses the first seed of
 the set and 2 frames.
 """
-import argparse, json, os, shutil, subprocess, sys, time
+import argparse, json, os, shutil, subprocess, sys, threading, time, tomllib
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -66,9 +66,31 @@ def run(cmd):
         sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}\n{r.stderr}")
 
 
-def unit(a, family, sensor, seed, pw_lock):
-    """Simulate one family/sensor/seed, label it both ways with both methods: counts per intensity."""
+def patchwork():
+    """A Patchwork++ with default parameters, its start-up message kept off stdout."""
     import pypatchworkpp
+    sys.stdout.flush()
+    saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    try:
+        return pypatchworkpp.patchworkpp(pypatchworkpp.Parameters())
+    finally:
+        os.dup2(saved, 1)
+        os.close(null)
+        os.close(saved)
+
+
+def true_mount(seq):
+    """The simulated lidar mount (scene.toml): height m, pitch and roll degrees."""
+    with open(os.path.join(seq, "scene.toml"), "rb") as f:
+        lidar = tomllib.load(f)["lidar"]
+    return [lidar["mount_height"], lidar["tilt_deg"], lidar.get("roll_deg", 0.0)]
+
+
+def unit(a, family, sensor, seed, pw_lock):
+    """Simulate one family/sensor/seed, label it both ways with both methods: counts per
+    intensity and the true mount. Patchwork++ adapts its thresholds from scan to scan, so each
+    drive (and intensity) gets a fresh one that sees its scans in order."""
     base = os.path.join(a.work, f"{family}_{sensor}_{seed}")
     seq = os.path.join(base, "sim", "sequences", "00")
     run([a.roadlabel, "simulate", "--out", os.path.join(base, "sim"), "--family", family,
@@ -90,6 +112,8 @@ def unit(a, family, sensor, seed, pw_lock):
         lab = os.path.join(base, "label_" + inten)
         run([a.roadlabel, "label", src, "--out", lab, "--sensor", sensor, "--force"])
         c = zero_counts()
+        with pw_lock:
+            pw = patchwork()
         for n in names:
             gt, scan = gts[n], scans[(inten, n)]
             p = np.fromfile(os.path.join(lab, "labels", n + ".label"), dtype=np.uint32) & 0xFFFF
@@ -97,19 +121,18 @@ def unit(a, family, sensor, seed, pw_lock):
             c["ours_road"] += conf(gt, ROAD, p == 40, ROAD_SKIP)
             sw = gt == SIDEWALK
             c["sidewalk"] += np.array([sw.sum(), (sw & (p == 40)).sum()], dtype=np.int64)
-            with pw_lock:
-                pw = pypatchworkpp.patchworkpp(pypatchworkpp.Parameters())
-                pw.estimateGround(scan)
-                idx = np.asarray(pw.getGroundIndices(), dtype=np.int64)
+            pw.estimateGround(scan)
+            idx = np.asarray(pw.getGroundIndices(), dtype=np.int64)
             g = np.zeros(len(scan), bool)
             g[idx] = True
             c["pw_ground"] += conf(gt, GROUND, g, GROUND_SKIP)
             c["pw_road"] += conf(gt, ROAD, g, ROAD_SKIP)
             c["frames"] += 1
         out[inten] = c
+    mount = true_mount(seq)
     if not a.keep:
         shutil.rmtree(base)
-    return (family, sensor), out
+    return (family, sensor, seed), out, mount
 
 
 def row(key, c):
@@ -149,14 +172,15 @@ def main():
     if a.quick:
         a.frames = min(a.frames, 2)
     t0 = time.time()
-    import threading
-    lock = threading.Lock()
+    pw_lock = threading.Lock()
     jobs = [(f, s, n) for f in FAMILIES for s in SENSORS for n in seeds]
     totals = {(f, s, i): zero_counts() for f in FAMILIES for s in SENSORS for i in ["present", "zero"]}
+    mounts = {}
     with ThreadPoolExecutor(max_workers=a.jobs) as ex:
-        for key, out in ex.map(lambda j: unit(a, *j, lock), jobs):
+        for (f, s, n), out, mount in ex.map(lambda j: unit(a, *j, pw_lock), jobs):
+            mounts[f"{f} {n}"] = mount
             for inten, c in out.items():
-                add(totals[key + (inten,)], c)
+                add(totals[(f, s, inten)], c)
     rows = [row(k, c) for k, c in totals.items()]
     pooled = zero_counts()
     for c in totals.values():
@@ -168,6 +192,12 @@ def main():
             if k[2] == inten:
                 add(p, c)
         pooled_rows.append(row(("all", "all", inten), p))
+    for fam in FAMILIES:
+        p = zero_counts()
+        for k, c in totals.items():
+            if k[0] == fam:
+                add(p, c)
+        pooled_rows.append(row((fam, "all", "all"), p))
     head = ("| family   | sensor  | intens. | ours gP   gR   gF1 | ours rP   rR   rF1 | sw>rd | PW gF1 | PW rF1 |\n"
             "|----------|---------|---------|-------------------|-------------------|-------|--------|--------|")
     print(f"seeds {a.seeds} {seeds}, {a.frames} frames each; ground/road P R F1 in %, "
@@ -177,11 +207,16 @@ def main():
         print(fmt(r))
     for r in pooled_rows:
         print(fmt(r).replace("| all      | all     |", "| pooled   | all     |"))
+    print("(pooled: every row; by intensity; by family over sensors and intensities)")
+    print("true mounts (height m / pitch deg / roll deg; the labeller is given its preset's):")
+    for k, m in sorted(mounts.items()):
+        print(f"  {k}: {m[0]:.2f} / {m[1]:+.1f} / {m[2]:+.1f}")
     wall = time.time() - t0
     print(f"{len(jobs)} simulated drives, {pooled['frames']} labelled scans per method, {wall:.0f} s")
     with open(a.json, "w") as f:
         json.dump({"seeds": a.seeds, "seed_list": seeds, "frames_per_seed": a.frames,
-                   "quick": a.quick, "wall_s": wall, "rows": rows, "pooled": pooled_rows}, f, indent=1)
+                   "quick": a.quick, "wall_s": wall, "rows": rows, "pooled": pooled_rows,
+                   "true_mounts_height_pitch_roll": mounts}, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -133,3 +133,94 @@ fn simulate_rejects_bad_input_with_clear_messages() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/scene.toml"));
 }
+
+#[test]
+fn simulate_family_records_its_draws_and_the_overrides() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hw");
+    let o = bin()
+        .args([
+            "simulate",
+            "--out",
+            out.to_str().unwrap(),
+            "--family",
+            "highway",
+            "--seed",
+            "4",
+            "--frames",
+            "1",
+            "--sensor",
+            "vlp-16",
+            "--image",
+            "32x16",
+            "--mount-height",
+            "1.3",
+            "--tilt-deg",
+            "-2.5",
+            "--zero-intensity",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("family highway"));
+    let seq = out.join("sequences/00");
+    let scene = std::fs::read_to_string(seq.join("scene.toml")).unwrap();
+    for line in [
+        "family = \"highway\"",
+        "mount_height = 1.3\n",
+        "tilt_deg = -2.5\n",
+        "zero_intensity = true",
+        "guard_rail_offset",
+    ] {
+        assert!(scene.contains(line), "{line} missing from\n{scene}");
+    }
+    assert!(
+        !scene.contains("roll_deg"),
+        "--tilt-deg sets the roll to 0\n{scene}"
+    );
+    let bin_bytes = std::fs::read(seq.join("velodyne/000000.bin")).unwrap();
+    let intensities: Vec<f32> = bin_bytes
+        .chunks_exact(16)
+        .map(|c| f32::from_le_bytes([c[12], c[13], c[14], c[15]]))
+        .collect();
+    assert!(!intensities.is_empty() && intensities.iter().all(|&v| v == 0.0));
+}
+
+#[test]
+fn simulate_unknown_family_is_a_usage_error_listing_the_families() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let o = bin()
+        .args([
+            "simulate",
+            "--out",
+            out.to_str().unwrap(),
+            "--family",
+            "suburb",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("suburb") && err.contains("highway") && err.contains("offroad"),
+        "{err}"
+    );
+    let o = bin()
+        .args([
+            "simulate",
+            "--out",
+            out.to_str().unwrap(),
+            "--family",
+            "urban",
+            "--scene",
+            "scene.toml",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
