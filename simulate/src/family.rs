@@ -3,7 +3,7 @@
 //!
 //! | family    | road                                             | sides                                                   |
 //! |-----------|--------------------------------------------------|---------------------------------------------------------|
-//! | `urban`   | 1 lane each way, 3.0-3.6 m, parking bays         | sidewalks behind normal (10-20 cm), low (3-8 cm), lowered (0-3 cm) or no curbs; buildings, parked cars |
+//! | `urban`   | 1 lane each way, 3.0-3.6 m, parking bays         | sidewalks behind normal (10-20 cm), low (3-8 cm), lowered (0-3 cm) or no curbs, 2-5 driveways (0-3 cm) per 100 m; buildings, parked cars |
 //! | `highway` | 2-3 lanes each way, 3.5-3.75 m, 2.5-3.5 m shoulders, radii 400-1500 m | no curbs or sidewalks; guard rails 0.5-1.5 m beyond the shoulder; grass |
 //! | `rural`   | 1 lane each way, 2.75-3.25 m                     | grass verges flush with the road edge (no curb), trees  |
 //! | `offroad` | gravel track (other-ground, 49), 3.6-4.8 m wide, rough | rough terrain (10-25 cm), trees                   |
@@ -136,6 +136,7 @@ fn urban(p: &mut SceneParams, rng: &mut ChaCha8Rng) {
         },
     ];
     r.sidewalk_width = [1.5, 4.0];
+    r.driveways_per_100m = u(rng, 2.0, 5.0);
     let o = &mut p.objects;
     o.parked_car_fill = u(rng, 0.4, 0.8);
     o.building_probability = u(rng, 0.5, 0.85);

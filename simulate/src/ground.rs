@@ -1,6 +1,6 @@
 //! The ground as an analytic height field: road surface (asphalt with lane markings, or
 //! gravel) with camber and one or more lanes each way, shoulders, parking bays flush with the
-//! road, curbs of several kinds (normal, low, lowered, none) and sidewalks, or terrain flush
+//! road, curbs of several kinds (normal, low, lowered, none; driveways) and sidewalks, or terrain flush
 //! with the road edge, crossing roads, and rough terrain.
 //! [`Ground::sample`] gives the height, class and material at any `(x, y)`;
 //! [`Ground::cast`] intersects a ray with it by marching and bisection.
@@ -8,6 +8,7 @@
 use autolabel::classes;
 use rand::Rng;
 
+use crate::driveway::Driveway;
 use crate::noise;
 use crate::params::{RoadParams, RoadSurface};
 use crate::route::{RoadCoord, Route};
@@ -77,6 +78,8 @@ pub struct Ground {
     pub blocks: Vec<[SideBlock; 2]>,
     /// Crossing roads.
     pub crossings: Vec<Crossing>,
+    /// Driveways (lowered curbs), sorted by start.
+    pub driveways: Vec<Driveway>,
     /// Half width of the main carriageway (lanes each way plus the shoulder), metres.
     pub half_width: f64,
     p: RoadParams,
@@ -150,10 +153,12 @@ impl Ground {
         // wavelength 4 m and 1.5 m: slope <= 1.5 * amplitude * (1/4 + 2.7/4) * 2/3 per metre).
         let max_slope =
             p.max_grade + 0.12 + p.camber + 1.5 * p.terrain_roughness + 1.5 * p.surface_roughness;
+        let driveways = crate::driveway::generate(p, route.length(), seed);
         Ground {
             route,
             blocks,
             crossings,
+            driveways,
             half_width,
             p: p.clone(),
             seed,
@@ -162,7 +167,7 @@ impl Ground {
     }
 
     /// The side layout at `s` on side `side` (0 right, 1 left), with curb height and sidewalk
-    /// width interpolated linearly between block starts.
+    /// width interpolated linearly between block starts, and the curb lowered in driveways.
     #[inline]
     pub fn side_at(&self, s: f64, side: usize) -> (f64, f64, bool) {
         let f = (s / BLOCK).max(0.0);
@@ -171,11 +176,11 @@ impl Ground {
         let a = self.blocks[k][side];
         let b = self.blocks[k + 1][side];
         let parking = a.parking && t * BLOCK > 3.0 && t * BLOCK < BLOCK - 3.0;
-        (
-            a.curb + (b.curb - a.curb) * t,
-            a.sidewalk + (b.sidewalk - a.sidewalk) * t,
-            parking,
-        )
+        let mut curb = a.curb + (b.curb - a.curb) * t;
+        if !self.driveways.is_empty() {
+            curb = crate::driveway::curb_at(&self.driveways, s, side, curb);
+        }
+        (curb, a.sidewalk + (b.sidewalk - a.sidewalk) * t, parking)
     }
 
     /// Lateral offset of the curb face on a side at `s`, metres (road edge, or the bay's outer edge).

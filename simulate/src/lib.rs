@@ -22,6 +22,7 @@
 //! ```
 
 pub mod camera;
+pub mod driveway;
 pub mod error;
 pub mod family;
 pub mod ground;

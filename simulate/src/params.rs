@@ -104,6 +104,13 @@ pub struct RoadParams {
     /// `curb_height`. Default none (every curb from `curb_height`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub curb_kinds: Vec<CurbKind>,
+    /// Driveways (sections of 3-7 m with the curb lowered to `driveway_curb_height`) per
+    /// 100 m of each road side. Default 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub driveways_per_100m: f64,
+    /// Curb height in driveways, drawn uniformly in `[min, max]`, metres. Default `[0, 0.03]`.
+    #[serde(skip_serializing_if = "is_default_driveway")]
+    pub driveway_curb_height: [f64; 2],
     /// Probability that a block side has a sidewalk; without one the terrain begins flush at
     /// the road edge, with no curb. Default 1.
     #[serde(skip_serializing_if = "is_one_f")]
@@ -147,6 +154,12 @@ pub enum RoadSurface {
     Gravel,
 }
 
+/// Default curb height range of driveways, metres.
+const DRIVEWAY_CURB_HEIGHT: [f64; 2] = [0.0, 0.03];
+
+fn is_default_driveway(v: &[f64; 2]) -> bool {
+    *v == DRIVEWAY_CURB_HEIGHT
+}
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
     *v == T::default()
 }
@@ -187,6 +200,8 @@ impl Default for RoadParams {
             lanes: 1,
             shoulder_width: 0.0,
             curb_kinds: Vec::new(),
+            driveways_per_100m: 0.0,
+            driveway_curb_height: DRIVEWAY_CURB_HEIGHT,
             sidewalk_probability: 1.0,
             surface: RoadSurface::Asphalt,
             surface_roughness: 0.0,
@@ -620,6 +635,18 @@ impl SceneParams {
         if total > 1.0 + 1e-9 {
             return bad(format!(
                 "road.curb_kinds: probabilities sum to {total}, at most 1"
+            ));
+        }
+        let [lo, hi] = r.driveway_curb_height;
+        if !(r.driveways_per_100m >= 0.0
+            && r.driveways_per_100m <= 20.0
+            && lo >= 0.0
+            && hi >= lo
+            && hi <= 0.5)
+        {
+            return bad(format!(
+                "road.driveways_per_100m = {} must be in [0, 20], driveway_curb_height = {:?} m ordered within [0, 0.5]",
+                r.driveways_per_100m, r.driveway_curb_height
             ));
         }
         if !(0.0..=1.0).contains(&r.sidewalk_probability) {

@@ -195,3 +195,32 @@ fn every_matrix_sensor_scans_every_family() {
         }
     }
 }
+
+#[test]
+fn urban_driveways_lower_the_curb_to_nearly_flush() {
+    let sc = scene("urban", 4);
+    let g = &sc.ground;
+    assert!(!g.driveways.is_empty());
+    let mut measured = 0;
+    for d in &g.driveways {
+        let s = d.s0 + 0.5 * d.length;
+        let (curb, sidewalk, _) = g.side_at(s, d.side);
+        if sidewalk < 0.5 || g.crossings.iter().any(|c| (c.s - s).abs() < 20.0) {
+            continue;
+        }
+        let sg = if d.side == 1 { 1.0 } else { -1.0 };
+        let c0 = g.curb_offset(s, d.side);
+        let (o, dir, _) = g.route.at(s);
+        let at = |m: f64| g.sample(o[0] - dir[1] * sg * m, o[1] + dir[0] * sg * m);
+        let (road, walk) = (at(c0 - 0.02), at(c0 + 0.02));
+        assert_eq!(walk.class, classes::SIDEWALK);
+        assert!(curb <= 0.03 + 1e-9, "curb {curb} in a driveway");
+        assert!(
+            walk.z - road.z < 0.035,
+            "step {} m at s {s}",
+            walk.z - road.z
+        );
+        measured += 1;
+    }
+    assert!(measured > 3, "{measured} driveways measured");
+}

@@ -175,6 +175,7 @@ fn the_default_scene_file_names_none_of_the_family_parameters() {
         "shoulder_width",
         "curb_kinds",
         "sidewalk_probability",
+        "driveway",
         "surface",
         "guard_rail_offset",
         "lane =",
