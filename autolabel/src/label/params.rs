@@ -149,6 +149,11 @@ pub struct ZoneParams {
     /// Angular spacing of the sensor's rings near the ground, degrees; sets the radial size of
     /// fine cells (`r^2 / h * spacing * ring_factor`) so each cell sees a ring. Default 0.42.
     pub ring_spacing_deg: f32,
+    /// Elevations of the sensor's beams, degrees (any order), for sensors whose rings are
+    /// not evenly spaced (VLP-32C, Pandar64: dense near the horizon, several degrees apart
+    /// below it): the fine cells' radial size then follows the gap between the beams that
+    /// meet the ground at each range, and `ring_spacing_deg` is unused. Default empty.
+    pub beam_elevations_deg: Vec<f32>,
     /// Multiplier of the ring spacing for the fine cells' radial size. Default 1.2.
     pub ring_factor: f32,
     /// Smallest radial size of a fine cell, metres. Default 0.2.
@@ -184,6 +189,7 @@ impl Default for ZoneParams {
             ],
             fine_sectors: 360,
             ring_spacing_deg: 0.42,
+            beam_elevations_deg: Vec::new(),
             ring_factor: 1.2,
             min_cell_m: 0.2,
             max_cell_m: 4.0,
@@ -621,6 +627,15 @@ impl LabelParams {
             ));
         }
         pos("zones.ring_spacing_deg", z.ring_spacing_deg)?;
+        if z.beam_elevations_deg.len() > 1024
+            || z.beam_elevations_deg.iter().any(|e| !(e.is_finite() && e.abs() < 90.0))
+        {
+            return Err(bad(
+                "zones.beam_elevations_deg",
+                format!("{} values", z.beam_elevations_deg.len()),
+                "must be at most 1024 finite elevations within (-90, 90)",
+            ));
+        }
         pos("zones.ring_factor", z.ring_factor)?;
         pos("zones.min_cell_m", z.min_cell_m)?;
         if !(z.max_cell_m.is_finite() && z.max_cell_m >= z.min_cell_m) {

@@ -163,6 +163,17 @@ impl CoarseZones {
     }
 }
 
+/// The angular gap, degrees, between the two beams (elevations sorted ascending, degrees)
+/// around elevation `el` (the gap of the lowest two below the lowest beam, of the highest two
+/// above the highest); `None` with fewer than two beams.
+pub fn ring_spacing_at(beams: &[f32], el: f32) -> Option<f32> {
+    if beams.len() < 2 {
+        return None;
+    }
+    let k = beams.partition_point(|&b| b < el).clamp(1, beams.len() - 1);
+    Some(beams[k] - beams[k - 1])
+}
+
 /// The fine polar grid.
 #[derive(Debug, Clone)]
 pub struct FineGrid {
@@ -181,10 +192,14 @@ impl FineGrid {
     pub fn radial_edges(p: &LabelParams) -> Vec<f32> {
         let z = &p.zones;
         let h = p.mount.height_m.max(0.1);
-        let dtheta = z.ring_spacing_deg.to_radians() * z.ring_factor;
+        let mut beams: Vec<f32> = z.beam_elevations_deg.clone();
+        beams.sort_by(|a, b| a.total_cmp(b));
         let mut edges = vec![p.preprocess.min_range_m];
         let mut r = p.preprocess.min_range_m;
         while r < p.preprocess.max_range_m && edges.len() <= 4097 {
+            let spacing = ring_spacing_at(&beams, -(h / r).atan().to_degrees())
+                .unwrap_or(z.ring_spacing_deg);
+            let dtheta = spacing.to_radians() * z.ring_factor;
             let dr = (r * r / h * dtheta).clamp(z.min_cell_m, z.max_cell_m);
             r += dr;
             edges.push(r.min(p.preprocess.max_range_m));
@@ -264,6 +279,16 @@ impl FineGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ring_spacing_follows_the_beam_table() {
+        let beams = [-25.0, -15.639, -11.31, -8.843, -7.254];
+        // Below, between and above the beams (hand values: differences of the table).
+        assert_eq!(ring_spacing_at(&beams, -30.0), Some(9.361));
+        assert!((ring_spacing_at(&beams, -10.0).unwrap() - 2.467).abs() < 1e-4);
+        assert!((ring_spacing_at(&beams, -1.0).unwrap() - 1.589).abs() < 1e-4);
+        assert_eq!(ring_spacing_at(&[1.0], 0.0), None);
+    }
 
     #[test]
     fn azimuth_matches_atan2() {
