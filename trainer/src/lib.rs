@@ -9,6 +9,7 @@
 //! (`nvcc`) is installed with `cargo build --release --features trainer/cuda` and pass
 //! `--device cuda:0` to `roadlabel train` / `predict` / `eval`. It is not built in CI here.
 
+pub mod atomic;
 pub mod augment;
 pub mod checkpoint;
 pub mod data;

@@ -11,8 +11,21 @@
 //! per line), `curves.png`, `overlays/epochNNN_<frame>.png`, `last.safetensors`,
 //! `best.safetensors` (best validation per-image-mean IoU; the latest epoch when there is no
 //! validation set).
+//!
+//! The end of an epoch encodes its checkpoint (refused when a value is NaN or infinite), then
+//! writes, in this order: its `metrics.jsonl` line and `curves.png`, `last.safetensors`, the
+//! commit point (it records the epochs done and which epoch is the
+//! best), then, when the epoch is the best, `best.safetensors` with the same bytes. Whatever
+//! point a kill or a full disk stops this at, [`recover`] (run at the start of every run, and
+//! by the pipelines before they take a run as finished) brings the folder back to the state
+//! `last.safetensors` records: it removes temporary files, copies `last` to `best` when the
+//! kill fell between the two, and a resume drops the metrics lines of epochs after it,
+//! keeping the earlier lines byte for byte. Training stops with [`TrainError::NonFinite`] at
+//! the first NaN or infinite loss, and a checkpoint with such a value is never written, so
+//! the last good one stays.
 
-use crate::checkpoint::{self, Meta};
+use crate::atomic;
+use crate::checkpoint::{self, CheckpointError, Meta};
 use crate::data::{DataError, DataParams, Dataset, Job, Loader};
 use crate::ema::Ema;
 use crate::eval::{self, EvalError};
@@ -30,6 +43,24 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// The run folder's latest checkpoint (the commit point of an epoch).
+pub const LAST: &str = "last.safetensors";
+/// The run folder's best checkpoint.
+pub const BEST: &str = "best.safetensors";
+/// The run folder's metrics log.
+pub const METRICS: &str = "metrics.jsonl";
+/// Files of the run folder written through a temporary file (`<name>.tmp`); `config` and
+/// `metrics` are the temporary names earlier versions used (`config.tmp`, `metrics.tmp`).
+const WRITTEN: &[&str] = &[
+    LAST,
+    BEST,
+    METRICS,
+    "config.toml",
+    "curves.png",
+    "config",
+    "metrics",
+];
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -117,6 +148,18 @@ pub enum TrainError {
     /// The network or optimizer.
     #[error("training step: {0}")]
     Candle(#[from] candle_core::Error),
+    /// Training diverged: a loss or a weight became NaN or infinite.
+    #[error("epoch {epoch}, step {step}: {what}; training stopped ({kept})")]
+    NonFinite {
+        /// Epoch (1-based).
+        epoch: usize,
+        /// Optimizer step within the epoch (1-based).
+        step: usize,
+        /// What became non-finite.
+        what: String,
+        /// What the run folder keeps.
+        kept: String,
+    },
 }
 
 impl TrainParams {
@@ -271,13 +314,14 @@ pub fn train(
         }));
     }
     std::fs::create_dir_all(run.join("overlays")).map_err(|e| io_err(run, e))?;
-    let last = run.join("last.safetensors");
+    let last = run.join(LAST);
     if !resume && last.exists() {
         return Err(io_err(
             &last,
             "exists: continue with --resume or choose another run folder",
         ));
     }
+    recover(run)?;
 
     let varmap = VarMap::new();
     let net = PspNet::new(
@@ -301,6 +345,7 @@ pub fn train(
 
     let mut start_epoch = 0;
     let mut best = -1.0;
+    let mut best_epoch = None;
     if resume {
         let (tensors, meta) = checkpoint::load(&last)?;
         // A run with the average checkpoints it under the names and the iterate under
@@ -319,11 +364,12 @@ pub fn train(
         net.set_dropout_draws(meta.dropout_draws);
         start_epoch = meta.epochs_done;
         best = meta.best_iou;
-        truncate_metrics(&run.join("metrics.jsonl"), start_epoch)?;
+        best_epoch = meta.best_epoch;
+        truncate_metrics(&run.join(METRICS), start_epoch)?;
     } else {
         let text = toml::to_string(p).map_err(|e| io_err(&run.join("config.toml"), e))?;
-        write_atomic(&run.join("config.toml"), text.as_bytes())?;
-        let _ = std::fs::remove_file(run.join("metrics.jsonl"));
+        write_file(&run.join("config.toml"), text.as_bytes())?;
+        let _ = std::fs::remove_file(run.join(METRICS));
     }
 
     let spe = sup.len().div_ceil(p.batch);
@@ -372,12 +418,20 @@ pub fn train(
             let m = Tensor::from_vec(b.masks, (b.len, 1, h, w), &device)?;
             let logits = net.forward_t(&x, true)?;
             let l = loss::masked_bce_with_logits(&logits, &y, &m, &p.loss)?;
+            let lv = l.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+            if !lv.is_finite() {
+                return Err(TrainError::NonFinite {
+                    epoch: epoch + 1,
+                    step: k + 1,
+                    what: format!("the training loss is {lv}"),
+                    kept: kept(run, epoch),
+                });
+            }
             let grads = l.backward()?;
             adam.step(&grads)?;
             if let Some(e) = ema.as_mut() {
                 e.update(adam.step_count())?;
             }
-            let lv = l.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             loss_sum += lv;
             images += b.len;
             on_event(Event::Step {
@@ -432,12 +486,13 @@ pub fn train(
             seconds: t0.elapsed().as_secs_f64(),
             images_per_s: images as f64 / train_secs.max(1e-9),
         };
-        append_metrics(&run.join("metrics.jsonl"), &metrics)?;
-        draw_curves(run)?;
         let iou = metrics.val.map(|s| s.iou_mean);
         let is_best = iou.is_none_or(|v| v > best);
         if let Some(v) = iou {
             best = best.max(v);
+        }
+        if is_best {
+            best_epoch = Some(epoch);
         }
         let meta = Meta {
             epochs_done: epoch + 1,
@@ -449,18 +504,24 @@ pub fn train(
             width: p.data.width,
             height: p.data.height,
             ema: ema.is_some(),
+            best_epoch,
         };
-        let (mut state, _) = adam.state();
-        if let Some(e) = &ema {
-            // Swapped: the averages hold the iterate now.
-            for (name, t) in e.named() {
-                state.insert(format!("{}{name}", checkpoint::TRAIN_PREFIX), t.clone());
-            }
-        }
-        checkpoint::save(&last, &varmap, &state, &meta)?;
-        if is_best {
-            checkpoint::save(&run.join("best.safetensors"), &varmap, &state, &meta)?;
-        }
+        // Encoded (and checked for NaN) before anything of the epoch is written.
+        let bytes =
+            encode_epoch(&last, &varmap, &adam, ema.as_ref(), &meta).map_err(|e| match e {
+                CheckpointError::NonFinite {
+                    tensor, nan, inf, ..
+                } => TrainError::NonFinite {
+                    epoch: epoch + 1,
+                    step: spe,
+                    what: format!("tensor {tensor} holds {nan} NaN and {inf} infinite values"),
+                    kept: kept(run, epoch),
+                },
+                e => e.into(),
+            })?;
+        append_metrics(&run.join(METRICS), &metrics)?;
+        draw_curves(run)?;
+        commit_epoch(run, &bytes, is_best)?;
         if let Some(e) = ema.as_mut() {
             e.swap()?;
         }
@@ -473,11 +534,88 @@ pub fn train(
     })
 }
 
-/// Writes a file atomically.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+/// The checkpoint bytes of an epoch: the variables (the moving average while it is swapped
+/// in), the Adam state and, with the average, the optimizer's iterate under `train.`.
+fn encode_epoch(
+    path: &Path,
+    varmap: &VarMap,
+    adam: &Adam,
+    ema: Option<&Ema>,
+    meta: &Meta,
+) -> Result<Vec<u8>, CheckpointError> {
+    let (mut state, _) = adam.state();
+    if let Some(e) = ema {
+        // Swapped: the averages hold the iterate now.
+        for (name, t) in e.named() {
+            state.insert(format!("{}{name}", checkpoint::TRAIN_PREFIX), t.clone());
+        }
+    }
+    checkpoint::encode(path, varmap, &state, meta)
+}
+
+/// What a run stopped in `epoch` (0-based) keeps on disk.
+fn kept(run: &Path, epoch: usize) -> String {
+    if epoch == 0 {
+        "no checkpoint was written".into()
+    } else {
+        format!(
+            "{} holds epoch {epoch}, the last good one",
+            run.join(LAST).display()
+        )
+    }
+}
+
+/// Commits an epoch: `last.safetensors` first (the commit point), then, when the epoch is the
+/// best, `best.safetensors` with the same bytes. A kill between the two leaves a `last` that
+/// records its own epoch as the best beside an older `best`, which [`recover`] mends.
+fn commit_epoch(run: &Path, bytes: &[u8], is_best: bool) -> Result<(), CheckpointError> {
+    checkpoint::write(&run.join(LAST), bytes)?;
+    if is_best {
+        checkpoint::write(&run.join(BEST), bytes)?;
+    }
+    Ok(())
+}
+
+/// Brings the run folder `run` to the state its `last.safetensors` records and returns that
+/// file's metadata (None when there is no checkpoint yet): removes the temporary files of
+/// writes a kill interrupted and, when `last` records its own epoch as the best one and
+/// `best.safetensors` does not hold that epoch (a kill or a failed write between the two),
+/// copies `last` to `best`. A `best` that holds another epoch than the recorded one and
+/// cannot be copied from `last` is an error. Files of older versions that record no best
+/// epoch are taken as they are.
+pub fn recover(run: &Path) -> Result<Option<Meta>, TrainError> {
+    atomic::remove_stale(run, WRITTEN).map_err(|e| io_err(run, e))?;
+    let last = run.join(LAST);
+    if !last.exists() {
+        return Ok(None);
+    }
+    let meta = checkpoint::read_meta(&last)?;
+    let Some(b) = meta.best_epoch else {
+        return Ok(Some(meta));
+    };
+    let best = run.join(BEST);
+    let held = checkpoint::read_meta(&best).ok().map(|m| m.epochs_done);
+    if held == Some(b + 1) {
+        return Ok(Some(meta));
+    }
+    if b + 1 != meta.epochs_done {
+        return Err(io_err(
+            &best,
+            format!(
+                "holds {}, but {} records epoch {} as the best; it cannot be recovered",
+                held.map_or("no readable checkpoint".into(), |e| format!("epoch {e}")),
+                last.display(),
+                b + 1
+            ),
+        ));
+    }
+    let bytes = std::fs::read(&last).map_err(|e| io_err(&last, e))?;
+    checkpoint::write(&best, &bytes)?;
+    Ok(Some(meta))
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
+    atomic::write_atomic(path, bytes).map_err(|e| io_err(path, e))
 }
 
 /// Reads `metrics.jsonl` (missing file: empty).
@@ -501,23 +639,37 @@ fn append_metrics(path: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
     writeln!(f, "{line}").map_err(|e| io_err(path, e))
 }
 
-/// Keeps only the lines of epochs before `epochs_done` (a killed run may have logged an epoch
-/// whose checkpoint was not written).
+/// Keeps the lines of epochs before `epochs_done` byte for byte and drops the rest: the line
+/// of an epoch whose checkpoint was not written, or half a line, a kill left behind. The file
+/// is rewritten (atomically) only when something is dropped.
 fn truncate_metrics(path: &Path, epochs_done: usize) -> Result<(), TrainError> {
-    let kept: Vec<EpochMetrics> = read_metrics(path)?
-        .into_iter()
-        .filter(|m| m.epoch < epochs_done)
-        .collect();
-    let mut text = String::new();
-    for m in &kept {
-        text.push_str(&serde_json::to_string(m).map_err(|e| io_err(path, e))?);
-        text.push('\n');
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io_err(path, e)),
+    };
+    let mut keep = 0;
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        let complete = line.ends_with('\n');
+        if complete && line.trim().is_empty() {
+            keep += line.len();
+            continue;
+        }
+        match serde_json::from_str::<EpochMetrics>(line) {
+            Ok(m) if complete && m.epoch < epochs_done => keep += line.len(),
+            Ok(_) => break,
+            Err(_) if !complete => break,
+            Err(e) => return Err(io_err(path, format!("line {}: {e}", i + 1))),
+        }
     }
-    write_atomic(path, text.as_bytes())
+    if keep < text.len() {
+        write_file(path, &text.as_bytes()[..keep])?;
+    }
+    Ok(())
 }
 
 fn draw_curves(run: &Path) -> Result<(), TrainError> {
-    let ms = read_metrics(&run.join("metrics.jsonl"))?;
+    let ms = read_metrics(&run.join(METRICS))?;
     let loss: Vec<f64> = ms.iter().map(|m| m.train_loss).collect();
     let iou: Vec<f64> = ms
         .iter()
