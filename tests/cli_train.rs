@@ -60,6 +60,11 @@ fn max_diff(a: &Path, b: &Path) -> f32 {
     worst
 }
 
+fn mode(p: &Path) -> u32 {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(p).unwrap().permissions().mode() & 0o777
+}
+
 fn png_size(p: &Path) -> (u32, u32) {
     let b = std::fs::read(p).unwrap();
     assert_eq!(&b[1..4], b"PNG", "{}", p.display());
@@ -139,13 +144,40 @@ fn sigkill_mid_run_then_resume_matches_uninterrupted() {
         (1..4).contains(&logged),
         "killed after {logged} epochs: not mid-run"
     );
+    // The lines of the epochs the checkpoint holds, which the resume keeps byte for byte.
+    let committed = trainer::checkpoint::read_meta(&b.join("last.safetensors"))
+        .unwrap()
+        .epochs_done;
+    let before = std::fs::read_to_string(b.join("metrics.jsonl")).unwrap();
+    let prefix: String = before
+        .split_inclusive('\n')
+        .take(committed)
+        .collect::<Vec<_>>()
+        .concat();
 
     let o = run(&["train", "--data", d, "--resume", b.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(text(&o.stderr).contains("resuming"), "{}", text(&o.stderr));
     assert_eq!(lines(&b.join("metrics.jsonl")), 4);
+    let after = std::fs::read_to_string(b.join("metrics.jsonl")).unwrap();
+    assert!(after.starts_with(&prefix), "earlier lines rewritten");
     let worst = max_diff(&a.join("last.safetensors"), &b.join("last.safetensors"));
     assert!(worst < 1e-5, "resumed weights differ by {worst}");
+    // best holds the epoch last records as the best; both files have the usual mode.
+    for r in [&a, &b] {
+        let last = trainer::checkpoint::read_meta(&r.join("last.safetensors")).unwrap();
+        let best = trainer::checkpoint::read_meta(&r.join("best.safetensors")).unwrap();
+        assert_eq!(last.best_epoch.map(|e| e + 1), Some(best.epochs_done));
+        assert_eq!(best.best_iou, last.best_iou);
+        assert_eq!(
+            mode(&r.join("last.safetensors")),
+            mode(&r.join("config.toml"))
+        );
+        assert_eq!(
+            mode(&r.join("best.safetensors")),
+            mode(&r.join("config.toml"))
+        );
+    }
 
     // eval: per-image-mean and pooled IoU, P, R; JSON written.
     let js = dir.path().join("scores.json");
@@ -229,4 +261,94 @@ fn bad_train_arguments_are_reported() {
         assert_eq!(r.status.code(), Some(1), "{args:?}: {e}");
         assert!(e.contains(want), "{args:?}: {e}");
     }
+}
+
+/// A copy of the checkpoint `from` at `to` with a NaN as the first value of the first
+/// float32 network tensor (by name); returns that tensor's name.
+fn with_a_nan(from: &Path, to: &Path) -> String {
+    let mut b = std::fs::read(from).unwrap();
+    let n = u64::from_le_bytes(b[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_slice(&b[8..8 + n]).unwrap();
+    let mut names: Vec<&String> = header
+        .keys()
+        .filter(|k| *k != "__metadata__" && !k.starts_with("adam.") && header[*k]["dtype"] == "F32")
+        .collect();
+    names.sort();
+    let name = names[0].clone();
+    let at = 8 + n + header[&name]["data_offsets"][0].as_u64().unwrap() as usize;
+    b[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(to, b).unwrap();
+    name
+}
+
+#[test]
+fn non_finite_weights_and_losses_fail_with_status_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    trainer::synthetic::write_dataset(&data, 6, 4).unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, CONFIG).unwrap();
+    let (d, c) = (data.to_str().unwrap(), cfg.to_str().unwrap());
+    let r = dir.path().join("r");
+    let o = run(&[
+        "train",
+        "--data",
+        d,
+        "--out",
+        r.to_str().unwrap(),
+        "--config",
+        c,
+        "--epochs",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+
+    // eval and predict refuse a checkpoint with a NaN, naming the file and the tensor.
+    let bad = dir.path().join("bad.safetensors");
+    let tensor = with_a_nan(&r.join("last.safetensors"), &bad);
+    let imgs = data.join("images");
+    let pred = dir.path().join("pred");
+    for args in [
+        vec!["eval", "--model", bad.to_str().unwrap(), "--data", d],
+        vec![
+            "predict",
+            "--model",
+            bad.to_str().unwrap(),
+            "--images",
+            imgs.to_str().unwrap(),
+            "--out",
+            pred.to_str().unwrap(),
+        ],
+    ] {
+        let o = run(&args);
+        let e = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(
+            e.contains("bad.safetensors") && e.contains(&tensor) && e.contains("non-finite"),
+            "{args:?}: {e}"
+        );
+    }
+    assert!(!pred.join("mask").exists(), "predict wrote masks");
+
+    // A run whose loss turns NaN stops with status 1, naming the epoch and step.
+    let nan = dir.path().join("nan");
+    let o = run(&[
+        "train",
+        "--data",
+        d,
+        "--out",
+        nan.to_str().unwrap(),
+        "--config",
+        c,
+        "--lr",
+        "1e30",
+    ]);
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("epoch 1, step") && e.contains("training stopped"),
+        "{e}"
+    );
+    assert!(!nan.join("last.safetensors").exists());
 }

@@ -140,9 +140,10 @@ pub fn check_finite<'a>(
         if !t.dtype().is_float() {
             continue;
         }
-        // x - x is 0 for every finite x and NaN otherwise, so the sum is 0 exactly when all
+        // 0 x is 0 for every finite x and NaN otherwise, so the sum is 0 exactly when all
         // values are finite; the counts are only taken for the message.
-        let sum = (t - t)
+        let sum = t
+            .affine(0.0, 0.0)
             .and_then(|d| d.sum_all())
             .and_then(|s| s.to_dtype(DType::F64))
             .and_then(|s| s.to_scalar::<f64>())
@@ -367,6 +368,13 @@ mod tests {
             "{e}"
         );
         assert!(load(&path).is_ok());
+        let inf = Tensor::new(&[0f32, f32::NEG_INFINITY], &Device::Cpu).unwrap();
+        let e = check_finite(&path, [("good", &good), ("inf", &inf)]).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("tensor inf holds non-finite values (0 NaN, 1 infinite)"),
+            "{e}"
+        );
         // A file holding one (written by another tool): not loaded.
         let json = serde_json::to_string(&meta()).unwrap();
         let bytes = safetensors::serialize(

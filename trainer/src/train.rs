@@ -26,7 +26,7 @@
 
 use crate::atomic;
 use crate::checkpoint::{self, CheckpointError, Meta};
-use crate::data::{DataError, DataParams, Dataset, Job, Loader};
+use crate::data::{DataError, DataParams, Dataset, Job, Loader, Supervision};
 use crate::ema::Ema;
 use crate::eval::{self, EvalError};
 use crate::loss::{self, LossParams};
@@ -347,21 +347,7 @@ pub fn train(
     let mut best = -1.0;
     let mut best_epoch = None;
     if resume {
-        let (tensors, meta) = checkpoint::load(&last)?;
-        // A run with the average checkpoints it under the names and the iterate under
-        // `train.`; one without, the iterate under the names.
-        let prefix = if meta.ema {
-            checkpoint::TRAIN_PREFIX
-        } else {
-            ""
-        };
-        checkpoint::restore_vars_prefixed(&last, &varmap, &tensors, prefix)?;
-        if let Some(e) = ema.as_mut() {
-            // The average (from a run without one: the restored weights, where it restarts).
-            e.load(|name, var| checkpoint::tensor_for(&last, &tensors, name, var))?;
-        }
-        adam.load_state(&tensors, meta.step)?;
-        net.set_dropout_draws(meta.dropout_draws);
+        let meta = restore(&last, &varmap, ema.as_mut(), &mut adam, &net)?;
         start_epoch = meta.epochs_done;
         best = meta.best_iou;
         best_epoch = meta.best_epoch;
@@ -387,21 +373,7 @@ pub fn train(
     let mut done = Vec::new();
     for epoch in start_epoch..p.epochs {
         let t0 = Instant::now();
-        let mut order = sup.clone();
-        order.shuffle(&mut ChaCha8Rng::seed_from_u64(epoch_seed(
-            p.seed,
-            epoch,
-            usize::MAX,
-        )));
-        let jobs: Vec<Job> = order
-            .iter()
-            .map(|&(frame, s)| Job {
-                frame,
-                sup: s,
-                augment: true,
-                seed: epoch_seed(p.seed, epoch, frame),
-            })
-            .collect();
+        let jobs = epoch_jobs(&sup, p.seed, epoch);
         let (mut loss_sum, mut images, mut lr) = (0.0, 0usize, 0.0);
         for (k, batch) in Loader::spawn(ds.clone(), jobs, p.batch, p.data.clone()).enumerate() {
             let b = batch?;
@@ -450,33 +422,7 @@ pub fn train(
         let val = if val_idx.is_empty() {
             None
         } else {
-            let mut shown = 0;
-            let mut write_err = None;
-            let ev = eval::evaluate_frames(
-                &net,
-                &ds,
-                &val_idx,
-                (p.data.width, p.data.height),
-                &device,
-                0.5,
-                &mut |i, img, prob, gt| {
-                    if shown < p.overlays {
-                        shown += 1;
-                        let path = run
-                            .join("overlays")
-                            .join(format!("epoch{epoch:03}_{}.png", ds.frames[i].name));
-                        if let Err(e) =
-                            plot::save_png(&plot::overlay(img, prob, Some(gt), 0.5), &path)
-                        {
-                            write_err = Some(io_err(&path, e));
-                        }
-                    }
-                },
-            )?;
-            if let Some(e) = write_err {
-                return Err(e);
-            }
-            Some(ev.scores)
+            Some(validate(&net, &ds, &val_idx, p, &device, run, epoch)?)
         };
         let metrics = EpochMetrics {
             epoch,
@@ -507,18 +453,8 @@ pub fn train(
             best_epoch,
         };
         // Encoded (and checked for NaN) before anything of the epoch is written.
-        let bytes =
-            encode_epoch(&last, &varmap, &adam, ema.as_ref(), &meta).map_err(|e| match e {
-                CheckpointError::NonFinite {
-                    tensor, nan, inf, ..
-                } => TrainError::NonFinite {
-                    epoch: epoch + 1,
-                    step: spe,
-                    what: format!("tensor {tensor} holds {nan} NaN and {inf} infinite values"),
-                    kept: kept(run, epoch),
-                },
-                e => e.into(),
-            })?;
+        let bytes = encode_epoch(&last, &varmap, &adam, ema.as_ref(), &meta)
+            .map_err(|e| diverged(e, run, epoch, spe))?;
         append_metrics(&run.join(METRICS), &metrics)?;
         draw_curves(run)?;
         commit_epoch(run, &bytes, is_best)?;
@@ -532,6 +468,71 @@ pub fn train(
         epochs: done,
         best_iou: best,
     })
+}
+
+/// Restores the network, the moving average, the optimizer and the dropout stream from the
+/// checkpoint `last`; returns its metadata.
+fn restore(
+    last: &Path,
+    varmap: &VarMap,
+    ema: Option<&mut Ema>,
+    adam: &mut Adam,
+    net: &PspNet,
+) -> Result<Meta, TrainError> {
+    let (tensors, meta) = checkpoint::load(last)?;
+    // A run with the average checkpoints it under the names and the iterate under `train.`;
+    // one without, the iterate under the names.
+    let prefix = if meta.ema {
+        checkpoint::TRAIN_PREFIX
+    } else {
+        ""
+    };
+    checkpoint::restore_vars_prefixed(last, varmap, &tensors, prefix)?;
+    if let Some(e) = ema {
+        // The average (from a run without one: the restored weights, where it restarts).
+        e.load(|name, var| checkpoint::tensor_for(last, &tensors, name, var))?;
+    }
+    adam.load_state(&tensors, meta.step)?;
+    net.set_dropout_draws(meta.dropout_draws);
+    Ok(meta)
+}
+
+/// Scores the network on the validation frames after `epoch`, writing the first
+/// `p.overlays` overlays.
+fn validate(
+    net: &PspNet,
+    ds: &Dataset,
+    val_idx: &[usize],
+    p: &TrainParams,
+    device: &Device,
+    run: &Path,
+    epoch: usize,
+) -> Result<Scores, TrainError> {
+    let mut shown = 0;
+    let mut write_err = None;
+    let ev = eval::evaluate_frames(
+        net,
+        ds,
+        val_idx,
+        (p.data.width, p.data.height),
+        device,
+        0.5,
+        &mut |i, img, prob, gt| {
+            if shown < p.overlays {
+                shown += 1;
+                let path = run
+                    .join("overlays")
+                    .join(format!("epoch{epoch:03}_{}.png", ds.frames[i].name));
+                if let Err(e) = plot::save_png(&plot::overlay(img, prob, Some(gt), 0.5), &path) {
+                    write_err = Some(io_err(&path, e));
+                }
+            }
+        },
+    )?;
+    match write_err {
+        Some(e) => Err(e),
+        None => Ok(ev.scores),
+    }
 }
 
 /// The checkpoint bytes of an epoch: the variables (the moving average while it is swapped
@@ -551,6 +552,42 @@ fn encode_epoch(
         }
     }
     checkpoint::encode(path, varmap, &state, meta)
+}
+
+/// The loads of `epoch`: the training samples in the epoch's seeded order, each with its own
+/// augmentation seed.
+fn epoch_jobs(sup: &[(usize, Supervision)], seed: u64, epoch: usize) -> Vec<Job> {
+    let mut order = sup.to_vec();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(epoch_seed(
+        seed,
+        epoch,
+        usize::MAX,
+    )));
+    order
+        .iter()
+        .map(|&(frame, s)| Job {
+            frame,
+            sup: s,
+            augment: true,
+            seed: epoch_seed(seed, epoch, frame),
+        })
+        .collect()
+}
+
+/// The error of an epoch's checkpoint encoding: [`TrainError::NonFinite`] after the epoch's
+/// last step (`spe`) when a weight became NaN or infinite.
+fn diverged(e: CheckpointError, run: &Path, epoch: usize, spe: usize) -> TrainError {
+    match e {
+        CheckpointError::NonFinite {
+            tensor, nan, inf, ..
+        } => TrainError::NonFinite {
+            epoch: epoch + 1,
+            step: spe,
+            what: format!("tensor {tensor} holds {nan} NaN and {inf} infinite values"),
+            kept: kept(run, epoch),
+        },
+        e => e.into(),
+    }
 }
 
 /// What a run stopped in `epoch` (0-based) keeps on disk.

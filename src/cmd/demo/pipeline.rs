@@ -345,25 +345,25 @@ pub fn compose(out: &Path, sources: &[Source], val: Option<&Path>) -> Result<Com
     Ok(done)
 }
 
-/// Trains (or, after an interruption, resumes; or, when finished, just reads back) the run
-/// `run` on `data`. Returns every epoch's metrics.
+/// Trains (or, after an interruption, resumes; or, when its `last.safetensors` records all
+/// epochs done, just reads back) the run `run` on `data`. Returns every epoch's metrics.
 pub fn train_model(
     data: &Path,
     run: &Path,
     params: &TrainParams,
     what: &str,
 ) -> Result<Vec<EpochMetrics>> {
-    let metrics = run.join("metrics.jsonl");
-    let last = run.join("last.safetensors");
-    let have = if metrics.is_file() {
-        train::read_metrics(&metrics)?
-    } else {
-        Vec::new()
-    };
-    if last.is_file() && have.len() >= params.epochs {
-        return Ok(have);
+    let metrics = run.join(train::METRICS);
+    // Finished is what the committed checkpoint records, not the metrics lines: a kill after
+    // an epoch's line and before its checkpoint leaves one line too many.
+    let committed = train::recover(run).with_context(|| format!("training {}", run.display()))?;
+    if committed
+        .as_ref()
+        .is_some_and(|m| m.epochs_done >= params.epochs)
+    {
+        return Ok(train::read_metrics(&metrics)?);
     }
-    let resume = last.is_file();
+    let resume = committed.is_some();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut done_steps = 0u64;
     let what = what.to_string();
@@ -484,6 +484,40 @@ mod tests {
         assert!(
             e.contains("000001_image_2") && e.contains(&a.display().to_string()),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn a_run_killed_after_its_last_metrics_line_is_not_taken_as_finished() {
+        // Two epochs asked; the kill fell after epoch 2's metrics line and before its
+        // checkpoint: two lines, a checkpoint of one epoch. train_model must resume.
+        let tmp = tempfile::tempdir().unwrap();
+        let data = tmp.path().join("data");
+        trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
+        let run = tmp.path().join("run");
+        let mut p = TrainParams {
+            epochs: 1,
+            batch: 4,
+            overlays: 0,
+            ..Default::default()
+        };
+        p.model.encoder = trainer::pspnet::Encoder::Resnet18;
+        p.model.psp_channels = 32;
+        (p.data.width, p.data.height, p.data.workers) = (64, 32, 1);
+        train::train(&data, &run, &p, false, &mut |_| {}).unwrap();
+        let metrics = run.join(train::METRICS);
+        let line1 = std::fs::read_to_string(&metrics).unwrap();
+        let line2 = line1.replacen("\"epoch\":0,", "\"epoch\":1,", 1);
+        std::fs::write(&metrics, format!("{line1}{line2}")).unwrap();
+        p.epochs = 2;
+        let got = train_model(&data, &run, &p, "train").unwrap();
+        assert_eq!(got.len(), 2);
+        let last = trainer::checkpoint::read_meta(&run.join(train::LAST)).unwrap();
+        assert_eq!(last.epochs_done, 2, "the stage was taken as finished");
+        let text = std::fs::read_to_string(&metrics).unwrap();
+        assert!(
+            text.starts_with(&line1) && !text.ends_with(&line2),
+            "{text}"
         );
     }
 }
