@@ -21,6 +21,7 @@ pub mod ops;
 pub mod optim;
 pub mod plot;
 pub mod pspnet;
+pub mod run_folder;
 pub mod synthetic;
 pub mod train;
 pub mod weights;

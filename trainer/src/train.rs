@@ -12,19 +12,11 @@
 //! `best.safetensors` (best validation per-image-mean IoU; the latest epoch when there is no
 //! validation set).
 //!
-//! The end of an epoch encodes its checkpoint (refused when a value is NaN or infinite), then
-//! writes, in this order: its `metrics.jsonl` line and `curves.png`, `last.safetensors`, the
-//! commit point (it records the epochs done and which epoch is the
-//! best), then, when the epoch is the best, `best.safetensors` with the same bytes. Whatever
-//! point a kill or a full disk stops this at, [`recover`] (run at the start of every run, and
-//! by the pipelines before they take a run as finished) brings the folder back to the state
-//! `last.safetensors` records: it removes temporary files, copies `last` to `best` when the
-//! kill fell between the two, and a resume drops the metrics lines of epochs after it,
-//! keeping the earlier lines byte for byte. Training stops with [`TrainError::NonFinite`] at
-//! the first NaN or infinite loss, and a checkpoint with such a value is never written, so
-//! the last good one stays.
+//! An epoch ends by encoding its checkpoint, refused when a value is NaN or infinite, and
+//! committing it with its metrics line as [`crate::run_folder`] describes; training stops with
+//! [`TrainError::NonFinite`] at the first NaN or infinite loss, so the last good checkpoint
+//! stays.
 
-use crate::atomic;
 use crate::checkpoint::{self, CheckpointError, Meta};
 use crate::data::{DataError, DataParams, Dataset, Job, Loader, Supervision};
 use crate::ema::Ema;
@@ -34,6 +26,8 @@ use crate::metrics::Scores;
 use crate::optim::{self, Adam, AdamParams};
 use crate::plot;
 use crate::pspnet::{Config, PspNet};
+use crate::run_folder::{append_metrics, commit_epoch, kept, truncate_metrics, write_file};
+pub use crate::run_folder::{read_metrics, recover, BEST, LAST, METRICS};
 use crate::weights::{self, LoadReport, WeightsError};
 use candle_core::{DType, Device, ModuleT, Tensor};
 use candle_nn::{VarBuilder, VarMap};
@@ -41,26 +35,8 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The run folder's latest checkpoint (the commit point of an epoch).
-pub const LAST: &str = "last.safetensors";
-/// The run folder's best checkpoint.
-pub const BEST: &str = "best.safetensors";
-/// The run folder's metrics log.
-pub const METRICS: &str = "metrics.jsonl";
-/// Files of the run folder written through a temporary file (`<name>.tmp`); `config` and
-/// `metrics` are the temporary names earlier versions used (`config.tmp`, `metrics.tmp`).
-const WRITTEN: &[&str] = &[
-    LAST,
-    BEST,
-    METRICS,
-    "config.toml",
-    "curves.png",
-    "config",
-    "metrics",
-];
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -214,7 +190,7 @@ impl TrainParams {
     }
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> TrainError {
+pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::Io {
         path: path.to_path_buf(),
         msg: e.to_string(),
@@ -588,121 +564,6 @@ fn diverged(e: CheckpointError, run: &Path, epoch: usize, spe: usize) -> TrainEr
         },
         e => e.into(),
     }
-}
-
-/// What a run stopped in `epoch` (0-based) keeps on disk.
-fn kept(run: &Path, epoch: usize) -> String {
-    if epoch == 0 {
-        "no checkpoint was written".into()
-    } else {
-        format!(
-            "{} holds epoch {epoch}, the last good one",
-            run.join(LAST).display()
-        )
-    }
-}
-
-/// Commits an epoch: `last.safetensors` first (the commit point), then, when the epoch is the
-/// best, `best.safetensors` with the same bytes. A kill between the two leaves a `last` that
-/// records its own epoch as the best beside an older `best`, which [`recover`] mends.
-fn commit_epoch(run: &Path, bytes: &[u8], is_best: bool) -> Result<(), CheckpointError> {
-    checkpoint::write(&run.join(LAST), bytes)?;
-    if is_best {
-        checkpoint::write(&run.join(BEST), bytes)?;
-    }
-    Ok(())
-}
-
-/// Brings the run folder `run` to the state its `last.safetensors` records and returns that
-/// file's metadata (None when there is no checkpoint yet): removes the temporary files of
-/// writes a kill interrupted and, when `last` records its own epoch as the best one and
-/// `best.safetensors` does not hold that epoch (a kill or a failed write between the two),
-/// copies `last` to `best`. A `best` that holds another epoch than the recorded one and
-/// cannot be copied from `last` is an error. Files of older versions that record no best
-/// epoch are taken as they are.
-pub fn recover(run: &Path) -> Result<Option<Meta>, TrainError> {
-    atomic::remove_stale(run, WRITTEN).map_err(|e| io_err(run, e))?;
-    let last = run.join(LAST);
-    if !last.exists() {
-        return Ok(None);
-    }
-    let meta = checkpoint::read_meta(&last)?;
-    let Some(b) = meta.best_epoch else {
-        return Ok(Some(meta));
-    };
-    let best = run.join(BEST);
-    let held = checkpoint::read_meta(&best).ok().map(|m| m.epochs_done);
-    if held == Some(b + 1) {
-        return Ok(Some(meta));
-    }
-    if b + 1 != meta.epochs_done {
-        return Err(io_err(
-            &best,
-            format!(
-                "holds {}, but {} records epoch {} as the best; it cannot be recovered",
-                held.map_or("no readable checkpoint".into(), |e| format!("epoch {e}")),
-                last.display(),
-                b + 1
-            ),
-        ));
-    }
-    let bytes = std::fs::read(&last).map_err(|e| io_err(&last, e))?;
-    checkpoint::write(&best, &bytes)?;
-    Ok(Some(meta))
-}
-
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    atomic::write_atomic(path, bytes).map_err(|e| io_err(path, e))
-}
-
-/// Reads `metrics.jsonl` (missing file: empty).
-pub fn read_metrics(path: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Ok(Vec::new());
-    };
-    text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| serde_json::from_str(l).map_err(|e| io_err(path, format!("bad line: {e}"))))
-        .collect()
-}
-
-fn append_metrics(path: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
-    let line = serde_json::to_string(m).map_err(|e| io_err(path, e))?;
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(|e| io_err(path, e))?;
-    writeln!(f, "{line}").map_err(|e| io_err(path, e))
-}
-
-/// Keeps the lines of epochs before `epochs_done` byte for byte and drops the rest: the line
-/// of an epoch whose checkpoint was not written, or half a line, a kill left behind. The file
-/// is rewritten (atomically) only when something is dropped.
-fn truncate_metrics(path: &Path, epochs_done: usize) -> Result<(), TrainError> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(io_err(path, e)),
-    };
-    let mut keep = 0;
-    for (i, line) in text.split_inclusive('\n').enumerate() {
-        let complete = line.ends_with('\n');
-        if complete && line.trim().is_empty() {
-            keep += line.len();
-            continue;
-        }
-        match serde_json::from_str::<EpochMetrics>(line) {
-            Ok(m) if complete && m.epoch < epochs_done => keep += line.len(),
-            Ok(_) => break,
-            Err(_) if !complete => break,
-            Err(e) => return Err(io_err(path, format!("line {}: {e}", i + 1))),
-        }
-    }
-    if keep < text.len() {
-        write_file(path, &text.as_bytes()[..keep])?;
-    }
-    Ok(())
 }
 
 fn draw_curves(run: &Path) -> Result<(), TrainError> {
