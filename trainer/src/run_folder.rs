@@ -60,15 +60,22 @@ pub(crate) fn commit_epoch(run: &Path, bytes: &[u8], is_best: bool) -> Result<()
 /// writes a kill interrupted and, when `last` records its own epoch as the best one and
 /// `best.safetensors` does not hold that epoch (a kill or a failed write between the two),
 /// copies `last` to `best`. A `best` that holds another epoch than the recorded one and
-/// cannot be copied from `last` is an error. Files of older versions that record no best
-/// epoch are taken as they are.
+/// cannot be copied from `last` is an error. Files of older versions record no best epoch:
+/// see [`recover_older_best`].
 pub fn recover(run: &Path) -> Result<Option<Meta>, TrainError> {
-    atomic::remove_stale(run, WRITTEN).map_err(|e| io_err(run, e))?;
     let last = run.join(LAST);
-    if !last.exists() {
-        return Ok(None);
+    let meta = if last.exists() {
+        Some(checkpoint::read_meta(&last)?)
+    } else {
+        None
+    };
+    if let Some(m) = meta.as_ref().filter(|m| m.best_epoch.is_none()) {
+        recover_older_best(run, m)?;
     }
-    let meta = checkpoint::read_meta(&last)?;
+    atomic::remove_stale(run, WRITTEN).map_err(|e| io_err(run, e))?;
+    let Some(meta) = meta else {
+        return Ok(None);
+    };
     let Some(b) = meta.best_epoch else {
         return Ok(Some(meta));
     };
@@ -88,11 +95,30 @@ pub fn recover(run: &Path) -> Result<Option<Meta>, TrainError> {
             ),
         ));
     }
-    let bytes = std::fs::read(&last).map_err(|e| io_err(&last, e))?;
-    checkpoint::write(&best, &bytes)?;
+    copy_last_to_best(run)?;
     Ok(Some(meta))
 }
 
+/// Older versions wrote `last`, then `best` through a complete `best.safetensors.tmp` renamed
+/// into place; a kill before the rename left the best epoch there. When that file holds the
+/// epoch of `last` (`meta`), that epoch was the best, and `last` (the same bytes) becomes
+/// `best`.
+fn recover_older_best(run: &Path, meta: &Meta) -> Result<(), TrainError> {
+    let tmp = atomic::tmp_path(&run.join(BEST));
+    let left = checkpoint::read_meta(&tmp).ok();
+    if left.is_some_and(|m| m.epochs_done == meta.epochs_done && m.best_iou == meta.best_iou) {
+        copy_last_to_best(run)?;
+    }
+    Ok(())
+}
+
+fn copy_last_to_best(run: &Path) -> Result<(), TrainError> {
+    let last = run.join(LAST);
+    let bytes = std::fs::read(&last).map_err(|e| io_err(&last, e))?;
+    Ok(checkpoint::write(&run.join(BEST), &bytes)?)
+}
+
+/// Writes a run-folder file atomically ([`atomic::write_atomic`]).
 pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
     atomic::write_atomic(path, bytes).map_err(|e| io_err(path, e))
 }
@@ -108,6 +134,7 @@ pub fn read_metrics(path: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
         .collect()
 }
 
+/// Appends one line to `metrics.jsonl`.
 pub(crate) fn append_metrics(path: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
     let line = serde_json::to_string(m).map_err(|e| io_err(path, e))?;
     let mut f = std::fs::OpenOptions::new()

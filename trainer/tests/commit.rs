@@ -325,3 +325,51 @@ fn a_diverging_run_stops_at_the_first_nan_and_keeps_the_last_good_checkpoint() {
     );
     assert!(!fresh.join(train::LAST).exists() && !fresh.join(train::BEST).exists());
 }
+
+#[test]
+fn a_best_left_as_a_temporary_file_by_an_older_version_is_recovered() {
+    // Older versions wrote last, then best.safetensors.tmp, renamed to best; their files
+    // record no best epoch. A kill before the rename: best is an epoch behind, the
+    // temporary file holds last's epoch.
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    trainer::synthetic::write_dataset(&data, 6, 5).unwrap();
+    let a = dir.path().join("a");
+    train(&data, &a, &tiny_params(1, 0.0), false, &mut |_| {}).unwrap();
+    let s1 = Snapshot::take(&a);
+    train(&data, &a, &tiny_params(2, 0.0), true, &mut |_| {}).unwrap();
+    let older = |path: &Path| {
+        let (t, mut meta) = checkpoint::load(path).unwrap();
+        meta.best_epoch = None;
+        let vm = candle_nn::VarMap::new();
+        {
+            let mut d = vm.data().lock().unwrap();
+            for (k, v) in t {
+                d.insert(k, candle_core::Var::from_tensor(&v).unwrap());
+            }
+        }
+        checkpoint::save(path, &vm, &HashMap::new(), &meta).unwrap();
+    };
+    older(&a.join(train::LAST));
+    std::fs::write(a.join(train::BEST), &s1.best).unwrap();
+    older(&a.join(train::BEST));
+    std::fs::copy(a.join(train::LAST), a.join("best.safetensors.tmp")).unwrap();
+    assert_eq!(
+        checkpoint::read_meta(&a.join(train::BEST))
+            .unwrap()
+            .epochs_done,
+        1
+    );
+    train::recover(&a).unwrap();
+    assert!(
+        std::fs::read(a.join(train::BEST)).unwrap() == std::fs::read(a.join(train::LAST)).unwrap(),
+        "best was not recovered"
+    );
+    assert!(temporaries(&a).is_empty());
+    // Without the temporary file, an older best is taken as it is.
+    let kept = std::fs::read(a.join(train::BEST)).unwrap();
+    std::fs::write(a.join(train::BEST), &s1.best).unwrap();
+    train::recover(&a).unwrap();
+    assert!(std::fs::read(a.join(train::BEST)).unwrap() == s1.best);
+    assert!(kept != s1.best);
+}
