@@ -36,7 +36,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
 use std::sync::Arc;
 use std::time::Instant;
 
