@@ -324,6 +324,17 @@ fn a_diverging_run_stops_at_the_first_nan_and_keeps_the_last_good_checkpoint() {
         "{msg}"
     );
     assert!(!fresh.join(train::LAST).exists() && !fresh.join(train::BEST).exists());
+    // A positive weight beyond f32 makes the first loss NaN (0 * inf on background pixels):
+    // the step check stops it there.
+    let mut p = tiny_params(2, 0.2);
+    p.loss.pos_weight = 1e39;
+    let msg = train(&data, &dir.path().join("w"), &p, false, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.starts_with("epoch 1, step 1: the training loss is NaN"),
+        "{msg}"
+    );
 }
 
 #[test]
