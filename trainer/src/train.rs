@@ -11,9 +11,14 @@
 //! per line), `curves.png`, `overlays/epochNNN_<frame>.png`, `last.safetensors`,
 //! `best.safetensors` (best validation per-image-mean IoU; the latest epoch when there is no
 //! validation set).
+//!
+//! An epoch ends by encoding its checkpoint, refused when a value is NaN or infinite, and
+//! committing it with its metrics line as [`crate::run_folder`] describes; training stops with
+//! [`TrainError::NonFinite`] at the first NaN or infinite loss, so the last good checkpoint
+//! stays.
 
-use crate::checkpoint::{self, Meta};
-use crate::data::{DataError, DataParams, Dataset, Job, Loader};
+use crate::checkpoint::{self, CheckpointError, Meta};
+use crate::data::{DataError, DataParams, Dataset, Job, Loader, Supervision};
 use crate::ema::Ema;
 use crate::eval::{self, EvalError};
 use crate::loss::{self, LossParams};
@@ -21,6 +26,8 @@ use crate::metrics::Scores;
 use crate::optim::{self, Adam, AdamParams};
 use crate::plot;
 use crate::pspnet::{Config, PspNet};
+use crate::run_folder::{append_metrics, commit_epoch, kept, truncate_metrics, write_file};
+pub use crate::run_folder::{read_metrics, recover, BEST, LAST, METRICS};
 use crate::weights::{self, LoadReport, WeightsError};
 use candle_core::{DType, Device, ModuleT, Tensor};
 use candle_nn::{VarBuilder, VarMap};
@@ -28,7 +35,6 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -117,6 +123,18 @@ pub enum TrainError {
     /// The network or optimizer.
     #[error("training step: {0}")]
     Candle(#[from] candle_core::Error),
+    /// Training diverged: a loss or a weight became NaN or infinite.
+    #[error("epoch {epoch}, step {step}: {what}; training stopped ({kept})")]
+    NonFinite {
+        /// Epoch (1-based).
+        epoch: usize,
+        /// Optimizer step within the epoch (1-based).
+        step: usize,
+        /// What became non-finite.
+        what: String,
+        /// What the run folder keeps.
+        kept: String,
+    },
 }
 
 impl TrainParams {
@@ -171,7 +189,7 @@ impl TrainParams {
     }
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> TrainError {
+pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::Io {
         path: path.to_path_buf(),
         msg: e.to_string(),
@@ -271,13 +289,14 @@ pub fn train(
         }));
     }
     std::fs::create_dir_all(run.join("overlays")).map_err(|e| io_err(run, e))?;
-    let last = run.join("last.safetensors");
+    let last = run.join(LAST);
     if !resume && last.exists() {
         return Err(io_err(
             &last,
             "exists: continue with --resume or choose another run folder",
         ));
     }
+    recover(run)?;
 
     let varmap = VarMap::new();
     let net = PspNet::new(
@@ -301,29 +320,17 @@ pub fn train(
 
     let mut start_epoch = 0;
     let mut best = -1.0;
+    let mut best_epoch = None;
     if resume {
-        let (tensors, meta) = checkpoint::load(&last)?;
-        // A run with the average checkpoints it under the names and the iterate under
-        // `train.`; one without, the iterate under the names.
-        let prefix = if meta.ema {
-            checkpoint::TRAIN_PREFIX
-        } else {
-            ""
-        };
-        checkpoint::restore_vars_prefixed(&last, &varmap, &tensors, prefix)?;
-        if let Some(e) = ema.as_mut() {
-            // The average (from a run without one: the restored weights, where it restarts).
-            e.load(|name, var| checkpoint::tensor_for(&last, &tensors, name, var))?;
-        }
-        adam.load_state(&tensors, meta.step)?;
-        net.set_dropout_draws(meta.dropout_draws);
+        let meta = restore(&last, &varmap, ema.as_mut(), &mut adam, &net)?;
         start_epoch = meta.epochs_done;
         best = meta.best_iou;
-        truncate_metrics(&run.join("metrics.jsonl"), start_epoch)?;
+        best_epoch = meta.best_epoch;
+        truncate_metrics(&run.join(METRICS), start_epoch)?;
     } else {
         let text = toml::to_string(p).map_err(|e| io_err(&run.join("config.toml"), e))?;
-        write_atomic(&run.join("config.toml"), text.as_bytes())?;
-        let _ = std::fs::remove_file(run.join("metrics.jsonl"));
+        write_file(&run.join("config.toml"), text.as_bytes())?;
+        let _ = std::fs::remove_file(run.join(METRICS));
     }
 
     let spe = sup.len().div_ceil(p.batch);
@@ -341,21 +348,7 @@ pub fn train(
     let mut done = Vec::new();
     for epoch in start_epoch..p.epochs {
         let t0 = Instant::now();
-        let mut order = sup.clone();
-        order.shuffle(&mut ChaCha8Rng::seed_from_u64(epoch_seed(
-            p.seed,
-            epoch,
-            usize::MAX,
-        )));
-        let jobs: Vec<Job> = order
-            .iter()
-            .map(|&(frame, s)| Job {
-                frame,
-                sup: s,
-                augment: true,
-                seed: epoch_seed(p.seed, epoch, frame),
-            })
-            .collect();
+        let jobs = epoch_jobs(&sup, p.seed, epoch);
         let (mut loss_sum, mut images, mut lr) = (0.0, 0usize, 0.0);
         for (k, batch) in Loader::spawn(ds.clone(), jobs, p.batch, p.data.clone()).enumerate() {
             let b = batch?;
@@ -372,12 +365,20 @@ pub fn train(
             let m = Tensor::from_vec(b.masks, (b.len, 1, h, w), &device)?;
             let logits = net.forward_t(&x, true)?;
             let l = loss::masked_bce_with_logits(&logits, &y, &m, &p.loss)?;
+            let lv = l.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+            if !lv.is_finite() {
+                return Err(TrainError::NonFinite {
+                    epoch: epoch + 1,
+                    step: k + 1,
+                    what: format!("the training loss is {lv}"),
+                    kept: kept(run, epoch),
+                });
+            }
             let grads = l.backward()?;
             adam.step(&grads)?;
             if let Some(e) = ema.as_mut() {
                 e.update(adam.step_count())?;
             }
-            let lv = l.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             loss_sum += lv;
             images += b.len;
             on_event(Event::Step {
@@ -396,33 +397,7 @@ pub fn train(
         let val = if val_idx.is_empty() {
             None
         } else {
-            let mut shown = 0;
-            let mut write_err = None;
-            let ev = eval::evaluate_frames(
-                &net,
-                &ds,
-                &val_idx,
-                (p.data.width, p.data.height),
-                &device,
-                0.5,
-                &mut |i, img, prob, gt| {
-                    if shown < p.overlays {
-                        shown += 1;
-                        let path = run
-                            .join("overlays")
-                            .join(format!("epoch{epoch:03}_{}.png", ds.frames[i].name));
-                        if let Err(e) =
-                            plot::save_png(&plot::overlay(img, prob, Some(gt), 0.5), &path)
-                        {
-                            write_err = Some(io_err(&path, e));
-                        }
-                    }
-                },
-            )?;
-            if let Some(e) = write_err {
-                return Err(e);
-            }
-            Some(ev.scores)
+            Some(validate(&net, &ds, &val_idx, p, &device, run, epoch)?)
         };
         let metrics = EpochMetrics {
             epoch,
@@ -432,12 +407,13 @@ pub fn train(
             seconds: t0.elapsed().as_secs_f64(),
             images_per_s: images as f64 / train_secs.max(1e-9),
         };
-        append_metrics(&run.join("metrics.jsonl"), &metrics)?;
-        draw_curves(run)?;
         let iou = metrics.val.map(|s| s.iou_mean);
         let is_best = iou.is_none_or(|v| v > best);
         if let Some(v) = iou {
             best = best.max(v);
+        }
+        if is_best {
+            best_epoch = Some(epoch);
         }
         let meta = Meta {
             epochs_done: epoch + 1,
@@ -449,18 +425,14 @@ pub fn train(
             width: p.data.width,
             height: p.data.height,
             ema: ema.is_some(),
+            best_epoch,
         };
-        let (mut state, _) = adam.state();
-        if let Some(e) = &ema {
-            // Swapped: the averages hold the iterate now.
-            for (name, t) in e.named() {
-                state.insert(format!("{}{name}", checkpoint::TRAIN_PREFIX), t.clone());
-            }
-        }
-        checkpoint::save(&last, &varmap, &state, &meta)?;
-        if is_best {
-            checkpoint::save(&run.join("best.safetensors"), &varmap, &state, &meta)?;
-        }
+        // Encoded (and checked for NaN) before anything of the epoch is written.
+        let bytes = encode_epoch(&last, &varmap, &adam, ema.as_ref(), &meta)
+            .map_err(|e| diverged(e, run, epoch, spe))?;
+        append_metrics(&run.join(METRICS), &metrics)?;
+        draw_curves(run)?;
+        commit_epoch(run, &bytes, is_best)?;
         if let Some(e) = ema.as_mut() {
             e.swap()?;
         }
@@ -473,51 +445,128 @@ pub fn train(
     })
 }
 
-/// Writes a file atomically.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+/// Restores the network, the moving average, the optimizer and the dropout stream from the
+/// checkpoint `last`; returns its metadata.
+fn restore(
+    last: &Path,
+    varmap: &VarMap,
+    ema: Option<&mut Ema>,
+    adam: &mut Adam,
+    net: &PspNet,
+) -> Result<Meta, TrainError> {
+    let (tensors, meta) = checkpoint::load(last)?;
+    // A run with the average checkpoints it under the names and the iterate under `train.`;
+    // one without, the iterate under the names.
+    let prefix = if meta.ema {
+        checkpoint::TRAIN_PREFIX
+    } else {
+        ""
+    };
+    checkpoint::restore_vars_prefixed(last, varmap, &tensors, prefix)?;
+    if let Some(e) = ema {
+        // The average (from a run without one: the restored weights, where it restarts).
+        e.load(|name, var| checkpoint::tensor_for(last, &tensors, name, var))?;
+    }
+    adam.load_state(&tensors, meta.step)?;
+    net.set_dropout_draws(meta.dropout_draws);
+    Ok(meta)
 }
 
-/// Reads `metrics.jsonl` (missing file: empty).
-pub fn read_metrics(path: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Ok(Vec::new());
-    };
-    text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| serde_json::from_str(l).map_err(|e| io_err(path, format!("bad line: {e}"))))
+/// Scores the network on the validation frames after `epoch`, writing the first
+/// `p.overlays` overlays.
+fn validate(
+    net: &PspNet,
+    ds: &Dataset,
+    val_idx: &[usize],
+    p: &TrainParams,
+    device: &Device,
+    run: &Path,
+    epoch: usize,
+) -> Result<Scores, TrainError> {
+    let mut shown = 0;
+    let mut write_err = None;
+    let ev = eval::evaluate_frames(
+        net,
+        ds,
+        val_idx,
+        (p.data.width, p.data.height),
+        device,
+        0.5,
+        &mut |i, img, prob, gt| {
+            if shown < p.overlays {
+                shown += 1;
+                let path = run
+                    .join("overlays")
+                    .join(format!("epoch{epoch:03}_{}.png", ds.frames[i].name));
+                if let Err(e) = plot::save_png(&plot::overlay(img, prob, Some(gt), 0.5), &path) {
+                    write_err = Some(io_err(&path, e));
+                }
+            }
+        },
+    )?;
+    match write_err {
+        Some(e) => Err(e),
+        None => Ok(ev.scores),
+    }
+}
+
+/// The checkpoint bytes of an epoch: the variables (the moving average while it is swapped
+/// in), the Adam state and, with the average, the optimizer's iterate under `train.`.
+fn encode_epoch(
+    path: &Path,
+    varmap: &VarMap,
+    adam: &Adam,
+    ema: Option<&Ema>,
+    meta: &Meta,
+) -> Result<Vec<u8>, CheckpointError> {
+    let (mut state, _) = adam.state();
+    if let Some(e) = ema {
+        // Swapped: the averages hold the iterate now.
+        for (name, t) in e.named() {
+            state.insert(format!("{}{name}", checkpoint::TRAIN_PREFIX), t.clone());
+        }
+    }
+    checkpoint::encode(path, varmap, &state, meta)
+}
+
+/// The loads of `epoch`: the training samples in the epoch's seeded order, each with its own
+/// augmentation seed.
+fn epoch_jobs(sup: &[(usize, Supervision)], seed: u64, epoch: usize) -> Vec<Job> {
+    let mut order = sup.to_vec();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(epoch_seed(
+        seed,
+        epoch,
+        usize::MAX,
+    )));
+    order
+        .iter()
+        .map(|&(frame, s)| Job {
+            frame,
+            sup: s,
+            augment: true,
+            seed: epoch_seed(seed, epoch, frame),
+        })
         .collect()
 }
 
-fn append_metrics(path: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
-    let line = serde_json::to_string(m).map_err(|e| io_err(path, e))?;
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(|e| io_err(path, e))?;
-    writeln!(f, "{line}").map_err(|e| io_err(path, e))
-}
-
-/// Keeps only the lines of epochs before `epochs_done` (a killed run may have logged an epoch
-/// whose checkpoint was not written).
-fn truncate_metrics(path: &Path, epochs_done: usize) -> Result<(), TrainError> {
-    let kept: Vec<EpochMetrics> = read_metrics(path)?
-        .into_iter()
-        .filter(|m| m.epoch < epochs_done)
-        .collect();
-    let mut text = String::new();
-    for m in &kept {
-        text.push_str(&serde_json::to_string(m).map_err(|e| io_err(path, e))?);
-        text.push('\n');
+/// The error of an epoch's checkpoint encoding: [`TrainError::NonFinite`] after the epoch's
+/// last step (`spe`) when a weight became NaN or infinite.
+fn diverged(e: CheckpointError, run: &Path, epoch: usize, spe: usize) -> TrainError {
+    match e {
+        CheckpointError::NonFinite {
+            tensor, nan, inf, ..
+        } => TrainError::NonFinite {
+            epoch: epoch + 1,
+            step: spe,
+            what: format!("tensor {tensor} holds {nan} NaN and {inf} infinite values"),
+            kept: kept(run, epoch),
+        },
+        e => e.into(),
     }
-    write_atomic(path, text.as_bytes())
 }
 
 fn draw_curves(run: &Path) -> Result<(), TrainError> {
-    let ms = read_metrics(&run.join("metrics.jsonl"))?;
+    let ms = read_metrics(&run.join(METRICS))?;
     let loss: Vec<f64> = ms.iter().map(|m| m.train_loss).collect();
     let iou: Vec<f64> = ms
         .iter()
