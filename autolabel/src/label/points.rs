@@ -1,6 +1,7 @@
 //! Stage 5, per-point labels: ground near its cell's ground height; road when within
 //! `road.point_above_m` of the road height of its cell or a road neighbour; smooth far ground
-//! the road did not reach (beyond `road.confident_range_m`) unknown, other ground otherwise.
+//! the road did not reach (beyond `road.confident_range_m`) and not brighter than the road
+//! unknown, other ground otherwise.
 
 use super::candidates::Candidates;
 use super::curbs;
@@ -50,10 +51,11 @@ pub fn assign(
     p: &LabelParams,
 ) -> Vec<u16> {
     let (stats, ground) = (&gc.stats, &gc.ground);
-    // Far ground the road did not reach, yet smooth and not raised or a curb: at that range
-    // the growth (sparse rings, shadows, a surface fitted nearer) is no evidence that it is
-    // not road, so it is unknown rather than other ground (the trainer ignores unknown
-    // points; other ground would teach the far road as not road).
+    // Far ground the road did not reach, yet smooth, not raised, not a curb and not brighter
+    // than the road: at that range the growth (sparse rings, shadows, a surface fitted
+    // nearer) is no evidence that it is not road, so it is unknown rather than other ground
+    // (the trainer ignores unknown points; other ground would teach the far road as not
+    // road). Brighter ground is another surface at any range.
     let far2 = p.road.confident_range_m * p.road.confident_range_m;
     let unsure = |c: usize| {
         let [x, y] = g.centres[c];
@@ -62,6 +64,7 @@ pub fn assign(
             && !rc.curb[c]
             && !curbs::is_rough(&stats[c], &p.roughness)
             && !rc.raised.as_ref().is_some_and(|r| r[c])
+            && !rc.brighter_than_road(gc, c, p)
     };
     let mut labels = vec![UNKNOWN; lev.cell.len()];
     for (i, label) in labels.iter_mut().enumerate() {

@@ -31,6 +31,8 @@ pub struct RoadCells {
     pub road_h: Vec<f32>,
     /// The fitted road surface, when there is one.
     pub surface: Option<Surface>,
+    /// The seed road's intensity (median, robust spread) when intensity is used.
+    pub intensity_ref: Option<(f32, f32)>,
 }
 
 impl RoadCells {
@@ -49,6 +51,7 @@ impl RoadCells {
         self.seeds = seeds::seed_cells(&g.centres, stats, ground, p, lev.yaw);
         let intensity_ref =
             intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p));
+        self.intensity_ref = intensity_ref;
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(
                 &g.fine,
@@ -101,6 +104,14 @@ impl RoadCells {
             &mut self.curb,
         );
         self.road_heights(gc, g);
+    }
+
+    /// Whether ground cell `c` is brighter than the seed road by more than the road growth's
+    /// intensity bound (another surface: terrain, paving); false without intensity.
+    pub fn brighter_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {
+        self.intensity_ref.is_some_and(|(m, s)| {
+            gc.stats[c].mean_i - m > p.roughness.max_intensity_sigma * s.max(1e-6)
+        })
     }
 
     /// Road height seen from each cell: its own (road cells) or a road neighbour's.
