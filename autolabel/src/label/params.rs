@@ -268,6 +268,11 @@ impl Default for GateParams {
 pub struct GrowParams {
     /// Seed cells lie within this horizontal range, metres. Default 8.
     pub seed_range_m: f32,
+    /// ... or farther, up to this range, while the seeds hold fewer than `min_seed_points`
+    /// ground points (sparse sensors, high mounts), metres. Default 20.
+    pub seed_max_range_m: f32,
+    /// See `seed_max_range_m`, points. Default 200.
+    pub min_seed_points: u32,
     /// Seed cells' ground height within this of the expected ground, metres. Default 0.25.
     pub seed_height_m: f32,
     /// Largest height step between neighbouring ground cells, metres, plus the slope term.
@@ -296,6 +301,8 @@ impl Default for GrowParams {
     fn default() -> Self {
         Self {
             seed_range_m: 8.0,
+            seed_max_range_m: 20.0,
+            min_seed_points: 200,
             seed_height_m: 0.25,
             max_step_m: 0.3,
             max_slope: 0.2,
@@ -334,6 +341,12 @@ impl Default for CurbParams {
 pub struct RoadParams {
     /// Road cells start within this horizontal range of the sensor, metres. Default 6.
     pub seed_range_m: f32,
+    /// ... or farther ahead and behind, up to this range, while the seed strip holds fewer
+    /// than `min_seed_points` ground points (a sparse sensor's first ring), metres.
+    /// Default 15.
+    pub seed_max_range_m: f32,
+    /// See `seed_max_range_m`, points. Default 100.
+    pub min_seed_points: u32,
     /// ... and within this lateral offset of the vehicle's axis (its own lane), metres. Default 2.
     pub seed_lateral_m: f32,
     /// Road points lie at most this above the neighbouring road height, metres. Default 0.03.
@@ -355,6 +368,8 @@ impl Default for RoadParams {
     fn default() -> Self {
         Self {
             seed_range_m: 6.0,
+            seed_max_range_m: 15.0,
+            min_seed_points: 100,
             seed_lateral_m: 2.0,
             point_above_m: 0.03,
             max_rise: 0.03,
@@ -628,7 +643,9 @@ impl LabelParams {
         }
         pos("zones.ring_spacing_deg", z.ring_spacing_deg)?;
         if z.beam_elevations_deg.len() > 1024
-            || z.beam_elevations_deg.iter().any(|e| !(e.is_finite() && e.abs() < 90.0))
+            || z.beam_elevations_deg
+                .iter()
+                .any(|e| !(e.is_finite() && e.abs() < 90.0))
         {
             return Err(bad(
                 "zones.beam_elevations_deg",
@@ -686,6 +703,13 @@ impl LabelParams {
         }
         let gr = &self.grow;
         pos("grow.seed_range_m", gr.seed_range_m)?;
+        if !(gr.seed_max_range_m >= gr.seed_range_m) {
+            return Err(bad(
+                "grow.seed_max_range_m",
+                gr.seed_max_range_m,
+                "must be >= seed_range_m",
+            ));
+        }
         pos("grow.seed_height_m", gr.seed_height_m)?;
         pos("grow.max_step_m", gr.max_step_m)?;
         nonneg("grow.max_slope", gr.max_slope)?;
@@ -704,6 +728,13 @@ impl LabelParams {
         }
         let rd = &self.road;
         pos("road.seed_range_m", rd.seed_range_m)?;
+        if !(rd.seed_max_range_m >= rd.seed_range_m) {
+            return Err(bad(
+                "road.seed_max_range_m",
+                rd.seed_max_range_m,
+                "must be >= seed_range_m",
+            ));
+        }
         pos("road.seed_lateral_m", rd.seed_lateral_m)?;
         pos("road.point_above_m", rd.point_above_m)?;
         nonneg("road.max_rise", rd.max_rise)?;

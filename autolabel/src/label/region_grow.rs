@@ -59,8 +59,13 @@ pub fn grow_ground(
     let mut queue: VecDeque<(u32, u32, u8)> = VecDeque::new();
     let ns = grid.sectors as usize;
     let mut seeds = 0;
+    // Seeds within `seed_range_m`, farther (up to `seed_max_range_m`) while they hold fewer
+    // than `min_seed_points` ground points: a sparse sensor's first ring may meet the road
+    // beyond the near range (a VLP-16 2 m up: 7.5 m).
+    let mut seed_points = 0u32;
     for ri in 0..grid.radial() {
-        if grid.edges[ri] > p.seed_range_m {
+        let r = grid.edges[ri];
+        if r > p.seed_max_range_m || (r > p.seed_range_m && seed_points >= p.min_seed_points) {
             break;
         }
         for s in 0..ns {
@@ -70,6 +75,7 @@ pub fn grow_ground(
                 ground[c] = true;
                 queue.push_back((c as u32, c as u32, 0));
                 seeds += 1;
+                seed_points += st.n_ground;
             }
         }
     }

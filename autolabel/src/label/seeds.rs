@@ -1,5 +1,6 @@
 //! The seed cells of the road: smooth ground of the vehicle's own lane (within
-//! `road.seed_range_m` ahead/behind and `road.seed_lateral_m` sideways, vehicle frame).
+//! `road.seed_range_m` ahead/behind and `road.seed_lateral_m` sideways, vehicle frame;
+//! farther ahead and behind while the strip holds fewer than `road.min_seed_points`).
 //!
 //! Tried and left out (simulated tuning seeds 100-102, 3-8 cm kerbs): a plane fitted to the
 //! strip's core with the cells more than 2 cm off it dropped (real HDL-64E lanes are crowned
@@ -26,13 +27,30 @@ pub fn seed_cells(
         let [gx, gy] = centres[cell];
         (cy * gx - sy * gy, sy * gx + cy * gy)
     };
-    (0..centres.len())
-        .map(|cell| {
-            let (x, y) = vehicle(cell);
-            ground[cell]
-                && x.abs() <= c.seed_range_m
-                && y.abs() <= c.seed_lateral_m
-                && !is_rough(&stats[cell], r)
-        })
-        .collect()
+    let strip = |range_m: f32| -> Vec<bool> {
+        (0..centres.len())
+            .map(|cell| {
+                let (x, y) = vehicle(cell);
+                ground[cell]
+                    && x.abs() <= range_m
+                    && y.abs() <= c.seed_lateral_m
+                    && !is_rough(&stats[cell], r)
+            })
+            .collect()
+    };
+    // Farther (by half the range each time, up to `seed_max_range_m`) while the strip holds
+    // fewer than `min_seed_points` ground points: a sparse sensor's first ring may meet the
+    // road beyond the near range.
+    let mut range_m = c.seed_range_m;
+    loop {
+        let seeds = strip(range_m);
+        let points: u32 = (0..seeds.len())
+            .filter(|&cell| seeds[cell])
+            .map(|cell| stats[cell].n_ground)
+            .sum();
+        if points >= c.min_seed_points || range_m >= c.seed_max_range_m {
+            return seeds;
+        }
+        range_m = (range_m * 1.5).min(c.seed_max_range_m);
+    }
 }

@@ -197,8 +197,8 @@ impl FineGrid {
         let mut edges = vec![p.preprocess.min_range_m];
         let mut r = p.preprocess.min_range_m;
         while r < p.preprocess.max_range_m && edges.len() <= 4097 {
-            let spacing = ring_spacing_at(&beams, -(h / r).atan().to_degrees())
-                .unwrap_or(z.ring_spacing_deg);
+            let spacing =
+                ring_spacing_at(&beams, -(h / r).atan().to_degrees()).unwrap_or(z.ring_spacing_deg);
             let dtheta = spacing.to_radians() * z.ring_factor;
             let dr = (r * r / h * dtheta).clamp(z.min_cell_m, z.max_cell_m);
             r += dr;
