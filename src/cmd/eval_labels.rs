@@ -50,6 +50,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut pooled = Scores::default();
     let mut per = Vec::new();
     let mut missing = Vec::new();
+    let mut failed = Vec::new();
     println!(
         "{:<12} {:>7} {:>7} {:>7} {:>7} | {:>7} {:>7} {:>7} {:>7}",
         "frame", "gP", "gR", "gF1", "gIoU", "rP", "rR", "rF1", "rIoU"
@@ -65,13 +66,14 @@ pub fn run(args: Args) -> Result<()> {
             missing.push(name);
             continue;
         }
-        let pred: Vec<u16> = io::labels::read_labels(f)?
-            .iter()
-            .map(|&l| autolabel::classes::class_of(l))
-            .collect();
-        let truth = io::labels::read_labels(&g)?;
-        let s = Scores::score(&pred, &truth)
-            .with_context(|| format!("{} vs {}", f.display(), g.display()))?;
+        let s = match score_frame(f, &g) {
+            Ok(s) => s,
+            Err(e) => {
+                crate::ui::print_error(&e);
+                failed.push(name);
+                continue;
+            }
+        };
         let (a, b) = (s.ground.prf(), s.road.prf());
         let stem = name.trim_end_matches(".label").to_string();
         println!(
@@ -83,7 +85,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     if per.is_empty() {
         anyhow::bail!(
-            "no predicted frame in {} has ground truth in {}",
+            "no predicted frame in {} has ground truth in {} that could be scored",
             pd.display(),
             gd.display()
         );
@@ -105,5 +107,23 @@ pub fn run(args: Args) -> Result<()> {
             "ground_confusion": pooled.ground, "road_confusion": pooled.road}, "units": "percent"});
         crate::fsutil::write_atomic(j, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
-    Ok(())
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!(
+            "{} frames could not be scored (left out of the pooled scores): {}",
+            failed.len(),
+            failed.join(", ")
+        )
+    }
+}
+
+/// Scores of one predicted frame against its ground truth.
+fn score_frame(pred: &Path, gt: &Path) -> Result<Scores> {
+    let p: Vec<u16> = io::labels::read_labels(pred)?
+        .iter()
+        .map(|&l| autolabel::classes::class_of(l))
+        .collect();
+    let truth = io::labels::read_labels(gt)?;
+    Scores::score(&p, &truth).with_context(|| format!("{} vs {}", pred.display(), gt.display()))
 }

@@ -97,6 +97,19 @@ pub fn list_scans(input: &Path) -> Result<Vec<PathBuf>> {
         .filter(|p| p.is_file() && io::Format::from_path(p).is_ok())
         .collect();
     v.sort();
+    // Two scans with one frame name (scan.bin and scan.ply, or two names that differ only
+    // in bytes that are not UTF-8) would write the same label file.
+    let mut names: std::collections::HashMap<String, &PathBuf> = Default::default();
+    for p in &v {
+        if let Some(other) = names.insert(frame_name(p), p) {
+            anyhow::bail!(
+                "{} and {} have the same frame name `{}`: their labels would overwrite each other; move one of them",
+                other.display(),
+                p.display(),
+                frame_name(p)
+            );
+        }
+    }
     if v.is_empty() {
         anyhow::bail!(
             "{}: no scan files (.bin, .pcd.bin, .ply, .pcd)",
@@ -114,6 +127,9 @@ fn label_one(
     repeat: u32,
 ) -> Result<LabelResult> {
     let cloud = io::read_cloud(scan)?;
+    if cloud.is_empty() {
+        anyhow::bail!("{}: the scan holds no points", scan.display());
+    }
     let mut r = lab
         .label(&cloud)
         .with_context(|| format!("labelling {}", scan.display()))?;

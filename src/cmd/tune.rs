@@ -6,7 +6,7 @@ use autolabel::label::tune::{tune, TuneOptions, TunedScores};
 use std::path::PathBuf;
 
 /// Tune the labeller's params on labelled frames (seeded random search, then local
-/// refinement), maximising road F1 with every third frame held out for validation.
+/// refinement), maximising the mean of road and ground F1 with every third frame held out for validation.
 #[derive(clap::Args)]
 #[command(
     after_help = "Examples:\n  roadlabel tune --scans ../shared/data/semantickitti/sequences/00/velodyne \\\n    \

@@ -1,5 +1,5 @@
 //! Parameter tuning against labelled frames: seeded random search, then local refinement
-//! (coordinate steps that halve when nothing improves), maximising pooled road F1 on the
+//! (coordinate steps that halve when nothing improves), maximising the mean of pooled road and ground F1 on the
 //! training frames, with frames held out for validation. Frames are labelled in parallel.
 
 use super::eval::Scores;
@@ -181,8 +181,10 @@ pub fn tune(
     let mut evals = 0u32;
     let mut eval = |p: &LabelParams| -> f64 {
         evals += 1;
+        // Both scored results: road F1 alone lets a wrong mount height stand (the road is
+        // grown relative to the ground it finds), which the ground F1 does not.
         score_frames(p, &train)
-            .map(|s| s.road.prf().f1)
+            .map(|s| 0.5 * (s.road.prf().f1 + s.ground.prf().f1))
             .unwrap_or(-1.0)
     };
     let mut best = start.clone();
