@@ -362,6 +362,10 @@ pub struct RoadParams {
     /// not a curb is unknown (0), not other ground: the road growth's reach is no evidence
     /// there (a 64-beam sensor's rings lie more than 4 m apart beyond it). Metres; default 50.
     pub confident_range_m: f32,
+    /// ... but only up to this far beyond the farthest road cell in its direction (within 2
+    /// fine sectors): farther it is terrain beside the road, not the road's unreached
+    /// continuation, and other ground. Metres; default 20.
+    pub unknown_beyond_m: f32,
 }
 
 impl Default for RoadParams {
@@ -376,6 +380,7 @@ impl Default for RoadParams {
             rise_tol_m: 0.015,
             max_gap_cells: 3,
             confident_range_m: 50.0,
+            unknown_beyond_m: 20.0,
         }
     }
 }
@@ -740,6 +745,7 @@ impl LabelParams {
         nonneg("road.max_rise", rd.max_rise)?;
         pos("road.rise_tol_m", rd.rise_tol_m)?;
         pos("road.confident_range_m", rd.confident_range_m)?;
+        nonneg("road.unknown_beyond_m", rd.unknown_beyond_m)?;
         let sf = &self.surface;
         nonneg("surface.above_m", sf.above_m)?;
         pos("surface.below_m", sf.below_m)?;

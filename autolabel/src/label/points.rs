@@ -55,11 +55,16 @@ pub fn assign(
     // than the road: at that range the growth (sparse rings, shadows, a surface fitted
     // nearer) is no evidence that it is not road, so it is unknown rather than other ground
     // (the trainer ignores unknown points; other ground would teach the far road as not
-    // road). Brighter ground is another surface at any range.
+    // road). Brighter ground is another surface at any range, and so is ground farther than
+    // `road.unknown_beyond_m` beyond where the road reached in its direction (terrain beside
+    // the road, not the road's continuation).
     let far2 = p.road.confident_range_m * p.road.confident_range_m;
+    let reach = road_reach(rc, g);
+    let ns = g.fine.sectors as usize;
     let unsure = |c: usize| {
         let [x, y] = g.centres[c];
         x * x + y * y > far2
+            && g.fine.centre_range(c / ns) <= reach[c % ns] + p.road.unknown_beyond_m
             && !rc.road[c]
             && !rc.curb[c]
             && !curbs::is_rough(&stats[c], &p.roughness)
@@ -94,4 +99,22 @@ pub fn assign(
         };
     }
     labels
+}
+
+/// Per fine sector the farthest range of a road cell in it or the two sectors on each side,
+/// metres (0 where there is none).
+fn road_reach(rc: &RoadCells, g: &Grids) -> Vec<f32> {
+    let ns = g.fine.sectors as usize;
+    let mut far = vec![0f32; ns];
+    for (c, _) in rc.road.iter().enumerate().filter(|(_, &r)| r) {
+        let r = g.fine.centre_range(c / ns);
+        far[c % ns] = far[c % ns].max(r);
+    }
+    (0..ns)
+        .map(|s| {
+            (0..5)
+                .map(|k| far[(s + ns + k - 2) % ns])
+                .fold(0f32, f32::max)
+        })
+        .collect()
 }
