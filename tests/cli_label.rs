@@ -300,6 +300,25 @@ fn label_summary_counts_every_frame_and_eval_goes_on_past_a_bad_one() {
     assert_eq!(sum["labelled"], 1);
     assert_eq!(sum["frames_with_labels"], 2);
     assert_eq!(sum["points"].as_u64().unwrap(), 2 * 2853);
+    // A rerun knows what it skips: the same params skip both; --ply redoes the frames
+    // without a PLY; other params redo every frame.
+    ok(&run(&["label", s(&d), "--out", s(&out)]));
+    assert_eq!(json(&out.join("summary.json"))["labelled"], 0);
+    ok(&run(&["label", s(&d), "--out", s(&out), "--ply"]));
+    assert_eq!(json(&out.join("summary.json"))["labelled"], 2);
+    assert!(out.join("ply/000001.ply").is_file());
+    let o = run(&[
+        "label",
+        s(&d),
+        "--out",
+        s(&out),
+        "--ply",
+        "--sensor",
+        "vlp-16",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("labelled again"));
+    assert_eq!(json(&out.join("summary.json"))["labelled"], 2);
+    ok(&run(&["label", s(&d), "--out", s(&out)]));
     // eval-labels: one predicted frame has a truncated label file; the other is scored.
     let gt = tmp.path().join("gt");
     std::fs::create_dir_all(&gt).unwrap();

@@ -170,6 +170,21 @@ fn label_one(
     Ok(r)
 }
 
+/// Whether a frame's outputs are complete and newer than its scan: the label file (written
+/// last), its stats, its PLY when asked for. A scan rewritten after its label is redone.
+fn frame_done(out: &Path, scan: &Path, ply: bool) -> bool {
+    let name = frame_name(scan);
+    let label = out.join("labels").join(format!("{name}.label"));
+    let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let fresh = match (mtime(&label), mtime(scan)) {
+        (Some(l), Some(s)) => l >= s,
+        _ => false,
+    };
+    fresh
+        && out.join("stats").join(format!("{name}.json")).is_file()
+        && (!ply || out.join("ply").join(format!("{name}.ply")).is_file())
+}
+
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let mut params = load_params(&args.sensor, args.config.as_deref())?;
@@ -185,20 +200,20 @@ pub fn run(args: Args) -> Result<()> {
         std::fs::create_dir_all(args.out.join(sub))
             .with_context(|| format!("creating {}", args.out.join(sub).display()))?;
     }
-    write_atomic(
-        &args.out.join("config.toml"),
-        params.to_toml_string().as_bytes(),
-    )?;
+    let config = params.to_toml_string();
+    let before = std::fs::read_to_string(args.out.join("config.toml")).ok();
+    let changed = before.as_deref().is_some_and(|b| b != config);
+    if changed && !args.force {
+        eprintln!(
+            "note: {} was labelled with other parameters (its config.toml differs): every frame is labelled again",
+            args.out.display()
+        );
+    }
+    write_atomic(&args.out.join("config.toml"), config.as_bytes())?;
+    let redo = args.force || changed;
     let todo: Vec<&PathBuf> = scans
         .iter()
-        .filter(|s| {
-            args.force
-                || !args
-                    .out
-                    .join("labels")
-                    .join(format!("{}.label", frame_name(s)))
-                    .is_file()
-        })
+        .filter(|s| redo || !frame_done(&args.out, s, args.ply))
         .collect();
     let skipped = scans.len() - todo.len();
     let pb = crate::ui::progress(todo.len() as u64, "label");
