@@ -134,8 +134,9 @@ fn grade_is_kept_as_ground_with_the_given_mount() {
 
 /// Far ground the road does not reach: a flat road out to 70 m with a 12 cm sidewalk beyond
 /// |y| = 4 m. Near sidewalk is other ground (49); beyond `road.confident_range_m` (50 m) the
-/// smooth sidewalk interior is unknown (0), as the road growth's reach is no evidence there;
-/// with the range raised it is other ground again.
+/// smooth sidewalk interior is unknown (0), as the road growth's reach is no evidence there,
+/// but only up to `road.unknown_beyond_m` beyond the road's reach in its direction (far to
+/// the side it is other ground); with the range raised it is other ground again.
 #[test]
 fn far_unreached_smooth_ground_is_unknown() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -157,10 +158,9 @@ fn far_unreached_smooth_ground_is_unknown() {
             .filter(|&i| (lo..hi).contains(&x[i]) && y[i].abs() > 6.0 && labels[i] == class)
             .count()
     };
-    let r = Labeller::new(LabelParams::default())
-        .unwrap()
-        .label(&cloud)
-        .unwrap();
+    let mut everywhere = LabelParams::default();
+    everywhere.road.unknown_beyond_m = 1e9;
+    let r = Labeller::new(everywhere).unwrap().label(&cloud).unwrap();
     let near_sidewalk = (0..x.len())
         .filter(|&i| (20.0..40.0).contains(&x[i]) && y[i].abs() > 6.0)
         .count();
@@ -175,6 +175,32 @@ fn far_unreached_smooth_ground_is_unknown() {
     assert!(
         count(&r.labels, 56.0, 99.0, 0) * 10 >= far * 9,
         "far sidewalk not unknown"
+    );
+    // With the default reach: the sidewalk far to the side of the road's reach (|y| > 10 m at
+    // x > 56 m: more than 20 m beyond the last road cell within 2 sectors) is other ground,
+    // the one right beside the road's continuation (|y| < 7 m) still unknown.
+    let r = Labeller::new(LabelParams::default())
+        .unwrap()
+        .label(&cloud)
+        .unwrap();
+    let side = |lo: f32, hi: f32, class: u16| {
+        let pick = |i: &usize| x[*i] > 56.0 && (lo..hi).contains(&y[*i].abs());
+        let n = (0..x.len()).filter(pick).count();
+        let k = (0..x.len())
+            .filter(pick)
+            .filter(|&i| r.labels[i] == class)
+            .count();
+        (k, n)
+    };
+    let (k, n) = side(10.0, 13.0, 49);
+    assert!(
+        n > 50 && k * 10 >= n * 9,
+        "far side sidewalk 49: {k} of {n}"
+    );
+    let (k, n) = side(6.0, 7.0, 0);
+    assert!(
+        n > 50 && k * 10 >= n * 9,
+        "sidewalk beside the far road unknown: {k} of {n}"
     );
     let mut p = LabelParams::default();
     p.road.confident_range_m = 1e9;
