@@ -216,7 +216,7 @@ impl Labeller {
             ms_road: ms(t3),
             ms_total: ms(t0),
         };
-        let considered = s.lev.valid.iter().filter(|&&v| v).count();
+        let considered = s.lev.n_valid;
         warnings.extend(checks::result_warnings(
             counts.road + counts.other_ground,
             counts.road,

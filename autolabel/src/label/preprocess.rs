@@ -25,6 +25,8 @@ pub struct Levelled {
     pub az: Vec<f32>,
     /// Whether the point is considered.
     pub valid: Vec<bool>,
+    /// Number of considered points.
+    pub n_valid: usize,
     /// Fine cell of each point (`u32::MAX`: none).
     pub cell: Vec<u32>,
     /// Coarse bin of each point (`u32::MAX`: none).
@@ -72,6 +74,7 @@ impl Levelled {
         let h0 = mount.height_m;
         // Second moments of the horizontal positions (for the grid's yaw, see below).
         let (mut sxx, mut sxy, mut syy) = (0f64, 0f64, 0f64);
+        self.n_valid = 0;
         for i in 0..n {
             let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
             if !keep(p, x, y, z) {
@@ -83,6 +86,7 @@ impl Levelled {
             self.y[i] = py;
             self.z[i] = m[2][0] * x + m[2][1] * y + m[2][2] * z + h0;
             self.valid[i] = true;
+            self.n_valid += 1;
             if mount.estimated {
                 sxx += (px * px) as f64;
                 sxy += (px * py) as f64;
