@@ -66,7 +66,7 @@ impl Mount {
 }
 
 /// Points of a scan looked at by the estimation (every `len / BAND_POINTS`-th).
-const BAND_POINTS: usize = 6_000;
+const BAND_POINTS: usize = 12_000;
 
 /// Estimate the mount from the scan; `None` when no plausible road plane is found.
 pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> Option<Mount> {
@@ -75,7 +75,7 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
         p.est_max_range_m * p.est_max_range_m,
     );
     // Every `stride`-th point: a plane and a height histogram over the road band need a few
-    // thousand points, not a whole scan's (an HDL-64E scan has about 40k in the band; 1 in 20 of its points are looked at).
+    // thousand points, not a whole scan's (an HDL-64E scan has about 40k in the band; 1 in 10 of its points are looked at).
     let stride = (cloud.len() / BAND_POINTS).max(1);
     let mut band: Vec<[f32; 3]> = Vec::with_capacity(cloud.len() / stride / 2 + 1);
     for i in (0..cloud.len()).step_by(stride) {
@@ -92,7 +92,7 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
     if band.len() < 50 {
         return None;
     }
-    let step = (band.len() / 400).max(1);
+    let step = (band.len() / 600).max(1);
     let sample: Vec<[f32; 3]> = band.iter().step_by(step).copied().collect();
     let (pl, _) = ransac(
         &sample,
