@@ -292,6 +292,10 @@ pub struct GrowParams {
     /// Height above a cell's ground of the points that make it an obstacle cell, metres.
     /// Default 0.5.
     pub obstacle_height_m: f32,
+    /// In a rough cell (see `roughness.max_std_m`) without an obstacle, the band above the
+    /// cell's ground is `point_above_m` plus this many times the cell's height spread.
+    /// Default 1.
+    pub rough_spread_factor: f32,
     /// ... and at least this far below it is still ground (farther is below-ground noise and
     /// unknown), metres. Default 0.5.
     pub point_below_m: f32,
@@ -310,6 +314,7 @@ impl Default for GrowParams {
             point_above_m: 0.15,
             obstacle_point_above_m: 0.09,
             obstacle_height_m: 0.5,
+            rough_spread_factor: 1.0,
             point_below_m: 0.5,
         }
     }
@@ -722,6 +727,7 @@ impl LabelParams {
         pos("grow.point_below_m", gr.point_below_m)?;
         pos("grow.obstacle_point_above_m", gr.obstacle_point_above_m)?;
         pos("grow.obstacle_height_m", gr.obstacle_height_m)?;
+        nonneg("grow.rough_spread_factor", gr.rough_spread_factor)?;
         let c = &self.curbs;
         pos("curbs.min_step_m", c.min_step_m)?;
         if !(c.max_step_m.is_finite() && c.max_step_m > c.min_step_m) {

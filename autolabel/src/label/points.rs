@@ -81,8 +81,12 @@ pub fn assign(
         let s = &stats[c];
         // In a cell that also holds something tall (a wall, a car's side, a trunk), only
         // the points close to the cell's ground are ground.
+        // In a rough cell with nothing tall (grass, gravel) the ground band is widened by
+        // the cell's own spread: its lowest point lies below the surface the rest forms.
         let above = if s.max_all - s.min_z > p.grow.obstacle_height_m {
             p.grow.obstacle_point_above_m
+        } else if curbs::is_rough(s, &p.roughness) {
+            p.grow.point_above_m + p.grow.rough_spread_factor * s.std_z
         } else {
             p.grow.point_above_m
         };
