@@ -25,26 +25,20 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+# One set of scoring rules for every script: bench_ground.py's (the eval-labels protocol).
+from bench_ground import GROUND, GROUND_SKIP, ROAD, ROAD_SKIP, conf  # noqa: E402
+from bench_ground import prf as bench_prf  # noqa: E402
+
 FAMILIES = ["urban", "highway", "rural", "offroad", "hills"]
 SENSORS = ["hdl-64e", "vlp-16", "vlp-32c", "os1-64"]
 SEEDS = {"tuning": [100, 101, 102, 103, 104], "test": [200, 201, 202, 203, 204]}
-GROUND, GROUND_SKIP = [40, 44, 48, 49, 60, 72], [70, 0, 1]
-ROAD, ROAD_SKIP = [40, 60], [44, 0, 1]
 SIDEWALK = 48
 
 
-def conf(gt, positive, pred, skip):
-    """tp, fp, fn of `pred` against gt classes `positive`, leaving gt classes `skip` out."""
-    keep = ~np.isin(gt, skip)
-    t, p = np.isin(gt, positive)[keep], pred[keep]
-    return np.array([(t & p).sum(), (~t & p).sum(), (t & ~p).sum()], dtype=np.int64)
-
-
 def prf(c):
-    """Precision, recall, F1 in percent (0 where undefined)."""
-    tp, fp, fn = (float(v) for v in c)
-    d = lambda a, b: 100.0 * a / b if b > 0 else 0.0
-    return d(tp, tp + fp), d(tp, tp + fn), d(2 * tp, 2 * tp + fp + fn)
+    """Precision, recall, F1 in percent (0 where undefined): bench_ground's, without IoU."""
+    return bench_prf(c)[:3]
 
 
 def zero_counts():

@@ -43,22 +43,9 @@ fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Velodyne VLP-32C beam elevations (user manual table), degrees.
-const VLP32C: [f64; 32] = [
-    -25.0, -15.639, -11.31, -8.843, -7.254, -6.148, -5.333, -4.667, -4.0, -3.667, -3.333, -3.0,
-    -2.667, -2.333, -2.0, -1.667, -1.333, -1.0, -0.667, -0.333, 0.0, 0.333, 0.667, 1.0, 1.333,
-    1.667, 2.333, 3.333, 4.667, 7.0, 10.333, 15.0,
-];
-
-/// Hesai Pandar64 beam elevations (angle correction file), degrees.
-const PANDAR64: [f64; 64] = [
-    14.882, 11.032, 8.059, 5.057, 3.04, 2.028, 1.86, 1.688, 1.522, 1.351, 1.184, 1.013, 0.846,
-    0.675, 0.508, 0.337, 0.169, 0.0, -0.169, -0.337, -0.508, -0.675, -0.845, -1.013, -1.184,
-    -1.351, -1.522, -1.688, -1.86, -2.028, -2.198, -2.365, -2.536, -2.7, -2.873, -3.04, -3.21,
-    -3.375, -3.548, -3.712, -3.884, -4.05, -4.221, -4.385, -4.558, -4.72, -4.892, -5.057, -5.229,
-    -5.391, -5.565, -5.726, -5.898, -6.061, -7.063, -8.059, -9.06, -9.885, -11.032, -12.006,
-    -12.974, -13.93, -18.889, -24.897,
-];
+// Velodyne VLP-32C and Hesai Pandar64 beam elevations: the manuals' tables, shared with the
+// labeller's presets (which size their fine cells from them).
+use autolabel::label::presets::{PANDAR64_BEAMS_DEG as PANDAR64, VLP32C_BEAMS_DEG as VLP32C};
 
 /// RoboSense RS-Helios-32 (5515 variant: +15 to -55 degrees, denser near the horizon).
 /// Approximation: the per-beam table of the user guide was not available here; the spacing

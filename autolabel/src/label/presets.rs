@@ -47,15 +47,15 @@ pub fn vlp_16() -> LabelParams {
     p
 }
 
-/// Velodyne VLP-32C beam elevations (user manual), degrees.
-const VLP32C_BEAMS: [f32; 32] = [
+/// Velodyne VLP-32C beam elevations (user manual table), degrees.
+pub const VLP32C_BEAMS_DEG: [f64; 32] = [
     -25.0, -15.639, -11.31, -8.843, -7.254, -6.148, -5.333, -4.667, -4.0, -3.667, -3.333, -3.0,
     -2.667, -2.333, -2.0, -1.667, -1.333, -1.0, -0.667, -0.333, 0.0, 0.333, 0.667, 1.0, 1.333,
     1.667, 2.333, 3.333, 4.667, 7.0, 10.333, 15.0,
 ];
 
-/// Hesai Pandar64 beam elevations (user manual), degrees.
-const PANDAR64_BEAMS: [f32; 64] = [
+/// Hesai Pandar64 beam elevations (angle correction file), degrees.
+pub const PANDAR64_BEAMS_DEG: [f64; 64] = [
     14.882, 11.032, 8.059, 5.057, 3.04, 2.028, 1.86, 1.688, 1.522, 1.351, 1.184, 1.013, 0.846,
     0.675, 0.508, 0.337, 0.169, 0.0, -0.169, -0.337, -0.508, -0.675, -0.845, -1.013, -1.184,
     -1.351, -1.522, -1.688, -1.86, -2.028, -2.198, -2.365, -2.536, -2.7, -2.873, -3.04, -3.21,
@@ -67,7 +67,7 @@ const PANDAR64_BEAMS: [f32; 64] = [
 /// Velodyne VLP-32C, roof mount about 1.8 m; uneven beams (cells follow the beam table).
 pub fn vlp_32c() -> LabelParams {
     let mut p = with(1.8, 1.0, 360, 80.0);
-    p.zones.beam_elevations_deg = VLP32C_BEAMS.to_vec();
+    p.zones.beam_elevations_deg = VLP32C_BEAMS_DEG.iter().map(|&e| e as f32).collect();
     p
 }
 
@@ -89,7 +89,7 @@ pub fn rs_helios_32() -> LabelParams {
 /// Hesai Pandar64, roof mount about 1.8 m; uneven beams (cells follow the beam table).
 pub fn pandar64() -> LabelParams {
     let mut p = with(1.8, 1.0, 360, 80.0);
-    p.zones.beam_elevations_deg = PANDAR64_BEAMS.to_vec();
+    p.zones.beam_elevations_deg = PANDAR64_BEAMS_DEG.iter().map(|&e| e as f32).collect();
     p
 }
 
