@@ -328,3 +328,59 @@ fn occlusion_filter_drops_hidden_points_without_lowering_gt_road_agreement() {
     assert_eq!(occluded("off"), 0);
     assert!(occluded("on") > 100, "{}", occluded("on"));
 }
+
+#[test]
+fn useless_projections_are_warned_about() {
+    // A simulated drive projected with its own calibration gives no warning; with Tr's
+    // translation moved 1000 km away no point falls in the image, and that is said.
+    let tmp = tempfile::tempdir().unwrap();
+    let sim = tmp.path().join("sim");
+    let o = roadlabel(&[
+        "simulate",
+        "--out",
+        s(&sim),
+        "--frames",
+        "1",
+        "--seed",
+        "3",
+        "--image",
+        "320x96",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let drive = sim.join("sequences/00");
+    let project = |calib: &Path, out: &str| {
+        roadlabel(&[
+            "project",
+            "--drive",
+            s(&drive),
+            "--labels",
+            s(&drive.join("labels")),
+            "--calib",
+            s(calib),
+            "--out",
+            s(&tmp.path().join(out)),
+        ])
+    };
+    let o = project(&drive.join("calib.txt"), "good");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    let text = std::fs::read_to_string(drive.join("calib.txt")).unwrap();
+    let far: String = text
+        .lines()
+        .map(|l| match l.strip_prefix("Tr: ") {
+            Some(v) => {
+                let mut x: Vec<String> = v.split_whitespace().map(String::from).collect();
+                x[3] = "1e9".into();
+                format!("Tr: {}", x.join(" "))
+            }
+            None => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let bad = tmp.path().join("far.txt");
+    std::fs::write(&bad, far + "\n").unwrap();
+    let o = project(&bad, "far");
+    let err = stderr(&o);
+    assert!(err.contains("warning:") && err.contains("image"), "{err}");
+    assert!(err.contains("look useless"), "{err}");
+}

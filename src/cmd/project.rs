@@ -146,6 +146,17 @@ pub fn run(args: Args) -> Result<()> {
             100.0 * on as f64 / all.max(1) as f64
         );
     }
+    let warnings = projector::dataset::sanity::warnings(&summary.manifest.samples);
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    if !warnings.is_empty() {
+        eprintln!(
+            "{} of {} samples look useless (warnings above); the labels are projected but the calibration or image size is probably wrong",
+            warnings.len(),
+            summary.manifest.samples.len()
+        );
+    }
     if !summary.failed.is_empty() {
         anyhow::bail!(
             "{} of {} frames failed (listed above and in {}/manifest.json)",

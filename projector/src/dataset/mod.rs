@@ -27,6 +27,7 @@ pub mod drive;
 pub mod error;
 pub mod manifest;
 pub mod npy;
+pub mod sanity;
 pub mod write;
 
 use std::path::{Path, PathBuf};
