@@ -57,7 +57,7 @@ pub fn color(class: u16) -> [u8; 3] {
         TERRAIN => [150, 240, 80],
         POLE => [255, 240, 150],
         TRAFFIC_SIGN => [255, 0, 0],
-        NOT_GROUND => [255, 255, 50],
+        NOT_GROUND => [50, 255, 255],
         _ => [128, 128, 128],
     }
 }
@@ -99,5 +99,30 @@ mod tests {
         assert_eq!(r, 40 + (7 << 16));
         assert_eq!(class_of(r), ROAD);
         assert_eq!(instance_of(r), 7);
+    }
+}
+
+#[cfg(test)]
+mod colour_tests {
+    use super::*;
+
+    #[test]
+    fn colours_are_semantic_kittis_in_rgb() {
+        // semantic-kitti-api config/semantic-kitti.yaml `color_map` lists BGR: car [245, 150,
+        // 100], road [255, 0, 255], sidewalk [75, 0, 75], other-ground [75, 0, 175],
+        // vegetation [0, 175, 0], terrain [80, 240, 150], other-object (99) [255, 255, 50];
+        // reversed here to RGB.
+        let bgr: [(u16, [u8; 3]); 7] = [
+            (CAR, [245, 150, 100]),
+            (ROAD, [255, 0, 255]),
+            (SIDEWALK, [75, 0, 75]),
+            (OTHER_GROUND, [75, 0, 175]),
+            (VEGETATION, [0, 175, 0]),
+            (TERRAIN, [80, 240, 150]),
+            (NOT_GROUND, [255, 255, 50]),
+        ];
+        for (c, [b, g, r]) in bgr {
+            assert_eq!(color(c), [r, g, b], "class {c}");
+        }
     }
 }
