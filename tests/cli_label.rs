@@ -144,8 +144,13 @@ fn unknown_preset_and_bad_config_are_refused() {
         "--sensor",
         "hdl-65",
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown sensor preset `hdl-65`"));
+    // A usage error: exit 2, naming the known presets.
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("unknown sensor preset `hdl-65`") && err.contains("vlp-16"),
+        "{err}"
+    );
     let cfg = tmp.path().join("c.toml");
     std::fs::write(&cfg, "[zones]\nfine_sectors = 2\n").unwrap();
     let o = run(&[

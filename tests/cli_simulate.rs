@@ -102,10 +102,10 @@ fn simulate_rejects_bad_input_with_clear_messages() {
         ])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("unknown lidar preset `hdl-65`") && err.contains("vlp-16"),
+        err.contains("unknown sensor preset `hdl-65`") && err.contains("vlp-16"),
         "{err}"
     );
     let o = bin()

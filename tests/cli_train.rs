@@ -241,24 +241,31 @@ fn bad_train_arguments_are_reported() {
         a.extend_from_slice(extra);
         a
     };
-    // (arguments, what the error must name); every one exits with status 1.
-    let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["train", "--data", d], "--out RUN"),
-        (train(&["--size", "63x32"]), "multiples of 32"),
-        (train(&["--ema-decay", "1.5"]), "ema_decay"),
+    // (arguments, what the error must name, exit status: 2 for usage errors, 1 otherwise).
+    let cases: Vec<(Vec<&str>, &str, i32)> = vec![
+        (vec!["train", "--data", d], "--out RUN", 1),
+        (train(&["--size", "63x32"]), "multiples of 32", 2),
+        (
+            train(&["--encoder", "resnet101"]),
+            "resnet18, resnet34, resnet50",
+            2,
+        ),
+        (train(&["--ema-decay", "1.5"]), "ema_decay", 1),
         (
             vec!["train", "--data", "/nonexistent/ds", "--out", o],
             "/nonexistent/ds/images",
+            1,
         ),
         (
             vec!["eval", "--model", "/nonexistent/m.safetensors", "--data", d],
             "/nonexistent/m.safetensors",
+            1,
         ),
     ];
-    for (args, want) in cases {
+    for (args, want, code) in cases {
         let r = run(&args);
         let e = text(&r.stderr);
-        assert_eq!(r.status.code(), Some(1), "{args:?}: {e}");
+        assert_eq!(r.status.code(), Some(code), "{args:?}: {e}");
         assert!(e.contains(want), "{args:?}: {e}");
     }
 }

@@ -29,7 +29,7 @@ pub struct Args {
     pub out: PathBuf,
     /// Sensor preset: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32,
     /// pandar64, hdl-32e.
-    #[arg(long, default_value = "hdl-64e")]
+    #[arg(long, default_value = "hdl-64e", value_parser = super::sensor_name)]
     pub sensor: String,
     /// TOML file overriding the preset's params (only the fields it names).
     #[arg(long)]

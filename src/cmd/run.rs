@@ -33,7 +33,7 @@ pub struct Args {
     pub out: PathBuf,
     /// Labeller preset: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32,
     /// pandar64, hdl-32e.
-    #[arg(long, default_value = "hdl-64e")]
+    #[arg(long, default_value = "hdl-64e", value_parser = super::sensor_name)]
     pub sensor: String,
     /// Labeller params overriding the preset (TOML).
     #[arg(long)]
@@ -48,10 +48,10 @@ pub struct Args {
     #[arg(long)]
     pub epochs: Option<usize>,
     /// Network input size WxH, multiples of 32 (default 512x256).
-    #[arg(long)]
+    #[arg(long, value_parser = super::net_size)]
     pub size: Option<String>,
     /// Encoder: resnet18, resnet34 (default) or resnet50.
-    #[arg(long)]
+    #[arg(long, value_parser = super::encoder_name)]
     pub encoder: Option<String>,
     /// Share of the frames with dense masks added as dense samples on top of all projected
     /// frames (0..1; default 1 when the drive has dense masks).

@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Lidar preset (default: the scene file's, else hdl-64e).
-    #[arg(long)]
+    #[arg(long, value_parser = super::sensor_name)]
     pub sensor: Option<String>,
     /// Image size WxH in pixels (default: the scene file's, else 640x192).
     #[arg(long, value_parser = parse_size)]

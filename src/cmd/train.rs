@@ -39,10 +39,10 @@ pub struct Args {
     #[arg(long)]
     pub batch: Option<usize>,
     /// Network input size WxH (multiples of 32), e.g. 512x256.
-    #[arg(long)]
+    #[arg(long, value_parser = super::net_size)]
     pub size: Option<String>,
     /// Encoder: resnet18, resnet34 or resnet50.
-    #[arg(long)]
+    #[arg(long, value_parser = super::encoder_name)]
     pub encoder: Option<String>,
     /// Fraction of the training frames with gt/ trained on their dense masks (0..1).
     #[arg(long = "mix-2d")]

@@ -20,7 +20,7 @@ pub struct Args {
     #[arg(long)]
     pub labels: PathBuf,
     /// Sensor preset to start from.
-    #[arg(long, default_value = "hdl-64e")]
+    #[arg(long, default_value = "hdl-64e", value_parser = super::sensor_name)]
     pub sensor: String,
     /// TOML file overriding the preset before tuning.
     #[arg(long)]
