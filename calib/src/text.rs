@@ -19,8 +19,8 @@ pub struct KeyValues {
 }
 
 impl KeyValues {
-    /// Read and split a file. Fails on an unreadable or empty file, or on a non-blank line
-    /// without a `key:`.
+    /// Read and split a file. Fails on an unreadable or empty file, on a non-blank line
+    /// without a `key:`, or on a key given twice.
     pub fn read(path: &Path) -> Result<Self, CalibError> {
         let text = std::fs::read_to_string(path).map_err(|e| CalibError::io(path, e))?;
         Self::parse(path, &text)
@@ -40,8 +40,22 @@ impl KeyValues {
                     message: format!("line {}: expected `key: values`, found `{}`", i + 1, line),
                 });
             };
+            let key = key.trim().to_string();
+            if let Some(first) = entries
+                .iter()
+                .position(|(k, _): &(String, Vec<String>)| *k == key)
+            {
+                return Err(CalibError::Syntax {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "line {}: `{key}` is given a second time (first on the {}. entry); which one is meant?",
+                        i + 1,
+                        first + 1
+                    ),
+                });
+            }
             let vals = rest.split_whitespace().map(str::to_string).collect();
-            entries.push((key.trim().to_string(), vals));
+            entries.push((key, vals));
         }
         if entries.is_empty() {
             return Err(CalibError::Empty {

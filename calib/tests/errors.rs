@@ -306,3 +306,12 @@ fn odometry_variants_give_the_same_rig() {
     assert_eq!(calib::detect(&f).unwrap().0, calib::Format::KittiObject);
     assert_eq!(calib::load(&f).unwrap(), plain);
 }
+
+#[test]
+fn a_key_given_twice_is_refused() {
+    // A second `P2:` line used to be ignored silently (the first one won).
+    let d = tempfile::tempdir().unwrap();
+    let text = odometry(P, TR) + &format!("P2: {P}\n");
+    let (_, s) = err(&write(&d, "calib.txt", &text));
+    assert!(s.contains("`P2` is given a second time"), "{s}");
+}

@@ -289,6 +289,19 @@ fn read_ascii_vertices(
             }
         }
         if is_vertex {
+            let last = header.elements.keys().last().is_some_and(|k| k == name);
+            let extra = if last {
+                lines.find(|(_, l)| !l.trim().is_empty())
+            } else {
+                None
+            };
+            if let Some((i, _)) = extra {
+                return Err(data_err(format!(
+                    "data line {} comes after the {} vertices the header declares (its count is wrong)",
+                    i + 1,
+                    def.count
+                )));
+            }
             return Ok(out);
         }
     }
@@ -318,14 +331,7 @@ fn check_payload_size(path: &Path, header: &Header, body: &[u8]) -> Result<(), F
                 what: format!("element `{name}` has {} entries but no property", def.count),
             });
         }
-        let min_size: usize = def
-            .properties
-            .values()
-            .map(|p| match &p.data_type {
-                PropertyType::Scalar(t) => scalar_size(t),
-                PropertyType::List(index, _) => scalar_size(index),
-            })
-            .sum();
+        let min_size = record_size(def);
         need += def.count as u128 * min_size as u128;
         elements += def.count as u128;
     }
@@ -347,9 +353,42 @@ fn check_payload_size(path: &Path, header: &Header, body: &[u8]) -> Result<(), F
                     body.len()
                 )));
             }
+            // With fixed-size elements (no lists) the size is exact: a whole record more
+            // than the header declares means the count is wrong, not padding.
+            let fixed = header.elements.values().all(|d| {
+                d.properties
+                    .values()
+                    .all(|p| matches!(p.data_type, PropertyType::Scalar(_)))
+            });
+            let last = header
+                .elements
+                .values()
+                .last()
+                .map_or(0, |d| record_size(d) as u128);
+            let extra = body.len() as u128 - need;
+            if fixed && last > 0 && extra >= last {
+                return Err(FormatError::Data {
+                    path: path.to_path_buf(),
+                    format: FORMAT,
+                    what: format!(
+                        "{extra} bytes of data after the {elements} elements the header declares (its counts are wrong)"
+                    ),
+                });
+            }
         }
     }
     Ok(())
+}
+
+/// Bytes of one record of an element (its scalars; a list counts its length's size).
+fn record_size(def: &ply_rs_bw::ply::ElementDef) -> usize {
+    def.properties
+        .values()
+        .map(|p| match &p.data_type {
+            PropertyType::Scalar(t) => scalar_size(t),
+            PropertyType::List(index, _) => scalar_size(index),
+        })
+        .sum()
 }
 
 /// The bytes of a binary little-endian PLY file for `cloud` (and labels, one per point).

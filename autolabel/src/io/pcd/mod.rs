@@ -3,7 +3,7 @@
 //! The header lines `VERSION FIELDS SIZE TYPE COUNT WIDTH HEIGHT VIEWPOINT POINTS DATA` are
 //! read in any order (`#` lines are comments, `COLUMNS` is accepted for `FIELDS`, `COUNT`
 //! defaults to 1 per field, `HEIGHT` to 1, `POINTS` to `WIDTH x HEIGHT`; when both are given
-//! `POINTS` is used; `VERSION` is not checked). Any other keyword is an error, so a file that
+//! they must agree; `VERSION` is not checked). Any other keyword is an error, so a file that
 //! is not PCD fails on its first line rather than after a scan for `DATA`. `DATA` ends the
 //! header. `VIEWPOINT` is parsed but not applied: points are returned in the file's frame.
 //! Every field must have one of the TYPE/SIZE combinations F4 F8 U1 U2 U4 U8 I1 I2 I4 I8,
@@ -230,11 +230,21 @@ pub fn parse_header(path: &Path, bytes: &[u8]) -> Result<PcdHeader, FormatError>
                     });
                 }
                 let height = height.unwrap_or(1);
-                let points = match (points, width) {
+                let wh = width
+                    .map(|w| {
+                        w.checked_mul(height)
+                            .ok_or_else(|| header_err(path, "WIDTH x HEIGHT overflows".into()))
+                    })
+                    .transpose()?;
+                let points = match (points, wh) {
+                    (Some(p), Some(n)) if p != n => {
+                        return Err(header_err(
+                            path,
+                            format!("POINTS {p} disagrees with WIDTH x HEIGHT = {n}"),
+                        ))
+                    }
                     (Some(p), _) => p,
-                    (None, Some(w)) => w
-                        .checked_mul(height)
-                        .ok_or_else(|| header_err(path, "WIDTH x HEIGHT overflows".into()))?,
+                    (None, Some(n)) => n,
                     (None, None) => {
                         return Err(header_err(path, "neither POINTS nor WIDTH given".into()))
                     }
