@@ -293,10 +293,8 @@ pub fn grow_road(
             if raised.is_some_and(|r| r[b]) {
                 continue;
             }
-            if surface.is_some() {
-                if h_b > p.surface.above_m || -h_b > p.surface.below_m {
-                    continue;
-                }
+            if surface.is_some() && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
+                continue;
             }
             if use_intensity && (st.mean_i - ref_i[a]) > r.max_intensity_sigma * is {
                 continue;

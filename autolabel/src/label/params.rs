@@ -713,7 +713,7 @@ impl LabelParams {
         }
         let gr = &self.grow;
         pos("grow.seed_range_m", gr.seed_range_m)?;
-        if !(gr.seed_max_range_m >= gr.seed_range_m) {
+        if gr.seed_max_range_m.is_nan() || gr.seed_max_range_m < gr.seed_range_m {
             return Err(bad(
                 "grow.seed_max_range_m",
                 gr.seed_max_range_m,
@@ -739,7 +739,7 @@ impl LabelParams {
         }
         let rd = &self.road;
         pos("road.seed_range_m", rd.seed_range_m)?;
-        if !(rd.seed_max_range_m >= rd.seed_range_m) {
+        if rd.seed_max_range_m.is_nan() || rd.seed_max_range_m < rd.seed_range_m {
             return Err(bad(
                 "road.seed_max_range_m",
                 rd.seed_max_range_m,
