@@ -359,3 +359,52 @@ fn non_finite_weights_and_losses_fail_with_status_1() {
     );
     assert!(!nan.join("last.safetensors").exists());
 }
+
+#[test]
+fn one_command_starts_or_continues_a_run() {
+    // `train --out R` continues R when it holds a checkpoint of the same params; `--resume R`
+    // on a run killed before its first checkpoint starts it from its config.toml.
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    trainer::synthetic::write_dataset(&data, 6, 4).unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, CONFIG).unwrap();
+    let (d, c) = (data.to_str().unwrap(), cfg.to_str().unwrap());
+    let r = dir.path().join("r");
+    let rs = r.to_str().unwrap();
+    let train = |extra: &[&str]| {
+        let mut a = vec!["train", "--data", d, "--out", rs, "--config", c];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    let o = train(&["--epochs", "1"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = train(&["--epochs", "2"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("continuing it"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert_eq!(lines(&r.join("metrics.jsonl")), 2);
+    // Other params into the same folder: refused, naming --resume.
+    let o = train(&["--epochs", "3", "--lr", "0.5"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("--resume"), "{}", text(&o.stderr));
+    // A run folder with its config and no checkpoint yet.
+    let r2 = dir.path().join("r2");
+    std::fs::create_dir_all(&r2).unwrap();
+    std::fs::copy(r.join("config.toml"), r2.join("config.toml")).unwrap();
+    let o = run(&[
+        "train",
+        "--data",
+        d,
+        "--resume",
+        r2.to_str().unwrap(),
+        "--epochs",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("no checkpoint yet"));
+    assert!(r2.join("last.safetensors").is_file());
+}

@@ -1,7 +1,7 @@
 //! `roadlabel train`: train the PSPNet road segmenter on a projected dataset.
 
 use anyhow::{bail, Context, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use trainer::data::Negatives;
 use trainer::loss::Weighting;
 use trainer::pspnet::Encoder;
@@ -14,6 +14,8 @@ use trainer::train::{self, Event, TrainParams};
 roadlabel train --data ds --out runs/mix50 --mix-2d 0.5 --encoder resnet18\n  \
 roadlabel train --data ds --out runs/pre --encoder-weights resnet34.safetensors\n  \
 roadlabel train --data ds --resume runs/r34 --epochs 30\n\n\
+The same --out command again continues a run with a checkpoint of the same params (other\n\
+params are refused); --resume continues with the run's own config.toml.\n\
 The run folder gets config.toml, metrics.jsonl, curves.png, overlays/, last.safetensors and\n\
 best.safetensors. --encoder-weights takes a torchvision ResNet state dict saved as safetensors,\n\
 e.g. in Python: safetensors.torch.save_file(torchvision.models.resnet34(weights=\"DEFAULT\").state_dict(), F)"
@@ -143,6 +145,31 @@ fn apply_flags(p: &mut TrainParams, a: &Args) -> Result<()> {
     Ok(())
 }
 
+/// Whether `train --out RUN` continues RUN: it has a checkpoint and a config.toml that equals
+/// the effective params but for the epochs, the device and the workers (what `--resume` may
+/// change). A checkpoint trained with other params is refused, naming `--resume`.
+fn continues(run: &Path, p: &TrainParams) -> Result<bool> {
+    if !run.join("last.safetensors").is_file() {
+        return Ok(false);
+    }
+    let mut own = train::run_params(run)?;
+    own.epochs = p.epochs;
+    own.device = p.device.clone();
+    own.data.workers = p.data.workers;
+    if own != *p {
+        bail!(
+            "{} holds a checkpoint trained with other parameters (its config.toml differs from these): continue it with `--resume {}` or train into another --out",
+            run.display(),
+            run.display()
+        );
+    }
+    eprintln!(
+        "note: {} holds a checkpoint of these parameters: continuing it",
+        run.display()
+    );
+    Ok(true)
+}
+
 /// Run the subcommand.
 pub fn run(a: Args) -> Result<()> {
     // Keep freed tensors' memory in the process: fewer page faults per step (see trainer::ops::alloc).
@@ -174,6 +201,15 @@ pub fn run(a: Args) -> Result<()> {
                 bail!("--resume continues with the run's own config.toml: only --epochs, --device and --workers may be given");
             }
             let mut p = train::run_params(r)?;
+            // A run killed before its first checkpoint has nothing to continue from: it
+            // starts again with its own config.
+            let has_checkpoint = r.join("last.safetensors").is_file();
+            if !has_checkpoint {
+                eprintln!(
+                    "note: {} has no checkpoint yet: training starts from its config.toml",
+                    r.display()
+                );
+            }
             if let Some(v) = a.epochs {
                 p.epochs = v;
             }
@@ -183,7 +219,7 @@ pub fn run(a: Args) -> Result<()> {
             if let Some(v) = a.workers {
                 p.data.workers = v;
             }
-            (r.clone(), p, true)
+            (r.clone(), p, has_checkpoint)
         }
         (None, Some(out)) => {
             let mut p = match &a.config {
@@ -191,7 +227,8 @@ pub fn run(a: Args) -> Result<()> {
                 None => TrainParams::default(),
             };
             apply_flags(&mut p, &a)?;
-            (out.clone(), p, false)
+            let resume = continues(out, &p)?;
+            (out.clone(), p, resume)
         }
         (None, None) => bail!("give --out RUN for a new run or --resume RUN to continue one"),
     };
