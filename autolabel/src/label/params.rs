@@ -565,6 +565,15 @@ fn pos(field: &'static str, v: f32) -> Result<(), LabelError> {
     }
 }
 
+/// A seed range's farthest reach: at least the near range.
+fn seed_reach(field: &'static str, max_m: f32, near_m: f32) -> Result<(), LabelError> {
+    if max_m.is_nan() || max_m < near_m {
+        Err(bad(field, max_m, "must be >= seed_range_m"))
+    } else {
+        Ok(())
+    }
+}
+
 fn nonneg(field: &'static str, v: f32) -> Result<(), LabelError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
@@ -713,13 +722,11 @@ impl LabelParams {
         }
         let gr = &self.grow;
         pos("grow.seed_range_m", gr.seed_range_m)?;
-        if gr.seed_max_range_m.is_nan() || gr.seed_max_range_m < gr.seed_range_m {
-            return Err(bad(
-                "grow.seed_max_range_m",
-                gr.seed_max_range_m,
-                "must be >= seed_range_m",
-            ));
-        }
+        seed_reach(
+            "grow.seed_max_range_m",
+            gr.seed_max_range_m,
+            gr.seed_range_m,
+        )?;
         pos("grow.seed_height_m", gr.seed_height_m)?;
         pos("grow.max_step_m", gr.max_step_m)?;
         nonneg("grow.max_slope", gr.max_slope)?;
@@ -739,13 +746,11 @@ impl LabelParams {
         }
         let rd = &self.road;
         pos("road.seed_range_m", rd.seed_range_m)?;
-        if rd.seed_max_range_m.is_nan() || rd.seed_max_range_m < rd.seed_range_m {
-            return Err(bad(
-                "road.seed_max_range_m",
-                rd.seed_max_range_m,
-                "must be >= seed_range_m",
-            ));
-        }
+        seed_reach(
+            "road.seed_max_range_m",
+            rd.seed_max_range_m,
+            rd.seed_range_m,
+        )?;
         pos("road.seed_lateral_m", rd.seed_lateral_m)?;
         pos("road.point_above_m", rd.point_above_m)?;
         nonneg("road.max_rise", rd.max_rise)?;
