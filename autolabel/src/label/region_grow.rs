@@ -18,17 +18,23 @@ pub fn neighbours(grid: &FineGrid, c: usize, out: &mut [usize; 8]) -> usize {
     let ns = grid.sectors as usize;
     let nr = grid.radial();
     let (ri, s) = (c / ns, c % ns);
+    // The sectors on each side, wrapped without a division per neighbour.
+    let sectors = [
+        if s == 0 { ns - 1 } else { s - 1 },
+        s,
+        if s + 1 == ns { 0 } else { s + 1 },
+    ];
     let mut k = 0;
     for dr in [-1isize, 0, 1] {
         let r2 = ri as isize + dr;
         if r2 < 0 || r2 as usize >= nr {
             continue;
         }
-        for ds in [ns - 1, 0, 1] {
-            if dr == 0 && ds == 0 {
+        for (j, &s2) in sectors.iter().enumerate() {
+            if dr == 0 && j == 1 {
                 continue;
             }
-            out[k] = r2 as usize * ns + (s + ds) % ns;
+            out[k] = r2 as usize * ns + s2;
             k += 1;
         }
     }
