@@ -335,9 +335,26 @@ fn label_summary_counts_every_frame_and_eval_goes_on_past_a_bad_one() {
         .unwrap();
     }
     std::fs::write(out.join("labels/000001.label"), [0u8; 6]).unwrap();
-    let o = run(&["eval-labels", "--pred", s(&out), "--gt", s(&gt)]);
+    let o = bin()
+        .current_dir(tmp.path())
+        .args([
+            "eval-labels",
+            "--pred",
+            s(&out),
+            "--gt",
+            s(&gt),
+            "--json",
+            "-",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("pooled"), "{stdout}");
+    assert!(
+        stdout.contains("pooled") && stdout.contains("\"road_confusion\""),
+        "{stdout}"
+    );
     assert!(String::from_utf8_lossy(&o.stderr).contains("000001"));
+    // `--json -` is standard output, not a file named `-`.
+    assert!(!tmp.path().join("-").exists());
 }

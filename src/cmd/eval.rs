@@ -18,7 +18,7 @@ pub struct Args {
     /// Dataset folder with gt/.
     #[arg(long)]
     pub data: PathBuf,
-    /// Also write the scores (and per-frame counts) as JSON here.
+    /// Also write the scores (and per-frame counts) as JSON here (`-`: standard output).
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Probability at or above which a pixel is road.
@@ -48,7 +48,7 @@ pub fn run(a: Args) -> Result<()> {
     println!("precision     {:.4}", s.precision);
     println!("recall        {:.4}", s.recall);
     if let Some(path) = &a.json {
-        crate::fsutil::write_atomic(path, serde_json::to_string_pretty(&ev)?.as_bytes())?;
+        crate::fsutil::write_report(path, serde_json::to_string_pretty(&ev)?.as_bytes())?;
     }
     Ok(())
 }

@@ -21,7 +21,7 @@ pub struct Args {
     /// Folder of ground-truth .label files (or a sequence folder holding `labels/`).
     #[arg(long)]
     pub gt: PathBuf,
-    /// Also write the scores as JSON to this file.
+    /// Also write the scores as JSON to this file (`-`: standard output).
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -105,7 +105,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(j) = &args.json {
         let v = json!({"frames": per, "pooled": {"ground": prf_json(&a), "road": prf_json(&b),
             "ground_confusion": pooled.ground, "road_confusion": pooled.road}, "units": "percent"});
-        crate::fsutil::write_atomic(j, serde_json::to_string_pretty(&v)?.as_bytes())?;
+        crate::fsutil::write_report(j, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
     if failed.is_empty() {
         Ok(())
