@@ -358,3 +358,30 @@ fn label_summary_counts_every_frame_and_eval_goes_on_past_a_bad_one() {
     // `--json -` is standard output, not a file named `-`.
     assert!(!tmp.path().join("-").exists());
 }
+
+#[test]
+fn print_config_round_trips_and_threads_are_set() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = ok(&run(&["label", "--print-config", "--sensor", "vlp-16"]));
+    let t: toml::Table = toml::from_str(&text).unwrap();
+    assert_eq!(t["zones"]["fine_sectors"].as_integer(), Some(240));
+    let cfg = tmp.path().join("mine.toml");
+    std::fs::write(&cfg, &text).unwrap();
+    let out = tmp.path().join("o");
+    let scan = fixture().join("velodyne/000000.bin");
+    ok(&run(&[
+        "--threads",
+        "1",
+        "label",
+        s(&scan),
+        "--out",
+        s(&out),
+        "--config",
+        s(&cfg),
+    ]));
+    let sum = json(&out.join("summary.json"));
+    assert_eq!(sum["threads"], 1);
+    // The written config is the printed one: the preset's values came through the file.
+    let written = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert_eq!(written, text);
+}

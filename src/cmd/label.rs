@@ -23,10 +23,11 @@ DIR/summary.json and the effective DIR/config.toml. A rerun skips frames already
 pub struct Args {
     /// A scan file (.bin, .pcd.bin, .ply, .pcd) or a folder: a `velodyne/` folder, a
     /// SemanticKITTI sequence (holding `velodyne/`), or any folder of scans.
-    pub input: PathBuf,
+    #[arg(required_unless_present = "print_config")]
+    pub input: Option<PathBuf>,
     /// Output folder.
-    #[arg(long)]
-    pub out: PathBuf,
+    #[arg(long, required_unless_present = "print_config")]
+    pub out: Option<PathBuf>,
     /// Sensor preset: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32,
     /// pandar64, hdl-32e.
     #[arg(long, default_value = "hdl-64e", value_parser = super::sensor_name)]
@@ -43,6 +44,10 @@ pub struct Args {
     /// Redo frames already done.
     #[arg(long)]
     pub force: bool,
+    /// Print the effective params (preset, then --config) as TOML and exit: a starting point
+    /// for a config file.
+    #[arg(long)]
+    pub print_config: bool,
     /// Label only the first N frames (in name order).
     #[arg(long)]
     pub limit: Option<usize>,
@@ -191,29 +196,37 @@ pub fn run(args: Args) -> Result<()> {
     if args.estimate_mount {
         params.mount.estimate = true;
     }
+    if args.print_config {
+        print!("{}", params.to_toml_string());
+        return Ok(());
+    }
+    // clap requires both unless --print-config.
+    let (Some(input), Some(out)) = (args.input.clone(), args.out.clone()) else {
+        anyhow::bail!("give INPUT and --out DIR");
+    };
     let lab = Labeller::new(params.clone())?;
-    let mut scans = list_scans(&args.input)?;
+    let mut scans = list_scans(&input)?;
     if let Some(n) = args.limit {
         scans.truncate(n);
     }
     for sub in ["labels", "stats"].iter().chain(args.ply.then_some(&"ply")) {
-        std::fs::create_dir_all(args.out.join(sub))
-            .with_context(|| format!("creating {}", args.out.join(sub).display()))?;
+        std::fs::create_dir_all(out.join(sub))
+            .with_context(|| format!("creating {}", out.join(sub).display()))?;
     }
     let config = params.to_toml_string();
-    let before = std::fs::read_to_string(args.out.join("config.toml")).ok();
+    let before = std::fs::read_to_string(out.join("config.toml")).ok();
     let changed = before.as_deref().is_some_and(|b| b != config);
     if changed && !args.force {
         eprintln!(
             "note: {} was labelled with other parameters (its config.toml differs): every frame is labelled again",
-            args.out.display()
+            out.display()
         );
     }
-    write_atomic(&args.out.join("config.toml"), config.as_bytes())?;
+    write_atomic(&out.join("config.toml"), config.as_bytes())?;
     let redo = args.force || changed;
     let todo: Vec<&PathBuf> = scans
         .iter()
-        .filter(|s| redo || !frame_done(&args.out, s, args.ply))
+        .filter(|s| redo || !frame_done(&out, s, args.ply))
         .collect();
     let skipped = scans.len() - todo.len();
     let pb = crate::ui::progress(todo.len() as u64, "label");
@@ -222,7 +235,7 @@ pub fn run(args: Args) -> Result<()> {
     let done: Vec<(String, autolabel::label::LabelStats)> = todo
         .par_iter()
         .filter_map(|s| {
-            let r = label_one(&lab, s, &args.out, args.ply, args.repeat);
+            let r = label_one(&lab, s, &out, args.ply, args.repeat);
             pb.inc(1);
             match r {
                 Ok(r) => Some((frame_name(s), r.stats)),
@@ -245,9 +258,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut ms: Vec<f64> = done.iter().map(|(_, s)| s.ms_total).collect();
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
-    let folder = FolderSummary::read(&args.out, &scans, &params.checks)?;
+    let folder = FolderSummary::read(&out, &scans, &params.checks)?;
     let summary = json!({
-        "input": args.input.display().to_string(),
+        "input": input.display().to_string(),
         "sensor": args.sensor,
         "frames": scans.len(),
         "labelled": done.len(),
@@ -268,7 +281,7 @@ pub fn run(args: Args) -> Result<()> {
                   "points/road/...": "points, over every labelled frame of the folder"},
     });
     write_atomic(
-        &args.out.join("summary.json"),
+        &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     println!(
@@ -281,7 +294,7 @@ pub fn run(args: Args) -> Result<()> {
         folder.total_warnings(),
         folder.warned.len(),
         folder.names_line(),
-        args.out.display()
+        out.display()
     );
     if failures.is_empty() {
         Ok(())
