@@ -45,6 +45,11 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Label, project and train on your own drive (resumable).
     Run(cmd::run::Args),
+    /// Print a shell completion script: `roadlabel completions bash > /etc/bash_completion.d/roadlabel`.
+    Completions {
+        /// The shell: bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
 }
 
 fn main() {
@@ -71,6 +76,16 @@ fn main() {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "roadlabel",
+                &mut std::io::stdout(),
+            );
+            Ok(())
+        }
     };
     if let Err(e) = result {
         ui::print_error(&e);

@@ -251,3 +251,24 @@ fn bad_inputs_give_clear_errors() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::metadata(p("o.bin")).unwrap().len(), 16);
 }
+
+#[test]
+fn shell_completions_name_the_subcommands() {
+    for shell in ["bash", "zsh", "fish"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_roadlabel"))
+            .args(["completions", shell])
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            text.contains("eval-labels") && text.contains("sensor"),
+            "{shell}"
+        );
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_roadlabel"))
+        .args(["completions", "tcsh"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}

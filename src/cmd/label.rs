@@ -35,7 +35,9 @@ pub struct Args {
     /// TOML file overriding the preset's params (only the fields it names).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Estimate the sensor height and tilt from each scan instead of the preset's mount.
+    /// Always level each scan with the mount estimated from it (by default the estimate only
+    /// replaces the preset's mount where they disagree beyond mount.max_height_diff_m /
+    /// max_tilt_diff_deg, with a warning).
     #[arg(long)]
     pub estimate_mount: bool,
     /// Also write coloured PLY files.
