@@ -68,13 +68,24 @@ fn a_mount_off_by_half_a_metre_is_caught_and_corrected() {
                 (f - f_good).abs() <= 1.0,
                 "seed {seed} dh {dh}: road F1 {f} vs {f_good}"
             );
-            // Without the check the same wrong mount labels far worse: the check matters.
+            // Without the check the same wrong mount labels far worse (+0.5 m: no ground at all;
+            // -0.5 m: road F1 82-84 on these seeds): the check matters.
             p.mount.check = false;
-            let unchecked = road_f1(&label(&p, &cloud), &gt);
-            assert!(
-                unchecked < f_good - 1.0 || dh > 0.0,
-                "unchecked {unchecked}"
+            let un = label(&p, &cloud);
+            let g = |r: &LabelResult| Scores::score(&r.labels, &gt).unwrap().ground.prf().f1;
+            let (fu, gu) = (road_f1(&un, &gt), g(&un));
+            eprintln!(
+                "  unchecked: road F1 {fu:.2}, ground F1 {gu:.2} (checked {:.2})",
+                g(&r)
             );
+            assert!(
+                fu < f_good - 1.0 && gu < g(&r) - 2.0,
+                "unchecked road {fu} ground {gu}"
+            );
+            // Even unchecked, a scan left with no ground is not passed in silence.
+            if gu < 10.0 {
+                assert!(has(&un, "ground_share_low"), "{:?}", un.warnings);
+            }
         }
     }
 }

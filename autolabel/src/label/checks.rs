@@ -59,17 +59,13 @@ pub enum Warning {
 }
 
 impl Warning {
-    /// The warning's name, as written in JSON (`warning` field).
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::MountDisagrees { .. } => "mount_disagrees",
-            Self::MountNotEstimated => "mount_not_estimated",
-            Self::MountJump { .. } => "mount_jump",
-            Self::IntensityUninformative { .. } => "intensity_uninformative",
-            Self::GroundShareLow { .. } => "ground_share_low",
-            Self::GroundShareHigh { .. } => "ground_share_high",
-            Self::NoRoad => "no_road",
-        }
+    /// The warning's name, as written in JSON (its serde tag, `warning` field): one source
+    /// for both.
+    pub fn name(&self) -> String {
+        serde_json::to_value(self)
+            .ok()
+            .and_then(|v| v["warning"].as_str().map(str::to_string))
+            .unwrap_or_default()
     }
 }
 
@@ -174,5 +170,18 @@ mod tests {
         );
         assert!(result_warnings(500, 300, 1000, &p).is_empty());
         assert_eq!(result_warnings(990, 10, 1000, &p).len(), 1);
+    }
+}
+
+#[cfg(test)]
+mod name_tests {
+    use super::*;
+
+    #[test]
+    fn names_are_the_json_tags() {
+        assert_eq!(Warning::NoRoad.name(), "no_road");
+        assert_eq!(Warning::MountNotEstimated.name(), "mount_not_estimated");
+        let w = Warning::IntensityUninformative { distinct: 1 };
+        assert_eq!(w.name(), "intensity_uninformative");
     }
 }
