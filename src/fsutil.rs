@@ -1,28 +1,30 @@
 //! File writing shared by the subcommands.
 
 use anyhow::{Context, Result};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// Writes `path` atomically (`<path>.tmp`, then rename), creating its folder, so a killed run
-/// never leaves a half-written output behind.
+/// Writes `path` atomically with the one writer of the project ([`durable::write_atomic`]),
+/// creating its folder, so a killed run never leaves a half-written output behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    durable::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Locks the output folder `dir` for this command (created when missing), or fails naming the
+/// run that holds it: two runs into one folder would race on its renames and summaries.
+pub fn lock_folder(dir: &Path) -> Result<durable::FolderLock> {
+    Ok(durable::FolderLock::acquire(dir)?)
+}
+
+/// Removes the temporary files a killed run left in `dir` and its sub-folders `subs` (call it
+/// holding the folder's lock: then no other run is writing them); returns how many.
+pub fn sweep_stale(dir: &Path, subs: &[&str]) -> Result<usize> {
+    let mut n = 0;
+    for d in std::iter::once(dir.to_path_buf()).chain(subs.iter().map(|s| dir.join(s))) {
+        n += durable::remove_stale(&d, &[])
+            .with_context(|| format!("removing temporary files in {}", d.display()))?
+            .len();
     }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let written = std::fs::write(&tmp, bytes)
-        .with_context(|| format!("writing {}", tmp.display()))
-        .and_then(|()| {
-            std::fs::rename(&tmp, path)
-                .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
-        });
-    if written.is_err() {
-        // A partial temp file (a full disk, a failed rename) is never left behind.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    Ok(n)
 }
 
 /// Writes a report the user named: `-` is standard output, anything else a file written

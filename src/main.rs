@@ -1,6 +1,7 @@
 //! `roadlabel`: the command-line front end. Every pipeline stage is a subcommand; the
 //! libraries do the work, this binary owns stdout, progress bars and exit codes
-//! (0 success, 1 the work failed, 2 bad usage).
+//! (0 success, 1 the work failed, 2 bad usage, 130 interrupted by SIGINT / SIGTERM after the
+//! frames in flight and the summary were written).
 
 mod cmd;
 mod fsutil;
@@ -89,6 +90,9 @@ fn main() {
     };
     if let Err(e) = result {
         ui::print_error(&e);
+        if e.downcast_ref::<ui::Interrupted>().is_some() {
+            std::process::exit(durable::interrupt::EXIT_CODE);
+        }
         std::process::exit(1);
     }
 }

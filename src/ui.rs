@@ -1,4 +1,4 @@
-//! Terminal output shared by the subcommands: progress bars and error printing.
+//! Terminal output shared by the subcommands: progress bars, error printing and interrupts.
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -22,4 +22,30 @@ pub fn print_error(e: &anyhow::Error) {
     for cause in e.chain().skip(1) {
         eprintln!("  caused by: {cause}");
     }
+}
+
+/// The error of a command stopped by SIGINT / SIGTERM after it finished the frames in flight
+/// and wrote its summary; `main` exits with [`durable::interrupt::EXIT_CODE`] (130).
+#[derive(Debug)]
+pub struct Interrupted {
+    /// Frames not started.
+    pub left: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "interrupted: {} frames not started; the summary describes the frames done, and the same command finishes the rest",
+            self.left
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// Installs the interrupt handler of a frame-processing command: the first Ctrl-C lets the
+/// frames in flight finish and the summary be written; a second one ends the process.
+pub fn watch_interrupts() -> anyhow::Result<()> {
+    durable::interrupt::install().map_err(anyhow::Error::msg)
 }

@@ -13,7 +13,6 @@
 //! along the optical axis of camera `i`. Neither file carries an image size: cameras are
 //! returned with `width = height = 0` ("unknown"); set it with [`Rig::set_image_size`].
 
-use std::io::Write;
 use std::path::Path;
 
 use nalgebra::{Matrix3, Matrix3x4, Matrix4};
@@ -149,17 +148,9 @@ pub fn write_odometry_single(
     write_odometry(path, &[p; 4], tr)
 }
 
-/// Write `bytes` to `path` through `path.tmp` and a rename.
+/// Write `bytes` to `path` with the project's atomic writer.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CalibError> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    let mut f = std::fs::File::create(&tmp).map_err(|e| CalibError::io(&tmp, e))?;
-    f.write_all(bytes)
-        .and_then(|_| f.sync_all())
-        .map_err(|e| CalibError::io(&tmp, e))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| CalibError::io(path, e))
+    durable::write_atomic(path, bytes).map_err(|e| CalibError::io(path, e))
 }
 
 #[cfg(test)]

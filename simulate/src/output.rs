@@ -14,7 +14,7 @@
 //!
 //! Frames are generated in parallel (rayon); every file is written atomically.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use autolabel::classes;
 use image::ImageEncoder;
@@ -108,13 +108,9 @@ pub fn frame_stats(cam: &CameraModel, f: &Frame, i: usize) -> FrameStats {
     }
 }
 
-/// Write `bytes` to `path` through `path.tmp` and a rename.
+/// Write `bytes` to `path` with the project's atomic writer.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(|e| SimError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
+    durable::write_atomic(path, bytes).map_err(|e| SimError::io(path, e))
 }
 
 fn write_png(

@@ -342,7 +342,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     cfg.validate()?;
     let out = a.out.clone();
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let _lock = crate::fsutil::lock_folder(&out)?;
     let cfg_path = out.join("config.toml");
     let cfg_text = toml::to_string(&cfg)?;
     if cfg_path.is_file() {

@@ -8,6 +8,7 @@ use autolabel::label::{checks, presets, LabelParams, LabelResult, Labeller, Moun
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -206,6 +207,9 @@ pub fn run(args: Args) -> Result<()> {
     let (Some(input), Some(out)) = (args.input.clone(), args.out.clone()) else {
         anyhow::bail!("give INPUT and --out DIR");
     };
+    let _lock = crate::fsutil::lock_folder(&out)?;
+    crate::fsutil::sweep_stale(&out, &["labels", "stats", "ply"])?;
+    crate::ui::watch_interrupts()?;
     let lab = Labeller::new(params.clone())?;
     let mut scans = list_scans(&input)?;
     if let Some(n) = args.limit {
@@ -233,10 +237,15 @@ pub fn run(args: Args) -> Result<()> {
     let skipped = scans.len() - todo.len();
     let pb = crate::ui::progress(todo.len() as u64, "label");
     let failures = Mutex::new(Vec::new());
+    let not_started = AtomicUsize::new(0);
     let t0 = Instant::now();
     let done: Vec<(String, autolabel::label::LabelStats)> = todo
         .par_iter()
         .filter_map(|s| {
+            if durable::interrupt::requested() {
+                not_started.fetch_add(1, Ordering::Relaxed);
+                return None;
+            }
             let r = label_one(&lab, s, &out, args.ply, args.repeat);
             pb.inc(1);
             match r {
@@ -257,6 +266,7 @@ pub fn run(args: Args) -> Result<()> {
     pb.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let failures = failures.into_inner().unwrap_or_default();
+    let not_started = not_started.into_inner();
     let mut ms: Vec<f64> = done.iter().map(|(_, s)| s.ms_total).collect();
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
@@ -268,6 +278,7 @@ pub fn run(args: Args) -> Result<()> {
         "labelled": done.len(),
         "skipped_done": skipped,
         "failed": failures,
+        "interrupted_not_started": not_started,
         "frames_with_labels": folder.frames,
         "points": folder.counts[0],
         "road": folder.counts[1],
@@ -298,6 +309,9 @@ pub fn run(args: Args) -> Result<()> {
         folder.names_line(),
         out.display()
     );
+    if not_started > 0 {
+        return Err(crate::ui::Interrupted { left: not_started }.into());
+    }
     if failures.is_empty() {
         Ok(())
     } else {

@@ -1,6 +1,6 @@
 //! `roadlabel predict`: road masks for a folder of images with a trained model.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use trainer::eval::{self, Model};
 
@@ -36,7 +36,7 @@ pub fn run(a: Args) -> Result<()> {
     if images.is_empty() {
         anyhow::bail!("{}: no png/jpg images", a.images.display());
     }
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let _lock = crate::fsutil::lock_folder(&a.out)?;
     let bar = crate::ui::progress(images.len() as u64, "predict");
     let mut road = 0.0;
     for img in &images {

@@ -107,6 +107,13 @@ pub fn run(args: Args) -> Result<()> {
         val_every: args.val_every,
         force: args.force,
     };
+    let _lock = crate::fsutil::lock_folder(&opts.out)?;
+    let dirs = projector::dataset::output_dirs();
+    crate::fsutil::sweep_stale(
+        &opts.out,
+        &dirs.iter().map(String::as_str).collect::<Vec<_>>(),
+    )?;
+    crate::ui::watch_interrupts()?;
     let n = projector::dataset::Drive::open(&opts.drive)
         .map(|d| d.frames.len())
         .unwrap_or(0);
@@ -156,6 +163,12 @@ pub fn run(args: Args) -> Result<()> {
             warnings.len(),
             summary.manifest.samples.len()
         );
+    }
+    if summary.interrupted > 0 {
+        return Err(crate::ui::Interrupted {
+            left: summary.interrupted,
+        }
+        .into());
     }
     if !summary.failed.is_empty() {
         anyhow::bail!(

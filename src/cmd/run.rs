@@ -97,7 +97,7 @@ pub fn run(a: Args) -> Result<()> {
         None => default_calib(&a.drive)?,
     };
     let lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let _lock = crate::fsutil::lock_folder(&a.out)?;
     let mut st = Stages::load(&a.out)?;
     let run_stage =
         |st: &mut Stages, name: &str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {

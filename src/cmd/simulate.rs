@@ -118,6 +118,7 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     let p = p.resolved()?;
+    let _lock = crate::fsutil::lock_folder(&args.out)?;
     let pb = crate::ui::progress(p.frames as u64, "simulate");
     let t0 = Instant::now();
     let stats = simulate::write_sequence(&p, &args.out, &|| pb.inc(1))

@@ -233,6 +233,7 @@ pub fn run(a: Args) -> Result<()> {
         (None, None) => bail!("give --out RUN for a new run or --resume RUN to continue one"),
     };
     params.validate()?;
+    let _lock = crate::fsutil::lock_folder(&run_dir)?;
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut spe = 0;
     let summary = train::train(&a.data, &run_dir, &params, resume, &mut |ev| match ev {

@@ -6,9 +6,9 @@ use std::path::Path;
 
 /// Writes a PNG atomically.
 pub fn save_png(img: &RgbImage, path: &Path) -> Result<(), image::ImageError> {
-    let tmp = path.with_extension("png.tmp");
-    img.save_with_format(&tmp, image::ImageFormat::Png)?;
-    std::fs::rename(&tmp, path).map_err(image::ImageError::IoError)
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png)?;
+    crate::atomic::write_atomic(path, bytes.get_ref()).map_err(image::ImageError::IoError)
 }
 
 fn line(img: &mut RgbImage, (x0, y0): (f64, f64), (x1, y1): (f64, f64), c: Rgb<u8>) {

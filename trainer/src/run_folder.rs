@@ -11,7 +11,6 @@
 use crate::atomic;
 use crate::checkpoint::{self, CheckpointError, Meta};
 use crate::train::{io_err, EpochMetrics, TrainError};
-use std::io::Write;
 use std::path::Path;
 
 /// The run folder's latest checkpoint (the commit point of an epoch).
@@ -136,13 +135,9 @@ pub fn read_metrics(path: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
 
 /// Appends one line to `metrics.jsonl`.
 pub(crate) fn append_metrics(path: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
-    let line = serde_json::to_string(m).map_err(|e| io_err(path, e))?;
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(|e| io_err(path, e))?;
-    writeln!(f, "{line}").map_err(|e| io_err(path, e))
+    let mut line = serde_json::to_string(m).map_err(|e| io_err(path, e))?;
+    line.push('\n');
+    durable::append(path, line.as_bytes()).map_err(|e| io_err(path, e))
 }
 
 /// Keeps the lines of epochs before `epochs_done` byte for byte and drops the rest: the line

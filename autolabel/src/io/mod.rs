@@ -34,7 +34,7 @@ pub use error::FormatError;
 
 use crate::PointCloud;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The on-disk formats [`read_cloud`] and [`write_cloud`] know, chosen by file name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -245,22 +245,11 @@ pub(crate) fn read_bytes(path: &Path, format: &'static str) -> Result<Vec<u8>, F
     Ok(bytes)
 }
 
-/// Write `bytes` to `<path>.tmp`, then rename it to `path`.
+/// Write `bytes` to `path` with the project's atomic writer.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FormatError> {
-    let mut tmp_name = path.as_os_str().to_owned();
-    tmp_name.push(".tmp");
-    let tmp = PathBuf::from(tmp_name);
-    let io_err = |source| FormatError::Io {
+    durable::write_atomic(path, bytes).map_err(|source| FormatError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    std::fs::write(&tmp, bytes).map_err(io_err)?;
-    std::fs::rename(&tmp, path).map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        FormatError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
     })
 }
 

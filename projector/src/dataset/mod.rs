@@ -74,6 +74,8 @@ pub enum FrameOutcome {
     Skipped(Vec<SampleRecord>),
     /// Failed; the batch went on.
     Failed(FrameError),
+    /// Not started: an interrupt arrived first ([`durable::interrupt`]); a rerun does it.
+    Interrupted,
 }
 
 /// Where the time went, seconds summed over all worker threads (so on `n` threads the wall
@@ -122,12 +124,24 @@ pub struct DatasetSummary {
     pub skipped: usize,
     /// Frames that failed, with their errors.
     pub failed: Vec<FrameError>,
+    /// Frames not started because an interrupt arrived (the manifest holds the others).
+    pub interrupted: usize,
     /// The manifest written.
     pub manifest: Manifest,
 }
 
 /// The sub-folders of a dataset.
 const DIRS: [&str; 6] = ["images", "road", "points", "gt", "overlay", "meta"];
+/// The sub-folders of the evocargo layout, each with `train/` and `val/`.
+const EVOCARGO_DIRS: [&str; 4] = ["images", "seg_points", "seg_points_total", "seg_masks"];
+
+/// Every folder under a dataset's root that this crate writes files into.
+pub fn output_dirs() -> Vec<String> {
+    let evo = EVOCARGO_DIRS
+        .iter()
+        .flat_map(|d| ["train", "val"].map(|s| format!("{d}/{s}")));
+    DIRS.iter().map(|d| d.to_string()).chain(evo).collect()
+}
 
 /// Build the dataset. Frames run in parallel (rayon); `on_frame` is called once per frame as it
 /// finishes (for a progress bar). Per-frame failures are collected, not fatal; the manifest is
@@ -147,7 +161,7 @@ pub fn build_dataset(
         mkdir(opts.out.join(d))?;
     }
     if opts.evocargo {
-        for d in ["images", "seg_points", "seg_points_total", "seg_masks"] {
+        for d in EVOCARGO_DIRS {
             for s in ["train", "val"] {
                 mkdir(opts.out.join(d).join(s))?;
             }
@@ -176,6 +190,7 @@ pub fn build_dataset(
             };
             let outcome = match ctx.resume() {
                 Some(records) => FrameOutcome::Skipped(records),
+                None if durable::interrupt::requested() => FrameOutcome::Interrupted,
                 None => match ctx.run() {
                     Ok(records) => FrameOutcome::Done(records),
                     Err(e) => FrameOutcome::Failed(e),
@@ -186,8 +201,8 @@ pub fn build_dataset(
         })
         .collect();
 
-    let (mut done, mut skipped, mut samples, mut failed, mut failed_records) =
-        (0, 0, vec![], vec![], vec![]);
+    let (mut done, mut skipped, mut interrupted) = (0, 0, 0);
+    let (mut samples, mut failed, mut failed_records) = (vec![], vec![], vec![]);
     for (frame, o) in outcomes {
         match o {
             FrameOutcome::Done(r) => {
@@ -205,6 +220,7 @@ pub fn build_dataset(
                 });
                 failed.push(e);
             }
+            FrameOutcome::Interrupted => interrupted += 1,
         }
     }
     samples.sort_by(|a, b| a.name.cmp(&b.name));
@@ -233,6 +249,7 @@ pub fn build_dataset(
         done,
         skipped,
         failed,
+        interrupted,
         manifest,
     })
 }

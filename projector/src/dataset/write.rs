@@ -1,21 +1,12 @@
 //! Atomic output writing (`path.tmp`, then rename) and the overlay picture.
 
-use std::io::Write;
 use std::path::Path;
 
 use image::{GrayImage, ImageEncoder, RgbImage};
 
-/// Write `bytes` to `path` atomically: into `path.tmp`, then renamed over `path`.
+/// Write `bytes` to `path` with the project's atomic writer ([`durable::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all().ok();
-    }
-    std::fs::rename(&tmp, path)
+    durable::write_atomic(path, bytes)
 }
 
 fn io_err(e: image::ImageError) -> std::io::Error {

@@ -418,7 +418,9 @@ pub fn parse_pcd(path: &Path, bytes: &[u8]) -> Result<(PointCloud, Option<Vec<u3
                 .lines()
                 .enumerate()
                 .filter(|(_, l)| !l.trim().is_empty());
-            let mut toks: Vec<&str> = Vec::with_capacity(per_point);
+            // A header's COUNT can claim more values than the data holds bytes (found by
+            // tests/mutants.rs: a 64 GiB request); a line cannot hold more than that.
+            let mut toks: Vec<&str> = Vec::with_capacity(per_point.min(data.len() / 2 + 1));
             for i in 0..n {
                 let Some((line_idx, line)) = lines.next() else {
                     return Err(truncated(format!(
