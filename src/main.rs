@@ -45,6 +45,11 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Label, project and train on your own drive (resumable).
     Run(cmd::run::Args),
+    /// Put the shards of a `label --shard` / `project --shard` run back together.
+    Merge(cmd::merge::Args),
+    /// Write job files that run `label` / `project` as shards: a Slurm array, a Kubernetes Indexed Job.
+    #[command(subcommand)]
+    Plan(cmd::plan::Engine),
     /// Print a shell completion script: `roadlabel completions bash > /etc/bash_completion.d/roadlabel`.
     Completions {
         /// The shell: bash, zsh, fish, elvish or powershell.
@@ -76,6 +81,8 @@ fn main() {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Merge(a) => cmd::merge::run(a),
+        Command::Plan(e) => cmd::plan::run(e),
         Command::Completions { shell } => {
             use clap::CommandFactory;
             clap_complete::generate(

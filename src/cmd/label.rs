@@ -23,8 +23,18 @@ DIR/summary.json and the effective DIR/config.toml. A rerun skips frames already
 pub struct Args {
     /// A scan file (.bin, .pcd.bin, .ply, .pcd) or a folder: a `velodyne/` folder, a
     /// SemanticKITTI sequence (holding `velodyne/`), or any folder of scans.
-    #[arg(required_unless_present = "print_config")]
+    #[arg(required_unless_present_any = ["print_config", "drives"], conflicts_with = "drives")]
     pub input: Option<PathBuf>,
+    /// A work list instead of INPUT: a file of drive folders (or scan folders), one a line (`#`
+    /// comments; relative to the file's folder). Each drive's outputs go to DIR/<key>/, the key
+    /// being the shortest run of the path's last folder names that tells the drives apart.
+    #[arg(long)]
+    pub drives: Option<PathBuf>,
+    /// Label only shard K of N (0-based) of the work list: one contiguous run of its frames.
+    /// The shard writes its frames and DIR/shards/K-of-N.json; `roadlabel merge DIR` writes
+    /// summary.json and config.toml once every shard has reported.
+    #[arg(long, value_parser = super::shard::shard_spec)]
+    pub shard: Option<shards::ShardSpec>,
     /// Output folder.
     #[arg(long, required_unless_present = "print_config")]
     pub out: Option<PathBuf>,
@@ -50,7 +60,7 @@ pub struct Args {
     /// for a config file.
     #[arg(long)]
     pub print_config: bool,
-    /// Label only the first N frames (in name order).
+    /// Label only the first N frames (in name order; of each drive with --drives).
     #[arg(long)]
     pub limit: Option<usize>,
     /// Label each frame N times and record the median time in its stats (for benchmarks:
@@ -192,6 +202,35 @@ fn frame_done(out: &Path, scan: &Path, ply: bool) -> bool {
         && (!ply || out.join("ply").join(format!("{name}.ply")).is_file())
 }
 
+/// What labelling one drive's frames did.
+pub struct DriveRun {
+    /// Labelling time of each frame labelled now, milliseconds.
+    pub labelled_ms: Vec<f64>,
+    /// Frames already done.
+    pub skipped: usize,
+    /// Scans that failed, with the error.
+    pub failed: Vec<(String, String)>,
+    /// Frames labelled or tried now.
+    pub tried: usize,
+}
+
+/// The shard part of `label`'s report (`shards/K-of-N.json`): what `roadlabel merge` needs to
+/// write the folders' `summary.json` and `config.toml` as one run would have.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelShard {
+    /// The sensor preset.
+    pub sensor: String,
+    /// The effective params (what `config.toml` holds).
+    pub config: String,
+    /// `--limit`: frames per drive.
+    pub limit: Option<usize>,
+    /// Per drive of the work list: labelling time of each frame labelled now, milliseconds.
+    pub ms: Vec<Vec<f64>>,
+    /// Per drive: frames already done.
+    pub skipped: Vec<usize>,
+}
+
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let mut params = load_params(&args.sensor, args.config.as_deref())?;
@@ -202,20 +241,69 @@ pub fn run(args: Args) -> Result<()> {
         print!("{}", params.to_toml_string());
         return Ok(());
     }
-    // clap requires both unless --print-config.
-    let (Some(input), Some(out)) = (args.input.clone(), args.out.clone()) else {
+    // clap requires INPUT or --drives, and --out, unless --print-config.
+    let Some(out) = args.out.clone() else {
         anyhow::bail!("give INPUT and --out DIR");
     };
     let lab = Labeller::new(params.clone())?;
-    let mut scans = list_scans(&input)?;
-    if let Some(n) = args.limit {
-        scans.truncate(n);
+    let work = super::shard::work_list(args.input.as_deref(), args.drives.as_deref())?;
+    let scans = work
+        .drives
+        .iter()
+        .map(|d| list_scans(&d.path).map(|s| s.into_iter().take(args.limit.unwrap_or(usize::MAX)).collect()))
+        .collect::<Result<Vec<Vec<PathBuf>>>>()?;
+    let counts: Vec<usize> = scans.iter().map(Vec::len).collect();
+    let spec = args.shard.unwrap_or(shards::ShardSpec::WHOLE);
+    let shares = shards::report::shares(&work, &counts, spec);
+    let t0 = Instant::now();
+    let mut runs = Vec::with_capacity(work.drives.len());
+    for ((d, scans), share) in work.drives.iter().zip(&scans).zip(&shares) {
+        let t = Instant::now();
+        let r = label_drive(&lab, &args, &d.out_dir(&out), scans, share.start..share.end)?;
+        if args.shard.is_none() {
+            let s = Summary { input: &d.path.display().to_string(), sensor: &args.sensor, scans, wall_s: t.elapsed().as_secs_f64(), threads: rayon::current_num_threads() };
+            println!("{}", write_summary(&d.out_dir(&out), &s, &r, &params.checks)?);
+        }
+        runs.push(r);
     }
+    let failed: Vec<(String, String)> = runs.iter().flat_map(|r| r.failed.clone()).collect();
+    let tried: usize = runs.iter().map(|r| r.tried).sum();
+    if let Some(spec) = args.shard {
+        let run = super::shard::ShardRun {
+            spec,
+            done: runs.iter().map(|r| r.labelled_ms.len()).sum(),
+            skipped: runs.iter().map(|r| r.skipped).sum(),
+            failed: work.drives.iter().zip(&runs).flat_map(|(d, r)| r.failed.iter().map(|(f, e)| shards::FailedItem { drive: d.key.clone(), frame: f.clone(), error: e.clone() })).collect(),
+            drives: shares,
+            wall_s: t0.elapsed().as_secs_f64(),
+        };
+        let (done, skipped, nfail) = (run.done, run.skipped, run.failed.len());
+        let payload = LabelShard {
+            sensor: args.sensor.clone(),
+            config: params.to_toml_string(),
+            limit: args.limit,
+            ms: runs.iter().map(|r| r.labelled_ms.clone()).collect(),
+            skipped: runs.iter().map(|r| r.skipped).collect(),
+        };
+        let path = super::shard::write_report(&out, "label", run, payload)?;
+        println!("{}", super::shard::report_line(spec, done, skipped, nfail, &path));
+    }
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        let names: Vec<&str> = failed.iter().map(|f| f.0.as_str()).collect();
+        anyhow::bail!("{} of {} frames failed: {}", failed.len(), tried, names.join(", "))
+    }
+}
+
+/// Labels the frames `range` of one drive's `scans` into `out` (a shard writes no
+/// `config.toml`: `roadlabel merge` does, once every shard has reported).
+fn label_drive(lab: &Labeller, args: &Args, out: &Path, scans: &[PathBuf], range: std::ops::Range<usize>) -> Result<DriveRun> {
     for sub in ["labels", "stats"].iter().chain(args.ply.then_some(&"ply")) {
         std::fs::create_dir_all(out.join(sub))
             .with_context(|| format!("creating {}", out.join(sub).display()))?;
     }
-    let config = params.to_toml_string();
+    let config = lab.params().to_toml_string();
     let before = std::fs::read_to_string(out.join("config.toml")).ok();
     let changed = before.as_deref().is_some_and(|b| b != config);
     if changed && !args.force {
@@ -224,30 +312,30 @@ pub fn run(args: Args) -> Result<()> {
             out.display()
         );
     }
-    write_atomic(&out.join("config.toml"), config.as_bytes())?;
+    if args.shard.is_none() {
+        write_atomic(&out.join("config.toml"), config.as_bytes())?;
+    }
     let redo = args.force || changed;
-    let todo: Vec<&PathBuf> = scans
+    let todo: Vec<&PathBuf> = scans[range.clone()]
         .iter()
-        .filter(|s| redo || !frame_done(&out, s, args.ply))
+        .filter(|s| redo || !frame_done(out, s, args.ply))
         .collect();
-    let skipped = scans.len() - todo.len();
+    let skipped = range.len() - todo.len();
     let pb = crate::ui::progress(todo.len() as u64, "label");
     let failures = Mutex::new(Vec::new());
-    let t0 = Instant::now();
-    let done: Vec<(String, autolabel::label::LabelStats)> = todo
+    let labelled_ms: Vec<f64> = todo
         .par_iter()
         .filter_map(|s| {
-            let r = label_one(&lab, s, &out, args.ply, args.repeat);
+            let r = label_one(lab, s, out, args.ply, args.repeat);
             pb.inc(1);
             match r {
-                Ok(r) => Some((frame_name(s), r.stats)),
+                Ok(r) => Some(r.stats.ms_total),
                 Err(e) => {
-                    pb.suspend(|| {
-                        crate::ui::print_error(&e.context(format!("frame {}", s.display())))
-                    });
+                    let e = e.context(format!("frame {}", s.display()));
+                    pb.suspend(|| crate::ui::print_error(&e));
                     failures
                         .lock()
-                        .map(|mut f| f.push(s.display().to_string()))
+                        .map(|mut f| f.push((s.display().to_string(), format!("{e:#}"))))
                         .ok();
                     None
                 }
@@ -255,18 +343,39 @@ pub fn run(args: Args) -> Result<()> {
         })
         .collect();
     pb.finish_and_clear();
-    let wall = t0.elapsed().as_secs_f64();
-    let failures = failures.into_inner().unwrap_or_default();
-    let mut ms: Vec<f64> = done.iter().map(|(_, s)| s.ms_total).collect();
+    let mut failed = failures.into_inner().unwrap_or_default();
+    failed.sort();
+    Ok(DriveRun { labelled_ms, skipped, failed, tried: todo.len() })
+}
+
+/// What a folder's `summary.json` says beside the per-frame stats.
+pub struct Summary<'a> {
+    /// The input as given.
+    pub input: &'a str,
+    /// The sensor preset.
+    pub sensor: &'a str,
+    /// Every scan of the input (name order).
+    pub scans: &'a [PathBuf],
+    /// Wall time, seconds.
+    pub wall_s: f64,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// Writes `out/summary.json` (the totals and warnings over every labelled frame of the
+/// folder) and returns `label`'s last line. `roadlabel merge` writes it this way too.
+pub fn write_summary(out: &Path, s: &Summary, run: &DriveRun, checks: &CheckParams) -> Result<String> {
+    let mut ms = run.labelled_ms.clone();
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
-    let folder = FolderSummary::read(&out, &scans, &params.checks)?;
+    let failures: Vec<&str> = run.failed.iter().map(|f| f.0.as_str()).collect();
+    let folder = FolderSummary::read(out, s.scans, checks)?;
     let summary = json!({
-        "input": input.display().to_string(),
-        "sensor": args.sensor,
-        "frames": scans.len(),
-        "labelled": done.len(),
-        "skipped_done": skipped,
+        "input": s.input,
+        "sensor": s.sensor,
+        "frames": s.scans.len(),
+        "labelled": run.labelled_ms.len(),
+        "skipped_done": run.skipped,
         "failed": failures,
         "frames_with_labels": folder.frames,
         "points": folder.counts[0],
@@ -277,8 +386,8 @@ pub fn run(args: Args) -> Result<()> {
         "warnings": folder.by_name,
         "frames_with_warnings": folder.warned,
         "median_ms_per_scan": median,
-        "wall_s": wall,
-        "threads": rayon::current_num_threads(),
+        "wall_s": s.wall_s,
+        "threads": s.threads,
         "units": {"wall_s": "seconds", "median_ms_per_scan": "milliseconds (this invocation's frames)",
                   "points/road/...": "points, over every labelled frame of the folder"},
     });
@@ -286,28 +395,18 @@ pub fn run(args: Args) -> Result<()> {
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
-    println!(
+    Ok(format!(
         "labelled {} frames ({} already done, {} failed) in {:.2} s; median {:.2} ms/scan; {} warnings on {} frames{}; output {}",
-        done.len(),
-        skipped,
-        failures.len(),
-        wall,
+        run.labelled_ms.len(),
+        run.skipped,
+        run.failed.len(),
+        s.wall_s,
         median,
         folder.total_warnings(),
         folder.warned.len(),
         folder.names_line(),
         out.display()
-    );
-    if failures.is_empty() {
-        Ok(())
-    } else {
-        anyhow::bail!(
-            "{} of {} frames failed: {}",
-            failures.len(),
-            todo.len(),
-            failures.join(", ")
-        )
-    }
+    ))
 }
 
 /// The folder's totals over every frame with labels (this run's and earlier runs'), from

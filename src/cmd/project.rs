@@ -1,9 +1,11 @@
 //! `roadlabel project`: labelled scans into camera training data (road / points masks).
 
 use anyhow::{Context, Result};
-use projector::dataset::{build_dataset, DatasetOptions, FrameOutcome};
+use projector::dataset::{build_dataset, build_frames, DatasetOptions, Drive, FrameOutcome};
 use projector::ProjectParams;
-use std::path::PathBuf;
+use shards::DriveEntry;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Project labelled lidar scans into the camera images: road and all-points masks per frame.
 #[derive(clap::Args)]
@@ -14,8 +16,18 @@ roadlabel project --drive seq/00 --labels labelled/labels --calib seq/00/calib.t
 pub struct Args {
     /// Drive folder in KITTI layout (velodyne/, image_2/, image_3/; SemanticKITTI sequences and
     /// simulated drives as they are; gt_road/ or gt_image_2/ dense masks when present).
+    #[arg(long, required_unless_present = "drives", conflicts_with = "drives")]
+    pub drive: Option<PathBuf>,
+    /// A work list instead of --drive: a file of drive folders, one a line (`#` comments;
+    /// relative to the file's folder). Drive <key>'s dataset goes to DATASET/<key>/ and its
+    /// labels are read from LABELS/<key>/labels (the output of `label --drives`).
     #[arg(long)]
-    pub drive: PathBuf,
+    pub drives: Option<PathBuf>,
+    /// Project only shard K of N (0-based) of the work list: one contiguous run of its frames.
+    /// The shard writes its samples and DATASET/shards/K-of-N.json; `roadlabel merge DATASET`
+    /// writes manifest.json once every shard has reported.
+    #[arg(long, value_parser = super::shard::shard_spec)]
+    pub shard: Option<shards::ShardSpec>,
     /// Folder of <frame>.label files (the labeller's output or ground truth). Without it every
     /// point goes to the points mask and none is road.
     #[arg(long)]
@@ -56,8 +68,16 @@ pub struct Args {
     pub force: bool,
 }
 
-/// Run the subcommand.
-pub fn run(args: Args) -> Result<()> {
+/// The shard part of `project`'s report (`shards/K-of-N.json`): per drive of the work list, the
+/// manifest of this shard's frames, which `roadlabel merge` joins into each `manifest.json`.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProjectShard {
+    /// Per drive: the manifest of the shard's frames.
+    pub manifests: Vec<projector::dataset::Manifest>,
+}
+
+fn load_params(args: &Args) -> Result<ProjectParams> {
     let mut params = match &args.config {
         Some(p) => {
             let s =
@@ -79,48 +99,115 @@ pub fn run(args: Args) -> Result<()> {
         params.dilate_radius_px = r;
     }
     params.validate()?;
-    let calib = match args.calib {
-        Some(c) => c,
+    Ok(params)
+}
+
+/// The options of one drive of the work list: its labels (`--labels DIR`, with `--drives`
+/// `DIR/<key>/labels`), its calibration (`--calib`, else the drive's own), its output folder.
+fn drive_options(args: &Args, d: &DriveEntry, params: &ProjectParams) -> Result<DatasetOptions> {
+    let drive = d.path.clone();
+    let calib = match &args.calib {
+        Some(c) => c.clone(),
         None => {
-            let file = args.drive.join("calib.txt");
+            let file = drive.join("calib.txt");
             if file.is_file() {
                 file
-            } else if args.drive.join("calib").is_dir() {
-                args.drive.join("calib")
+            } else if drive.join("calib").is_dir() {
+                drive.join("calib")
             } else {
                 anyhow::bail!(
                     "no --calib given and neither {} nor {}/calib/ exists",
                     file.display(),
-                    args.drive.display()
+                    drive.display()
                 )
             }
         }
     };
-    let opts = DatasetOptions {
-        drive: args.drive.clone(),
-        labels: args.labels,
+    let labels = match (&args.labels, args.drives.is_some()) {
+        (Some(l), true) => Some(d.out_dir(l).join("labels")),
+        (l, _) => l.clone(),
+    };
+    Ok(DatasetOptions {
+        drive,
+        labels,
         calib,
-        cameras: args.cameras,
-        out: args.out.clone(),
-        params,
+        cameras: args.cameras.clone(),
+        out: d.out_dir(&args.out),
+        params: params.clone(),
         evocargo: args.format.is_some(),
         val_every: args.val_every,
         force: args.force,
-    };
-    let n = projector::dataset::Drive::open(&opts.drive)
-        .map(|d| d.frames.len())
-        .unwrap_or(0);
-    let pb = crate::ui::progress(n as u64, "project");
-    let on_frame = |frame: &str, o: &FrameOutcome| {
-        if let FrameOutcome::Failed(e) = o {
-            pb.suspend(|| eprintln!("error: {e}"));
+    })
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let params = load_params(&args)?;
+    let work = super::shard::work_list(args.drive.as_deref(), args.drives.as_deref())?;
+    let counts = work
+        .drives
+        .iter()
+        .map(|d| Ok(Drive::open(&d.path)?.frames.len()))
+        .collect::<Result<Vec<usize>>>()?;
+    let spec = args.shard.unwrap_or(shards::ShardSpec::WHOLE);
+    let shares = shards::report::shares(&work, &counts, spec);
+    let t0 = Instant::now();
+    let (mut manifests, mut failed, mut done, mut skipped) = (vec![], vec![], 0, 0);
+    for (d, share) in work.drives.iter().zip(&shares) {
+        let opts = drive_options(&args, d, &params)?;
+        let pb = crate::ui::progress((share.end - share.start) as u64, "project");
+        let on_frame = |frame: &str, o: &FrameOutcome| {
+            if let FrameOutcome::Failed(e) = o {
+                pb.suspend(|| eprintln!("error: {e}"));
+            } else {
+                pb.set_message(frame.to_string());
+            }
+            pb.inc(1);
+        };
+        let summary = if args.shard.is_some() {
+            build_frames(&opts, Some(share.start..share.end), &on_frame)?
         } else {
-            pb.set_message(frame.to_string());
+            build_dataset(&opts, &on_frame)?
+        };
+        pb.finish_and_clear();
+        report(&summary, &opts.out);
+        done += summary.done;
+        skipped += summary.skipped;
+        failed.extend(summary.manifest.failed.iter().map(|f| shards::FailedItem {
+            drive: d.key.clone(),
+            frame: f.frame.clone(),
+            error: f.error.clone(),
+        }));
+        manifests.push(summary.manifest);
+    }
+    if let Some(spec) = args.shard {
+        let nfail = failed.len();
+        let run = super::shard::ShardRun {
+            spec,
+            drives: shares,
+            done,
+            skipped,
+            failed,
+            wall_s: t0.elapsed().as_secs_f64(),
+        };
+        let path = super::shard::write_report(&args.out, "project", run, ProjectShard { manifests })?;
+        println!("{}", super::shard::report_line(spec, done, skipped, nfail, &path));
+        if nfail > 0 {
+            anyhow::bail!("{nfail} frames failed (listed above and in {})", path.display());
         }
-        pb.inc(1);
-    };
-    let summary = build_dataset(&opts, &on_frame)?;
-    pb.finish_and_clear();
+    } else if !failed.is_empty() {
+        anyhow::bail!(
+            "{} of {} frames failed (listed above and in the manifest.json of {})",
+            failed.len(),
+            counts.iter().sum::<usize>(),
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Prints what projecting one drive (or a shard's part of it) did.
+fn report(summary: &projector::dataset::DatasetSummary, out: &Path) {
     let t = &summary.manifest.totals;
     println!(
         "{} frames projected, {} skipped (outputs existed), {} failed; {} samples into {} ({})",
@@ -128,7 +215,7 @@ pub fn run(args: Args) -> Result<()> {
         summary.skipped,
         summary.failed.len(),
         summary.manifest.samples.len(),
-        args.out.display(),
+        out.display(),
         summary.manifest.cameras.join(", ")
     );
     println!(
@@ -157,13 +244,4 @@ pub fn run(args: Args) -> Result<()> {
             summary.manifest.samples.len()
         );
     }
-    if !summary.failed.is_empty() {
-        anyhow::bail!(
-            "{} of {} frames failed (listed above and in {}/manifest.json)",
-            summary.failed.len(),
-            n,
-            args.out.display()
-        );
-    }
-    Ok(())
 }

@@ -77,6 +77,38 @@ pub struct Manifest {
     pub gt_agreement: Option<(usize, usize)>,
 }
 
+impl Manifest {
+    /// The manifest of the whole drive from the manifests of disjoint parts of its frames (the
+    /// shards of `roadlabel project --shard`), in frame order: the first part's settings, every
+    /// sample sorted by name, the failures in part order, totals recomputed. `None` for no part.
+    /// The parts' settings are the caller's to compare ([`Self::settings`]).
+    pub fn merged(parts: &[Manifest]) -> Option<Manifest> {
+        let first = parts.first()?;
+        let mut samples: Vec<SampleRecord> =
+            parts.iter().flat_map(|p| p.samples.iter().cloned()).collect();
+        samples.sort_by(|a, b| a.name.cmp(&b.name));
+        Some(Manifest {
+            totals: total(&samples),
+            gt_agreement: gt_agreement(&samples),
+            samples,
+            failed: parts.iter().flat_map(|p| p.failed.iter().cloned()).collect(),
+            ..first.clone()
+        })
+    }
+
+    /// The manifest without its samples, failures and totals: what every part of one dataset
+    /// must share.
+    pub fn settings(&self) -> Manifest {
+        Manifest {
+            samples: vec![],
+            failed: vec![],
+            totals: FrameCounts::default(),
+            gt_agreement: None,
+            ..self.clone()
+        }
+    }
+}
+
 /// Sum of counts.
 pub fn total(samples: &[SampleRecord]) -> FrameCounts {
     let mut t = FrameCounts::default();

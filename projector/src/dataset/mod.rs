@@ -136,6 +136,30 @@ pub fn build_dataset(
     opts: &DatasetOptions,
     on_frame: &(dyn Fn(&str, &FrameOutcome) + Sync),
 ) -> Result<DatasetSummary, DatasetError> {
+    let summary = build_frames(opts, None, on_frame)?;
+    write_manifest(&opts.out, &summary.manifest)?;
+    Ok(summary)
+}
+
+/// Writes `out/manifest.json`.
+pub fn write_manifest(out: &Path, manifest: &Manifest) -> Result<(), DatasetError> {
+    let path = out.join("manifest.json");
+    let json = serde_json::to_vec_pretty(manifest).map_err(|e| DatasetError::Io {
+        path: path.clone(),
+        source: e.into(),
+    })?;
+    write::write_atomic(&path, &json).map_err(|source| DatasetError::Io { path, source })
+}
+
+/// [`build_dataset`] over the frames `frames` of the drive (indices in name order; `None`: all)
+/// without writing `manifest.json`: one shard's part. The train / validation split still
+/// follows each frame's index in the whole drive, and the returned manifest holds only these
+/// frames (see [`Manifest::merged`]).
+pub fn build_frames(
+    opts: &DatasetOptions,
+    frames: Option<std::ops::Range<usize>>,
+    on_frame: &(dyn Fn(&str, &FrameOutcome) + Sync),
+) -> Result<DatasetSummary, DatasetError> {
     opts.params.validate()?;
     let drive = Drive::open(&opts.drive)?;
     let calib = CalibSource::open(&opts.calib, drive.frames.first().map(String::as_str))?;
@@ -158,6 +182,7 @@ pub fn build_dataset(
         .frames
         .par_iter()
         .enumerate()
+        .filter(|(i, _)| frames.as_ref().is_none_or(|r| r.contains(i)))
         .map(|(i, frame)| {
             let split = if opts.val_every > 0 && i % opts.val_every == opts.val_every - 1 {
                 "val"
@@ -222,12 +247,6 @@ pub fn build_dataset(
         samples,
         failed: failed_records,
     };
-    let path = opts.out.join("manifest.json");
-    let json = serde_json::to_vec_pretty(&manifest).map_err(|e| DatasetError::Io {
-        path: path.clone(),
-        source: e.into(),
-    })?;
-    write::write_atomic(&path, &json).map_err(|source| DatasetError::Io { path, source })?;
     Ok(DatasetSummary {
         seconds: timers.seconds(),
         done,
