@@ -91,11 +91,12 @@ pub struct Figures {
 }
 
 impl Figures {
-    /// Measured on HDL-64E-sized simulated drives (BENCHMARKS.md, "Shards").
+    /// Measured on a simulated HDL-64E drive (124k points, 1242x375 images; BENCHMARKS.md,
+    /// "Shards": shard reports of 20 frames with 1 and 2 threads), rounded up.
     fn measured(stage: &str) -> Figures {
         match stage {
-            "label" => Figures { cpu_s_per_frame: 0.05, base_mib: 20.0, per_frame_mib: 40.0 },
-            _ => Figures { cpu_s_per_frame: 0.15, base_mib: 20.0, per_frame_mib: 60.0 },
+            "label" => Figures { cpu_s_per_frame: 0.015, base_mib: 6.0, per_frame_mib: 13.0 },
+            _ => Figures { cpu_s_per_frame: 0.010, base_mib: 6.0, per_frame_mib: 6.0 },
         }
     }
 
