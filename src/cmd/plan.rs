@@ -96,7 +96,7 @@ impl Figures {
     fn measured(stage: &str) -> Figures {
         match stage {
             "label" => Figures { cpu_s_per_frame: 0.015, base_mib: 6.0, per_frame_mib: 13.0 },
-            _ => Figures { cpu_s_per_frame: 0.010, base_mib: 6.0, per_frame_mib: 6.0 },
+            _ => Figures { cpu_s_per_frame: 0.012, base_mib: 6.0, per_frame_mib: 6.0 },
         }
     }
 
