@@ -37,8 +37,17 @@ fn fleet(dir: &Path) -> PathBuf {
         let seed = (11 + i).to_string();
         let f = frames.to_string();
         ok(&[
-            "simulate", "--out", s(&out), "--frames", &f, "--sensor", "vlp-16", "--image",
-            "64x24", "--seed", &seed,
+            "simulate",
+            "--out",
+            s(&out),
+            "--frames",
+            &f,
+            "--sensor",
+            "vlp-16",
+            "--image",
+            "64x24",
+            "--seed",
+            &seed,
         ]);
         list += &format!("fleet/d{i}/sequences/00\n");
     }
@@ -93,9 +102,16 @@ fn same_trees(a: &Path, b: &Path) {
         b.display()
     );
     for (k, v) in &ta {
-        assert!(v == &tb[k], "{k} differs between {} and {}", a.display(), b.display());
+        assert!(
+            v == &tb[k],
+            "{k} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
     }
-    assert!(ta.keys().any(|k| k.ends_with(".label") || k.ends_with("manifest.json")));
+    assert!(ta
+        .keys()
+        .any(|k| k.ends_with(".label") || k.ends_with("manifest.json")));
 }
 
 #[test]
@@ -104,10 +120,25 @@ fn the_union_of_n_shards_is_the_single_run_byte_for_byte() {
     let list = fleet(dir.path());
     let l = s(&list);
     let single = dir.path().join("single");
-    ok(&["label", "--drives", l, "--out", s(&single.join("labels")), "--sensor", "vlp-16"]);
     ok(&[
-        "project", "--drives", l, "--labels", s(&single.join("labels")), "--out",
-        s(&single.join("ds")), "--val-every", "2",
+        "label",
+        "--drives",
+        l,
+        "--out",
+        s(&single.join("labels")),
+        "--sensor",
+        "vlp-16",
+    ]);
+    ok(&[
+        "project",
+        "--drives",
+        l,
+        "--labels",
+        s(&single.join("labels")),
+        "--out",
+        s(&single.join("ds")),
+        "--val-every",
+        "2",
     ]);
     // 9 frames; with --val-every 2 each drive has val frames, and a frame's split follows its
     // index in its drive whatever shard projects it.
@@ -117,7 +148,15 @@ fn the_union_of_n_shards_is_the_single_run_byte_for_byte() {
         for k in 0..n {
             let shard = format!("{k}/{n}");
             let o = ok(&[
-                "label", "--drives", l, "--out", s(&labels), "--sensor", "vlp-16", "--shard", &shard,
+                "label",
+                "--drives",
+                l,
+                "--out",
+                s(&labels),
+                "--sensor",
+                "vlp-16",
+                "--shard",
+                &shard,
             ]);
             assert!(o.contains(&format!("shard {shard}:")), "{o}");
         }
@@ -125,12 +164,29 @@ fn the_union_of_n_shards_is_the_single_run_byte_for_byte() {
         assert!(!labels.join("d0/sequences/00/summary.json").exists());
         assert!(!labels.join("d0/sequences/00/config.toml").exists());
         let o = ok(&["merge", s(&labels)]);
-        assert!(o.contains(&format!("merged {n} shards of `label`: 9 frames of 3 drives")), "{o}");
+        assert!(
+            o.contains(&format!(
+                "merged {n} shards of `label`: 9 frames of 3 drives"
+            )),
+            "{o}"
+        );
         for k in 0..n {
             let shard = format!("{k}/{n}");
             // From the single run's labels (shown identical above): the manifest names them.
             let from = single.join("labels");
-            ok(&["project", "--drives", l, "--labels", s(&from), "--out", s(&ds), "--shard", &shard, "--val-every", "2"]);
+            ok(&[
+                "project",
+                "--drives",
+                l,
+                "--labels",
+                s(&from),
+                "--out",
+                s(&ds),
+                "--shard",
+                &shard,
+                "--val-every",
+                "2",
+            ]);
         }
         assert!(!ds.join("d1/sequences/00/manifest.json").exists());
         ok(&["merge", s(&ds)]);
@@ -146,14 +202,27 @@ fn merge_names_the_shards_to_rerun_and_a_rerun_redoes_only_unfinished_frames() {
     let l = s(&list);
     let out = dir.path().join("labels");
     let label = |shard: &str| {
-        roadlabel(&["label", "--drives", l, "--out", s(&out), "--sensor", "vlp-16", "--shard", shard])
+        roadlabel(&[
+            "label",
+            "--drives",
+            l,
+            "--out",
+            s(&out),
+            "--sensor",
+            "vlp-16",
+            "--shard",
+            shard,
+        ])
     };
     // Shards of 3 over 9 frames: 0 = d0 0..3, 1 = d1 0..3, 2 = d1 3..4 + d2 0..2.
     assert!(label("0/3").status.success() && label("2/3").status.success());
     let o = roadlabel(&["merge", s(&out)]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("1 of 3 shards have not reported") && err.contains("--shard 1/3"), "{err}");
+    assert!(
+        err.contains("1 of 3 shards have not reported") && err.contains("--shard 1/3"),
+        "{err}"
+    );
     // Shard 1 with one unreadable scan (a size that is no multiple of 16 bytes): it reports
     // the failure, labels the rest, and merge writes the summary but names shard 1.
     let scan = dir.path().join("fleet/d1/sequences/00/velodyne/000001.bin");
@@ -163,18 +232,29 @@ fn merge_names_the_shards_to_rerun_and_a_rerun_redoes_only_unfinished_frames() {
     let o = roadlabel(&["merge", s(&out)]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("1 frames failed") && err.contains("rerun --shard 1/3"), "{err}");
-    let summary: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(out.join("d1/sequences/00/summary.json")).unwrap(),
-    )
-    .unwrap();
+    assert!(
+        err.contains("1 frames failed") && err.contains("rerun --shard 1/3"),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("d1/sequences/00/summary.json")).unwrap())
+            .unwrap();
     assert_eq!(summary["frames_with_labels"], 3);
-    assert!(summary["failed"][0].as_str().unwrap().ends_with("000001.bin"), "{summary}");
+    assert!(
+        summary["failed"][0]
+            .as_str()
+            .unwrap()
+            .ends_with("000001.bin"),
+        "{summary}"
+    );
     // The scan mended, the rerun of shard 1 labels only that frame.
     std::fs::write(&scan, &good).unwrap();
     let o = label("1/3");
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("shard 1/3: 1 frames done, 2 already done, 0 failed"), "{stdout}");
+    assert!(
+        stdout.contains("shard 1/3: 1 frames done, 2 already done, 0 failed"),
+        "{stdout}"
+    );
     let o = ok(&["merge", s(&out)]);
     assert!(o.contains("merged 3 shards"), "{o}");
     // A stale set of another count is refused unless the count is named.
@@ -192,11 +272,22 @@ fn bad_shard_flags_are_usage_errors() {
         vec!["label", d, "--out", d, "--shard", "3/3"],
         vec!["label", d, "--drives", d, "--out", d],
         vec!["project", "--drive", d, "--out", d, "--shard", "1/0"],
-        vec!["plan", "slurm", "--shards", "2", "--jobs", d, "--", "label", d, "--out", d, "--shard", "0/2"],
-        vec!["plan", "k8s", "--shards", "2", "--jobs", d, "--image", "i", "--claim", "c", "--", "train"],
+        vec![
+            "plan", "slurm", "--shards", "2", "--jobs", d, "--", "label", d, "--out", d, "--shard",
+            "0/2",
+        ],
+        vec![
+            "plan", "k8s", "--shards", "2", "--jobs", d, "--image", "i", "--claim", "c", "--",
+            "train",
+        ],
     ] {
         let o = roadlabel(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
 }
 
@@ -206,12 +297,36 @@ fn plan_slurm_writes_an_array_and_a_dependent_merge() {
     let list = fleet(dir.path());
     let jobs = dir.path().join("jobs");
     let o = ok(&[
-        "plan", "slurm", "--shards", "4", "--jobs", s(&jobs), "--cpus", "2", "--", "label",
-        "--drives", s(&list), "--out", "out labels", "--sensor", "vlp-16",
+        "plan",
+        "slurm",
+        "--shards",
+        "4",
+        "--jobs",
+        s(&jobs),
+        "--cpus",
+        "2",
+        "--",
+        "label",
+        "--drives",
+        s(&list),
+        "--out",
+        "out labels",
+        "--sensor",
+        "vlp-16",
     ]);
-    assert!(o.contains("4 shards of `label` over 9 frames (up to 3 a shard)"), "{o}");
+    assert!(
+        o.contains("4 shards of `label` over 9 frames (up to 3 a shard)"),
+        "{o}"
+    );
     let array = std::fs::read_to_string(jobs.join("label.sbatch")).unwrap();
-    for want in ["#SBATCH --array=0-3", "#SBATCH --cpus-per-task=2", "#SBATCH --mem=", "--threads 2 label", "'out labels'", "--shard \"$SLURM_ARRAY_TASK_ID/4\""] {
+    for want in [
+        "#SBATCH --array=0-3",
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --mem=",
+        "--threads 2 label",
+        "'out labels'",
+        "--shard \"$SLURM_ARRAY_TASK_ID/4\"",
+    ] {
         assert!(array.contains(want), "{want} not in\n{array}");
     }
     let merge = std::fs::read_to_string(jobs.join("merge.sbatch")).unwrap();
@@ -219,8 +334,16 @@ fn plan_slurm_writes_an_array_and_a_dependent_merge() {
     let submit = std::fs::read_to_string(jobs.join("submit.sh")).unwrap();
     assert!(submit.contains("--dependency=afterok:$array"), "{submit}");
     for f in ["label.sbatch", "merge.sbatch", "submit.sh"] {
-        let o = Command::new("sh").arg("-n").arg(jobs.join(f)).output().unwrap();
-        assert!(o.status.success(), "{f}: {}", String::from_utf8_lossy(&o.stderr));
+        let o = Command::new("sh")
+            .arg("-n")
+            .arg(jobs.join(f))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{f}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
 }
 
@@ -234,8 +357,22 @@ fn plan_k8s_writes_an_indexed_job_with_the_schema_required_fields() {
     let list = fleet(dir.path());
     let jobs = dir.path().join("jobs");
     ok(&[
-        "plan", "k8s", "--shards", "3", "--jobs", s(&jobs), "--image", "reg/roadlabel:1",
-        "--claim", "fleet", "--", "project", "--drives", s(&list), "--out", "ds",
+        "plan",
+        "k8s",
+        "--shards",
+        "3",
+        "--jobs",
+        s(&jobs),
+        "--image",
+        "reg/roadlabel:1",
+        "--claim",
+        "fleet",
+        "--",
+        "project",
+        "--drives",
+        s(&list),
+        "--out",
+        "ds",
     ]);
     let read = |f: &str| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(jobs.join(f)).unwrap()).unwrap()
@@ -244,7 +381,9 @@ fn plan_k8s_writes_an_indexed_job_with_the_schema_required_fields() {
         let j = read(f);
         assert_eq!(j["apiVersion"], "batch/v1", "{f}");
         assert_eq!(j["kind"], "Job");
-        assert!(j["metadata"]["name"].as_str().is_some_and(|n| !n.is_empty()));
+        assert!(j["metadata"]["name"]
+            .as_str()
+            .is_some_and(|n| !n.is_empty()));
         let pod = &j["spec"]["template"]["spec"];
         assert!(["Never", "OnFailure"].contains(&pod["restartPolicy"].as_str().unwrap()));
         let volumes: Vec<&str> = pod["volumes"]
@@ -268,12 +407,23 @@ fn plan_k8s_writes_an_indexed_job_with_the_schema_required_fields() {
         if indexed {
             assert_eq!(j["spec"]["completionMode"], "Indexed");
             assert_eq!(j["spec"]["completions"], 3);
-            let args: Vec<&str> =
-                containers[0]["args"].as_array().unwrap().iter().map(|a| a.as_str().unwrap()).collect();
-            assert!(args.windows(2).any(|w| w == ["--shard", "$(JOB_COMPLETION_INDEX)/3"]), "{args:?}");
+            let args: Vec<&str> = containers[0]["args"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|a| a.as_str().unwrap())
+                .collect();
+            assert!(
+                args.windows(2)
+                    .any(|w| w == ["--shard", "$(JOB_COMPLETION_INDEX)/3"]),
+                "{args:?}"
+            );
             let env = &containers[0]["env"][0];
             assert_eq!(env["name"], "JOB_COMPLETION_INDEX");
-            assert!(env["valueFrom"]["fieldRef"]["fieldPath"].as_str().unwrap().contains("job-completion-index"));
+            assert!(env["valueFrom"]["fieldRef"]["fieldPath"]
+                .as_str()
+                .unwrap()
+                .contains("job-completion-index"));
         } else {
             assert_eq!(containers[0]["args"][0], "merge");
         }

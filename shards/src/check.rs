@@ -112,7 +112,11 @@ mod tests {
     use crate::report::shares;
     use crate::WorkList;
 
-    fn report(work: &WorkList, counts: &[usize], spec: ShardSpec) -> (PathBuf, ShardReport<serde_json::Value>) {
+    fn report(
+        work: &WorkList,
+        counts: &[usize],
+        spec: ShardSpec,
+    ) -> (PathBuf, ShardReport<serde_json::Value>) {
         let r = ShardReport {
             version: 1,
             command: "label".into(),
@@ -135,7 +139,9 @@ mod tests {
     }
 
     fn all(n: usize) -> Vec<(PathBuf, ShardReport<serde_json::Value>)> {
-        (0..n).map(|k| report(&work(), &[5, 4], ShardSpec { k, n })).collect()
+        (0..n)
+            .map(|k| report(&work(), &[5, 4], ShardSpec { k, n }))
+            .collect()
     }
 
     #[test]
@@ -157,8 +163,14 @@ mod tests {
         set.remove(3);
         set.remove(1);
         let e = check(set, None).unwrap_err().to_string();
-        assert!(e.contains("2 of 4 shards") && e.contains("--shard 1/4, --shard 3/4"), "{e}");
-        assert!(check(vec![], None).unwrap_err().to_string().contains("no shard report"));
+        assert!(
+            e.contains("2 of 4 shards") && e.contains("--shard 1/4, --shard 3/4"),
+            "{e}"
+        );
+        assert!(check(vec![], None)
+            .unwrap_err()
+            .to_string()
+            .contains("no shard report"));
     }
 
     #[test]
@@ -172,6 +184,9 @@ mod tests {
         let mut set = all(2);
         set[1] = report(&work(), &[5, 6], ShardSpec { k: 1, n: 2 });
         let e = check(set, None).unwrap_err().to_string();
-        assert!(e.contains("shards 1 differs") && e.contains("--shard 1/2"), "{e}");
+        assert!(
+            e.contains("shards 1 differs") && e.contains("--shard 1/2"),
+            "{e}"
+        );
     }
 }

@@ -60,7 +60,10 @@ mod tests {
 
     #[test]
     fn parses_k_of_n_and_refuses_the_rest() {
-        assert_eq!("2/7".parse::<ShardSpec>().unwrap(), ShardSpec { k: 2, n: 7 });
+        assert_eq!(
+            "2/7".parse::<ShardSpec>().unwrap(),
+            ShardSpec { k: 2, n: 7 }
+        );
         assert_eq!("0/1".parse::<ShardSpec>().unwrap(), ShardSpec::WHOLE);
         for bad in ["7/7", "1/0", "0", "a/2", "-1/2", "1/2/3", ""] {
             let e = bad.parse::<ShardSpec>().unwrap_err().to_string();
@@ -73,7 +76,12 @@ mod tests {
         let s = ShardSpec { k: 3, n: 12 };
         assert_eq!(s.file_name(), "3-of-12.json");
         assert_eq!(ShardSpec::from_file_name("3-of-12.json"), Some(s));
-        for other in ["12-of-12.json", "03-of-12.json", "3-of-12.json.tmp", "x.json"] {
+        for other in [
+            "12-of-12.json",
+            "03-of-12.json",
+            "3-of-12.json.tmp",
+            "x.json",
+        ] {
             assert_eq!(ShardSpec::from_file_name(other), None, "{other}");
         }
     }

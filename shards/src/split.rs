@@ -70,8 +70,17 @@ mod tests {
     fn three_drives_in_seven_shards_by_hand() {
         let c = [20, 20, 20];
         assert_eq!(split(&c, ShardSpec { k: 0, n: 7 }), vec![0..8, 0..0, 0..0]);
-        assert_eq!(split(&c, ShardSpec { k: 2, n: 7 }), vec![17..20, 0..5, 0..0]);
-        assert_eq!(split(&c, ShardSpec { k: 4, n: 7 }), vec![20..20, 14..20, 0..2]);
-        assert_eq!(split(&c, ShardSpec { k: 6, n: 7 }), vec![20..20, 20..20, 11..20]);
+        assert_eq!(
+            split(&c, ShardSpec { k: 2, n: 7 }),
+            vec![17..20, 0..5, 0..0]
+        );
+        assert_eq!(
+            split(&c, ShardSpec { k: 4, n: 7 }),
+            vec![20..20, 14..20, 0..2]
+        );
+        assert_eq!(
+            split(&c, ShardSpec { k: 6, n: 7 }),
+            vec![20..20, 20..20, 11..20]
+        );
     }
 }

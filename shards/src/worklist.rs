@@ -162,7 +162,12 @@ mod tests {
     }
 
     fn keys(paths: &[&str]) -> Vec<String> {
-        list(paths).unwrap().drives.into_iter().map(|d| d.key).collect()
+        list(paths)
+            .unwrap()
+            .drives
+            .into_iter()
+            .map(|d| d.key)
+            .collect()
     }
 
     #[test]
@@ -196,7 +201,11 @@ mod tests {
         let paths: Vec<PathBuf> = w.drives.iter().map(|d| d.path.clone()).collect();
         assert_eq!(
             paths,
-            [dir.path().join("d0"), dir.path().join("d1"), "/abs/d2".into()]
+            [
+                dir.path().join("d0"),
+                dir.path().join("d1"),
+                "/abs/d2".into()
+            ]
         );
         let e = WorkList::read(&dir.path().join("none.txt")).unwrap_err();
         assert!(e.to_string().contains("none.txt"), "{e}");

@@ -250,7 +250,13 @@ pub fn run(args: Args) -> Result<()> {
     let scans = work
         .drives
         .iter()
-        .map(|d| list_scans(&d.path).map(|s| s.into_iter().take(args.limit.unwrap_or(usize::MAX)).collect()))
+        .map(|d| {
+            list_scans(&d.path).map(|s| {
+                s.into_iter()
+                    .take(args.limit.unwrap_or(usize::MAX))
+                    .collect()
+            })
+        })
         .collect::<Result<Vec<Vec<PathBuf>>>>()?;
     let counts: Vec<usize> = scans.iter().map(Vec::len).collect();
     let spec = args.shard.unwrap_or(shards::ShardSpec::WHOLE);
@@ -261,8 +267,17 @@ pub fn run(args: Args) -> Result<()> {
         let t = Instant::now();
         let r = label_drive(&lab, &args, &d.out_dir(&out), scans, share.start..share.end)?;
         if args.shard.is_none() {
-            let s = Summary { input: &d.path.display().to_string(), sensor: &args.sensor, scans, wall_s: t.elapsed().as_secs_f64(), threads: rayon::current_num_threads() };
-            println!("{}", write_summary(&d.out_dir(&out), &s, &r, &params.checks)?);
+            let s = Summary {
+                input: &d.path.display().to_string(),
+                sensor: &args.sensor,
+                scans,
+                wall_s: t.elapsed().as_secs_f64(),
+                threads: rayon::current_num_threads(),
+            };
+            println!(
+                "{}",
+                write_summary(&d.out_dir(&out), &s, &r, &params.checks)?
+            );
         }
         runs.push(r);
     }
@@ -273,7 +288,18 @@ pub fn run(args: Args) -> Result<()> {
             spec,
             done: runs.iter().map(|r| r.labelled_ms.len()).sum(),
             skipped: runs.iter().map(|r| r.skipped).sum(),
-            failed: work.drives.iter().zip(&runs).flat_map(|(d, r)| r.failed.iter().map(|(f, e)| shards::FailedItem { drive: d.key.clone(), frame: f.clone(), error: e.clone() })).collect(),
+            failed: work
+                .drives
+                .iter()
+                .zip(&runs)
+                .flat_map(|(d, r)| {
+                    r.failed.iter().map(|(f, e)| shards::FailedItem {
+                        drive: d.key.clone(),
+                        frame: f.clone(),
+                        error: e.clone(),
+                    })
+                })
+                .collect(),
             drives: shares,
             wall_s: t0.elapsed().as_secs_f64(),
         };
@@ -286,19 +312,33 @@ pub fn run(args: Args) -> Result<()> {
             skipped: runs.iter().map(|r| r.skipped).collect(),
         };
         let path = super::shard::write_report(&out, "label", run, payload)?;
-        println!("{}", super::shard::report_line(spec, done, skipped, nfail, &path));
+        println!(
+            "{}",
+            super::shard::report_line(spec, done, skipped, nfail, &path)
+        );
     }
     if failed.is_empty() {
         Ok(())
     } else {
         let names: Vec<&str> = failed.iter().map(|f| f.0.as_str()).collect();
-        anyhow::bail!("{} of {} frames failed: {}", failed.len(), tried, names.join(", "))
+        anyhow::bail!(
+            "{} of {} frames failed: {}",
+            failed.len(),
+            tried,
+            names.join(", ")
+        )
     }
 }
 
 /// Labels the frames `range` of one drive's `scans` into `out` (a shard writes no
 /// `config.toml`: `roadlabel merge` does, once every shard has reported).
-fn label_drive(lab: &Labeller, args: &Args, out: &Path, scans: &[PathBuf], range: std::ops::Range<usize>) -> Result<DriveRun> {
+fn label_drive(
+    lab: &Labeller,
+    args: &Args,
+    out: &Path,
+    scans: &[PathBuf],
+    range: std::ops::Range<usize>,
+) -> Result<DriveRun> {
     for sub in ["labels", "stats"].iter().chain(args.ply.then_some(&"ply")) {
         std::fs::create_dir_all(out.join(sub))
             .with_context(|| format!("creating {}", out.join(sub).display()))?;
@@ -345,7 +385,12 @@ fn label_drive(lab: &Labeller, args: &Args, out: &Path, scans: &[PathBuf], range
     pb.finish_and_clear();
     let mut failed = failures.into_inner().unwrap_or_default();
     failed.sort();
-    Ok(DriveRun { labelled_ms, skipped, failed, tried: todo.len() })
+    Ok(DriveRun {
+        labelled_ms,
+        skipped,
+        failed,
+        tried: todo.len(),
+    })
 }
 
 /// What a folder's `summary.json` says beside the per-frame stats.
@@ -364,7 +409,12 @@ pub struct Summary<'a> {
 
 /// Writes `out/summary.json` (the totals and warnings over every labelled frame of the
 /// folder) and returns `label`'s last line. `roadlabel merge` writes it this way too.
-pub fn write_summary(out: &Path, s: &Summary, run: &DriveRun, checks: &CheckParams) -> Result<String> {
+pub fn write_summary(
+    out: &Path,
+    s: &Summary,
+    run: &DriveRun,
+    checks: &CheckParams,
+) -> Result<String> {
     let mut ms = run.labelled_ms.clone();
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };

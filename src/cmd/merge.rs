@@ -37,7 +37,10 @@ pub fn run(args: Args) -> Result<()> {
     let frames = match c.command.as_str() {
         "label" => merge_label(&args.out, &c)?,
         "project" => merge_project(&args.out, &c)?,
-        other => bail!("{}: shard reports of `{other}`, which has no merge", args.out.display()),
+        other => bail!(
+            "{}: shard reports of `{other}`, which has no merge",
+            args.out.display()
+        ),
     };
     println!(
         "merged {} shards of `{}`: {frames} frames of {} drives into {}",
@@ -200,7 +203,10 @@ fn merge_project(out: &Path, c: &Checked) -> Result<usize> {
         let mut names: Vec<&str> = m.samples.iter().map(|s| s.name.as_str()).collect();
         names.dedup();
         if names.len() != m.samples.len() {
-            bail!("{}: a sample lies in two shards' reports: rerun every shard", dir.display());
+            bail!(
+                "{}: a sample lies in two shards' reports: rerun every shard",
+                dir.display()
+            );
         }
         // Every frame of a shard's run is projected (one sample per camera) or failed.
         let short: Vec<usize> = c

@@ -95,8 +95,16 @@ impl Figures {
     /// "Shards": shard reports of 20 frames with 1 and 2 threads), rounded up.
     fn measured(stage: &str) -> Figures {
         match stage {
-            "label" => Figures { cpu_s_per_frame: 0.015, base_mib: 6.0, per_frame_mib: 13.0 },
-            _ => Figures { cpu_s_per_frame: 0.012, base_mib: 6.0, per_frame_mib: 6.0 },
+            "label" => Figures {
+                cpu_s_per_frame: 0.015,
+                base_mib: 6.0,
+                per_frame_mib: 13.0,
+            },
+            _ => Figures {
+                cpu_s_per_frame: 0.012,
+                base_mib: 6.0,
+                per_frame_mib: 6.0,
+            },
         }
     }
 
@@ -110,7 +118,10 @@ impl Figures {
             .usage
             .with_context(|| format!("{}: the report has no usage figures", path.display()))?;
         if r.done == 0 {
-            anyhow::bail!("{}: the shard did no frame, so it measured nothing", path.display());
+            anyhow::bail!(
+                "{}: the shard did no frame, so it measured nothing",
+                path.display()
+            );
         }
         Ok(Figures {
             cpu_s_per_frame: u.cpu_s / r.done as f64,
@@ -121,7 +132,9 @@ impl Figures {
 
     /// Memory to ask for, MiB.
     pub fn memory_mib(&self, cpus: u32) -> u64 {
-        (1.25 * (self.base_mib + cpus as f64 * self.per_frame_mib)).ceil().max(256.0) as u64
+        (1.25 * (self.base_mib + cpus as f64 * self.per_frame_mib))
+            .ceil()
+            .max(256.0) as u64
     }
 
     /// Slurm time limit for a shard of `frames` frames, minutes.
@@ -146,7 +159,9 @@ fn check_command(cmd: &[String]) -> Result<Sharded> {
     use clap::Parser;
     let argv = std::iter::once("roadlabel".to_string()).chain(cmd.iter().cloned());
     let cli = Cli::try_parse_from(argv).unwrap_or_else(|e| {
-        usage_error(format!("the command after `--` is not a roadlabel command: {e}"))
+        usage_error(format!(
+            "the command after `--` is not a roadlabel command: {e}"
+        ))
     });
     if cli.threads.is_some() {
         usage_error("the command after `--`: leave --threads out, --cpus sets it".into());
@@ -234,7 +249,12 @@ pub fn run(e: Engine) -> Result<()> {
     Ok(())
 }
 
-fn slurm(a: &SlurmArgs, s: &Sharded, fig: &Figures, per_shard: usize) -> Result<Vec<(String, String)>> {
+fn slurm(
+    a: &SlurmArgs,
+    s: &Sharded,
+    fig: &Figures,
+    per_shard: usize,
+) -> Result<Vec<(String, String)>> {
     let c = &a.common;
     let n = c.shards;
     let bin = match &a.bin {
@@ -284,7 +304,11 @@ fn slurm(a: &SlurmArgs, s: &Sharded, fig: &Figures, per_shard: usize) -> Result<
     let submit = format!(
         "#!/bin/sh\n# The array, then the merge once every task succeeded.\nset -eu\ncd \"$(dirname \"$0\")\"\narray=$(sbatch --parsable {script})\narray=${{array%%;*}}\nmerge=$(sbatch --parsable --dependency=afterok:$array --kill-on-invalid-dep=yes merge.sbatch)\necho \"array job $array, merge job ${{merge%%;*}}\"\n"
     );
-    Ok(vec![(script, array), ("merge.sbatch".into(), merge), ("submit.sh".into(), submit)])
+    Ok(vec![
+        (script, array),
+        ("merge.sbatch".into(), merge),
+        ("submit.sh".into(), submit),
+    ])
 }
 
 fn k8s(a: &K8sArgs, s: &Sharded, fig: &Figures) -> Result<Vec<(String, String)>> {
@@ -295,7 +319,10 @@ fn k8s(a: &K8sArgs, s: &Sharded, fig: &Figures) -> Result<Vec<(String, String)>>
     let mount = json!([{"name": "data", "mountPath": a.mount}]);
     let mut args: Vec<String> = vec!["--threads".into(), c.cpus.to_string()];
     args.extend(c.command.iter().cloned());
-    args.extend(["--shard".to_string(), format!("$(JOB_COMPLETION_INDEX)/{n}")]);
+    args.extend([
+        "--shard".to_string(),
+        format!("$(JOB_COMPLETION_INDEX)/{n}"),
+    ]);
     let job = json!({
         "apiVersion": "batch/v1",
         "kind": "Job",
@@ -345,8 +372,14 @@ fn k8s(a: &K8sArgs, s: &Sharded, fig: &Figures) -> Result<Vec<(String, String)>>
         },
     });
     Ok(vec![
-        ("job.json".into(), serde_json::to_string_pretty(&job)? + "\n"),
-        ("merge-job.json".into(), serde_json::to_string_pretty(&merge)? + "\n"),
+        (
+            "job.json".into(),
+            serde_json::to_string_pretty(&job)? + "\n",
+        ),
+        (
+            "merge-job.json".into(),
+            serde_json::to_string_pretty(&merge)? + "\n",
+        ),
     ])
 }
 
@@ -356,10 +389,21 @@ mod tests {
 
     #[test]
     fn memory_and_time_follow_the_figures() {
-        let f = Figures { cpu_s_per_frame: 0.5, base_mib: 100.0, per_frame_mib: 60.0 };
+        let f = Figures {
+            cpu_s_per_frame: 0.5,
+            base_mib: 100.0,
+            per_frame_mib: 60.0,
+        };
         // 1.25 x (100 + 2 x 60) = 275; 1.25 x (100 + 0) = 125 -> the 256 MiB floor.
         assert_eq!(f.memory_mib(2), 275);
-        assert_eq!(Figures { per_frame_mib: 0.0, ..f }.memory_mib(4), 256);
+        assert_eq!(
+            Figures {
+                per_frame_mib: 0.0,
+                ..f
+            }
+            .memory_mib(4),
+            256
+        );
         // 3 x 400 x 0.5 / 2 = 300 s = 5 min, + 5.
         assert_eq!(f.minutes(400, 2), 10);
     }

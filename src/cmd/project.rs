@@ -190,10 +190,17 @@ pub fn run(args: Args) -> Result<()> {
             failed,
             wall_s: t0.elapsed().as_secs_f64(),
         };
-        let path = super::shard::write_report(&args.out, "project", run, ProjectShard { manifests })?;
-        println!("{}", super::shard::report_line(spec, done, skipped, nfail, &path));
+        let path =
+            super::shard::write_report(&args.out, "project", run, ProjectShard { manifests })?;
+        println!(
+            "{}",
+            super::shard::report_line(spec, done, skipped, nfail, &path)
+        );
         if nfail > 0 {
-            anyhow::bail!("{nfail} frames failed (listed above and in {})", path.display());
+            anyhow::bail!(
+                "{nfail} frames failed (listed above and in {})",
+                path.display()
+            );
         }
     } else if !failed.is_empty() {
         anyhow::bail!(

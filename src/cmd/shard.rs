@@ -65,7 +65,13 @@ pub fn write_report<T: serde::Serialize>(
 }
 
 /// The line a shard prints at its end.
-pub fn report_line(spec: ShardSpec, done: usize, skipped: usize, failed: usize, path: &Path) -> String {
+pub fn report_line(
+    spec: ShardSpec,
+    done: usize,
+    skipped: usize,
+    failed: usize,
+    path: &Path,
+) -> String {
     format!(
         "shard {spec}: {done} frames done, {skipped} already done, {failed} failed; report {}",
         path.display()

@@ -84,14 +84,19 @@ impl Manifest {
     /// The parts' settings are the caller's to compare ([`Self::settings`]).
     pub fn merged(parts: &[Manifest]) -> Option<Manifest> {
         let first = parts.first()?;
-        let mut samples: Vec<SampleRecord> =
-            parts.iter().flat_map(|p| p.samples.iter().cloned()).collect();
+        let mut samples: Vec<SampleRecord> = parts
+            .iter()
+            .flat_map(|p| p.samples.iter().cloned())
+            .collect();
         samples.sort_by(|a, b| a.name.cmp(&b.name));
         Some(Manifest {
             totals: total(&samples),
             gt_agreement: gt_agreement(&samples),
             samples,
-            failed: parts.iter().flat_map(|p| p.failed.iter().cloned()).collect(),
+            failed: parts
+                .iter()
+                .flat_map(|p| p.failed.iter().cloned())
+                .collect(),
             ..first.clone()
         })
     }
