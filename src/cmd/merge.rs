@@ -19,7 +19,8 @@ use std::path::{Path, PathBuf};
 roadlabel label --drives fleet.txt --out out/labels --shard 0/2 && roadlabel label --drives fleet.txt --out out/labels --shard 1/2\n  \
 roadlabel merge out/labels\n\n\
 Exit 1 naming the shards to rerun (--shard K/N) when a shard has not reported, its work list\n\
-differs, or frames failed; a rerun of a shard redoes only its unfinished frames.")]
+differs, or frames failed; a rerun of a shard redoes only its unfinished frames. Run it from\n\
+the folder the shards ran in: it reads the drives at the paths the shards recorded.")]
 pub struct Args {
     /// The output folder the shards wrote into (it holds shards/K-of-N.json).
     pub out: PathBuf,
