@@ -12,7 +12,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Locks the output folder `dir` for this command (created when missing), or fails naming the
 /// run that holds it: two runs into one folder would race on its renames and summaries.
 pub fn lock_folder(dir: &Path) -> Result<durable::FolderLock> {
-    Ok(durable::FolderLock::acquire(dir)?)
+    warn_unheld(durable::FolderLock::acquire(dir)?)
+}
+
+/// [`lock_folder`] for one shard of a job: shards share the folder, whole runs and merges
+/// are kept out while they run.
+pub fn lock_folder_shared(dir: &Path) -> Result<durable::FolderLock> {
+    warn_unheld(durable::FolderLock::acquire_shared(dir)?)
+}
+
+fn warn_unheld(lock: durable::FolderLock) -> Result<durable::FolderLock> {
+    if let Some(why) = lock.unheld() {
+        eprintln!("warning: {why}: two runs into this folder at once are not detected");
+    }
+    Ok(lock)
 }
 
 /// Removes the temporary files a killed run left in `dir` and its sub-folders `subs` (call it

@@ -2,6 +2,12 @@
 //! renames and summaries, so the second is refused with a message naming the folder and the
 //! process that holds it. The lock is the OS's (flock on `DIR/.roadlabel.lock`): a killed run
 //! releases it with its last file descriptor, and the file left behind holds no lock.
+//!
+//! Shards of one job write one folder at once, each its own frames: they take the lock
+//! shared ([`FolderLock::acquire_shared`]), so they coexist with each other but not with a
+//! whole run or a merge, which take it exclusively. On a file system without flock (some
+//! cluster file systems) the lock is not held and [`FolderLock::unheld`] says why, for the
+//! caller to warn.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -35,11 +41,32 @@ pub enum LockError {
 pub struct FolderLock {
     _file: std::fs::File,
     path: PathBuf,
+    unheld: Option<String>,
+}
+
+/// Whether a lock error means the file system has no flock (then the lock is not held).
+fn unsupported(e: &std::io::Error) -> bool {
+    e.kind() == std::io::ErrorKind::Unsupported || matches!(e.raw_os_error(), Some(37 | 95))
 }
 
 impl FolderLock {
-    /// Creates `dir` when missing and locks it, or says who holds it.
+    /// Creates `dir` when missing and locks it exclusively, or says who holds it.
     pub fn acquire(dir: &Path) -> Result<FolderLock, LockError> {
+        Self::lock(dir, true)
+    }
+
+    /// Creates `dir` when missing and takes its lock shared (a shard of a job), or says who
+    /// holds it exclusively.
+    pub fn acquire_shared(dir: &Path) -> Result<FolderLock, LockError> {
+        Self::lock(dir, false)
+    }
+
+    /// Why the lock is not held although acquired (a file system without flock), if so.
+    pub fn unheld(&self) -> Option<&str> {
+        self.unheld.as_deref()
+    }
+
+    fn lock(dir: &Path, exclusive: bool) -> Result<FolderLock, LockError> {
         let path = dir.join(LOCK_FILE);
         let io = |source| LockError::Io {
             path: path.clone(),
@@ -53,12 +80,17 @@ impl FolderLock {
             .truncate(false)
             .open(&path)
             .map_err(io)?;
-        match file.try_lock() {
+        let locked = if exclusive {
+            file.try_lock()
+        } else {
+            file.try_lock_shared()
+        };
+        match locked {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
                 let holder = std::fs::read_to_string(&path).unwrap_or_default();
                 let holder = match holder.trim() {
-                    "" => "a process that has not written its id yet".to_string(),
+                    "" => "shards of a job, or a process that has not written its id yet".into(),
                     h => h.to_string(),
                 };
                 return Err(LockError::Busy {
@@ -66,16 +98,44 @@ impl FolderLock {
                     holder,
                 });
             }
+            Err(std::fs::TryLockError::Error(e)) if unsupported(&e) => {
+                return Ok(FolderLock {
+                    _file: file,
+                    unheld: Some(format!(
+                        "{}: the file system has no flock ({e})",
+                        path.display()
+                    )),
+                    path,
+                });
+            }
             Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
         }
-        file.set_len(0).map_err(io)?;
-        writeln!(file, "pid {}", std::process::id()).map_err(io)?;
-        Ok(FolderLock { _file: file, path })
+        if exclusive {
+            file.set_len(0).map_err(io)?;
+            writeln!(file, "pid {}", std::process::id()).map_err(io)?;
+        }
+        Ok(FolderLock {
+            _file: file,
+            path,
+            unheld: None,
+        })
     }
 
     /// The lock file.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        // The exclusive holder's id goes with it, so that a later message names no dead run.
+        if self.unheld.is_none()
+            && std::fs::read_to_string(&self.path)
+                .is_ok_and(|t| t.starts_with(&format!("pid {}\n", std::process::id())))
+        {
+            let _ = self._file.set_len(0);
+        }
     }
 }
 
@@ -97,6 +157,21 @@ mod tests {
         );
         assert!(msg.contains("out"), "{msg}");
         drop(first);
+        let whole = FolderLock::acquire(&out).unwrap();
+        assert!(whole.unheld().is_none());
+        assert!(FolderLock::acquire_shared(&out).is_err());
+        drop(whole);
+    }
+
+    #[test]
+    fn shards_share_the_lock_and_keep_a_whole_run_out() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let a = FolderLock::acquire_shared(&out).unwrap();
+        let b = FolderLock::acquire_shared(&out).unwrap();
+        let e = FolderLock::acquire(&out).unwrap_err();
+        assert!(e.to_string().contains("shards of a job"), "{e}");
+        drop((a, b));
         FolderLock::acquire(&out).unwrap();
     }
 }
