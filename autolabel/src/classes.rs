@@ -38,28 +38,60 @@ pub const TRAFFIC_SIGN: u16 = 81;
 /// The labeller's "not ground" output (SemanticKITTI's "other-object").
 pub const NOT_GROUND: u16 = 99;
 
-/// Display colour (RGB) of a class, following the SemanticKITTI colour map where it has one.
+/// SemanticKITTI's colour map in RGB, every class of `semantic-kitti.yaml` (`color_map`, which
+/// lists BGR): the static classes, 99 other-object and the moving classes 252..259.
+const COLOURS: [(u16, [u8; 3]); 34] = [
+    (UNKNOWN, [0, 0, 0]),
+    (OUTLIER, [255, 0, 0]),
+    (CAR, [100, 150, 245]),
+    (11, [100, 230, 245]), // bicycle
+    (13, [100, 80, 250]),  // bus
+    (15, [30, 60, 150]),   // motorcycle
+    (16, [0, 0, 255]),     // on-rails
+    (18, [80, 30, 180]),   // truck
+    (20, [0, 0, 255]),     // other-vehicle
+    (PERSON, [255, 30, 30]),
+    (31, [255, 40, 200]), // bicyclist
+    (32, [150, 30, 90]),  // motorcyclist
+    (ROAD, [255, 0, 255]),
+    (PARKING, [255, 150, 255]),
+    (SIDEWALK, [75, 0, 75]),
+    (OTHER_GROUND, [175, 0, 75]),
+    (BUILDING, [255, 200, 0]),
+    (FENCE, [255, 120, 50]),
+    (52, [255, 150, 0]), // other-structure
+    (LANE_MARKING, [150, 255, 170]),
+    (VEGETATION, [0, 175, 0]),
+    (TRUNK, [135, 60, 0]),
+    (TERRAIN, [150, 240, 80]),
+    (POLE, [255, 240, 150]),
+    (TRAFFIC_SIGN, [255, 0, 0]),
+    (NOT_GROUND, [50, 255, 255]),
+    (252, [100, 150, 245]), // moving-car
+    (253, [255, 40, 200]),  // moving-bicyclist
+    (254, [255, 30, 30]),   // moving-person
+    (255, [150, 30, 90]),   // moving-motorcyclist
+    (256, [0, 0, 255]),     // moving-on-rails
+    (257, [100, 80, 250]),  // moving-bus
+    (258, [80, 30, 180]),   // moving-truck
+    (259, [0, 0, 255]),     // moving-other-vehicle
+];
+
+/// Grey: the colour of an id SemanticKITTI does not define.
+pub const UNDEFINED_COLOUR: [u8; 3] = [128, 128, 128];
+
+/// Display colour (RGB) of a class: SemanticKITTI's colour map for each of its 34 classes,
+/// [`UNDEFINED_COLOUR`] for any other id.
 pub fn color(class: u16) -> [u8; 3] {
-    match class {
-        UNKNOWN => [0, 0, 0],
-        OUTLIER => [255, 0, 0],
-        CAR => [100, 150, 245],
-        PERSON => [255, 30, 30],
-        ROAD => [255, 0, 255],
-        PARKING => [255, 150, 255],
-        SIDEWALK => [75, 0, 75],
-        OTHER_GROUND => [175, 0, 75],
-        BUILDING => [255, 200, 0],
-        FENCE => [255, 120, 50],
-        LANE_MARKING => [150, 255, 170],
-        VEGETATION => [0, 175, 0],
-        TRUNK => [135, 60, 0],
-        TERRAIN => [150, 240, 80],
-        POLE => [255, 240, 150],
-        TRAFFIC_SIGN => [255, 0, 0],
-        NOT_GROUND => [50, 255, 255],
-        _ => [128, 128, 128],
-    }
+    COLOURS
+        .iter()
+        .find(|(c, _)| *c == class)
+        .map_or(UNDEFINED_COLOUR, |(_, rgb)| *rgb)
+}
+
+/// The ids SemanticKITTI's colour map defines, in its order.
+pub fn colour_map_ids() -> impl Iterator<Item = u16> {
+    COLOURS.iter().map(|(c, _)| *c)
 }
 
 /// Whether `class` is ground in the Patchwork++ 2022 / SemanticKITTI sense: road, parking,
@@ -106,23 +138,58 @@ mod tests {
 mod colour_tests {
     use super::*;
 
+    /// Every entry of `color_map` in PRBonn/semantic-kitti-api `config/semantic-kitti.yaml`,
+    /// copied as the yaml lists it (BGR, "# bgr" in the file); reversed here to RGB. 99
+    /// other-object is `[255, 255, 50]` there, so RGB `[50, 255, 255]` (issue 15: it was
+    /// left unconverted).
+    const YAML_BGR: [(u16, [u8; 3]); 34] = [
+        (0, [0, 0, 0]),
+        (1, [0, 0, 255]),
+        (10, [245, 150, 100]),
+        (11, [245, 230, 100]),
+        (13, [250, 80, 100]),
+        (15, [150, 60, 30]),
+        (16, [255, 0, 0]),
+        (18, [180, 30, 80]),
+        (20, [255, 0, 0]),
+        (30, [30, 30, 255]),
+        (31, [200, 40, 255]),
+        (32, [90, 30, 150]),
+        (40, [255, 0, 255]),
+        (44, [255, 150, 255]),
+        (48, [75, 0, 75]),
+        (49, [75, 0, 175]),
+        (50, [0, 200, 255]),
+        (51, [50, 120, 255]),
+        (52, [0, 150, 255]),
+        (60, [170, 255, 150]),
+        (70, [0, 175, 0]),
+        (71, [0, 60, 135]),
+        (72, [80, 240, 150]),
+        (80, [150, 240, 255]),
+        (81, [0, 0, 255]),
+        (99, [255, 255, 50]),
+        (252, [245, 150, 100]),
+        (256, [255, 0, 0]),
+        (253, [200, 40, 255]),
+        (254, [30, 30, 255]),
+        (255, [90, 30, 150]),
+        (257, [250, 80, 100]),
+        (258, [180, 30, 80]),
+        (259, [255, 0, 0]),
+    ];
+
     #[test]
-    fn colours_are_semantic_kittis_in_rgb() {
-        // semantic-kitti-api config/semantic-kitti.yaml `color_map` lists BGR: car [245, 150,
-        // 100], road [255, 0, 255], sidewalk [75, 0, 75], other-ground [75, 0, 175],
-        // vegetation [0, 175, 0], terrain [80, 240, 150], other-object (99) [255, 255, 50];
-        // reversed here to RGB.
-        let bgr: [(u16, [u8; 3]); 7] = [
-            (CAR, [245, 150, 100]),
-            (ROAD, [255, 0, 255]),
-            (SIDEWALK, [75, 0, 75]),
-            (OTHER_GROUND, [75, 0, 175]),
-            (VEGETATION, [0, 175, 0]),
-            (TERRAIN, [80, 240, 150]),
-            (NOT_GROUND, [255, 255, 50]),
-        ];
-        for (c, [b, g, r]) in bgr {
+    fn every_colour_is_semantic_kittis_converted_from_bgr() {
+        for (c, [b, g, r]) in YAML_BGR {
             assert_eq!(color(c), [r, g, b], "class {c}");
         }
+        let mut ours: Vec<u16> = colour_map_ids().collect();
+        let mut yaml: Vec<u16> = YAML_BGR.iter().map(|e| e.0).collect();
+        ours.sort_unstable();
+        yaml.sort_unstable();
+        assert_eq!(ours, yaml, "the table has exactly the yaml's classes");
+        assert_eq!(color(2), UNDEFINED_COLOUR);
+        assert_eq!(color(260), UNDEFINED_COLOUR);
     }
 }

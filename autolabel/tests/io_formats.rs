@@ -216,9 +216,9 @@ fn ply_roundtrip_with_labels_and_colours() {
     let text = String::from_utf8_lossy(&bytes);
     assert!(text.starts_with("ply\nformat binary_little_endian 1.0\n"));
     assert!(text.contains(
-        "property uint label\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+        "property int label\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
     ));
-    // record: 3 float + intensity float + ring ushort + time float + label uint + 3 uchar = 29 bytes
+    // record: 3 float + intensity float + ring ushort + time float + label int + 3 uchar = 29 bytes
     let body = bytes.len() - (text.find("end_header\n").unwrap() + 11);
     assert_eq!(body, 4 * 29);
     // the first vertex is road (40): magenta 255,0,255 are its last three bytes.
@@ -227,6 +227,55 @@ fn ply_roundtrip_with_labels_and_colours() {
     let (back, labels) = ply::read_ply(&p).unwrap();
     assert_eq!(back, c);
     assert_eq!(labels, Some(l));
+}
+
+/// open3d's PLY reader keeps `int` vertex properties and drops `uint` ones (issue 15: our
+/// `label` vanished in open3d), so the label is written as `int`; entries at or above 2^31
+/// (instance ids of 32768 or more) travel as their bit pattern and read back unchanged.
+#[test]
+fn ply_label_is_an_int_that_open3d_keeps_and_reads_back_every_entry() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("big.ply");
+    let c = cloud(3);
+    let l = vec![40, 99 | (40000 << 16), u32::MAX];
+    io::write_cloud(&p, &c, Some(&l)).unwrap();
+    let bytes = std::fs::read(&p).unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    assert!(text.contains("property int label\n"), "{text}");
+    assert!(!text.contains("uint"), "{text}");
+    let (_, back) = ply::read_ply(&p).unwrap();
+    assert_eq!(back, Some(l));
+}
+
+/// Files written before the change (`property uint label`, binary and ascii) read as before.
+#[test]
+fn ply_with_an_old_uint_label_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = b"ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\n\
+property float y\nproperty float z\nproperty uint label\nend_header\n"
+        .to_vec();
+    for (xyz, l) in [
+        ([1.0f32, 2.0, 3.0], 40u32),
+        ([4.0, 5.0, 6.0], 3_000_000_000),
+    ] {
+        for v in xyz {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+        bin.extend_from_slice(&l.to_le_bytes());
+    }
+    let p = dir.path().join("old.ply");
+    std::fs::write(&p, &bin).unwrap();
+    assert_eq!(ply::read_ply(&p).unwrap().1, Some(vec![40, 3_000_000_000]));
+    let ascii = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n\
+property float z\nproperty uint label\nend_header\n1 2 3 3000000000\n";
+    let p = dir.path().join("old_ascii.ply");
+    std::fs::write(&p, ascii).unwrap();
+    assert_eq!(ply::read_ply(&p).unwrap().1, Some(vec![3_000_000_000]));
+    // A negative `uint` is no label: refused, naming the vertex.
+    let bad = ascii.replace("3000000000", "-1");
+    std::fs::write(&p, bad).unwrap();
+    let e = ply::read_ply(&p).unwrap_err().to_string();
+    assert!(e.contains("vertex 0") && e.contains("old_ascii.ply"), "{e}");
 }
 
 #[test]

@@ -7,7 +7,9 @@
 //! - intensity: `intensity`, `scalar_intensity` (CloudCompare), `reflectance`;
 //! - ring: `ring`, `scalar_ring` (must hold integers 0..=65535);
 //! - time: `time`, `scalar_time` (seconds);
-//! - label: `label`, `scalar_label` (raw SemanticKITTI entries, integers 0..=2^32-1).
+//! - label: `label`, `scalar_label` (raw SemanticKITTI entries, integers 0..=2^32-1; a
+//!   negative `int` is the two's complement bit pattern of an entry at or above 2^31, an
+//!   instance id of 32768 or more, as this module writes it).
 //!
 //! Other properties and other elements (faces, ...) are skipped. Binary payloads are parsed by
 //! `ply-rs-bw`; ascii payloads by this module, because that crate's ascii grammar rejects the
@@ -18,9 +20,12 @@
 //! cannot make the reader allocate or loop without end.
 //!
 //! Writing gives `x y z` float, then `intensity` float, `ring` ushort and `time` float when the
-//! cloud has them, and with labels a `label` uint plus `red green blue` uchar from
+//! cloud has them, and with labels a `label` int plus `red green blue` uchar from
 //! [`crate::classes::color`] of the label's class, so the file opens coloured in
-//! CloudCompare or MeshLab.
+//! CloudCompare or MeshLab. The label is an `int` (the raw entry's 32 bits, read as signed),
+//! not a `uint`: open3d's PLY reader drops `uint` properties and keeps `int` ones, and every
+//! entry of a labeller output (class only, instance 0) reads as the same number either way.
+//! Files written before as `uint label` read back unchanged.
 
 use super::{read_bytes, write_atomic, FormatError};
 use crate::classes::{class_of, color};
@@ -130,9 +135,11 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<(PointCloud, Option<Vec<u3
         .ok_or_else(|| header_err("no `vertex` element".into()))?;
     // Which slots the vertex element really has (as scalars).
     let mut present = [false; 7];
+    let mut signed_label = false;
     for (name, p) in &vertex_def.properties {
-        if let (Some(slot), PropertyType::Scalar(_)) = (slot_of(name), &p.data_type) {
+        if let (Some(slot), PropertyType::Scalar(t)) = (slot_of(name), &p.data_type) {
             present[slot] = true;
+            signed_label |= slot == LABEL && *t == ScalarType::Int;
         }
     }
     for (slot, field) in [(X, "x"), (Y, "y"), (Z, "z")] {
@@ -201,7 +208,7 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<(PointCloud, Option<Vec<u3
     let labels = if present[LABEL] {
         let mut labels = Vec::with_capacity(verts.len());
         for (i, v) in verts.iter().enumerate() {
-            labels.push(integer_in(v.0[LABEL], u32::MAX as f64).ok_or_else(|| {
+            labels.push(label_entry(v.0[LABEL], signed_label).ok_or_else(|| {
                 FormatError::Data {
                     path: path.to_path_buf(),
                     format: FORMAT,
@@ -210,7 +217,7 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<(PointCloud, Option<Vec<u3
                         v.0[LABEL]
                     ),
                 }
-            })? as u32);
+            })?);
         }
         Some(labels)
     } else {
@@ -306,6 +313,15 @@ fn read_ascii_vertices(
         }
     }
     Ok(Vec::new())
+}
+
+/// A label value as the raw 32-bit entry: an integer in `0..=2^32-1`, or, when the property is
+/// a signed 32-bit `int`, a negative integer taken as its two's complement bit pattern.
+fn label_entry(v: f64, signed: bool) -> Option<u32> {
+    if signed && v < 0.0 && v >= i32::MIN as f64 && v.fract() == 0.0 {
+        return Some(v as i32 as u32);
+    }
+    integer_in(v, u32::MAX as f64).map(|v| v as u32)
 }
 
 /// `v` as an integer when it is one in `0..=max`.
@@ -407,7 +423,7 @@ pub fn encode_ply(cloud: &PointCloud, labels: Option<&[u32]>) -> Vec<u8> {
         h += "property float time\n";
     }
     if labels.is_some() {
-        h += "property uint label\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n";
+        h += "property int label\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n";
     }
     h += "end_header\n";
     let mut out = h.into_bytes();
@@ -425,7 +441,8 @@ pub fn encode_ply(cloud: &PointCloud, labels: Option<&[u32]>) -> Vec<u8> {
             out.extend_from_slice(&v[i].to_le_bytes());
         }
         if let Some(l) = labels {
-            out.extend_from_slice(&l[i].to_le_bytes());
+            // The same 32 bits as the raw entry, declared `int` (see the module doc).
+            out.extend_from_slice(&(l[i] as i32).to_le_bytes());
             out.extend_from_slice(&color(class_of(l[i])));
         }
     }
