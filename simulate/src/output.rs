@@ -8,6 +8,9 @@
 //!                                         bay: void, not scored; 0 else)
 //! OUT/sequences/00/calib.txt             P0..P3 and Tr, as KITTI writes them
 //! OUT/sequences/00/poses.txt             camera-0 poses in the first camera-0 frame (3x4 rows)
+//! OUT/sequences/00/times.txt             each frame's time in seconds (KITTI's `%e` format)
+//! OUT/poses/00.txt                       the same poses where KITTI odometry tools (kiss-icp,
+//!                                         the devkit) look for them
 //! OUT/sequences/00/scene.toml            every parameter of the run (resolved)
 //! OUT/sequences/00/stats.json            per-frame counts (points, points in the image, road points)
 //! ```
@@ -157,6 +160,15 @@ fn pose_line(m: &Matrix4<f64>) -> String {
     v.join(" ") + "\n"
 }
 
+/// A time in seconds as KITTI's `times.txt` writes it (C's `%e`: `1.036659e-01`).
+pub fn kitti_time(t: f64) -> String {
+    let s = format!("{t:.6e}");
+    let (mantissa, exp) = s.split_once('e').unwrap_or((&s, "0"));
+    let exp: i32 = exp.parse().unwrap_or(0);
+    let sign = if exp < 0 { '-' } else { '+' };
+    format!("{mantissa}e{sign}{:02}", exp.abs())
+}
+
 /// Write a whole sequence under `out` (see the module doc); `on_frame` is called after each
 /// frame is written (from worker threads). Returns the per-frame counts, in frame order.
 pub fn write_sequence(
@@ -188,6 +200,13 @@ pub fn write_sequence(
         .map(|i| pose_line(&(first_inv * cam0_pose(i)).to_homogeneous()))
         .collect();
     write_atomic(&dir.join("poses.txt"), poses.as_bytes())?;
+    let poses_dir = out.join("poses");
+    std::fs::create_dir_all(&poses_dir).map_err(|e| SimError::io(&poses_dir, e))?;
+    write_atomic(&poses_dir.join("00.txt"), poses.as_bytes())?;
+    let times: String = (0..p.frames)
+        .map(|i| kitti_time(i as f64 / p.ego.frame_rate) + "\n")
+        .collect();
+    write_atomic(&dir.join("times.txt"), times.as_bytes())?;
     let stats: Vec<FrameStats> = (0..p.frames)
         .into_par_iter()
         .map(|i| {

@@ -59,8 +59,8 @@ fn same_seed_gives_byte_identical_outputs() {
         read_dir_bytes(c.path()),
     );
     let names: Vec<&str> = fa.iter().map(|f| f.0.as_str()).collect();
-    // 4 files per frame, calib.txt, poses.txt, scene.toml, stats.json.
-    assert_eq!(names.len(), 2 * 4 + 4, "{names:?}");
+    // 4 files per frame, calib.txt, poses.txt, times.txt, scene.toml, stats.json, poses/00.txt.
+    assert_eq!(names.len(), 2 * 4 + 6, "{names:?}");
     assert!(!names.iter().any(|n| n.ends_with(".tmp")));
     assert_eq!(fa, fb, "same seed, different bytes");
     let differing = fa.iter().zip(&fc).filter(|(x, y)| x.1 != y.1).count();
@@ -143,6 +143,43 @@ fn layout_sizes_and_calibration_read_back() {
     assert!((step - 0.8).abs() < 0.02, "frame step {step} m");
     // Camera 0 looks forward (z): the motion is mostly along z.
     assert!(poses[1][11] > 0.75);
+}
+
+/// KITTI odometry tools (kiss-icp's KITTI loader, the devkit) read `OUT/poses/00.txt` and
+/// `OUT/sequences/00/times.txt` (issue 15: kiss-icp failed on a simulated drive without them).
+#[test]
+fn poses_and_times_sit_where_kitti_odometry_tools_look() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = small(1);
+    p.frames = 3;
+    write_sequence(&p, dir.path(), &|| {}).unwrap();
+    let seq = dir.path().join("sequences/00");
+    let kept = std::fs::read(seq.join("poses.txt")).unwrap();
+    assert_eq!(
+        std::fs::read(dir.path().join("poses/00.txt")).unwrap(),
+        kept
+    );
+    // 10 Hz (the default ego frame rate): 0, 0.1, 0.2 s, written as C's `%e` prints them.
+    let times = std::fs::read_to_string(seq.join("times.txt")).unwrap();
+    assert_eq!(
+        times, "0.000000e+00\n1.000000e-01\n2.000000e-01\n",
+        "times.txt"
+    );
+}
+
+#[test]
+fn kitti_times_are_formatted_as_c_printf_e() {
+    // Expected strings: Python's `["%e" % t for t in (0.0, 0.1036594, 12.5, 4540.7, 9.9999999)]`
+    // (C's printf `%e`, the format of KITTI's times.txt).
+    for (t, want) in [
+        (0.0, "0.000000e+00"),
+        (0.1036594, "1.036594e-01"),
+        (12.5, "1.250000e+01"),
+        (4540.7, "4.540700e+03"),
+        (9.9999999, "1.000000e+01"),
+    ] {
+        assert_eq!(simulate::output::kitti_time(t), want, "{t}");
+    }
 }
 
 #[test]

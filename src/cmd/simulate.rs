@@ -18,7 +18,8 @@ Sensors: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32, pand
 Families: urban, highway, rural, offroad, hills (each draws its road, sides, objects and the\n\
 lidar mount, 1.2-2.2 m high and tilted up to 5 degrees, from the seed; see docs/protocol.md).\n\
 Writes OUT/sequences/00/{velodyne,labels,image_2,gt_road}/NNNNNN.*, calib.txt, poses.txt,\n\
-scene.toml (every parameter used) and stats.json."
+times.txt, scene.toml (every parameter used), stats.json, and OUT/poses/00.txt (the poses\n\
+where KITTI odometry tools such as kiss-icp look for them)."
 )]
 pub struct Args {
     /// Output folder (gets `sequences/00/...`).
