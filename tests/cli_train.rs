@@ -101,7 +101,7 @@ fn sigkill_mid_run_then_resume_matches_uninterrupted() {
     for f in [
         "config.toml",
         "metrics.jsonl",
-        "curves.png",
+        "curves.svg",
         "last.safetensors",
         "best.safetensors",
     ] {

@@ -1,5 +1,5 @@
 //! The run folder as one committed whole. An epoch ends by writing, in this order: its
-//! `metrics.jsonl` line and `curves.png`, then `last.safetensors`, the commit point (it
+//! `metrics.jsonl` line and `curves.svg`, then `last.safetensors`, the commit point (it
 //! records the epochs done and which epoch is the best, [`Meta::best_epoch`]), then, when the
 //! epoch is the best, `best.safetensors` with the same bytes; every file goes through
 //! [`crate::atomic`]. Wherever a kill or a full disk stops this, [`recover`] (run at the start
@@ -20,13 +20,17 @@ pub const LAST: &str = "last.safetensors";
 pub const BEST: &str = "best.safetensors";
 /// The run folder's metrics log.
 pub const METRICS: &str = "metrics.jsonl";
-/// Files of the run folder written through a temporary file (`<name>.tmp`); `config` and
-/// `metrics` are the temporary names earlier versions used (`config.tmp`, `metrics.tmp`).
+/// The run folder's training curves (SVG; `curves.png` before, without axis text).
+pub const CURVES: &str = "curves.svg";
+/// Files of the run folder written through a temporary file (`<name>.tmp`); `curves.png`,
+/// `config` and `metrics` are names earlier versions used (`curves.png.tmp`, `config.tmp`,
+/// `metrics.tmp`).
 pub(crate) const WRITTEN: &[&str] = &[
     LAST,
     BEST,
     METRICS,
     "config.toml",
+    CURVES,
     "curves.png",
     "config",
     "metrics",

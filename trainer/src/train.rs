@@ -8,7 +8,7 @@
 //! uninterrupted run (up to floating-point reassociation across thread counts).
 //!
 //! Run folder: `config.toml` (effective [`TrainParams`]), `metrics.jsonl` (one [`EpochMetrics`]
-//! per line), `curves.png`, `overlays/epochNNN_<frame>.png`, `last.safetensors`,
+//! per line), `curves.svg`, `overlays/epochNNN_<frame>.png`, `last.safetensors`,
 //! `best.safetensors` (best validation per-image-mean IoU; the latest epoch when there is no
 //! validation set).
 //!
@@ -27,7 +27,7 @@ use crate::optim::{self, Adam, AdamParams};
 use crate::plot;
 use crate::pspnet::{Config, PspNet};
 use crate::run_folder::{append_metrics, commit_epoch, kept, truncate_metrics, write_file};
-pub use crate::run_folder::{read_metrics, recover, BEST, LAST, METRICS};
+pub use crate::run_folder::{read_metrics, recover, BEST, CURVES, LAST, METRICS};
 use crate::weights::{self, LoadReport, WeightsError};
 use candle_core::{DType, Device, ModuleT, Tensor};
 use candle_nn::{VarBuilder, VarMap};
@@ -572,8 +572,9 @@ fn draw_curves(run: &Path) -> Result<(), TrainError> {
         .iter()
         .map(|m| m.val.map_or(f64::NAN, |v| v.iou_mean))
         .collect();
-    let path = run.join("curves.png");
-    plot::save_png(&plot::curves(&loss, &iou), &path).map_err(|e| io_err(&path, e))
+    let path = run.join(CURVES);
+    let svg = plot::curves_svg(&loss, &iou).map_err(|e| io_err(&path, e))?;
+    write_file(&path, svg.as_bytes())
 }
 
 /// Loads the params a run was started with (`run/config.toml`).

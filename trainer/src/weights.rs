@@ -28,17 +28,14 @@ pub enum WeightsError {
         /// What is wrong.
         msg: String,
     },
-    /// A tensor has a different shape than the network's variable of that name.
-    #[error("{path}: tensor {name} has shape {found:?}, the network expects {expected:?}")]
-    Shape {
+    /// The file does not provide every encoder tensor with the network's shape, or holds
+    /// tensors the encoder has no place for (another architecture): nothing was loaded.
+    #[error("{path}: {}; nothing loaded", .report.problems())]
+    Incomplete {
         /// The file.
         path: PathBuf,
-        /// The tensor name (as in the file).
-        name: String,
-        /// Shape in the file.
-        found: Vec<usize>,
-        /// Shape of the network's variable.
-        expected: Vec<usize>,
+        /// What matching the file against the encoder found.
+        report: Box<LoadReport>,
     },
     /// A candle error while copying.
     #[error("{path}: {source}")]
@@ -137,24 +134,136 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }
 
-/// What loading an encoder file did.
+/// A tensor whose shape differs from the network's variable of that name.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Mismatch {
+    /// The tensor's name in the file.
+    pub name: String,
+    /// Its shape in the file.
+    pub found: Vec<usize>,
+    /// The shape of the network's variable.
+    pub expected: Vec<usize>,
+}
+
+/// What matching an encoder file against the network found (and, when it is complete, loaded).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct LoadReport {
-    /// Tensors copied into the network (file names).
+    /// Encoder variables of the network.
+    pub total: usize,
+    /// Tensors copied into the network (file names), sorted.
     pub loaded: Vec<String>,
-    /// Encoder variables the file did not provide (network names without `encoder.`); they keep
-    /// their initial values.
+    /// Encoder variables the file does not provide (network names without `encoder.`), sorted.
     pub missing: Vec<String>,
-    /// Tensors of the file that the network has no place for (file names).
+    /// Tensors of the file with another shape than the network's variable, sorted by name.
+    pub mismatched: Vec<Mismatch>,
+    /// Encoder tensors of the file that the network has no place for (file names), sorted:
+    /// another architecture (resnet34's `layer1.2.*` offered to a resnet18).
     pub unexpected: Vec<String>,
-    /// Tensors of torchvision's ResNet the network does not use at encoder depth 3 (`layer3.*`,
-    /// `layer4.*`, `fc.*`, `num_batches_tracked`): ignored, not an error.
+    /// Tensors the network does not use, ignored (file names): torchvision's `layer3.*`,
+    /// `layer4.*`, `fc.*` and `num_batches_tracked` at encoder depth 3, and the `decoder.*` and
+    /// `segmentation_head.*` of a whole smp model.
     pub unused: Vec<String>,
 }
 
-/// Loads a torchvision-named ResNet state dict (safetensors: `conv1.weight`, `bn1.running_mean`,
-/// `layer1.0.conv1.weight`, ...) into the variables `encoder.*` of `varmap`. Shapes must match;
-/// tensors of any float dtype are converted.
+impl LoadReport {
+    /// Whether every encoder variable is provided with its shape and nothing is unexpected.
+    pub fn is_complete(&self) -> bool {
+        self.missing.is_empty() && self.mismatched.is_empty() && self.unexpected.is_empty()
+    }
+
+    /// What is wrong, naming the first tensor of each kind of problem.
+    pub fn problems(&self) -> String {
+        let matched = self.total - self.missing.len() - self.mismatched.len();
+        let mut parts = vec![format!(
+            "{matched} of the encoder's {} tensors match",
+            self.total
+        )];
+        if let Some(m) = self.missing.first() {
+            parts.push(format!("{} missing, the first `{m}`", self.missing.len()));
+        }
+        if let Some(m) = self.mismatched.first() {
+            parts.push(format!(
+                "{} with another shape, the first `{}` of shape {:?} (the network expects {:?})",
+                self.mismatched.len(),
+                m.name,
+                m.found,
+                m.expected
+            ));
+        }
+        if let Some(u) = self.unexpected.first() {
+            parts.push(format!(
+                "{} the encoder has no place for, the first `{u}` (weights of another architecture?)",
+                self.unexpected.len()
+            ));
+        }
+        parts.join("; ")
+    }
+}
+
+/// Whether a tensor of a torchvision ResNet or smp model file is one the network does not use.
+fn is_unused(file_name: &str, net_name: &str) -> bool {
+    file_name.starts_with("decoder.")
+        || file_name.starts_with("segmentation_head.")
+        || net_name.starts_with("layer3.")
+        || net_name.starts_with("layer4.")
+        || net_name.starts_with("fc.")
+        || net_name.ends_with("num_batches_tracked")
+}
+
+/// Matches the file's tensors to the encoder variables of `data` (names without `encoder.`).
+fn match_tensors(
+    data: &std::collections::HashMap<String, Var>,
+    tensors: &std::collections::HashMap<String, Tensor>,
+) -> (LoadReport, Vec<(String, String)>) {
+    let mut report = LoadReport {
+        total: data.keys().filter(|k| k.starts_with("encoder.")).count(),
+        ..LoadReport::default()
+    };
+    let mut names: Vec<&String> = tensors.keys().collect();
+    names.sort();
+    // (file name, network variable name) of every tensor to copy.
+    let mut pairs: Vec<(String, String)> = Vec::new();
+    let mut provided = std::collections::HashSet::new();
+    for name in names {
+        let net_name = name.strip_prefix("encoder.").unwrap_or(name);
+        let full = format!("encoder.{net_name}");
+        match data.get(&full) {
+            Some(var) if provided.insert(full.clone()) => {
+                let t = &tensors[name];
+                if t.dims() == var.dims() {
+                    pairs.push((name.clone(), full));
+                } else {
+                    report.mismatched.push(Mismatch {
+                        name: name.clone(),
+                        found: t.dims().to_vec(),
+                        expected: var.dims().to_vec(),
+                    });
+                }
+            }
+            // The same variable twice (`conv1.weight` and `encoder.conv1.weight`).
+            Some(_) => report.unexpected.push(name.clone()),
+            None if is_unused(name, net_name) => report.unused.push(name.clone()),
+            None => report.unexpected.push(name.clone()),
+        }
+    }
+    let mut missing: Vec<String> = data
+        .keys()
+        .filter(|k| k.starts_with("encoder.") && !provided.contains(*k))
+        .filter_map(|k| k.strip_prefix("encoder."))
+        .map(str::to_string)
+        .collect();
+    missing.sort();
+    report.missing = missing;
+    (report, pairs)
+}
+
+/// Loads a ResNet encoder from safetensors into the variables `encoder.*` of `varmap`: tensors
+/// named as torchvision's state dict (`conv1.weight`, `bn1.running_mean`,
+/// `layer1.0.conv1.weight`, ...) or as smp's (`encoder.conv1.weight`, ...; a whole smp model's
+/// decoder and head are ignored). All or nothing: unless the file provides every encoder
+/// variable with its shape and no encoder tensor the network lacks, nothing is copied and the
+/// error names the first missing, mismatched and unexpected tensor. Tensors of any float dtype
+/// are converted.
 pub fn load_encoder_weights(varmap: &VarMap, path: &Path) -> Result<LoadReport, WeightsError> {
     let bytes = std::fs::read(path).map_err(|source| WeightsError::Io {
         path: path.to_path_buf(),
@@ -167,51 +276,26 @@ pub fn load_encoder_weights(varmap: &VarMap, path: &Path) -> Result<LoadReport, 
         }
     })?;
     let data = varmap.data().lock().unwrap_or_else(|e| e.into_inner());
-    let mut report = LoadReport::default();
-    let mut names: Vec<&String> = tensors.keys().collect();
-    names.sort();
-    for name in names {
-        let t = &tensors[name];
-        let full = format!("encoder.{name}");
-        match data.get(&full) {
-            Some(var) => {
-                if t.dims() != var.dims() {
-                    return Err(WeightsError::Shape {
-                        path: path.to_path_buf(),
-                        name: name.clone(),
-                        found: t.dims().to_vec(),
-                        expected: var.dims().to_vec(),
-                    });
-                }
-                let c = |source| WeightsError::Candle {
-                    path: path.to_path_buf(),
-                    source,
-                };
-                let t = t.to_dtype(DType::F32).and_then(|t| t.to_dtype(var.dtype()));
-                let t = t.and_then(|t| t.to_device(var.device())).map_err(c)?;
-                var.set(&t).map_err(c)?;
-                report.loaded.push(name.clone());
-            }
-            None => {
-                let unused = name.starts_with("layer3.")
-                    || name.starts_with("layer4.")
-                    || name.starts_with("fc.")
-                    || name.ends_with("num_batches_tracked");
-                if unused {
-                    report.unused.push(name.clone());
-                } else {
-                    report.unexpected.push(name.clone());
-                }
-            }
-        }
+    let (mut report, pairs) = match_tensors(&data, &tensors);
+    if !report.is_complete() {
+        return Err(WeightsError::Incomplete {
+            path: path.to_path_buf(),
+            report: Box::new(report),
+        });
     }
-    let mut missing: Vec<String> = data
-        .keys()
-        .filter_map(|k| k.strip_prefix("encoder."))
-        .filter(|k| !tensors.contains_key(*k))
-        .map(str::to_string)
-        .collect();
-    missing.sort();
-    report.missing = missing;
+    let c = |source| WeightsError::Candle {
+        path: path.to_path_buf(),
+        source,
+    };
+    for (name, full) in pairs {
+        let var = &data[&full];
+        let t = tensors[&name]
+            .to_dtype(DType::F32)
+            .and_then(|t| t.to_dtype(var.dtype()))
+            .and_then(|t| t.to_device(var.device()))
+            .map_err(c)?;
+        var.set(&t).map_err(c)?;
+        report.loaded.push(name);
+    }
     Ok(report)
 }

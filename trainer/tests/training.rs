@@ -1,14 +1,14 @@
 //! Training end to end on a tiny synthetic dataset (64x32 images, grey road on green/blue):
 //! the loss falls and the validation IoU rises above a stated value within a bounded number of
-//! steps; a resumed run ends with the same weights as an uninterrupted one; encoder weights
-//! load by torchvision name; batch-norm buffers stay out of the optimizer.
+//! steps; a resumed run ends with the same weights as an uninterrupted one; batch-norm buffers
+//! stay out of the optimizer (encoder weights: `encoder_weights.rs`).
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use std::collections::HashMap;
 use trainer::pspnet::{Config, Encoder, PspNet};
 use trainer::train::{train, TrainParams};
-use trainer::weights::{load_encoder_weights, split_vars};
+use trainer::weights::split_vars;
 
 fn tiny_params(epochs: usize) -> TrainParams {
     let data = trainer::data::DataParams {
@@ -63,7 +63,7 @@ fn loss_falls_and_iou_rises() {
     for f in [
         "config.toml",
         "metrics.jsonl",
-        "curves.png",
+        "curves.svg",
         "last.safetensors",
         "best.safetensors",
     ] {
@@ -231,97 +231,6 @@ fn checkpoint_holds_the_moving_average_and_the_iterate() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("ema_decay"), "{e}");
-}
-
-#[test]
-fn encoder_weights_load_by_torchvision_name() {
-    let vm = VarMap::new();
-    let cfg = Config {
-        encoder: Encoder::Resnet18,
-        psp_channels: 16,
-        dropout: 0.0,
-    };
-    let _net = PspNet::new(
-        VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu),
-        &cfg,
-        0,
-    )
-    .unwrap();
-    let dev = Device::Cpu;
-    let file: HashMap<String, Tensor> = [
-        (
-            "conv1.weight",
-            Tensor::full(0.5f32, (64, 3, 7, 7), &dev).unwrap(),
-        ),
-        ("bn1.running_mean", Tensor::full(0.25f32, 64, &dev).unwrap()),
-        (
-            "layer2.1.conv2.weight",
-            Tensor::full(-1f64, (128, 128, 3, 3), &dev).unwrap(),
-        ),
-        ("bn1.num_batches_tracked", Tensor::new(3i64, &dev).unwrap()),
-        (
-            "layer3.0.conv1.weight",
-            Tensor::zeros((256, 128, 3, 3), DType::F32, &dev).unwrap(),
-        ),
-        (
-            "fc.weight",
-            Tensor::zeros((1000, 512), DType::F32, &dev).unwrap(),
-        ),
-        ("head.weight", Tensor::zeros(3, DType::F32, &dev).unwrap()),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("resnet18.safetensors");
-    candle_core::safetensors::save(&file, &path).unwrap();
-    let r = load_encoder_weights(&vm, &path).unwrap();
-    assert_eq!(
-        r.loaded,
-        vec!["bn1.running_mean", "conv1.weight", "layer2.1.conv2.weight"]
-    );
-    assert_eq!(r.unexpected, vec!["head.weight"]);
-    assert_eq!(
-        r.unused,
-        vec![
-            "bn1.num_batches_tracked",
-            "fc.weight",
-            "layer3.0.conv1.weight"
-        ]
-    );
-    assert!(
-        r.missing.contains(&"layer1.0.conv1.weight".to_string())
-            && !r.missing.contains(&"conv1.weight".to_string())
-    );
-    let data = vm.data().lock().unwrap();
-    let w = data["encoder.conv1.weight"]
-        .as_tensor()
-        .mean_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
-    let w2 = data["encoder.layer2.1.conv2.weight"]
-        .as_tensor()
-        .mean_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
-    assert_eq!((w, w2), (0.5, -1.0));
-    drop(data);
-    // A wrong shape is an error naming the tensor and the file.
-    let bad: HashMap<String, Tensor> = [(
-        "conv1.weight".to_string(),
-        Tensor::zeros((64, 3, 3, 3), DType::F32, &dev).unwrap(),
-    )]
-    .into();
-    candle_core::safetensors::save(&bad, &path).unwrap();
-    let e = load_encoder_weights(&vm, &path).unwrap_err().to_string();
-    assert!(
-        e.contains("conv1.weight")
-            && e.contains("resnet18.safetensors")
-            && e.contains("[64, 3, 7, 7]"),
-        "{e}"
-    );
 }
 
 #[test]
