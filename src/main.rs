@@ -45,6 +45,8 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Label, project and train on your own drive (resumable).
     Run(cmd::run::Args),
+    /// Print a stage's default config as TOML: `roadlabel config print label|project|train|simulate`.
+    Config(cmd::config::Args),
     /// Print a shell completion script: `roadlabel completions bash > /etc/bash_completion.d/roadlabel`.
     Completions {
         /// The shell: bash, zsh, fish, elvish or powershell.
@@ -76,6 +78,7 @@ fn main() {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Config(a) => cmd::config::run(a),
         Command::Completions { shell } => {
             use clap::CommandFactory;
             clap_complete::generate(
@@ -89,6 +92,6 @@ fn main() {
     };
     if let Err(e) = result {
         ui::print_error(&e);
-        std::process::exit(1);
+        std::process::exit(cmd::usage::exit_code(&e));
     }
 }

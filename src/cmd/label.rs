@@ -57,6 +57,14 @@ pub struct Args {
     /// the later runs are warm, as a long-running labeller is).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub repeat: u32,
+    /// Output layout: `semantickitti` also writes DIR/sequences/XX/predictions/<frame>.label
+    /// for semantic-kitti-api's evaluate_semantics.py (XX: the input's folder under
+    /// `sequences/`, else --sequence).
+    #[arg(long, value_enum, default_value_t = super::out_layout::OutLayout::Roadlabel)]
+    pub out_layout: super::out_layout::OutLayout,
+    /// The sequence XX of --out-layout semantickitti when INPUT is not under `sequences/`.
+    #[arg(long)]
+    pub sequence: Option<String>,
 }
 
 /// The effective params: preset, then the config file, then flags; validated once.
@@ -206,6 +214,8 @@ pub fn run(args: Args) -> Result<()> {
     let (Some(input), Some(out)) = (args.input.clone(), args.out.clone()) else {
         anyhow::bail!("give INPUT and --out DIR");
     };
+    let predictions_sequence =
+        super::out_layout::predictions_sequence(args.out_layout, args.sequence.as_deref(), &input)?;
     let lab = Labeller::new(params.clone())?;
     let mut scans = list_scans(&input)?;
     if let Some(n) = args.limit {
@@ -286,6 +296,11 @@ pub fn run(args: Args) -> Result<()> {
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
+    if let Some(seq) = &predictions_sequence {
+        let names: Vec<String> = scans.iter().map(|s| frame_name(s)).collect();
+        let (dir, n) = super::out_layout::write_predictions(&out, seq, &names)?;
+        println!("{n} prediction files in {}", dir.display());
+    }
     println!(
         "labelled {} frames ({} already done, {} failed) in {:.2} s; median {:.2} ms/scan; {} warnings on {} frames{}; output {}",
         done.len(),

@@ -1,35 +1,22 @@
 //! One module per subcommand: each has an `Args` (clap) and `run(args) -> anyhow::Result<()>`.
+pub mod config;
 pub mod convert;
 pub mod demo;
 pub mod eval;
 pub mod eval_labels;
 pub mod info;
 pub mod label;
+pub mod out_layout;
 pub mod predict;
 pub mod project;
 pub mod run;
 pub mod simulate;
 pub mod train;
 pub mod tune;
+pub mod usage;
+pub mod values;
 
-/// clap value parser of `--sensor`: a preset name (anything else is a usage error, exit 2).
-pub fn sensor_name(s: &str) -> Result<String, String> {
-    if autolabel::label::presets::PRESET_NAMES.contains(&s) {
-        Ok(s.to_string())
-    } else {
-        Err(format!(
-            "unknown sensor preset `{s}` (known: {})",
-            autolabel::label::presets::PRESET_NAMES.join(", ")
-        ))
-    }
-}
-
-/// clap value parser of `--encoder`: resnet18, resnet34 or resnet50.
-pub fn encoder_name(s: &str) -> Result<String, String> {
-    trainer::pspnet::Encoder::parse(s)
-        .map(|_| s.to_string())
-        .ok_or_else(|| format!("unknown encoder `{s}` (known: resnet18, resnet34, resnet50)"))
-}
+pub use values::{encoder_name, sensor_name};
 
 /// clap value parser of a network input size `WxH`, both positive multiples of 32.
 pub fn net_size(s: &str) -> Result<String, String> {

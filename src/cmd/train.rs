@@ -1,10 +1,9 @@
 //! `roadlabel train`: train the PSPNet road segmenter on a projected dataset.
 
-use anyhow::{bail, Context, Result};
+use super::usage::usage;
+use super::values::{EncoderArg, NegativesArg, WeightingArg};
+use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
-use trainer::data::Negatives;
-use trainer::loss::Weighting;
-use trainer::pspnet::Encoder;
 use trainer::train::{self, Event, TrainParams};
 
 /// Train the road segmenter on a dataset written by `roadlabel project`.
@@ -16,9 +15,10 @@ roadlabel train --data ds --out runs/pre --encoder-weights resnet34.safetensors\
 roadlabel train --data ds --resume runs/r34 --epochs 30\n\n\
 The same --out command again continues a run with a checkpoint of the same params (other\n\
 params are refused); --resume continues with the run's own config.toml.\n\
-The run folder gets config.toml, metrics.jsonl, curves.png, overlays/, last.safetensors and\n\
-best.safetensors. --encoder-weights takes a torchvision ResNet state dict saved as safetensors,\n\
-e.g. in Python: safetensors.torch.save_file(torchvision.models.resnet34(weights=\"DEFAULT\").state_dict(), F)"
+The run folder gets config.toml, metrics.jsonl, curves.svg, overlays/, last.safetensors and\n\
+best.safetensors. --encoder-weights takes a torchvision (or smp) ResNet state dict saved as\n\
+safetensors; every encoder tensor must load (else exit 2), e.g. in Python:\n\
+safetensors.torch.save_file(torchvision.models.resnet34(weights=\"DEFAULT\").state_dict(), F)"
 )]
 pub struct Args {
     /// Dataset folder (images/, road/, points/, optional gt/, manifest.json).
@@ -27,7 +27,7 @@ pub struct Args {
     /// Run folder to create (not needed with --resume).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// TrainParams TOML; flags override it.
+    /// TrainParams TOML; flags override it (`roadlabel config print train` prints the defaults).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Continue the run in this folder from its last.safetensors (its config.toml is used;
@@ -35,48 +35,70 @@ pub struct Args {
     #[arg(long)]
     pub resume: Option<PathBuf>,
     /// Epochs.
-    #[arg(long)]
+    #[arg(long, help = with_default("Epochs", dflt().epochs))]
     pub epochs: Option<usize>,
     /// Batch size.
-    #[arg(long)]
+    #[arg(long, help = with_default("Batch size (images per step)", dflt().batch))]
     pub batch: Option<usize>,
     /// Network input size WxH (multiples of 32), e.g. 512x256.
-    #[arg(long, value_parser = super::net_size)]
+    #[arg(long, value_parser = super::net_size, help = with_default(
+        "Network input size WxH (multiples of 32)",
+        format!("{}x{}", dflt().data.width, dflt().data.height),
+    ))]
     pub size: Option<String>,
-    /// Encoder: resnet18, resnet34 or resnet50.
-    #[arg(long, value_parser = super::encoder_name)]
-    pub encoder: Option<String>,
+    /// Encoder.
+    #[arg(long, help = with_default("Encoder", dflt().model.encoder.name()))]
+    pub encoder: Option<EncoderArg>,
     /// Fraction of the training frames with gt/ trained on their dense masks (0..1).
-    #[arg(long = "mix-2d")]
+    #[arg(long = "mix-2d", help = with_default(
+        "Fraction of the training frames with gt/ trained on their dense masks (0..1)",
+        dflt().data.mix_2d,
+    ))]
     pub mix_2d: Option<f64>,
-    /// Torchvision-named ResNet weights (safetensors) for the encoder.
-    #[arg(long)]
+    /// ResNet encoder weights (safetensors), torchvision or smp names; all or nothing.
+    #[arg(long, help = with_default(
+        "ResNet encoder weights (safetensors) with torchvision names (conv1.weight, layer1.0.bn1.bias, ...) \
+         or smp's (encoder.conv1.weight, ...); every encoder tensor must load, else exit 2",
+        "none, random init",
+    ))]
     pub encoder_weights: Option<PathBuf>,
-    /// Random negatives: top-half (the reference), above-horizon, none.
-    #[arg(long)]
-    pub negatives: Option<String>,
-    /// Mixed-batch loss weighting: per-image (default) or pooled.
-    #[arg(long)]
-    pub weighting: Option<String>,
+    /// Random negatives.
+    #[arg(long, help = with_default("Random negatives", super::values::name_of(&NegativesArg::TopHalf)))]
+    pub negatives: Option<NegativesArg>,
+    /// Mixed-batch loss weighting.
+    #[arg(long, help = with_default("Mixed-batch loss weighting", super::values::name_of(&WeightingArg::PerImage)))]
+    pub weighting: Option<WeightingArg>,
     /// Peak learning rate.
-    #[arg(long)]
+    #[arg(long, help = with_default("Peak learning rate", dflt().adam.lr))]
     pub lr: Option<f64>,
-    /// Decay of the moving average of the weights that is validated and saved (0..1; 0 = off,
-    /// the last iterate). Default 0.99.
-    #[arg(long)]
+    /// Decay of the moving average of the weights that is validated and saved.
+    #[arg(long, help = with_default(
+        "Decay of the moving average of the weights that is validated and saved (0..1; 0 = off, the last iterate)",
+        dflt().ema_decay,
+    ))]
     pub ema_decay: Option<f64>,
     /// Run seed.
-    #[arg(long)]
+    #[arg(long, help = with_default("Run seed", dflt().seed))]
     pub seed: Option<u64>,
     /// Loader threads.
-    #[arg(long)]
+    #[arg(long, help = with_default("Loader threads", dflt().data.workers))]
     pub workers: Option<usize>,
     /// Turn augmentation off.
     #[arg(long)]
     pub no_augment: bool,
-    /// cpu or cuda:N (needs a build with --features trainer/cuda).
-    #[arg(long)]
+    /// cpu or cuda:N.
+    #[arg(long, help = with_default("cpu or cuda:N (needs a build with --features trainer/cuda)", dflt().device))]
     pub device: Option<String>,
+}
+
+fn dflt() -> TrainParams {
+    TrainParams::default()
+}
+
+/// A flag's help with its default, as clap shows defaults (`[default: 20]`): these flags are
+/// options over the --config file, so clap cannot hold the default itself.
+fn with_default(what: &str, default: impl std::fmt::Display) -> String {
+    format!("{what} [default: {default}, or the --config file's]")
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32)> {
@@ -99,9 +121,8 @@ fn apply_flags(p: &mut TrainParams, a: &Args) -> Result<()> {
     if let Some(s) = &a.size {
         (p.data.width, p.data.height) = parse_size(s)?;
     }
-    if let Some(e) = &a.encoder {
-        p.model.encoder = Encoder::parse(e)
-            .with_context(|| format!("--encoder {e}: expected resnet18, resnet34 or resnet50"))?;
+    if let Some(e) = a.encoder {
+        p.model.encoder = e.encoder();
     }
     if let Some(v) = a.mix_2d {
         p.data.mix_2d = v;
@@ -109,20 +130,11 @@ fn apply_flags(p: &mut TrainParams, a: &Args) -> Result<()> {
     if let Some(v) = &a.encoder_weights {
         p.encoder_weights = Some(v.clone());
     }
-    if let Some(n) = &a.negatives {
-        p.data.negatives = match n.as_str() {
-            "top-half" => Negatives::TopHalf,
-            "above-horizon" => Negatives::AboveHorizon,
-            "none" => Negatives::None,
-            _ => bail!("--negatives {n}: expected top-half, above-horizon or none"),
-        };
+    if let Some(n) = a.negatives {
+        p.data.negatives = n.negatives();
     }
-    if let Some(w) = &a.weighting {
-        p.loss.weighting = match w.as_str() {
-            "per-image" => Weighting::PerImage,
-            "pooled" => Weighting::Pooled,
-            _ => bail!("--weighting {w}: expected per-image or pooled"),
-        };
+    if let Some(w) = a.weighting {
+        p.loss.weighting = w.weighting();
     }
     if let Some(v) = a.lr {
         p.adam.lr = v;
@@ -157,11 +169,11 @@ fn continues(run: &Path, p: &TrainParams) -> Result<bool> {
     own.device = p.device.clone();
     own.data.workers = p.data.workers;
     if own != *p {
-        bail!(
+        return Err(usage(format!(
             "{} holds a checkpoint trained with other parameters (its config.toml differs from these): continue it with `--resume {}` or train into another --out",
             run.display(),
             run.display()
-        );
+        )));
     }
     eprintln!(
         "note: {} holds a checkpoint of these parameters: continuing it",
@@ -176,14 +188,12 @@ pub fn run(a: Args) -> Result<()> {
     trainer::ops::tune_allocator();
     let (run_dir, params, resume) = match (&a.resume, &a.out) {
         (Some(r), out) => {
-            if out.as_ref().is_some_and(|o| o != r) {
-                bail!(
+            if let Some(o) = out.as_ref().filter(|o| *o != r) {
+                return Err(usage(format!(
                     "--out {} differs from --resume {}",
-                    out.as_ref()
-                        .map(|o| o.display().to_string())
-                        .unwrap_or_default(),
+                    o.display(),
                     r.display()
-                );
+                )));
             }
             let changed = a.config.is_some()
                 || a.batch.is_some()
@@ -198,7 +208,7 @@ pub fn run(a: Args) -> Result<()> {
                 || a.seed.is_some()
                 || a.no_augment;
             if changed {
-                bail!("--resume continues with the run's own config.toml: only --epochs, --device and --workers may be given");
+                return Err(usage("--resume continues with the run's own config.toml: only --epochs, --device and --workers may be given"));
             }
             let mut p = train::run_params(r)?;
             // A run killed before its first checkpoint has nothing to continue from: it
@@ -230,7 +240,11 @@ pub fn run(a: Args) -> Result<()> {
             let resume = continues(out, &p)?;
             (out.clone(), p, resume)
         }
-        (None, None) => bail!("give --out RUN for a new run or --resume RUN to continue one"),
+        (None, None) => {
+            return Err(usage(
+                "give --out RUN for a new run or --resume RUN to continue one",
+            ))
+        }
     };
     params.validate()?;
     let mut bar: Option<indicatif::ProgressBar> = None;
@@ -258,16 +272,16 @@ pub fn run(a: Args) -> Result<()> {
             );
             if let Some(r) = encoder {
                 eprintln!(
-                    "encoder weights: {} tensors loaded, {} unused (layer3/layer4/fc)",
+                    "encoder weights: {} of the encoder's {} tensors loaded from {} ({} unused: layer3, layer4, fc, batch counters, an smp decoder)",
                     r.loaded.len(),
+                    r.total,
+                    params
+                        .encoder_weights
+                        .as_ref()
+                        .map(|w| w.display().to_string())
+                        .unwrap_or_default(),
                     r.unused.len()
                 );
-                if !r.missing.is_empty() {
-                    eprintln!("  missing (kept at init): {}", r.missing.join(", "));
-                }
-                if !r.unexpected.is_empty() {
-                    eprintln!("  unexpected (ignored): {}", r.unexpected.join(", "));
-                }
             }
         }
         Event::Step {
