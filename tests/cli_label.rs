@@ -148,7 +148,7 @@ fn unknown_preset_and_bad_config_are_refused() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("unknown sensor preset `hdl-65`") && err.contains("vlp-16"),
+        err.contains("'hdl-65'") && err.contains("--sensor") && err.contains("vlp-16"),
         "{err}"
     );
     let cfg = tmp.path().join("c.toml");
@@ -161,7 +161,8 @@ fn unknown_preset_and_bad_config_are_refused() {
         "--config",
         s(&cfg),
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    // A parameter out of range is a usage error (issue 15: exit 2).
+    assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("zones.fine_sectors"), "{err}");
 }
@@ -282,7 +283,8 @@ fn same_frame_names_empty_scans_and_misspelt_keys_are_refused() {
         "--config",
         s(&cfg),
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    // A config file the params refuse is a usage error (issue 15: exit 2).
+    assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("max_intensity_sigmaa"), "{err}");
 }

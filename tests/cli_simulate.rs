@@ -105,7 +105,7 @@ fn simulate_rejects_bad_input_with_clear_messages() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("unknown sensor preset `hdl-65`") && err.contains("vlp-16"),
+        err.contains("'hdl-65'") && err.contains("--sensor") && err.contains("vlp-16"),
         "{err}"
     );
     let o = bin()

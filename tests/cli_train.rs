@@ -243,14 +243,14 @@ fn bad_train_arguments_are_reported() {
     };
     // (arguments, what the error must name, exit status: 2 for usage errors, 1 otherwise).
     let cases: Vec<(Vec<&str>, &str, i32)> = vec![
-        (vec!["train", "--data", d], "--out RUN", 1),
+        (vec!["train", "--data", d], "--out RUN", 2),
         (train(&["--size", "63x32"]), "multiples of 32", 2),
         (
             train(&["--encoder", "resnet101"]),
             "resnet18, resnet34, resnet50",
             2,
         ),
-        (train(&["--ema-decay", "1.5"]), "ema_decay", 1),
+        (train(&["--ema-decay", "1.5"]), "ema_decay", 2),
         (
             vec!["train", "--data", "/nonexistent/ds", "--out", o],
             "/nonexistent/ds/images",
@@ -389,7 +389,7 @@ fn one_command_starts_or_continues_a_run() {
     assert_eq!(lines(&r.join("metrics.jsonl")), 2);
     // Other params into the same folder: refused, naming --resume.
     let o = train(&["--epochs", "3", "--lr", "0.5"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("--resume"), "{}", text(&o.stderr));
     // A run folder with its config and no checkpoint yet.
     let r2 = dir.path().join("r2");
