@@ -110,6 +110,33 @@ pub fn curves_svg(loss: &[f64], iou: &[f64]) -> Result<String, PlotError> {
     Ok(svg)
 }
 
+/// An overlay of a prediction on `canvas`: with ground truth, true positives green, false
+/// positives red, misses blue (void truth, NaN, left as the image); without, predicted road
+/// green. Blended at 50%.
+pub fn overlay(canvas: &RgbImage, prob: &[f32], gt: Option<&[f32]>, threshold: f32) -> RgbImage {
+    let mut out = canvas.clone();
+    for (i, px) in out.pixels_mut().enumerate() {
+        let pred = prob[i] >= threshold;
+        let truth = gt.map(|g| g[i]);
+        if truth.is_some_and(|t| t.is_nan()) {
+            continue; // void: not scored, left as the image
+        }
+        let colour = match truth.map(|t| t >= 0.5) {
+            Some(true) if pred => Some([0u8, 200, 0]),
+            Some(false) if pred => Some([220, 0, 0]),
+            Some(true) => Some([0, 0, 230]),
+            None if pred => Some([0, 200, 0]),
+            _ => None,
+        };
+        if let Some(c) = colour {
+            for (v, c) in px.0.iter_mut().zip(c) {
+                *v = ((*v as u16 + c as u16) / 2) as u8;
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod curve_tests {
     use super::*;
@@ -152,31 +179,4 @@ mod curve_tests {
         assert!(svg.contains("epoch"));
         assert!(curves_svg(&[], &[]).is_ok());
     }
-}
-
-/// An overlay of a prediction on `canvas`: with ground truth, true positives green, false
-/// positives red, misses blue (void truth, NaN, left as the image); without, predicted road
-/// green. Blended at 50%.
-pub fn overlay(canvas: &RgbImage, prob: &[f32], gt: Option<&[f32]>, threshold: f32) -> RgbImage {
-    let mut out = canvas.clone();
-    for (i, px) in out.pixels_mut().enumerate() {
-        let pred = prob[i] >= threshold;
-        let truth = gt.map(|g| g[i]);
-        if truth.is_some_and(|t| t.is_nan()) {
-            continue; // void: not scored, left as the image
-        }
-        let colour = match truth.map(|t| t >= 0.5) {
-            Some(true) if pred => Some([0u8, 200, 0]),
-            Some(false) if pred => Some([220, 0, 0]),
-            Some(true) => Some([0, 0, 230]),
-            None if pred => Some([0, 200, 0]),
-            _ => None,
-        };
-        if let Some(c) = colour {
-            for (v, c) in px.0.iter_mut().zip(c) {
-                *v = ((*v as u16 + c as u16) / 2) as u8;
-            }
-        }
-    }
-    out
 }
