@@ -51,6 +51,8 @@ enum Command {
     /// Write job files that run `label` / `project` as shards: a Slurm array, a Kubernetes Indexed Job.
     #[command(subcommand)]
     Plan(cmd::plan::Engine),
+    /// Print a stage's default config as TOML: `roadlabel config print label|project|train|simulate`.
+    Config(cmd::config::Args),
     /// Print a shell completion script: `roadlabel completions bash > /etc/bash_completion.d/roadlabel`.
     Completions {
         /// The shell: bash, zsh, fish, elvish or powershell.
@@ -84,6 +86,7 @@ fn main() {
         Command::Run(a) => cmd::run::run(a),
         Command::Merge(a) => cmd::merge::run(a),
         Command::Plan(e) => cmd::plan::run(e),
+        Command::Config(a) => cmd::config::run(a),
         Command::Completions { shell } => {
             use clap::CommandFactory;
             clap_complete::generate(
@@ -100,6 +103,6 @@ fn main() {
         if e.downcast_ref::<ui::Interrupted>().is_some() {
             std::process::exit(durable::interrupt::EXIT_CODE);
         }
-        std::process::exit(1);
+        std::process::exit(cmd::usage::exit_code(&e));
     }
 }

@@ -68,6 +68,14 @@ pub struct Args {
     /// the later runs are warm, as a long-running labeller is).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub repeat: u32,
+    /// Output layout: `semantickitti` also writes DIR/sequences/XX/predictions/<frame>.label
+    /// for semantic-kitti-api's evaluate_semantics.py (XX: the input's folder under
+    /// `sequences/`, else --sequence).
+    #[arg(long, value_enum, default_value_t = super::out_layout::OutLayout::Roadlabel)]
+    pub out_layout: super::out_layout::OutLayout,
+    /// The sequence XX of --out-layout semantickitti when INPUT is not under `sequences/`.
+    #[arg(long)]
+    pub sequence: Option<String>,
 }
 
 /// The effective params: preset, then the config file, then flags; validated once.
@@ -268,17 +276,37 @@ pub fn run(args: Args) -> Result<()> {
             })
         })
         .collect::<Result<Vec<Vec<PathBuf>>>>()?;
+    // The evaluator's layout is checked for every drive before any labelling.
+    let sequences = work
+        .drives
+        .iter()
+        .map(|d| {
+            super::out_layout::predictions_sequence(
+                args.out_layout,
+                args.sequence.as_deref(),
+                &d.path,
+            )
+        })
+        .collect::<Result<Vec<Option<String>>>>()?;
     let counts: Vec<usize> = scans.iter().map(Vec::len).collect();
     let spec = args.shard.unwrap_or(shards::ShardSpec::WHOLE);
     let shares = shards::report::shares(&work, &counts, spec);
     let t0 = Instant::now();
     let mut runs = Vec::with_capacity(work.drives.len());
-    for ((d, scans), share) in work.drives.iter().zip(&scans).zip(&shares) {
+    for (((d, scans), share), seq) in work.drives.iter().zip(&scans).zip(&shares).zip(&sequences) {
         let t = Instant::now();
         if args.shard.is_none() {
             crate::fsutil::sweep_stale(&d.out_dir(&out), &["labels", "stats", "ply"])?;
         }
         let r = label_drive(&lab, &args, &d.out_dir(&out), scans, share.start..share.end)?;
+        if let Some(seq) = seq {
+            let names: Vec<String> = scans[share.start..share.end]
+                .iter()
+                .map(|s| frame_name(s))
+                .collect();
+            let (dir, n) = super::out_layout::write_predictions(&d.out_dir(&out), seq, &names)?;
+            println!("{n} prediction files in {}", dir.display());
+        }
         if args.shard.is_none() {
             let s = Summary {
                 input: &d.path.display().to_string(),
