@@ -265,17 +265,6 @@ pub fn run(args: Args) -> Result<()> {
     };
     crate::ui::watch_interrupts()?;
     let work = super::shard::work_list(args.input.as_deref(), args.drives.as_deref())?;
-    let scans = work
-        .drives
-        .iter()
-        .map(|d| {
-            list_scans(&d.path).map(|s| {
-                s.into_iter()
-                    .take(args.limit.unwrap_or(usize::MAX))
-                    .collect()
-            })
-        })
-        .collect::<Result<Vec<Vec<PathBuf>>>>()?;
     // The evaluator's layout is checked for every drive before any labelling.
     let sequences = work
         .drives
@@ -288,6 +277,17 @@ pub fn run(args: Args) -> Result<()> {
             )
         })
         .collect::<Result<Vec<Option<String>>>>()?;
+    let scans = work
+        .drives
+        .iter()
+        .map(|d| {
+            list_scans(&d.path).map(|s| {
+                s.into_iter()
+                    .take(args.limit.unwrap_or(usize::MAX))
+                    .collect()
+            })
+        })
+        .collect::<Result<Vec<Vec<PathBuf>>>>()?;
     let counts: Vec<usize> = scans.iter().map(Vec::len).collect();
     let spec = args.shard.unwrap_or(shards::ShardSpec::WHOLE);
     let shares = shards::report::shares(&work, &counts, spec);
