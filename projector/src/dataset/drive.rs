@@ -21,58 +21,7 @@ use image::{GrayImage, Luma};
 
 use super::error::DatasetError;
 
-/// Where the calibration of a frame comes from.
-#[derive(Debug, Clone)]
-pub enum CalibSource {
-    /// One calibration for the whole drive.
-    Single {
-        /// The file (or folder) it was read from.
-        path: PathBuf,
-        /// The rig.
-        rig: calib::Rig,
-    },
-    /// One file per frame, `<dir>/<frame>.txt` (KITTI object / road).
-    PerFrame {
-        /// The folder.
-        dir: PathBuf,
-    },
-}
-
-impl CalibSource {
-    /// `path` is a file (one calibration), a folder holding `<frame>.txt` for the first frame
-    /// (per-frame files), or a folder `calib::load` understands (KITTI raw / KITTI-360 pair).
-    pub fn open(path: &Path, first_frame: Option<&str>) -> Result<Self, DatasetError> {
-        if path.is_dir() {
-            if let Some(f) = first_frame {
-                if path.join(format!("{f}.txt")).is_file() {
-                    return Ok(CalibSource::PerFrame {
-                        dir: path.to_path_buf(),
-                    });
-                }
-            }
-        }
-        Ok(CalibSource::Single {
-            path: path.to_path_buf(),
-            rig: calib::load(path)?,
-        })
-    }
-
-    /// The calibration file of `frame`.
-    pub fn path_for(&self, frame: &str) -> PathBuf {
-        match self {
-            CalibSource::Single { path, .. } => path.clone(),
-            CalibSource::PerFrame { dir } => dir.join(format!("{frame}.txt")),
-        }
-    }
-
-    /// The rig of `frame`.
-    pub fn rig_for(&self, frame: &str) -> Result<calib::Rig, calib::CalibError> {
-        match self {
-            CalibSource::Single { rig, .. } => Ok(rig.clone()),
-            CalibSource::PerFrame { .. } => calib::load(&self.path_for(frame)),
-        }
-    }
-}
+pub use drives::CalibSource;
 
 /// The frames of a drive, sorted by name.
 #[derive(Debug, Clone)]
@@ -87,9 +36,7 @@ pub struct Drive {
 
 /// The frame name of a scan file: the name without `.pcd.bin`, `.bin`, `.ply` or `.pcd`.
 fn frame_name(file: &str) -> Option<&str> {
-    [".pcd.bin", ".bin", ".ply", ".pcd"]
-        .iter()
-        .find_map(|ext| file.strip_suffix(ext))
+    drives::scan::strip_scan_ext(file).filter(|_| autolabel::io::Format::from_path(file.as_ref()).is_ok())
 }
 
 impl Drive {
@@ -131,39 +78,37 @@ impl Drive {
 
     /// The image of `frame` for `camera` and its path without extension (for messages).
     pub fn image_path(&self, camera: &str, frame: &str) -> Result<PathBuf, PathBuf> {
-        let stem = self.root.join(camera).join(frame);
-        for ext in ["png", "jpg", "jpeg"] {
-            let p = stem.with_extension(ext);
-            if p.is_file() {
-                return Ok(p);
-            }
-        }
-        Err(stem)
+        drives::kitti::image_file(&self.root.join(camera), frame)
+            .ok_or_else(|| self.root.join(camera).join(frame))
     }
 
     /// The dense road mask of `frame` for `camera`, when the drive has one (see the module docs).
     pub fn gt_path(&self, camera: &str, frame: &str) -> Option<(PathBuf, GtKind)> {
-        let own = self
-            .root
-            .join(format!("gt_road_{camera}"))
-            .join(format!("{frame}.png"));
-        if own.is_file() {
-            return Some((own, GtKind::Gray));
-        }
-        if camera == "image_2" {
-            let sim = self.root.join("gt_road").join(format!("{frame}.png"));
-            if sim.is_file() {
-                return Some((sim, GtKind::Gray));
-            }
-        }
-        let suffix = camera.strip_prefix("image_")?;
-        let (prefix, number) = frame.split_once('_')?;
-        let road = self
-            .root
-            .join(format!("gt_image_{suffix}"))
-            .join(format!("{prefix}_road_{number}.png"));
-        road.is_file().then_some((road, GtKind::KittiRoad))
+        gt_path(&self.root, camera, frame)
     }
+}
+
+/// The dense road mask of `frame` for `camera` in the drive folder `root`, when it has one
+/// (see the module docs).
+pub fn gt_path(root: &Path, camera: &str, frame: &str) -> Option<(PathBuf, GtKind)> {
+    let own = root
+        .join(format!("gt_road_{camera}"))
+        .join(format!("{frame}.png"));
+    if own.is_file() {
+        return Some((own, GtKind::Gray));
+    }
+    if camera == "image_2" {
+        let sim = root.join("gt_road").join(format!("{frame}.png"));
+        if sim.is_file() {
+            return Some((sim, GtKind::Gray));
+        }
+    }
+    let suffix = camera.strip_prefix("image_")?;
+    let (prefix, number) = frame.split_once('_')?;
+    let road = root
+        .join(format!("gt_image_{suffix}"))
+        .join(format!("{prefix}_road_{number}.png"));
+    road.is_file().then_some((road, GtKind::KittiRoad))
 }
 
 /// How a dense mask file encodes road.

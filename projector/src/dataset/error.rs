@@ -33,6 +33,18 @@ pub enum DatasetError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// The drive could not be opened (any layout of [`drives`]).
+    #[error(transparent)]
+    Open(drives::DriveError),
+}
+
+impl From<drives::DriveError> for DatasetError {
+    fn from(e: drives::DriveError) -> Self {
+        match e {
+            drives::DriveError::Calib(c) => DatasetError::Calib(c),
+            other => DatasetError::Open(other),
+        }
+    }
 }
 
 /// Why one frame failed. Every message starts with the frame name.
@@ -157,5 +169,13 @@ pub enum FrameError {
         path: PathBuf,
         /// The underlying error.
         source: std::io::Error,
+    },
+    /// The drive could not give the frame's scan, image or calibration.
+    #[error("frame {frame}: {source}")]
+    Read {
+        /// Frame name.
+        frame: String,
+        /// The drive's error.
+        source: drives::DriveError,
     },
 }

@@ -129,17 +129,29 @@ pub struct DatasetSummary {
 /// The sub-folders of a dataset.
 const DIRS: [&str; 6] = ["images", "road", "points", "gt", "overlay", "meta"];
 
-/// Build the dataset. Frames run in parallel (rayon); `on_frame` is called once per frame as it
-/// finishes (for a progress bar). Per-frame failures are collected, not fatal; the manifest is
-/// written at the end in every case.
+/// Build the dataset from a drive folder in KITTI layout (`opts.drive`, calibration
+/// `opts.calib`); see [`build_dataset_from`] for every other layout. Frames run in parallel
+/// (rayon); `on_frame` is called once per frame as it finishes (for a progress bar). Per-frame
+/// failures are collected, not fatal; the manifest is written at the end in every case.
 pub fn build_dataset(
     opts: &DatasetOptions,
     on_frame: &(dyn Fn(&str, &FrameOutcome) + Sync),
 ) -> Result<DatasetSummary, DatasetError> {
     opts.params.validate()?;
-    let drive = Drive::open(&opts.drive)?;
-    let calib = CalibSource::open(&opts.calib, drive.frames.first().map(String::as_str))?;
-    let cameras = choose_cameras(opts, &drive, &calib)?;
+    Drive::open(&opts.drive)?;
+    let drive = drives::kitti::KittiDrive::open(&opts.drive, Some(&opts.calib))?;
+    build_dataset_from(&drive, opts, on_frame)
+}
+
+/// Build the dataset from an opened drive of any layout ([`drives::open`]); `opts.drive` and
+/// `opts.calib` are only recorded in the manifest.
+pub fn build_dataset_from(
+    drive: &dyn drives::Drive,
+    opts: &DatasetOptions,
+    on_frame: &(dyn Fn(&str, &FrameOutcome) + Sync),
+) -> Result<DatasetSummary, DatasetError> {
+    opts.params.validate()?;
+    let cameras = choose_cameras(opts, drive)?;
     let mkdir = |p: PathBuf| {
         std::fs::create_dir_all(&p).map_err(|source| DatasetError::Io { path: p, source })
     };
@@ -155,10 +167,11 @@ pub fn build_dataset(
     }
     let timers = Timers::default();
     let outcomes: Vec<(String, FrameOutcome)> = drive
-        .frames
+        .frames()
         .par_iter()
         .enumerate()
-        .map(|(i, frame)| {
+        .map(|(i, f)| {
+            let frame = &f.name;
             let split = if opts.val_every > 0 && i % opts.val_every == opts.val_every - 1 {
                 "val"
             } else {
@@ -166,11 +179,11 @@ pub fn build_dataset(
             };
             let ctx = FrameCtx {
                 opts,
-                drive: &drive,
-                calib: &calib,
+                drive,
+                index: i,
                 cameras: &cameras,
                 frame,
-                scan: &drive.scans[i],
+                scan: f.scan.file(),
                 split,
                 timers: &timers,
             };
@@ -237,11 +250,10 @@ pub fn build_dataset(
     })
 }
 
-/// The cameras asked for, or every camera of the calibration with an image folder in the drive.
+/// The cameras asked for, or every camera of the calibration with images in the drive.
 fn choose_cameras(
     opts: &DatasetOptions,
-    drive: &Drive,
-    calib: &CalibSource,
+    drive: &dyn drives::Drive,
 ) -> Result<Vec<String>, DatasetError> {
     if let Some(c) = &opts.cameras {
         if c.is_empty() {
@@ -249,20 +261,14 @@ fn choose_cameras(
         }
         return Ok(c.clone());
     }
-    let first = drive.frames.first().map(String::as_str).unwrap_or_default();
-    let rig = calib.rig_for(first)?;
-    let found: Vec<String> = rig
-        .names()
-        .into_iter()
-        .filter(|n| drive.root.join(n).is_dir())
-        .map(str::to_string)
-        .collect();
+    let found = drive.cameras();
     if found.is_empty() {
+        let rig = drive.rig(0)?;
         return Err(DatasetError::Cameras(format!(
             "no camera of the calibration `{}` ({}) has an image folder in `{}`",
-            calib.path_for(first).display(),
+            drive.calib_path(0).display(),
             rig.names().join(", "),
-            drive.root.display()
+            drive.root().display()
         )));
     }
     Ok(found)
@@ -271,8 +277,8 @@ fn choose_cameras(
 /// Everything one frame needs.
 struct FrameCtx<'a> {
     opts: &'a DatasetOptions,
-    drive: &'a Drive,
-    calib: &'a CalibSource,
+    drive: &'a dyn drives::Drive,
+    index: usize,
     cameras: &'a [String],
     frame: &'a str,
     scan: &'a Path,
@@ -312,6 +318,16 @@ impl FrameCtx<'_> {
         Some(out)
     }
 
+    /// A drive's error as this frame's: scans and calibration keep their own variants.
+    fn read_err(&self, e: drives::DriveError) -> FrameError {
+        let frame = self.frame.to_string();
+        match e {
+            drives::DriveError::Scan(source) => FrameError::Cloud { frame, source },
+            drives::DriveError::Calib(source) => FrameError::Calib { frame, source },
+            source => FrameError::Read { frame, source },
+        }
+    }
+
     fn io(&self, path: &Path) -> impl FnOnce(std::io::Error) -> FrameError + '_ {
         let path = path.to_path_buf();
         move |source| FrameError::Io {
@@ -329,10 +345,7 @@ impl FrameCtx<'_> {
     fn run(&self) -> Result<Vec<SampleRecord>, FrameError> {
         let frame = self.frame.to_string();
         let t_read = Instant::now();
-        let cloud = autolabel::read_cloud(self.scan).map_err(|source| FrameError::Cloud {
-            frame: frame.clone(),
-            source,
-        })?;
+        let cloud = self.drive.read_scan(self.index).map_err(|e| self.read_err(e))?;
         let labels = match &self.opts.labels {
             None => None,
             Some(dir) => {
@@ -351,12 +364,9 @@ impl FrameCtx<'_> {
             }
         };
         let rig = self
-            .calib
-            .rig_for(self.frame)
-            .map_err(|source| FrameError::Calib {
-                frame: frame.clone(),
-                source,
-            })?;
+            .drive
+            .rig(self.index)
+            .map_err(|e| self.read_err(e))?;
         // Check every camera before writing anything, so a bad frame leaves no partial outputs.
         let mut prepared = Vec::with_capacity(self.cameras.len());
         for name in self.cameras {
@@ -364,24 +374,35 @@ impl FrameCtx<'_> {
                 return Err(FrameError::MissingCamera {
                     frame,
                     camera: name.clone(),
-                    calib: self.calib.path_for(self.frame),
+                    calib: self.drive.calib_path(self.index),
                     available: rig.names().join(", "),
                 });
             };
-            let img_path = self.drive.image_path(name, self.frame).map_err(|path| {
-                FrameError::MissingImage {
-                    frame: frame.clone(),
-                    camera: name.clone(),
-                    path,
+            let listed = self.drive.frames()[self.index].image(name).is_some();
+            let data = match listed {
+                true => self.drive.image(self.index, name).map_err(|e| self.read_err(e))?,
+                false => {
+                    return Err(FrameError::MissingImage {
+                        frame: frame.clone(),
+                        camera: name.clone(),
+                        path: self.drive.root().join(name).join(self.frame),
+                    })
                 }
-            })?;
-            let img = image::open(&img_path)
-                .map_err(|source| FrameError::Image {
-                    frame: frame.clone(),
-                    path: img_path.clone(),
-                    source,
-                })?
-                .to_rgb8();
+            };
+            let (img_path, img) = match data {
+                drives::ImageData::File(img_path) => {
+                    let img = image::open(&img_path)
+                        .map_err(|source| FrameError::Image {
+                            frame: frame.clone(),
+                            path: img_path.clone(),
+                            source,
+                        })?
+                        .to_rgb8();
+                    (img_path, img)
+                }
+                // Decoded pixels (a bag's image): messages name the bag; PNG bytes are encoded.
+                drives::ImageData::Pixels(img) => (self.scan.to_path_buf(), img),
+            };
             let mut cam = cam.clone();
             if cam.has_size() && (cam.width, cam.height) != img.dimensions() {
                 return Err(FrameError::ImageSize {
@@ -395,7 +416,7 @@ impl FrameCtx<'_> {
                 });
             }
             (cam.width, cam.height) = img.dimensions();
-            let gt = match self.drive.gt_path(name, self.frame) {
+            let gt = match drive::gt_path(self.drive.root(), name, self.frame) {
                 None => None,
                 Some((path, kind)) => {
                     let g = drive::read_gt(&path, kind).map_err(|source| FrameError::Image {
@@ -449,7 +470,8 @@ impl FrameCtx<'_> {
         let rel = |dir: &str| format!("{dir}/{name}.png");
         let is_png = img_path
             .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+            && img_path != self.scan;
         let image_bytes = if is_png {
             std::fs::read(img_path).map_err(self.io(img_path))?
         } else {
