@@ -139,6 +139,9 @@ pub struct KittiDrive {
     layout: Layout,
     frames: Vec<Frame>,
     cameras: Vec<String>,
+    /// The calibration asked for or found; read lazily on error so that labelling, which needs
+    /// none, works beside a broken calibration file.
+    calib_path: Option<PathBuf>,
     calib: Option<CalibSource>,
 }
 
@@ -160,13 +163,11 @@ impl KittiDrive {
         let calib_path = calib
             .map(Path::to_path_buf)
             .or_else(|| default_calib(&root));
-        let calib = match calib_path {
-            Some(p) => Some(CalibSource::open(&p, names.first().map(String::as_str))?),
-            None => None,
-        };
-        let cameras: Vec<String> = match &calib {
-            Some(c) => c
-                .rig_for(&names[0])?
+        let calib = calib_path
+            .as_ref()
+            .and_then(|p| CalibSource::open(p, names.first().map(String::as_str)).ok());
+        let cameras: Vec<String> = match calib.as_ref().and_then(|c| c.rig_for(&names[0]).ok()) {
+            Some(rig) => rig
                 .names()
                 .into_iter()
                 .filter(|n| root.join(n).is_dir())
@@ -197,6 +198,7 @@ impl KittiDrive {
             layout,
             frames,
             cameras,
+            calib_path,
             calib,
         })
     }
@@ -226,7 +228,10 @@ impl Drive for KittiDrive {
 
     fn calibration(&self) -> String {
         match &self.calib {
-            None => "none".into(),
+            None => match &self.calib_path {
+                Some(p) => format!("{} (unreadable)", p.display()),
+                None => "none".into(),
+            },
             Some(CalibSource::Single { path, .. }) => path.display().to_string(),
             Some(CalibSource::PerFrame { dir }) => format!("{}/<frame>.txt", dir.display()),
         }
@@ -235,15 +240,19 @@ impl Drive for KittiDrive {
     fn calib_path(&self, frame: usize) -> PathBuf {
         match (&self.calib, self.frames.get(frame)) {
             (Some(c), Some(f)) => c.path_for(&f.name),
-            _ => self.root.join("calib.txt"),
+            _ => self
+                .calib_path
+                .clone()
+                .unwrap_or_else(|| self.root.join("calib.txt")),
         }
     }
 
     fn rig(&self, frame: usize) -> Result<calib::Rig, DriveError> {
         let f = crate::frame_at(self, frame)?;
-        match &self.calib {
-            Some(c) => Ok(c.rig_for(&f.name)?),
-            None => Err(DriveError::layout(
+        match (&self.calib, &self.calib_path) {
+            (Some(c), _) => Ok(c.rig_for(&f.name)?),
+            (None, Some(p)) => Ok(CalibSource::open(p, Some(&f.name))?.rig_for(&f.name)?),
+            (None, None) => Err(DriveError::layout(
                 &self.root,
                 "no calibration: neither calib.txt nor calib/ (give one with --calib)",
             )),

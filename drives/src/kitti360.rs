@@ -26,7 +26,8 @@ pub struct Kitti360Drive {
     root: PathBuf,
     seq: String,
     calib_dir: PathBuf,
-    rig: calib::Rig,
+    /// `None` when the calibration could not be read (labelling needs none; [`Drive::rig`] says why).
+    rig: Option<calib::Rig>,
     frames: Vec<Frame>,
     cameras: Vec<String>,
 }
@@ -84,10 +85,12 @@ impl Kitti360Drive {
         let calib_dir = calib
             .map(Path::to_path_buf)
             .unwrap_or_else(|| root.join("calibration"));
-        let rig = calib::load(&calib_dir)?;
+        let rig = calib::load(&calib_dir).ok();
         let images = root.join("data_2d_raw").join(&seq);
         let cameras: Vec<String> = rig
-            .names()
+            .as_ref()
+            .map(|r| r.names())
+            .unwrap_or_default()
             .into_iter()
             .filter(|n| images.join(n).join("data_rect").is_dir())
             .map(str::to_string)
@@ -207,7 +210,10 @@ impl Drive for Kitti360Drive {
     }
     fn rig(&self, i: usize) -> Result<calib::Rig, DriveError> {
         crate::frame_at(self, i)?;
-        Ok(self.rig.clone())
+        match &self.rig {
+            Some(r) => Ok(r.clone()),
+            None => Ok(calib::load(&self.calib_dir)?),
+        }
     }
     fn read_scan(&self, i: usize) -> Result<autolabel::PointCloud, DriveError> {
         read_scan(crate::frame_at(self, i)?.scan.file())

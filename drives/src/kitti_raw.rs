@@ -18,7 +18,8 @@ use crate::Drive;
 pub struct KittiRawDrive {
     root: PathBuf,
     calib_dir: PathBuf,
-    rig: calib::Rig,
+    /// `None` when the calibration could not be read (labelling needs none; [`Drive::rig`] says why).
+    rig: Option<calib::Rig>,
     frames: Vec<Frame>,
     cameras: Vec<String>,
 }
@@ -79,21 +80,16 @@ impl KittiRawDrive {
                 match root.parent().filter(|p| has(p)) {
                     Some(p) => p.to_path_buf(),
                     None if has(root) => root.to_path_buf(),
-                    None => {
-                        return Err(DriveError::layout(
-                            root,
-                            format!(
-                                "no KITTI raw calibration ({}) in the date folder above it nor in it (give --calib DIR)",
-                                calib::kitti_raw::RAW_FILES.join(" + ")
-                            ),
-                        ))
-                    }
+                    // Neither: reading it fails where a calibration is needed, naming the files.
+                    None => root.parent().unwrap_or(root).to_path_buf(),
                 }
             }
         };
-        let rig = calib::load(&calib_dir)?;
+        let rig = calib::load(&calib_dir).ok();
         let cameras: Vec<String> = rig
-            .names()
+            .as_ref()
+            .map(|r| r.names())
+            .unwrap_or_default()
             .into_iter()
             .filter(|n| root.join(n).join("data").is_dir())
             .map(str::to_string)
@@ -135,7 +131,10 @@ impl Drive for KittiRawDrive {
     }
     fn rig(&self, i: usize) -> Result<calib::Rig, DriveError> {
         crate::frame_at(self, i)?;
-        Ok(self.rig.clone())
+        match &self.rig {
+            Some(r) => Ok(r.clone()),
+            None => Ok(calib::load(&self.calib_dir)?),
+        }
     }
     fn read_scan(&self, i: usize) -> Result<autolabel::PointCloud, DriveError> {
         read_scan(crate::frame_at(self, i)?.scan.file())

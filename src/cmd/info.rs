@@ -1,5 +1,6 @@
 //! `roadlabel info PATH...`: what a scan, a calibration or a drive folder holds.
 
+use crate::cmd::drive_args::DriveArgs;
 use anyhow::{Context, Result};
 use autolabel::io::{self, NonFinite, ReadOptions};
 use serde_json::{json, Value};
@@ -18,13 +19,15 @@ pub struct Args {
     /// Print one JSON object per path instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub read: DriveArgs,
 }
 
 /// Run the subcommand: every path is described; the first failure is reported after the rest.
 pub fn run(args: Args) -> Result<()> {
     let mut failed = Vec::new();
     for p in &args.paths {
-        match describe(p) {
+        match describe(p, &args.read) {
             Ok(v) => {
                 if args.json {
                     println!("{}", serde_json::to_string(&v)?);
@@ -50,7 +53,12 @@ pub fn run(args: Args) -> Result<()> {
     }
 }
 
-fn describe(p: &Path) -> Result<Value> {
+fn describe(p: &Path, read: &DriveArgs) -> Result<Value> {
+    let layout = read.layout.or_else(|| drives::detect(p));
+    let other_layout = layout.is_some_and(|l| l != drives::Layout::Kitti && l != drives::Layout::Las);
+    if read.layout.is_some() || (p.is_dir() && other_layout) || layout == Some(drives::Layout::Mcap) {
+        return describe_any_drive(p, read);
+    }
     if p.is_dir() {
         if looks_like_drive(p) {
             return describe_drive(p);
@@ -59,6 +67,12 @@ fn describe(p: &Path) -> Result<Value> {
     }
     if !p.exists() {
         anyhow::bail!("{}: no such file or folder", p.display());
+    }
+    if drives::layout::is_las(p) {
+        let cloud = drives::read_scan(p)?;
+        let bounds = cloud.bounds().map(|(lo, hi)| json!({"min": lo, "max": hi}));
+        return Ok(json!({"path": p, "kind": "scan", "points": cloud.len(),
+            "fields": cloud.field_names(), "non_finite": cloud.count_non_finite(), "bounds_m": bounds}));
     }
     if io::Format::from_path(p).is_ok() {
         describe_scan(p)
@@ -96,7 +110,13 @@ fn describe_calib(p: &Path) -> Result<Value> {
     let (format, _) = calib::detect(p)
         .with_context(|| format!("{}: not a scan, drive folder or calibration", p.display()))?;
     let rig = calib::load(p)?;
-    let cams: Vec<Value> = rig
+    let cams = cameras_json(&rig);
+    Ok(json!({"path": p, "kind": "calibration", "format": format!("{format:?}"), "cameras": cams}))
+}
+
+/// Each camera of a rig: size, intrinsics, distortion, lidar-to-camera transform.
+fn cameras_json(rig: &calib::Rig) -> Vec<Value> {
+    rig
         .cameras
         .iter()
         .map(|c| {
@@ -113,8 +133,44 @@ fn describe_calib(p: &Path) -> Result<Value> {
                 "centre_in_lidar_m": c.centre_in_lidar().map(|v| [v.x, v.y, v.z]),
             })
         })
-        .collect();
-    Ok(json!({"path": p, "kind": "calibration", "format": format!("{format:?}"), "cameras": cams}))
+        .collect()
+}
+
+/// A drive of any layout ([`drives::open`]): layout, frames, time span, cameras and their
+/// calibration (frame 0's, for layouts that calibrate per frame), poses.
+fn describe_any_drive(p: &Path, read: &DriveArgs) -> Result<Value> {
+    let d = read.open(p, None)?;
+    let frames = d.frames();
+    let times: Vec<f64> = frames.iter().filter_map(|f| f.timestamp_s).collect();
+    let mut cams = match d.rig(0) {
+        Ok(rig) => cameras_json(&rig),
+        Err(e) => vec![json!({"error": format!("{e}")})],
+    };
+    for c in &mut cams {
+        if let Some(name) = c["name"].as_str().map(str::to_string) {
+            let n = frames.iter().filter(|f| f.image(&name).is_some()).count();
+            c["frames_with_images"] = json!(n);
+        }
+    }
+    let poses = d.poses().map_err(anyhow::Error::from);
+    Ok(json!({
+        "path": p,
+        "kind": "drive",
+        "layout": d.layout().name(),
+        "frames": frames.len(),
+        "first_frame": frames.first().map(|f| &f.name),
+        "last_frame": frames.last().map(|f| &f.name),
+        "first_scan": frames.first().map(|f| f.scan.to_string()),
+        "time_span_s": (times.len() == frames.len() && !times.is_empty())
+            .then(|| [times[0], times[times.len() - 1]]),
+        "cameras": cams,
+        "calib": d.calibration(),
+        "poses": match poses {
+            Ok(Some(p)) => json!(p.len()),
+            Ok(None) => Value::Null,
+            Err(e) => json!(format!("unreadable: {e:#}")),
+        },
+    }))
 }
 
 /// The sub-folders a KITTI / SemanticKITTI / simulated drive may hold.
@@ -183,6 +239,7 @@ fn describe_drive(p: &Path) -> Result<Value> {
     Ok(json!({
         "path": p,
         "kind": "drive",
+        "layout": "kitti",
         "frames": frames.len(),
         "first_frame": frames.first(),
         "last_frame": frames.last(),
@@ -216,40 +273,24 @@ fn print_text(v: &Value) {
                 "{path}: calibration ({})",
                 v["format"].as_str().unwrap_or("?")
             );
-            for c in v["cameras"].as_array().into_iter().flatten() {
-                let size = if c["width"] == 0 {
-                    "size from the images".to_string()
-                } else {
-                    format!("{}x{}", c["width"], c["height"])
-                };
-                println!(
-                    "  {}: {size}, fx {:.3} fy {:.3} cx {:.3} cy {:.3}{}{}",
-                    c["name"].as_str().unwrap_or("?"),
-                    c["fx"].as_f64().unwrap_or(0.0),
-                    c["fy"].as_f64().unwrap_or(0.0),
-                    c["cx"].as_f64().unwrap_or(0.0),
-                    c["cy"].as_f64().unwrap_or(0.0),
-                    if c["distortion"].is_null() {
-                        ""
-                    } else {
-                        ", distorted"
-                    },
-                    if c["rectified"] == true {
-                        ", rectified"
-                    } else {
-                        ""
-                    },
-                );
-                for row in c["t_cam_lidar"].as_array().into_iter().flatten().take(3) {
-                    let r: Vec<String> = row
-                        .as_array()
-                        .into_iter()
-                        .flatten()
-                        .map(|x| format!("{:>10.6}", x.as_f64().unwrap_or(0.0)))
-                        .collect();
-                    println!("      T_cam_lidar [{}]", r.join(" "));
-                }
+            print_cameras(v);
+        }
+        Some("drive") if v["cameras"].is_array() => {
+            println!(
+                "{path}: drive, layout {}, {} frames ({} .. {}), first scan {}",
+                v["layout"].as_str().unwrap_or("?"),
+                v["frames"],
+                v["first_frame"],
+                v["last_frame"],
+                v["first_scan"].as_str().unwrap_or("?")
+            );
+            if let Some(t) = v["time_span_s"].as_array() {
+                let (a, b) = (t[0].as_f64().unwrap_or(0.0), t[1].as_f64().unwrap_or(0.0));
+                println!("  time: {a:.6} .. {b:.6} s ({:.3} s)", b - a);
             }
+            println!("  calibration: {}", v["calib"].as_str().unwrap_or("?"));
+            println!("  poses: {}", v["poses"]);
+            print_cameras(v);
         }
         Some("drive") => {
             println!(
@@ -270,5 +311,49 @@ fn print_text(v: &Value) {
             }
         }
         _ => println!("{v}"),
+    }
+}
+
+/// The cameras of a calibration or drive description, one block each.
+fn print_cameras(v: &Value) {
+    for c in v["cameras"].as_array().into_iter().flatten() {
+        let size = if c["width"] == 0 {
+            "size from the images".to_string()
+        } else {
+            format!("{}x{}", c["width"], c["height"])
+        };
+        println!(
+            "  {}: {size}, fx {:.3} fy {:.3} cx {:.3} cy {:.3}{}{}",
+            c["name"].as_str().unwrap_or("?"),
+            c["fx"].as_f64().unwrap_or(0.0),
+            c["fy"].as_f64().unwrap_or(0.0),
+            c["cx"].as_f64().unwrap_or(0.0),
+            c["cy"].as_f64().unwrap_or(0.0),
+            if c["distortion"].is_null() {
+                ""
+            } else {
+                ", distorted"
+            },
+            if c["rectified"] == true {
+                ", rectified"
+            } else {
+                ""
+            },
+        );
+        if let Some(n) = c["frames_with_images"].as_u64() {
+            println!("      frames with an image: {n}");
+        }
+        if let Some(e) = c["error"].as_str() {
+            println!("  calibration unreadable: {e}");
+        }
+        for row in c["t_cam_lidar"].as_array().into_iter().flatten().take(3) {
+            let r: Vec<String> = row
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|x| format!("{:>10.6}", x.as_f64().unwrap_or(0.0)))
+                .collect();
+            println!("      T_cam_lidar [{}]", r.join(" "));
+        }
     }
 }

@@ -1,5 +1,6 @@
 //! `roadlabel label INPUT --out DIR`: label lidar scans as road / other ground / not ground.
 
+use crate::cmd::drive_args::DriveArgs;
 use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
 use autolabel::io;
@@ -21,10 +22,13 @@ Writes DIR/labels/<frame>.label, DIR/stats/<frame>.json, DIR/ply/<frame>.ply (--
 DIR/summary.json and the effective DIR/config.toml. A rerun skips frames already done."
 )]
 pub struct Args {
-    /// A scan file (.bin, .pcd.bin, .ply, .pcd) or a folder: a `velodyne/` folder, a
-    /// SemanticKITTI sequence (holding `velodyne/`), or any folder of scans.
+    /// A scan file (.bin, .pcd.bin, .ply, .pcd, .las, .laz), a ROS 2 bag (.mcap) or a drive
+    /// folder of any layout: a `velodyne/` folder, a SemanticKITTI sequence (holding
+    /// `velodyne/`), any folder of scans, a KITTI raw drive, KITTI-360, nuScenes (see --layout).
     #[arg(required_unless_present = "print_config")]
     pub input: Option<PathBuf>,
+    #[command(flatten)]
+    pub drive: DriveArgs,
     /// Output folder.
     #[arg(long, required_unless_present = "print_config")]
     pub out: Option<PathBuf>,
@@ -73,73 +77,31 @@ pub fn load_params(sensor: &str, config: Option<&Path>) -> Result<LabelParams> {
 
 /// Frame name of a scan file: its name without the scan extension.
 pub fn frame_name(path: &Path) -> String {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    for ext in [".pcd.bin", ".bin", ".ply", ".pcd"] {
-        if let Some(s) = name.strip_suffix(ext) {
-            return s.to_string();
-        }
-    }
-    name
+    drives::frame_name(path)
 }
 
-/// The scan files of INPUT, sorted by name.
+/// The scan files of INPUT (a file, `velodyne/`, or a folder of scans), sorted by name.
 pub fn list_scans(input: &Path) -> Result<Vec<PathBuf>> {
-    if input.is_file() {
-        return Ok(vec![input.to_path_buf()]);
-    }
-    if !input.is_dir() {
-        anyhow::bail!("{}: no such file or folder", input.display());
-    }
-    let dir = if input.join("velodyne").is_dir() {
-        input.join("velodyne")
-    } else {
-        input.to_path_buf()
-    };
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("listing {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file() && io::Format::from_path(p).is_ok())
-        .collect();
-    v.sort();
-    // Two scans with one frame name (scan.bin and scan.ply, or two names that differ only
-    // in bytes that are not UTF-8) would write the same label file.
-    let mut names: std::collections::HashMap<String, &PathBuf> = Default::default();
-    for p in &v {
-        if let Some(other) = names.insert(frame_name(p), p) {
-            anyhow::bail!(
-                "{} and {} have the same frame name `{}`: their labels would overwrite each other; move one of them",
-                other.display(),
-                p.display(),
-                frame_name(p)
-            );
-        }
-    }
-    if v.is_empty() {
-        anyhow::bail!(
-            "{}: no scan files (.bin, .pcd.bin, .ply, .pcd)",
-            dir.display()
-        );
-    }
-    Ok(v)
+    Ok(drives::kitti::list_scans(input)?)
 }
 
 fn label_one(
     lab: &Labeller,
-    scan: &Path,
+    drive: &dyn drives::Drive,
+    i: usize,
     out: &Path,
     ply: bool,
     repeat: u32,
 ) -> Result<LabelResult> {
-    let cloud = io::read_cloud(scan)?;
+    let frame = &drive.frames()[i];
+    let scan = &frame.scan;
+    let cloud = drive.read_scan(i)?;
     if cloud.is_empty() {
-        anyhow::bail!("{}: the scan holds no points", scan.display());
+        anyhow::bail!("{scan}: the scan holds no points");
     }
     let mut r = lab
         .label(&cloud)
-        .with_context(|| format!("labelling {}", scan.display()))?;
+        .with_context(|| format!("labelling {scan}"))?;
     if repeat > 1 {
         let mut ms = vec![r.stats.ms_total];
         for _ in 1..repeat {
@@ -148,7 +110,7 @@ fn label_one(
         ms.sort_by(|a, b| a.total_cmp(b));
         r.stats.ms_total = ms[ms.len() / 2];
     }
-    let name = frame_name(scan);
+    let name = &frame.name;
     let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
     if ply {
         io::write_cloud(
@@ -159,7 +121,7 @@ fn label_one(
     }
     let stats = json!({
         "frame": name,
-        "scan": scan.display().to_string(),
+        "scan": scan.to_string(),
         "stats": r.stats,
         "mount": r.mount,
         "mount_estimate": r.mount_estimate,
@@ -179,8 +141,8 @@ fn label_one(
 
 /// Whether a frame's outputs are complete and newer than its scan: the label file (written
 /// last), its stats, its PLY when asked for. A scan rewritten after its label is redone.
-fn frame_done(out: &Path, scan: &Path, ply: bool) -> bool {
-    let name = frame_name(scan);
+fn frame_done(out: &Path, frame: &drives::Frame, ply: bool) -> bool {
+    let (name, scan) = (&frame.name, frame.scan.file());
     let label = out.join("labels").join(format!("{name}.label"));
     let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
     let fresh = match (mtime(&label), mtime(scan)) {
@@ -207,10 +169,10 @@ pub fn run(args: Args) -> Result<()> {
         anyhow::bail!("give INPUT and --out DIR");
     };
     let lab = Labeller::new(params.clone())?;
-    let mut scans = list_scans(&input)?;
-    if let Some(n) = args.limit {
-        scans.truncate(n);
-    }
+    let drive = args.drive.open(&input, None)?;
+    let frames = drive.frames();
+    let n_frames = args.limit.map_or(frames.len(), |n| n.min(frames.len()));
+    let scans: Vec<String> = frames[..n_frames].iter().map(|f| f.name.clone()).collect();
     for sub in ["labels", "stats"].iter().chain(args.ply.then_some(&"ply")) {
         std::fs::create_dir_all(out.join(sub))
             .with_context(|| format!("creating {}", out.join(sub).display()))?;
@@ -226,9 +188,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     write_atomic(&out.join("config.toml"), config.as_bytes())?;
     let redo = args.force || changed;
-    let todo: Vec<&PathBuf> = scans
-        .iter()
-        .filter(|s| redo || !frame_done(&out, s, args.ply))
+    let todo: Vec<usize> = (0..n_frames)
+        .filter(|&i| redo || !frame_done(&out, &frames[i], args.ply))
         .collect();
     let skipped = scans.len() - todo.len();
     let pb = crate::ui::progress(todo.len() as u64, "label");
@@ -236,19 +197,15 @@ pub fn run(args: Args) -> Result<()> {
     let t0 = Instant::now();
     let done: Vec<(String, autolabel::label::LabelStats)> = todo
         .par_iter()
-        .filter_map(|s| {
-            let r = label_one(&lab, s, &out, args.ply, args.repeat);
+        .filter_map(|&i| {
+            let r = label_one(&lab, drive.as_ref(), i, &out, args.ply, args.repeat);
             pb.inc(1);
+            let s = &frames[i].scan;
             match r {
-                Ok(r) => Some((frame_name(s), r.stats)),
+                Ok(r) => Some((frames[i].name.clone(), r.stats)),
                 Err(e) => {
-                    pb.suspend(|| {
-                        crate::ui::print_error(&e.context(format!("frame {}", s.display())))
-                    });
-                    failures
-                        .lock()
-                        .map(|mut f| f.push(s.display().to_string()))
-                        .ok();
+                    pb.suspend(|| crate::ui::print_error(&e.context(format!("frame {s}"))));
+                    failures.lock().map(|mut f| f.push(s.to_string())).ok();
                     None
                 }
             }
@@ -325,7 +282,7 @@ struct FolderSummary {
 }
 
 impl FolderSummary {
-    fn read(out: &Path, scans: &[PathBuf], checks: &CheckParams) -> Result<Self> {
+    fn read(out: &Path, frames: &[String], checks: &CheckParams) -> Result<Self> {
         let mut f = FolderSummary {
             frames: 0,
             counts: [0; 5],
@@ -333,8 +290,7 @@ impl FolderSummary {
             warned: Default::default(),
         };
         let mut prev: Option<Mount> = None;
-        for scan in scans {
-            let name = frame_name(scan);
+        for name in frames {
             let path = out.join("stats").join(format!("{name}.json"));
             let Ok(text) = std::fs::read_to_string(&path) else {
                 prev = None;
@@ -363,7 +319,7 @@ impl FolderSummary {
                 *f.by_name.entry(n).or_default() += 1;
             }
             if !w.is_empty() {
-                f.warned.insert(name, w);
+                f.warned.insert(name.clone(), w);
             }
         }
         Ok(f)

@@ -1,6 +1,7 @@
 //! One module per subcommand: each has an `Args` (clap) and `run(args) -> anyhow::Result<()>`.
 pub mod convert;
 pub mod demo;
+pub mod drive_args;
 pub mod eval;
 pub mod eval_labels;
 pub mod info;

@@ -1,7 +1,8 @@
 //! `roadlabel project`: labelled scans into camera training data (road / points masks).
 
 use anyhow::{Context, Result};
-use projector::dataset::{build_dataset, DatasetOptions, FrameOutcome};
+use crate::cmd::drive_args::DriveArgs;
+use projector::dataset::{build_dataset_from, DatasetOptions, FrameOutcome};
 use projector::ProjectParams;
 use std::path::PathBuf;
 
@@ -12,16 +13,19 @@ roadlabel project --drive ../shared/data/kitti-object/training --calib ../shared
 roadlabel project --drive sim/sequences/00 --labels sim/sequences/00/labels --calib sim/sequences/00/calib.txt --out ds --format evocargo\n  \
 roadlabel project --drive seq/00 --labels labelled/labels --calib seq/00/calib.txt --cameras image_2,image_3 --out ds")]
 pub struct Args {
-    /// Drive folder in KITTI layout (velodyne/, image_2/, image_3/; SemanticKITTI sequences and
-    /// simulated drives as they are; gt_road/ or gt_image_2/ dense masks when present).
+    /// Drive folder (or bag) of any layout: KITTI (velodyne/, image_2/, image_3/; SemanticKITTI
+    /// sequences and simulated drives as they are; gt_road/ or gt_image_2/ dense masks when
+    /// present), KITTI raw, KITTI-360, nuScenes, a ROS 2 bag (see --layout).
     #[arg(long)]
     pub drive: PathBuf,
+    #[command(flatten)]
+    pub read: DriveArgs,
     /// Folder of <frame>.label files (the labeller's output or ground truth). Without it every
     /// point goes to the points mask and none is road.
     #[arg(long)]
     pub labels: Option<PathBuf>,
     /// Calibration file for the drive, or a folder of per-frame <frame>.txt files (KITTI
-    /// object / road). Default: <drive>/calib.txt, else <drive>/calib/.
+    /// object / road). Default: the drive's own (KITTI: <drive>/calib.txt, else <drive>/calib/).
     #[arg(long)]
     pub calib: Option<PathBuf>,
     /// Comma-separated camera names (default: every calibrated camera with an image folder).
@@ -79,23 +83,8 @@ pub fn run(args: Args) -> Result<()> {
         params.dilate_radius_px = r;
     }
     params.validate()?;
-    let calib = match args.calib {
-        Some(c) => c,
-        None => {
-            let file = args.drive.join("calib.txt");
-            if file.is_file() {
-                file
-            } else if args.drive.join("calib").is_dir() {
-                args.drive.join("calib")
-            } else {
-                anyhow::bail!(
-                    "no --calib given and neither {} nor {}/calib/ exists",
-                    file.display(),
-                    args.drive.display()
-                )
-            }
-        }
-    };
+    let drive = args.read.open(&args.drive, args.calib.as_deref())?;
+    let calib = args.calib.clone().unwrap_or_else(|| drive.calib_path(0));
     let opts = DatasetOptions {
         drive: args.drive.clone(),
         labels: args.labels,
@@ -107,9 +96,7 @@ pub fn run(args: Args) -> Result<()> {
         val_every: args.val_every,
         force: args.force,
     };
-    let n = projector::dataset::Drive::open(&opts.drive)
-        .map(|d| d.frames.len())
-        .unwrap_or(0);
+    let n = drive.frames().len();
     let pb = crate::ui::progress(n as u64, "project");
     let on_frame = |frame: &str, o: &FrameOutcome| {
         if let FrameOutcome::Failed(e) = o {
@@ -119,7 +106,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         pb.inc(1);
     };
-    let summary = build_dataset(&opts, &on_frame)?;
+    let summary = build_dataset_from(drive.as_ref(), &opts, &on_frame)?;
     pb.finish_and_clear();
     let t = &summary.manifest.totals;
     println!(
