@@ -37,12 +37,44 @@ const KITTI_RAW_IMAGE_02: [(usize, i64, i64); 8] = [
 /// make_golden.py: cam2img @ lidar2cam of nuscenes/calib.json (rebuilt from the tables'
 /// quaternions) on the LIDAR_TOP scan.
 const NUSCENES: [(&str, &[(usize, i64, i64)]); 6] = [
-    ("CAM_FRONT", &[(5982, 139, 253), (8973, 908, 791), (9970, 1148, 646), (10967, 1391, 513)]),
-    ("CAM_FRONT_RIGHT", &[(11964, 288, 337), (14955, 1103, 834), (15952, 1307, 685), (16949, 1553, 536)]),
-    ("CAM_FRONT_LEFT", &[(2991, 697, 701), (3988, 961, 564), (4985, 1217, 419), (5982, 1497, 251)]),
+    (
+        "CAM_FRONT",
+        &[
+            (5982, 139, 253),
+            (8973, 908, 791),
+            (9970, 1148, 646),
+            (10967, 1391, 513),
+        ],
+    ),
+    (
+        "CAM_FRONT_RIGHT",
+        &[
+            (11964, 288, 337),
+            (14955, 1103, 834),
+            (15952, 1307, 685),
+            (16949, 1553, 536),
+        ],
+    ),
+    (
+        "CAM_FRONT_LEFT",
+        &[
+            (2991, 697, 701),
+            (3988, 961, 564),
+            (4985, 1217, 419),
+            (5982, 1497, 251),
+        ],
+    ),
     ("CAM_BACK", &[(27916, 1162, 693), (28913, 1361, 585)]),
     ("CAM_BACK_LEFT", &[(33898, 971, 828)]),
-    ("CAM_BACK_RIGHT", &[(16949, 230, 551), (18943, 710, 237), (20937, 1287, 871), (21934, 1529, 723)]),
+    (
+        "CAM_BACK_RIGHT",
+        &[
+            (16949, 230, 551),
+            (18943, 710, 237),
+            (20937, 1287, 871),
+            (21934, 1529, 723),
+        ],
+    ),
 ];
 
 /// Project the golden points of frame 0 with `camera` and compare pixels.
@@ -55,7 +87,12 @@ fn check_pixels(d: &dyn Drive, camera: &str, golden: &[(usize, i64, i64)]) {
         let pr = cam
             .project([p[0] as f64, p[1] as f64, p[2] as f64], 0.05)
             .unwrap_or_else(|| panic!("{camera}: point {i} not projected"));
-        assert_eq!(pr.pixel(), (col, row), "{:?} {camera} point {i}", d.layout());
+        assert_eq!(
+            pr.pixel(),
+            (col, row),
+            "{:?} {camera} point {i}",
+            d.layout()
+        );
     }
 }
 
@@ -67,14 +104,28 @@ fn copy(from: &Path, to: &Path) {
 /// A KITTI raw synced drive of the one real frame: `<tmp>/2011_09_26/2011_09_26_drive_0001_sync`.
 fn kitti_raw_drive(d: &Path, tmp: &Path) -> PathBuf {
     let date = tmp.join("2011_09_26");
-    for f in ["calib_cam_to_cam.txt", "calib_velo_to_cam.txt", "calib_imu_to_velo.txt"] {
+    for f in [
+        "calib_cam_to_cam.txt",
+        "calib_velo_to_cam.txt",
+        "calib_imu_to_velo.txt",
+    ] {
         copy(&d.join("kitti-raw/2011_09_26").join(f), &date.join(f));
     }
     let drive = date.join("2011_09_26_drive_0001_sync");
     let frame = d.join("kitti-raw/2011_09_26/frame");
-    copy(&frame.join("velodyne_front_half.bin"), &drive.join("velodyne_points/data/0000000000.bin"));
-    copy(&frame.join("image_02.png"), &drive.join("image_02/data/0000000000.png"));
-    std::fs::write(drive.join("velodyne_points/timestamps.txt"), "2011-09-26 13:02:25.964389445\n").unwrap();
+    copy(
+        &frame.join("velodyne_front_half.bin"),
+        &drive.join("velodyne_points/data/0000000000.bin"),
+    );
+    copy(
+        &frame.join("image_02.png"),
+        &drive.join("image_02/data/0000000000.png"),
+    );
+    std::fs::write(
+        drive.join("velodyne_points/timestamps.txt"),
+        "2011-09-26 13:02:25.964389445\n",
+    )
+    .unwrap();
     drive
 }
 
@@ -92,7 +143,13 @@ fn kitti_raw_drive_lists_reads_and_projects_like_numpy() {
     // date -u -d '2011-09-26 13:02:25' +%s -> 1317042145
     assert!((f.timestamp_s.unwrap() - 1317042145.964389445).abs() < 1e-5);
     let rig = drive.rig(0).unwrap();
-    assert_eq!((rig.get("image_02").unwrap().width, rig.get("image_02").unwrap().height), (1242, 375));
+    assert_eq!(
+        (
+            rig.get("image_02").unwrap().width,
+            rig.get("image_02").unwrap().height
+        ),
+        (1242, 375)
+    );
     check_pixels(drive.as_ref(), "image_02", &KITTI_RAW_IMAGE_02);
     assert!(drive.poses().unwrap().is_none());
 }
@@ -119,7 +176,10 @@ fn nuscenes_tables_give_per_sample_calibration_like_numpy() {
     let names: Vec<String> = NUSCENES.iter().map(|(n, _)| n.to_string()).collect();
     assert_eq!(drive.cameras(), names);
     let f = &drive.frames()[0];
-    assert_eq!(f.name, "n015-2018-07-24-11-22-45+0800__LIDAR_TOP__1532402927647951");
+    assert_eq!(
+        f.name,
+        "n015-2018-07-24-11-22-45+0800__LIDAR_TOP__1532402927647951"
+    );
     assert_eq!(f.images.len(), 6);
     assert!(f.images.iter().all(|(_, s)| s.file().is_file()));
     assert_eq!(drive.read_scan(0).unwrap().len(), 34_688);
@@ -139,8 +199,11 @@ fn write_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage) {
     let raw = drives::open(&kitti_raw_drive(d, tmp), &OpenOptions::default()).unwrap();
     let cloud = raw.read_scan(0).unwrap();
     let cam = raw.rig(0).unwrap().get("image_02").unwrap().clone();
-    let img = image::open(d.join("kitti-raw/2011_09_26/frame/image_02.png")).unwrap().to_rgb8();
-    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(bag).unwrap())).unwrap();
+    let img = image::open(d.join("kitti-raw/2011_09_26/frame/image_02.png"))
+        .unwrap()
+        .to_rgb8();
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(bag).unwrap())).unwrap();
     let mut chan = |topic: &str, schema: &str| {
         let s = w.add_schema(schema, "ros2msg", b"").unwrap();
         w.add_channel(s, topic, "cdr", &Default::default()).unwrap()
@@ -155,12 +218,23 @@ fn write_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage) {
     let mut seq = 0;
     let mut put = |w: &mut mcap::Writer<_>, ch: u16, t: u64, data: &[u8]| {
         seq += 1;
-        let h = mcap::records::MessageHeader { channel_id: ch, sequence: seq, log_time: t, publish_time: t };
+        let h = mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: seq,
+            log_time: t,
+            publish_time: t,
+        };
         w.write_to_known_channel(&h, data).unwrap();
     };
-    let hdr = |t: u64, f: &str| Header { stamp_ns: t, frame_id: f.into() };
+    let hdr = |t: u64, f: &str| Header {
+        stamp_ns: t,
+        frame_id: f.into(),
+    };
     // T_base_velo: 1.7 m up, yawed 10 degrees; T_base_cam = T_base_velo * T_cam_velo^-1.
-    let base_velo = nalgebra::Isometry3::new(nalgebra::Vector3::new(0.3, 0.0, 1.7), nalgebra::Vector3::z() * 10f64.to_radians());
+    let base_velo = nalgebra::Isometry3::new(
+        nalgebra::Vector3::new(0.3, 0.0, 1.7),
+        nalgebra::Vector3::z() * 10f64.to_radians(),
+    );
     let cam_velo = drives::poses::isometry(&cam.t_cam_lidar);
     let base_cam = base_velo * cam_velo.inverse();
     let tfm = |child: &str, iso: &nalgebra::Isometry3<f64>| {
@@ -172,7 +246,12 @@ fn write_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage) {
             rotation_xyzw: [q.x, q.y, q.z, q.w],
         }
     };
-    put(&mut w, tf, t0, &msgs::write_tf(&[tfm("velodyne", &base_velo), tfm("cam2_optical", &base_cam)]));
+    put(
+        &mut w,
+        tf,
+        t0,
+        &msgs::write_tf(&[tfm("velodyne", &base_velo), tfm("cam2_optical", &base_cam)]),
+    );
     let k = cam.k;
     let info = CameraInfo {
         header: hdr(t0, "cam2_optical"),
@@ -180,14 +259,52 @@ fn write_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage) {
         height: img.height(),
         distortion_model: "plumb_bob".into(),
         d: vec![0.0; 5],
-        k: [k[(0, 0)], k[(0, 1)], k[(0, 2)], k[(1, 0)], k[(1, 1)], k[(1, 2)], k[(2, 0)], k[(2, 1)], k[(2, 2)]],
+        k: [
+            k[(0, 0)],
+            k[(0, 1)],
+            k[(0, 2)],
+            k[(1, 0)],
+            k[(1, 1)],
+            k[(1, 2)],
+            k[(2, 0)],
+            k[(2, 1)],
+            k[(2, 2)],
+        ],
         r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        p: [k[(0, 0)], 0.0, k[(0, 2)], 0.0, 0.0, k[(1, 1)], k[(1, 2)], 0.0, 0.0, 0.0, 1.0, 0.0],
+        p: [
+            k[(0, 0)],
+            0.0,
+            k[(0, 2)],
+            0.0,
+            0.0,
+            k[(1, 1)],
+            k[(1, 2)],
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+        ],
     };
     put(&mut w, ci, t0, &msgs::write_camera_info(&info));
-    put(&mut w, pc, t0, &msgs::write_pointcloud2(&hdr(t0, "velodyne"), &cloud));
-    put(&mut w, im, t0 + 20_000_000, &msgs::write_image(&hdr(t0 + 20_000_000, "cam2_optical"), &img));
-    put(&mut w, pc, t0 + 100_000_000, &msgs::write_pointcloud2(&hdr(t0 + 100_000_000, "velodyne"), &cloud));
+    put(
+        &mut w,
+        pc,
+        t0,
+        &msgs::write_pointcloud2(&hdr(t0, "velodyne"), &cloud),
+    );
+    put(
+        &mut w,
+        im,
+        t0 + 20_000_000,
+        &msgs::write_image(&hdr(t0 + 20_000_000, "cam2_optical"), &img),
+    );
+    put(
+        &mut w,
+        pc,
+        t0 + 100_000_000,
+        &msgs::write_pointcloud2(&hdr(t0 + 100_000_000, "velodyne"), &cloud),
+    );
     w.finish().unwrap();
     (cloud, img)
 }
@@ -203,9 +320,15 @@ fn mcap_bag_reads_the_same_points_and_image_and_projects_like_numpy() {
     assert_eq!(drive.cameras(), vec!["cam2".to_string()]);
     assert_eq!(drive.frames().len(), 2);
     let got = drive.read_scan(0).unwrap();
-    assert_eq!((&got.x, &got.y, &got.z, &got.intensity), (&cloud.x, &cloud.y, &cloud.z, &cloud.intensity));
+    assert_eq!(
+        (&got.x, &got.y, &got.z, &got.intensity),
+        (&cloud.x, &cloud.y, &cloud.z, &cloud.intensity)
+    );
     // Frame 0: the image 0.02 s later is within the 0.05 s default; frame 1 is 0.08 s from it.
-    assert!(matches!(drive.frames()[0].image("cam2"), Some(Source::Message { .. })));
+    assert!(matches!(
+        drive.frames()[0].image("cam2"),
+        Some(Source::Message { .. })
+    ));
     assert!(drive.frames()[1].image("cam2").is_none());
     match drive.image(0, "cam2").unwrap() {
         ImageData::Pixels(p) => assert!(p == img, "image pixels differ"),
@@ -215,11 +338,16 @@ fn mcap_bag_reads_the_same_points_and_image_and_projects_like_numpy() {
     // A wider tolerance gives frame 1 the image too.
     let mut o = OpenOptions::default();
     o.mcap.max_gap_s = 0.1;
-    assert!(drives::open(&bag, &o).unwrap().frames()[1].image("cam2").is_some());
+    assert!(drives::open(&bag, &o).unwrap().frames()[1]
+        .image("cam2")
+        .is_some());
     // A topic that is not there is named in the error.
     o.mcap.lidar_topic = Some("/points".into());
     let e = drives::open(&bag, &o).err().unwrap().to_string();
-    assert!(e.contains("/points") && e.contains("/velodyne_points"), "{e}");
+    assert!(
+        e.contains("/points") && e.contains("/velodyne_points"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -230,11 +358,18 @@ fn las_scans_with_kitti_raw_calibration_project_like_numpy() {
     let cloud = drives::read_scan(&raw.join("velodyne_points/data/0000000000.bin")).unwrap();
     let root = tmp.path().join("las");
     std::fs::create_dir_all(root.join("velodyne")).unwrap();
-    copy(&raw.join("image_02/data/0000000000.png"), &root.join("image_02/000000.png"));
+    copy(
+        &raw.join("image_02/data/0000000000.png"),
+        &root.join("image_02/000000.png"),
+    );
     let mut b = las::Builder::from((1, 4));
-    let t = las::Transform { scale: 1e-6, offset: 0.0 };
+    let t = las::Transform {
+        scale: 1e-6,
+        offset: 0.0,
+    };
     b.transforms = las::Vector { x: t, y: t, z: t };
-    let mut w = las::Writer::from_path(root.join("velodyne/000000.las"), b.into_header().unwrap()).unwrap();
+    let mut w =
+        las::Writer::from_path(root.join("velodyne/000000.las"), b.into_header().unwrap()).unwrap();
     for i in 0..cloud.len() {
         let p = cloud.xyz(i);
         let it = cloud.intensity.as_ref().unwrap()[i];
@@ -249,13 +384,18 @@ fn las_scans_with_kitti_raw_calibration_project_like_numpy() {
     }
     w.close().unwrap();
     drop(w);
-    let o = OpenOptions { calib: Some(tmp.path().join("2011_09_26")), ..Default::default() };
+    let o = OpenOptions {
+        calib: Some(tmp.path().join("2011_09_26")),
+        ..Default::default()
+    };
     let drive = drives::open(&root, &o).unwrap();
     assert_eq!(drive.layout(), Layout::Las);
     assert_eq!(drive.cameras(), vec!["image_02".to_string()]);
     let got = drive.read_scan(0).unwrap();
     assert_eq!(got.len(), cloud.len());
-    let err = (0..got.len()).map(|i| (got.x[i] - cloud.x[i]).abs()).fold(0.0, f32::max);
+    let err = (0..got.len())
+        .map(|i| (got.x[i] - cloud.x[i]).abs())
+        .fold(0.0, f32::max);
     assert!(err < 1e-5, "{err}");
     check_pixels(drive.as_ref(), "image_02", &KITTI_RAW_IMAGE_02);
 }
@@ -265,10 +405,23 @@ fn georeferenced_las_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let p = tmp.path().join("utm.las");
     let mut b = las::Builder::from((1, 4));
-    let t = |offset| las::Transform { scale: 0.01, offset };
-    b.transforms = las::Vector { x: t(500_000.0), y: t(5_400_000.0), z: t(0.0) };
+    let t = |offset| las::Transform {
+        scale: 0.01,
+        offset,
+    };
+    b.transforms = las::Vector {
+        x: t(500_000.0),
+        y: t(5_400_000.0),
+        z: t(0.0),
+    };
     let mut w = las::Writer::from_path(&p, b.into_header().unwrap()).unwrap();
-    w.write_point(las::Point { x: 500_000.0, y: 5_400_000.0, z: 100.0, ..Default::default() }).unwrap();
+    w.write_point(las::Point {
+        x: 500_000.0,
+        y: 5_400_000.0,
+        z: 100.0,
+        ..Default::default()
+    })
+    .unwrap();
     w.close().unwrap();
     drop(w);
     let e = drives::read_scan(&p).unwrap_err().to_string();
@@ -278,12 +431,24 @@ fn georeferenced_las_is_refused() {
 #[test]
 fn unknown_folders_and_misused_calibration_are_errors() {
     let tmp = tempfile::tempdir().unwrap();
-    let e = drives::open(tmp.path(), &OpenOptions::default()).err().unwrap().to_string();
+    let e = drives::open(tmp.path(), &OpenOptions::default())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("not a drive of any known layout"), "{e}");
     std::fs::write(tmp.path().join("x.mcap"), b"not a bag").unwrap();
-    let o = OpenOptions { calib: Some(tmp.path().into()), ..Default::default() };
-    let e = drives::open(&tmp.path().join("x.mcap"), &o).err().unwrap().to_string();
+    let o = OpenOptions {
+        calib: Some(tmp.path().into()),
+        ..Default::default()
+    };
+    let e = drives::open(&tmp.path().join("x.mcap"), &o)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("--calib does not apply"), "{e}");
-    let e = drives::open(&tmp.path().join("x.mcap"), &OpenOptions::default()).err().unwrap().to_string();
+    let e = drives::open(&tmp.path().join("x.mcap"), &OpenOptions::default())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("x.mcap"), "{e}");
 }

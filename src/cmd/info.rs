@@ -55,8 +55,10 @@ pub fn run(args: Args) -> Result<()> {
 
 fn describe(p: &Path, read: &DriveArgs) -> Result<Value> {
     let layout = read.layout.or_else(|| drives::detect(p));
-    let other_layout = layout.is_some_and(|l| l != drives::Layout::Kitti && l != drives::Layout::Las);
-    if read.layout.is_some() || (p.is_dir() && other_layout) || layout == Some(drives::Layout::Mcap) {
+    let other_layout =
+        layout.is_some_and(|l| l != drives::Layout::Kitti && l != drives::Layout::Las);
+    if read.layout.is_some() || (p.is_dir() && other_layout) || layout == Some(drives::Layout::Mcap)
+    {
         return describe_any_drive(p, read);
     }
     if p.is_dir() {

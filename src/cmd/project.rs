@@ -1,7 +1,7 @@
 //! `roadlabel project`: labelled scans into camera training data (road / points masks).
 
-use anyhow::{Context, Result};
 use crate::cmd::drive_args::DriveArgs;
+use anyhow::{Context, Result};
 use projector::dataset::{build_dataset_from, DatasetOptions, FrameOutcome};
 use projector::ProjectParams;
 use std::path::PathBuf;

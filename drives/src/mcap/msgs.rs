@@ -135,6 +135,16 @@ pub fn read_pointcloud2(msg: &[u8]) -> R<(Header, PointCloud)> {
     };
     let column = |f: &Field| -> Vec<f32> {
         let s = type_size(f.datatype).unwrap_or(1);
+        if f.datatype == 7 {
+            // float32, the usual case: no conversion per value.
+            return data[..n * step]
+                .chunks_exact(step)
+                .map(|p| {
+                    let b = &p[f.offset..f.offset + 4];
+                    f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+                })
+                .collect();
+        }
         (0..n)
             .map(|i| {
                 let o = i * step + f.offset;

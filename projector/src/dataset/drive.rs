@@ -36,7 +36,8 @@ pub struct Drive {
 
 /// The frame name of a scan file: the name without `.pcd.bin`, `.bin`, `.ply` or `.pcd`.
 fn frame_name(file: &str) -> Option<&str> {
-    drives::scan::strip_scan_ext(file).filter(|_| autolabel::io::Format::from_path(file.as_ref()).is_ok())
+    drives::scan::strip_scan_ext(file)
+        .filter(|_| autolabel::io::Format::from_path(file.as_ref()).is_ok())
 }
 
 impl Drive {

@@ -345,7 +345,10 @@ impl FrameCtx<'_> {
     fn run(&self) -> Result<Vec<SampleRecord>, FrameError> {
         let frame = self.frame.to_string();
         let t_read = Instant::now();
-        let cloud = self.drive.read_scan(self.index).map_err(|e| self.read_err(e))?;
+        let cloud = self
+            .drive
+            .read_scan(self.index)
+            .map_err(|e| self.read_err(e))?;
         let labels = match &self.opts.labels {
             None => None,
             Some(dir) => {
@@ -363,10 +366,7 @@ impl FrameCtx<'_> {
                 )
             }
         };
-        let rig = self
-            .drive
-            .rig(self.index)
-            .map_err(|e| self.read_err(e))?;
+        let rig = self.drive.rig(self.index).map_err(|e| self.read_err(e))?;
         // Check every camera before writing anything, so a bad frame leaves no partial outputs.
         let mut prepared = Vec::with_capacity(self.cameras.len());
         for name in self.cameras {
@@ -380,7 +380,10 @@ impl FrameCtx<'_> {
             };
             let listed = self.drive.frames()[self.index].image(name).is_some();
             let data = match listed {
-                true => self.drive.image(self.index, name).map_err(|e| self.read_err(e))?,
+                true => self
+                    .drive
+                    .image(self.index, name)
+                    .map_err(|e| self.read_err(e))?,
                 false => {
                     return Err(FrameError::MissingImage {
                         frame: frame.clone(),
