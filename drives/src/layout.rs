@@ -89,8 +89,8 @@ pub(crate) fn files(dir: &Path, keep: impl Fn(&Path) -> bool) -> Vec<std::path::
 /// Which layout `path` holds, trying them in the order of [`Layout::ALL`]:
 /// - a `.mcap` file: MCAP; a `.las` / `.laz` file: LAS; any other scan file: KITTI (one scan);
 /// - a folder with `velodyne/`, or holding scans of the KITTI formats: KITTI;
-/// - a folder with `velodyne_points/data/`: KITTI raw;
 /// - a folder with `data_3d_raw/`, or one inside `data_3d_raw/`: KITTI-360;
+/// - a folder with `velodyne_points/data/`: KITTI raw;
 /// - a folder with `v1.0-*/sample_data.json`, or holding `sample_data.json`: nuScenes;
 /// - a folder holding a `.mcap` file: MCAP;
 /// - a folder holding `.las` / `.laz` files: LAS.
@@ -113,9 +113,7 @@ pub fn detect(path: &Path) -> Option<Layout> {
     if path.join("velodyne").is_dir() || !files(path, kitti_scan).is_empty() {
         return Some(Layout::Kitti);
     }
-    if path.join("velodyne_points").join("data").is_dir() {
-        return Some(Layout::KittiRaw);
-    }
+    // A KITTI-360 sequence folder holds velodyne_points/data/ too: tell it by its parent first.
     let parent_is = |n: &str| {
         path.parent()
             .and_then(|p| p.file_name())
@@ -123,6 +121,9 @@ pub fn detect(path: &Path) -> Option<Layout> {
     };
     if path.join("data_3d_raw").is_dir() || parent_is("data_3d_raw") {
         return Some(Layout::Kitti360);
+    }
+    if path.join("velodyne_points").join("data").is_dir() {
+        return Some(Layout::KittiRaw);
     }
     if path.join("sample_data.json").is_file() || crate::nuscenes::find_tables(path).is_some() {
         return Some(Layout::Nuscenes);

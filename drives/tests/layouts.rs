@@ -452,3 +452,88 @@ fn unknown_folders_and_misused_calibration_are_errors() {
         .to_string();
     assert!(e.contains("x.mcap"), "{e}");
 }
+
+/// make_golden.py: P_rect_00 @ R_rect_00 @ inv(cam_to_velo) on the KITTI raw frame.
+const KITTI360_IMAGE_00: [(usize, i64, i64); 8] = [
+    (0, 561, 152),
+    (997, 241, 159),
+    (5982, 830, 158),
+    (6979, 409, 181),
+    (10967, 937, 191),
+    (11964, 779, 205),
+    (12961, 651, 209),
+    (13958, 479, 220),
+];
+/// make_golden.py: the calibration and poses lines written below, and the lidar position of
+/// frame 1 in frame 0's lidar frame, `inv(P0 T) (P1 T)` with `T = cam_to_pose inv(cam_to_velo)`.
+const C2V: &str = "0.0075337445526463135 0.014802486697248993 0.99986200999951302 0.27290342681154151 -0.99997146167539408 0.00072807324572306471 0.007523790233273776 -0.0019692658629497494 -0.00061660204650943276 -0.99989014418582978 0.014807551144296981 -0.072285900515428422";
+const CAM_TO_POSE: &str = "0 0 1 1.5 -1 0 0 0 0 -1 0 1";
+const POSE0: &str = "0.95533648912560598 -0.29552020666133955 0 100 0.29552020666133955 0.95533648912560598 0 200 0 0 1 5";
+const POSE1: &str = "0.93937271284737889 -0.34289780745545134 0 102 0.34289780745545134 0.93937271284737889 0 201 0 0 1 5.0999999999999996";
+const KITTI360_REL_POSE_1_T: [f64; 3] = [2.199463448497511, 0.44217727523096073, 0.132894064938041];
+
+#[test]
+fn kitti360_sequence_projects_like_numpy_and_has_poses() {
+    let Some(d) = shared() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("KITTI-360");
+    let seq = "2013_05_28_drive_0000_sync";
+    let raw = d.join("kitti-raw/2011_09_26");
+    // The KITTI raw intrinsics file has the keys of KITTI-360's perspective.txt.
+    copy(
+        &raw.join("calib_cam_to_cam.txt"),
+        &root.join("calibration/perspective.txt"),
+    );
+    std::fs::write(root.join("calibration/calib_cam_to_velo.txt"), C2V).unwrap();
+    std::fs::write(
+        root.join("calibration/calib_cam_to_pose.txt"),
+        format!("image_00: {CAM_TO_POSE}\n"),
+    )
+    .unwrap();
+    let vel = root.join("data_3d_raw").join(seq).join("velodyne_points");
+    for i in 0..2 {
+        copy(
+            &raw.join("frame/velodyne_front_half.bin"),
+            &vel.join(format!("data/000000000{i}.bin")),
+        );
+        copy(
+            &raw.join("frame/image_02.png"),
+            &root
+                .join("data_2d_raw")
+                .join(seq)
+                .join(format!("image_00/data_rect/000000000{i}.png")),
+        );
+    }
+    std::fs::write(
+        vel.join("timestamps.txt"),
+        "2013-05-28 08:46:02.906000000\n2013-05-28 08:46:03.010000000\n",
+    )
+    .unwrap();
+    let poses = root.join("data_poses").join(seq);
+    std::fs::create_dir_all(&poses).unwrap();
+    std::fs::write(poses.join("poses.txt"), format!("0 {POSE0}\n1 {POSE1}\n")).unwrap();
+    for path in [root.clone(), root.join("data_3d_raw").join(seq)] {
+        assert_eq!(drives::detect(&path), Some(Layout::Kitti360));
+        let drive = drives::open(&path, &OpenOptions::default()).unwrap();
+        assert_eq!(drive.cameras(), vec!["image_00".to_string()]);
+        assert_eq!(drive.frames().len(), 2);
+        let dt = drive.frames()[1].timestamp_s.unwrap() - drive.frames()[0].timestamp_s.unwrap();
+        assert!((dt - 0.104).abs() < 1e-6, "{dt}");
+        check_pixels(drive.as_ref(), "image_00", &KITTI360_IMAGE_00);
+        let p = drive.poses().unwrap().unwrap();
+        let t = p[1].translation.vector;
+        // 1e-6 m: the pose is an isometry, its rotation re-orthonormalised from KITTI's
+        // 9 printed numbers (numpy uses them as they are; they differ by about 1e-7 m here).
+        for k in 0..3 {
+            assert!((t[k] - KITTI360_REL_POSE_1_T[k]).abs() < 1e-6, "{t:?}");
+        }
+    }
+    // A frame without a pose line is named.
+    std::fs::write(poses.join("poses.txt"), format!("0 {POSE0}\n")).unwrap();
+    let e = drives::open(&root, &OpenOptions::default())
+        .unwrap()
+        .poses()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no pose of frame 1"), "{e}");
+}

@@ -116,3 +116,24 @@ out = os.path.join(HERE, "nuscenes", "v1.0-mini")
 for tname, rows in [("sample", sample), ("sample_data", sd), ("calibrated_sensor", cs), ("ego_pose", ego), ("sensor", sensor)]:
     with open(os.path.join(out, f"{tname}.json"), "w") as f:
         json.dump(rows, f, indent=1)
+
+# KITTI-360 (synthetic layout, real numbers): perspective.txt = the KITTI raw calib_cam_to_cam
+# lines; calib_cam_to_velo.txt = inv([R|T] of calib_velo_to_cam) as 12 numbers;
+# calib_cam_to_pose.txt `image_00:` = CAM_TO_POSE below; poses.txt frames 0 and 1 = POSE0, POSE1.
+C2V = np.linalg.inv(T)
+P0 = cc['P_rect_00'].reshape(3, 4)
+y = (P0 @ R @ T @ X.T).T
+uvd = np.c_[y[:, 0] / y[:, 2], y[:, 1] / y[:, 2], y[:, 2]]
+w0, h0 = cc['S_rect_00'].astype(int)
+print("KITTI360_IMAGE_00", pick(uvd, w0, h0))
+def rz(a, t):
+    c, s = np.cos(a), np.sin(a); M = np.eye(4); M[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]; M[:3, 3] = t; return M
+CAM_TO_POSE = rz(0.0, [1.5, 0.0, 1.0]) @ np.array([[0, 0, 1, 0], [-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 0, 1.0]])
+POSE0 = rz(0.3, [100.0, 200.0, 5.0]); POSE1 = rz(0.35, [102.0, 201.0, 5.1])
+TPV = CAM_TO_POSE @ np.linalg.inv(C2V)
+rel = np.linalg.inv(POSE0 @ TPV) @ (POSE1 @ TPV)
+print("KITTI360_REL_POSE_1_T", rel[:3, 3].tolist())
+print("C2V", " ".join(f"{v:.17g}" for v in C2V[:3].ravel()))
+print("CAM_TO_POSE", " ".join(f"{v:.17g}" for v in CAM_TO_POSE[:3].ravel()))
+print("POSE0", " ".join(f"{v:.17g}" for v in POSE0[:3].ravel()))
+print("POSE1", " ".join(f"{v:.17g}" for v in POSE1[:3].ravel()))
