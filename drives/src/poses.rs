@@ -85,7 +85,7 @@ mod tests {
     fn kitti_time_is_unix_seconds() {
         // date -u -d '2011-09-26 13:02:25' +%s -> 1317042145
         let t = parse_kitti_time("2011-09-26 13:02:25.964389445").unwrap();
-        assert!((t - 1317042145.964389445).abs() < 1e-6, "{t}");
+        assert!((t - (1_317_042_145.0 + 0.964_389_445)).abs() < 1e-6, "{t}");
         assert!(parse_kitti_time("2011-09-26T13:02:25").is_none());
     }
 

@@ -36,7 +36,10 @@ const KITTI_RAW_IMAGE_02: [(usize, i64, i64); 8] = [
 
 /// make_golden.py: cam2img @ lidar2cam of nuscenes/calib.json (rebuilt from the tables'
 /// quaternions) on the LIDAR_TOP scan.
-const NUSCENES: [(&str, &[(usize, i64, i64)]); 6] = [
+/// Golden pixels of one camera.
+type Golden = &'static [(usize, i64, i64)];
+
+const NUSCENES: [(&str, Golden); 6] = [
     (
         "CAM_FRONT",
         &[
@@ -141,7 +144,7 @@ fn kitti_raw_drive_lists_reads_and_projects_like_numpy() {
     let f = &drive.frames()[0];
     assert_eq!(f.name, "0000000000");
     // date -u -d '2011-09-26 13:02:25' +%s -> 1317042145
-    assert!((f.timestamp_s.unwrap() - 1317042145.964389445).abs() < 1e-5);
+    assert!((f.timestamp_s.unwrap() - (1_317_042_145.0 + 0.964_389_445)).abs() < 1e-5);
     let rig = drive.rig(0).unwrap();
     assert_eq!(
         (
