@@ -1,5 +1,6 @@
 //! `roadlabel label INPUT --out DIR`: label lidar scans as road / other ground / not ground.
 
+use crate::cmd::drive_args::DriveArgs;
 use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
 use autolabel::io;
@@ -22,13 +23,14 @@ Writes DIR/labels/<frame>.label, DIR/stats/<frame>.json, DIR/ply/<frame>.ply (--
 DIR/summary.json and the effective DIR/config.toml. A rerun skips frames already done."
 )]
 pub struct Args {
-    /// A scan file (.bin, .pcd.bin, .ply, .pcd) or a folder: a `velodyne/` folder, a
-    /// SemanticKITTI sequence (holding `velodyne/`), or any folder of scans.
+    /// A scan file (.bin, .pcd.bin, .ply, .pcd, .las, .laz), a ROS 2 bag (.mcap) or a drive
+    /// folder of any layout: a `velodyne/` folder, a SemanticKITTI sequence (holding
+    /// `velodyne/`), any folder of scans, a KITTI raw drive, KITTI-360, nuScenes (see --layout).
     #[arg(required_unless_present_any = ["print_config", "drives"], conflicts_with = "drives")]
     pub input: Option<PathBuf>,
-    /// A work list instead of INPUT: a file of drive folders (or scan folders), one a line (`#`
-    /// comments; relative to the file's folder). Each drive's outputs go to DIR/<key>/, the key
-    /// being the shortest run of the path's last folder names that tells the drives apart.
+    /// A work list instead of INPUT: a file of drive folders (or scan folders, bags), one a line
+    /// (`#` comments; relative to the file's folder). Each drive's outputs go to DIR/<key>/, the
+    /// key being the shortest run of the path's last folder names that tells the drives apart.
     #[arg(long)]
     pub drives: Option<PathBuf>,
     /// Label only shard K of N (0-based) of the work list: one contiguous run of its frames.
@@ -36,6 +38,8 @@ pub struct Args {
     /// summary.json and config.toml once every shard has reported.
     #[arg(long, value_parser = super::shard::shard_spec)]
     pub shard: Option<shards::ShardSpec>,
+    #[command(flatten)]
+    pub read: DriveArgs,
     /// Output folder.
     #[arg(long, required_unless_present = "print_config")]
     pub out: Option<PathBuf>,
@@ -92,73 +96,31 @@ pub fn load_params(sensor: &str, config: Option<&Path>) -> Result<LabelParams> {
 
 /// Frame name of a scan file: its name without the scan extension.
 pub fn frame_name(path: &Path) -> String {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    for ext in [".pcd.bin", ".bin", ".ply", ".pcd"] {
-        if let Some(s) = name.strip_suffix(ext) {
-            return s.to_string();
-        }
-    }
-    name
+    drives::frame_name(path)
 }
 
-/// The scan files of INPUT, sorted by name.
+/// The scan files of INPUT (a file, `velodyne/`, or a folder of scans), sorted by name.
 pub fn list_scans(input: &Path) -> Result<Vec<PathBuf>> {
-    if input.is_file() {
-        return Ok(vec![input.to_path_buf()]);
-    }
-    if !input.is_dir() {
-        anyhow::bail!("{}: no such file or folder", input.display());
-    }
-    let dir = if input.join("velodyne").is_dir() {
-        input.join("velodyne")
-    } else {
-        input.to_path_buf()
-    };
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("listing {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file() && io::Format::from_path(p).is_ok())
-        .collect();
-    v.sort();
-    // Two scans with one frame name (scan.bin and scan.ply, or two names that differ only
-    // in bytes that are not UTF-8) would write the same label file.
-    let mut names: std::collections::HashMap<String, &PathBuf> = Default::default();
-    for p in &v {
-        if let Some(other) = names.insert(frame_name(p), p) {
-            anyhow::bail!(
-                "{} and {} have the same frame name `{}`: their labels would overwrite each other; move one of them",
-                other.display(),
-                p.display(),
-                frame_name(p)
-            );
-        }
-    }
-    if v.is_empty() {
-        anyhow::bail!(
-            "{}: no scan files (.bin, .pcd.bin, .ply, .pcd)",
-            dir.display()
-        );
-    }
-    Ok(v)
+    Ok(drives::kitti::list_scans(input)?)
 }
 
 fn label_one(
     lab: &Labeller,
-    scan: &Path,
+    drive: &dyn drives::Drive,
+    i: usize,
     out: &Path,
     ply: bool,
     repeat: u32,
 ) -> Result<LabelResult> {
-    let cloud = io::read_cloud(scan)?;
+    let frame = &drive.frames()[i];
+    let scan = &frame.scan;
+    let cloud = drive.read_scan(i)?;
     if cloud.is_empty() {
-        anyhow::bail!("{}: the scan holds no points", scan.display());
+        anyhow::bail!("{scan}: the scan holds no points");
     }
     let mut r = lab
         .label(&cloud)
-        .with_context(|| format!("labelling {}", scan.display()))?;
+        .with_context(|| format!("labelling {scan}"))?;
     if repeat > 1 {
         let mut ms = vec![r.stats.ms_total];
         for _ in 1..repeat {
@@ -167,7 +129,7 @@ fn label_one(
         ms.sort_by(|a, b| a.total_cmp(b));
         r.stats.ms_total = ms[ms.len() / 2];
     }
-    let name = frame_name(scan);
+    let name = &frame.name;
     let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
     if ply {
         io::write_cloud(
@@ -178,7 +140,7 @@ fn label_one(
     }
     let stats = json!({
         "frame": name,
-        "scan": scan.display().to_string(),
+        "scan": scan.to_string(),
         "stats": r.stats,
         "mount": r.mount,
         "mount_estimate": r.mount_estimate,
@@ -198,8 +160,8 @@ fn label_one(
 
 /// Whether a frame's outputs are complete and newer than its scan: the label file (written
 /// last), its stats, its PLY when asked for. A scan rewritten after its label is redone.
-fn frame_done(out: &Path, scan: &Path, ply: bool) -> bool {
-    let name = frame_name(scan);
+fn frame_done(out: &Path, frame: &drives::Frame, ply: bool) -> bool {
+    let (name, scan) = (&frame.name, frame.scan.file());
     let label = out.join("labels").join(format!("{name}.label"));
     let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
     let fresh = match (mtime(&label), mtime(scan)) {
@@ -277,41 +239,38 @@ pub fn run(args: Args) -> Result<()> {
             )
         })
         .collect::<Result<Vec<Option<String>>>>()?;
-    let scans = work
+    let opened = work
         .drives
         .iter()
-        .map(|d| {
-            list_scans(&d.path).map(|s| {
-                s.into_iter()
-                    .take(args.limit.unwrap_or(usize::MAX))
-                    .collect()
-            })
-        })
-        .collect::<Result<Vec<Vec<PathBuf>>>>()?;
-    let counts: Vec<usize> = scans.iter().map(Vec::len).collect();
+        .map(|d| args.read.open(&d.path, None))
+        .collect::<Result<Vec<_>>>()?;
+    let names: Vec<Vec<String>> = opened
+        .iter()
+        .map(|d| frame_names(d.as_ref(), args.limit))
+        .collect();
+    let counts: Vec<usize> = names.iter().map(Vec::len).collect();
     let spec = args.shard.unwrap_or(shards::ShardSpec::WHOLE);
     let shares = shards::report::shares(&work, &counts, spec);
     let t0 = Instant::now();
     let mut runs = Vec::with_capacity(work.drives.len());
-    for (((d, scans), share), seq) in work.drives.iter().zip(&scans).zip(&shares).zip(&sequences) {
+    let each = work.drives.iter().zip(&opened).zip(&names);
+    for (((d, drive), names), (share, seq)) in each.zip(shares.iter().zip(&sequences)) {
         let t = Instant::now();
         if args.shard.is_none() {
             crate::fsutil::sweep_stale(&d.out_dir(&out), &["labels", "stats", "ply"])?;
         }
-        let r = label_drive(&lab, &args, &d.out_dir(&out), scans, share.start..share.end)?;
+        let range = share.start..share.end;
+        let r = label_drive(&lab, &args, &d.out_dir(&out), drive.as_ref(), range.clone())?;
         if let Some(seq) = seq {
-            let names: Vec<String> = scans[share.start..share.end]
-                .iter()
-                .map(|s| frame_name(s))
-                .collect();
-            let (dir, n) = super::out_layout::write_predictions(&d.out_dir(&out), seq, &names)?;
+            let part = &names[range];
+            let (dir, n) = super::out_layout::write_predictions(&d.out_dir(&out), seq, part)?;
             println!("{n} prediction files in {}", dir.display());
         }
         if args.shard.is_none() {
             let s = Summary {
                 input: &d.path.display().to_string(),
                 sensor: &args.sensor,
-                scans,
+                frames: names,
                 wall_s: t.elapsed().as_secs_f64(),
                 threads: rayon::current_num_threads(),
             };
@@ -375,15 +334,23 @@ pub fn run(args: Args) -> Result<()> {
     }
 }
 
-/// Labels the frames `range` of one drive's `scans` into `out` (a shard writes no
-/// `config.toml`: `roadlabel merge` does, once every shard has reported).
+/// The names of a drive's first `limit` frames (all without a limit), in order.
+pub fn frame_names(drive: &dyn drives::Drive, limit: Option<usize>) -> Vec<String> {
+    let frames = drive.frames();
+    let n = limit.map_or(frames.len(), |n| n.min(frames.len()));
+    frames[..n].iter().map(|f| f.name.clone()).collect()
+}
+
+/// Labels the frames `range` of `drive` into `out` (a shard writes no `config.toml`:
+/// `roadlabel merge` does, once every shard has reported).
 fn label_drive(
     lab: &Labeller,
     args: &Args,
     out: &Path,
-    scans: &[PathBuf],
+    drive: &dyn drives::Drive,
     range: std::ops::Range<usize>,
 ) -> Result<DriveRun> {
+    let frames = drive.frames();
     for sub in ["labels", "stats"].iter().chain(args.ply.then_some(&"ply")) {
         std::fs::create_dir_all(out.join(sub))
             .with_context(|| format!("creating {}", out.join(sub).display()))?;
@@ -401,9 +368,9 @@ fn label_drive(
         write_atomic(&out.join("config.toml"), config.as_bytes())?;
     }
     let redo = args.force || changed;
-    let todo: Vec<&PathBuf> = scans[range.clone()]
-        .iter()
-        .filter(|s| redo || !frame_done(out, s, args.ply))
+    let todo: Vec<usize> = range
+        .clone()
+        .filter(|&i| redo || !frame_done(out, &frames[i], args.ply))
         .collect();
     let skipped = range.len() - todo.len();
     let pb = crate::ui::progress(todo.len() as u64, "label");
@@ -411,21 +378,22 @@ fn label_drive(
     let not_started = AtomicUsize::new(0);
     let labelled_ms: Vec<f64> = todo
         .par_iter()
-        .filter_map(|s| {
+        .filter_map(|&i| {
             if durable::interrupt::requested() {
                 not_started.fetch_add(1, Ordering::Relaxed);
                 return None;
             }
-            let r = label_one(lab, s, out, args.ply, args.repeat);
+            let r = label_one(lab, drive, i, out, args.ply, args.repeat);
             pb.inc(1);
+            let s = &frames[i].scan;
             match r {
                 Ok(r) => Some(r.stats.ms_total),
                 Err(e) => {
-                    let e = e.context(format!("frame {}", s.display()));
+                    let e = e.context(format!("frame {s}"));
                     pb.suspend(|| crate::ui::print_error(&e));
                     failures
                         .lock()
-                        .map(|mut f| f.push((s.display().to_string(), format!("{e:#}"))))
+                        .map(|mut f| f.push((s.to_string(), format!("{e:#}"))))
                         .ok();
                     None
                 }
@@ -450,8 +418,8 @@ pub struct Summary<'a> {
     pub input: &'a str,
     /// The sensor preset.
     pub sensor: &'a str,
-    /// Every scan of the input (name order).
-    pub scans: &'a [PathBuf],
+    /// The names of every frame of the input (in order).
+    pub frames: &'a [String],
     /// Wall time, seconds.
     pub wall_s: f64,
     /// Worker threads.
@@ -470,11 +438,11 @@ pub fn write_summary(
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
     let failures: Vec<&str> = run.failed.iter().map(|f| f.0.as_str()).collect();
-    let folder = FolderSummary::read(out, s.scans, checks)?;
+    let folder = FolderSummary::read(out, s.frames, checks)?;
     let summary = json!({
         "input": s.input,
         "sensor": s.sensor,
-        "frames": s.scans.len(),
+        "frames": s.frames.len(),
         "labelled": run.labelled_ms.len(),
         "skipped_done": run.skipped,
         "failed": failures,
@@ -526,7 +494,7 @@ struct FolderSummary {
 }
 
 impl FolderSummary {
-    fn read(out: &Path, scans: &[PathBuf], checks: &CheckParams) -> Result<Self> {
+    fn read(out: &Path, frames: &[String], checks: &CheckParams) -> Result<Self> {
         let mut f = FolderSummary {
             frames: 0,
             counts: [0; 5],
@@ -534,8 +502,7 @@ impl FolderSummary {
             warned: Default::default(),
         };
         let mut prev: Option<Mount> = None;
-        for scan in scans {
-            let name = frame_name(scan);
+        for name in frames {
             let path = out.join("stats").join(format!("{name}.json"));
             let Ok(text) = std::fs::read_to_string(&path) else {
                 prev = None;
@@ -564,7 +531,7 @@ impl FolderSummary {
                 *f.by_name.entry(n).or_default() += 1;
             }
             if !w.is_empty() {
-                f.warned.insert(name, w);
+                f.warned.insert(name.clone(), w);
             }
         }
         Ok(f)

@@ -4,7 +4,7 @@
 //! folder's `summary.json` and `config.toml` (label) or `manifest.json` (project) as one
 //! process over the whole list would have; names the shards to rerun when some failed.
 
-use crate::cmd::label::{frame_name, list_scans, write_summary, DriveRun, LabelShard, Summary};
+use crate::cmd::label::{write_summary, DriveRun, LabelShard, Summary};
 use crate::cmd::project::ProjectShard;
 use crate::fsutil::write_atomic;
 use anyhow::{bail, Context, Result};
@@ -138,15 +138,17 @@ fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
     let threads = c.reports.iter().map(|r| r.threads).max().unwrap_or(1);
     for (d, share) in c.drives.iter().enumerate() {
         let dir = entry(share).out_dir(out);
-        let scans: Vec<PathBuf> = list_scans(Path::new(&share.path))?
-            .into_iter()
-            .take(p[0].limit.unwrap_or(usize::MAX))
-            .collect();
-        if scans.len() != share.frames {
+        // The drive is read as its layout is detected (the shards' --layout and topic flags
+        // are not in their reports): the frame names and scans to check against.
+        let drive = drives::open(Path::new(&share.path), &drives::OpenOptions::default())
+            .with_context(|| format!("opening the drive {}", share.path))?;
+        let frames = &drive.frames()[..share.frames.min(drive.frames().len())];
+        let names = crate::cmd::label::frame_names(drive.as_ref(), p[0].limit);
+        if names.len() != share.frames {
             bail!(
                 "{}: {} scans now, {} when the shards ran: the drive changed, rerun every shard",
                 share.path,
-                scans.len(),
+                names.len(),
                 share.frames
             );
         }
@@ -156,14 +158,14 @@ fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
             .flat_map(|r| r.failed.iter().filter(|f| f.drive == share.key))
             .map(|f| (f.frame.clone(), f.error.clone()))
             .collect();
-        let missing: Vec<(usize, String)> = scans
+        let missing: Vec<(usize, String)> = frames
             .iter()
             .enumerate()
-            .filter(|(_, s)| {
-                let label = dir.join("labels").join(format!("{}.label", frame_name(s)));
-                !label.is_file() && !failed.iter().any(|f| f.0 == s.display().to_string())
+            .filter(|(_, f)| {
+                let label = dir.join("labels").join(format!("{}.label", f.name));
+                !label.is_file() && !failed.iter().any(|x| x.0 == f.scan.to_string())
             })
-            .map(|(i, s)| (i, frame_name(s)))
+            .map(|(i, f)| (i, f.name.clone()))
             .collect();
         if !missing.is_empty() {
             return Err(missing_error(c, d, &missing, &dir));
@@ -179,7 +181,7 @@ fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
         let s = Summary {
             input: &share.path,
             sensor: &p[0].sensor,
-            scans: &scans,
+            frames: &names,
             wall_s,
             threads,
         };

@@ -2,6 +2,7 @@
 pub mod config;
 pub mod convert;
 pub mod demo;
+pub mod drive_args;
 pub mod eval;
 pub mod eval_labels;
 pub mod info;

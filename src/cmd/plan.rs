@@ -166,18 +166,22 @@ fn check_command(cmd: &[String]) -> Result<Sharded> {
     if cli.threads.is_some() {
         usage_error("the command after `--`: leave --threads out, --cpus sets it".into());
     }
-    let (stage, shard, out, work) = match &cli.command {
+    let (stage, shard, out, work, read, calib) = match &cli.command {
         Command::Label(a) => (
             "label",
             a.shard,
             a.out.clone().unwrap_or_default(),
             super::shard::work_list(a.input.as_deref(), a.drives.as_deref())?,
+            &a.read,
+            None,
         ),
         Command::Project(a) => (
             "project",
             a.shard,
             a.out.clone(),
             super::shard::work_list(a.drive.as_deref(), a.drives.as_deref())?,
+            &a.read,
+            a.calib.as_deref(),
         ),
         _ => usage_error("the command after `--` must be `label` or `project`".into()),
     };
@@ -186,10 +190,7 @@ fn check_command(cmd: &[String]) -> Result<Sharded> {
     }
     let mut frames = 0;
     for d in &work.drives {
-        frames += match stage {
-            "label" => super::label::list_scans(&d.path)?.len(),
-            _ => projector::dataset::Drive::open(&d.path)?.frames.len(),
-        };
+        frames += read.open(&d.path, calib)?.frames().len();
     }
     Ok(Sharded {
         stage: stage.to_string(),

@@ -1,7 +1,8 @@
 //! `roadlabel project`: labelled scans into camera training data (road / points masks).
 
+use crate::cmd::drive_args::DriveArgs;
 use anyhow::{Context, Result};
-use projector::dataset::{build_dataset, build_frames, DatasetOptions, Drive, FrameOutcome};
+use projector::dataset::{build_dataset_from, build_frames_from, DatasetOptions, FrameOutcome};
 use projector::ProjectParams;
 use shards::DriveEntry;
 use std::path::{Path, PathBuf};
@@ -14,8 +15,9 @@ roadlabel project --drive ../shared/data/kitti-object/training --calib ../shared
 roadlabel project --drive sim/sequences/00 --labels sim/sequences/00/labels --calib sim/sequences/00/calib.txt --out ds --format evocargo\n  \
 roadlabel project --drive seq/00 --labels labelled/labels --calib seq/00/calib.txt --cameras image_2,image_3 --out ds")]
 pub struct Args {
-    /// Drive folder in KITTI layout (velodyne/, image_2/, image_3/; SemanticKITTI sequences and
-    /// simulated drives as they are; gt_road/ or gt_image_2/ dense masks when present).
+    /// Drive folder (or bag) of any layout: KITTI (velodyne/, image_2/, image_3/; SemanticKITTI
+    /// sequences and simulated drives as they are; gt_road/ or gt_image_2/ dense masks when
+    /// present), KITTI raw, KITTI-360, nuScenes, a ROS 2 bag (see --layout).
     #[arg(long, required_unless_present = "drives", conflicts_with = "drives")]
     pub drive: Option<PathBuf>,
     /// A work list instead of --drive: a file of drive folders, one a line (`#` comments;
@@ -28,12 +30,14 @@ pub struct Args {
     /// writes manifest.json once every shard has reported.
     #[arg(long, value_parser = super::shard::shard_spec)]
     pub shard: Option<shards::ShardSpec>,
+    #[command(flatten)]
+    pub read: DriveArgs,
     /// Folder of <frame>.label files (the labeller's output or ground truth). Without it every
     /// point goes to the points mask and none is road.
     #[arg(long)]
     pub labels: Option<PathBuf>,
     /// Calibration file for the drive, or a folder of per-frame <frame>.txt files (KITTI
-    /// object / road). Default: <drive>/calib.txt, else <drive>/calib/.
+    /// object / road). Default: the drive's own (KITTI: <drive>/calib.txt, else <drive>/calib/).
     #[arg(long)]
     pub calib: Option<PathBuf>,
     /// Comma-separated camera names (default: every calibrated camera with an image folder).
@@ -104,31 +108,19 @@ fn load_params(args: &Args) -> Result<ProjectParams> {
 
 /// The options of one drive of the work list: its labels (`--labels DIR`, with `--drives`
 /// `DIR/<key>/labels`), its calibration (`--calib`, else the drive's own), its output folder.
-fn drive_options(args: &Args, d: &DriveEntry, params: &ProjectParams) -> Result<DatasetOptions> {
-    let drive = d.path.clone();
-    let calib = match &args.calib {
-        Some(c) => c.clone(),
-        None => {
-            let file = drive.join("calib.txt");
-            if file.is_file() {
-                file
-            } else if drive.join("calib").is_dir() {
-                drive.join("calib")
-            } else {
-                anyhow::bail!(
-                    "no --calib given and neither {} nor {}/calib/ exists",
-                    file.display(),
-                    drive.display()
-                )
-            }
-        }
-    };
+fn drive_options(
+    args: &Args,
+    d: &DriveEntry,
+    drive: &dyn drives::Drive,
+    params: &ProjectParams,
+) -> Result<DatasetOptions> {
+    let calib = args.calib.clone().unwrap_or_else(|| drive.calib_path(0));
     let labels = match (&args.labels, args.drives.is_some()) {
         (Some(l), true) => Some(d.out_dir(l).join("labels")),
         (l, _) => l.clone(),
     };
     Ok(DatasetOptions {
-        drive,
+        drive: d.path.clone(),
         labels,
         calib,
         cameras: args.cameras.clone(),
@@ -144,11 +136,12 @@ fn drive_options(args: &Args, d: &DriveEntry, params: &ProjectParams) -> Result<
 pub fn run(args: Args) -> Result<()> {
     let params = load_params(&args)?;
     let work = super::shard::work_list(args.drive.as_deref(), args.drives.as_deref())?;
-    let counts = work
+    let opened = work
         .drives
         .iter()
-        .map(|d| Ok(Drive::open(&d.path)?.frames.len()))
-        .collect::<Result<Vec<usize>>>()?;
+        .map(|d| args.read.open(&d.path, args.calib.as_deref()))
+        .collect::<Result<Vec<_>>>()?;
+    let counts: Vec<usize> = opened.iter().map(|d| d.frames().len()).collect();
     let spec = args.shard.unwrap_or(shards::ShardSpec::WHOLE);
     let shares = shards::report::shares(&work, &counts, spec);
     // Shards of one job write the folder together; a whole run keeps every other run out
@@ -161,8 +154,8 @@ pub fn run(args: Args) -> Result<()> {
     let t0 = Instant::now();
     let (mut manifests, mut failed, mut done, mut skipped) = (vec![], vec![], 0, 0);
     let mut interrupted = 0;
-    for (d, share) in work.drives.iter().zip(&shares) {
-        let opts = drive_options(&args, d, &params)?;
+    for ((d, share), drive) in work.drives.iter().zip(&shares).zip(&opened) {
+        let opts = drive_options(&args, d, drive.as_ref(), &params)?;
         if args.shard.is_none() {
             let dirs = projector::dataset::output_dirs();
             let dirs: Vec<&str> = dirs.iter().map(String::as_str).collect();
@@ -178,9 +171,14 @@ pub fn run(args: Args) -> Result<()> {
             pb.inc(1);
         };
         let summary = if args.shard.is_some() {
-            build_frames(&opts, Some(share.start..share.end), &on_frame)?
+            build_frames_from(
+                drive.as_ref(),
+                &opts,
+                Some(share.start..share.end),
+                &on_frame,
+            )?
         } else {
-            build_dataset(&opts, &on_frame)?
+            build_dataset_from(drive.as_ref(), &opts, &on_frame)?
         };
         pb.finish_and_clear();
         report(&summary, &opts.out);
