@@ -8,6 +8,7 @@
 //!   KITTI odometry and object / road ([`kitti`]), KITTI raw and KITTI-360 ([`kitti_raw`]),
 //!   nuScenes / mmdetection3d JSON ([`json`]) and our TOML rig ([`rig_toml`], example in
 //!   `calib/examples/rig.toml`). [`kitti::write_odometry`] and [`rig_toml::write`] write.
+//! - [`poses`]: [`Poses`], per-frame lidar poses of a drive (KITTI odometry `poses.txt` + `Tr`).
 //! - [`CalibError`]: every error names the file, and the key and what was expected.
 //!
 //! Camera names are what users type: `image_0`..`image_3` (KITTI odometry / object),
@@ -36,6 +37,7 @@ pub mod json;
 pub mod kitti;
 pub mod kitti_raw;
 mod load;
+pub mod poses;
 pub mod projector;
 pub mod rig_toml;
 pub mod text;
@@ -43,4 +45,5 @@ pub mod text;
 pub use camera::{Camera, Distortion, Projection, Rig};
 pub use error::{CalibError, ROTATION_TOLERANCE};
 pub use load::{detect, load, load_kitti360, load_kitti_raw, Format};
+pub use poses::Poses;
 pub use projector::Projector;
