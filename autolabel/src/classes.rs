@@ -37,13 +37,16 @@ pub const POLE: u16 = 80;
 pub const TRAFFIC_SIGN: u16 = 81;
 /// The labeller's "not ground" output (SemanticKITTI's "other-object").
 pub const NOT_GROUND: u16 = 99;
+/// Moving car (SemanticKITTI's moving classes are 252-259): the simulator's vehicles that
+/// move between frames.
+pub const MOVING_CAR: u16 = 252;
 
 /// Display colour (RGB) of a class, following the SemanticKITTI colour map where it has one.
 pub fn color(class: u16) -> [u8; 3] {
     match class {
         UNKNOWN => [0, 0, 0],
         OUTLIER => [255, 0, 0],
-        CAR => [100, 150, 245],
+        CAR | MOVING_CAR => [100, 150, 245],
         PERSON => [255, 30, 30],
         ROAD => [255, 0, 255],
         PARKING => [255, 150, 255],

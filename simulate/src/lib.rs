@@ -10,6 +10,7 @@
 //!   roads, rough terrain), intersected by ray marching.
 //! - [`objects`]: cars, pedestrians, poles, fences, buildings and trees as `parry3d` shapes
 //!   in a BVH.
+//! - [`moving`]: vehicles that move between frames (moving-car, 252).
 //! - [`scene`]: [`Scene`], one ray cast for both sensors, and the ego trajectory.
 //! - [`lidar`]: presets ([`lidar::PRESET_NAMES`]) and the scan.
 //! - [`camera`], [`render`]: the camera model and the rendered image and road mask.
@@ -27,6 +28,7 @@ pub mod error;
 pub mod family;
 pub mod ground;
 pub mod lidar;
+pub mod moving;
 pub mod noise;
 pub mod objects;
 pub mod output;

@@ -133,6 +133,7 @@ pub fn reflectivity(s: Surface, scene: &Scene) -> f64 {
 /// `(scene, frame)`; points are in firing order (azimuth-major, from behind, clockwise).
 /// With `lidar.zero_intensity` every intensity is 0.
 pub fn scan(scene: &Scene, frame: usize) -> Scan {
+    let scene = &*scene.at_frame(frame);
     let l = &scene.params.lidar;
     let el = l.elevations_deg.as_deref().unwrap_or(&[]);
     let mut order: Vec<usize> = (0..el.len()).collect();

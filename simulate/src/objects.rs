@@ -429,6 +429,30 @@ impl Placer<'_> {
     }
 }
 
+/// The parts of one car (body, underbody, cabin) standing at `p` with heading `yaw`, its
+/// shape drawn from `rng`, all of class `class` and instance `instance`.
+pub(crate) fn car_parts(
+    g: &Ground,
+    p: [f64; 2],
+    yaw: f64,
+    class: u16,
+    instance: u16,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Object> {
+    let mut pl = Placer {
+        g,
+        items: Vec::new(),
+        key: (0.0, 0),
+        group_keys: Vec::new(),
+    };
+    pl.car(p, yaw, rng);
+    for it in &mut pl.items {
+        it.class = class;
+        it.instance = instance;
+    }
+    pl.items
+}
+
 /// Place every object along the ground's main road.
 ///
 /// Each kind of object on each side draws from its own random stream of `seed`, and instance

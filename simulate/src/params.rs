@@ -232,7 +232,23 @@ pub struct ObjectParams {
     /// no guard rails. Default `None`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub guard_rail_offset: Option<f64>,
+    /// Vehicles driving along the main road, per 100 m of road (SemanticKITTI moving-car,
+    /// 252; they move between frames: oncoming on the left carriageway, with the ego on its
+    /// other lanes). Default 0: none, and the drive is as without this field.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub moving_cars: f64,
+    /// Speed range of the moving vehicles, metres per second (each draws its own, uniform).
+    /// Default [6, 14].
+    #[serde(skip_serializing_if = "is_default_moving_speed")]
+    pub moving_speed: [f64; 2],
 }
+
+fn is_default_moving_speed(v: &[f64; 2]) -> bool {
+    *v == DEFAULT_MOVING_SPEED
+}
+
+/// Default [`ObjectParams::moving_speed`], metres per second.
+pub const DEFAULT_MOVING_SPEED: [f64; 2] = [6.0, 14.0];
 
 impl Default for ObjectParams {
     fn default() -> Self {
@@ -245,6 +261,8 @@ impl Default for ObjectParams {
             building_probability: 0.6,
             fence_probability: 0.4,
             guard_rail_offset: None,
+            moving_cars: 0.0,
+            moving_speed: DEFAULT_MOVING_SPEED,
         }
     }
 }
@@ -586,9 +604,13 @@ impl SceneParams {
             || o.pedestrians < 0.0
             || o.trees < 0.0
             || o.oncoming_cars < 0.0
+            || !(o.moving_cars >= 0.0 && o.moving_cars.is_finite())
+            || !(o.moving_speed[0] > 0.0
+                && o.moving_speed[0] <= o.moving_speed[1]
+                && o.moving_speed[1] < 100.0)
         {
             return bad(
-                "objects: probabilities in [0, 1], pole_spacing > 1 m, densities >= 0".into(),
+                "objects: probabilities in [0, 1], pole_spacing > 1 m, densities >= 0, 0 < moving_speed[0] <= moving_speed[1] < 100 m/s".into(),
             );
         }
         if matches!(o.guard_rail_offset, Some(d) if !(0.0..=10.0).contains(&d)) {

@@ -135,6 +135,7 @@ fn encode(v: f64) -> u8 {
 
 /// Render frame `frame` of the scene through `cam`.
 pub fn render(scene: &Scene, cam: &CameraModel, frame: usize) -> Rendered {
+    let scene = &*scene.at_frame(frame);
     let r = &scene.params.render;
     let (w, h) = (cam.camera.width, cam.camera.height);
     let world_from_cam = scene.lidar_pose(frame) * cam.lidar_from_cam;

@@ -4,6 +4,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::error::SimError;
 use crate::ground::{Ground, GroundMaterial};
+use std::borrow::Cow;
+
+use crate::moving::{self, Mover};
 use crate::objects::{self, Objects};
 use crate::params::SceneParams;
 use crate::route::Route;
@@ -41,8 +44,10 @@ pub struct Scene {
     pub params: SceneParams,
     /// The ground.
     pub ground: Ground,
-    /// The objects.
+    /// The objects that stand still.
     pub objects: Objects,
+    /// The vehicles that move between frames (placed per frame by [`Scene::at_frame`]).
+    pub movers: Vec<Mover>,
 }
 
 impl Scene {
@@ -52,10 +57,40 @@ impl Scene {
         let route = Route::generate(&params.road, params.route_length(), params.seed);
         let ground = Ground::generate(&params.road, route, params.seed);
         let items = objects::place(&ground, &params.objects, params.seed);
+        let movers = moving::place(
+            &ground,
+            &params.objects,
+            params.road.lanes,
+            params.ego.lane,
+            params.seed,
+        );
         Ok(Scene {
             params,
             ground,
             objects: Objects::new(items),
+            movers,
+        })
+    }
+
+    /// The scene as both sensors see it at frame `i`: itself when nothing moves, else a copy
+    /// whose objects include the movers where they have driven to by the frame's time.
+    pub fn at_frame(&self, i: usize) -> Cow<'_, Scene> {
+        if self.movers.is_empty() {
+            return Cow::Borrowed(self);
+        }
+        let t = i as f64 / self.params.ego.frame_rate;
+        let mut items = self.objects.items.clone();
+        items.extend(moving::parts_at(
+            &self.ground,
+            &self.movers,
+            self.params.seed,
+            t,
+        ));
+        Cow::Owned(Scene {
+            params: self.params.clone(),
+            ground: self.ground.clone(),
+            objects: Objects::new(items),
+            movers: Vec::new(),
         })
     }
 

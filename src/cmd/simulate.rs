@@ -13,7 +13,8 @@ use anyhow::{Context, Result};
 roadlabel simulate --out sim16 --frames 50 --sensor vlp-16 --seed 3\n  \
 roadlabel simulate --out sim --scene sim/sequences/00/scene.toml   (re-run a recorded scene)\n  \
 roadlabel simulate --out hw --family highway --seed 200 --sensor vlp-32c --frames 4\n  \
-roadlabel simulate --out u --family urban --seed 3 --mount-height 1.3 --tilt-deg 0 --zero-intensity\n\n\
+roadlabel simulate --out u --family urban --seed 3 --mount-height 1.3 --tilt-deg 0 --zero-intensity\n  \
+roadlabel simulate --out hw --family highway --seed 100 --frames 20 --moving-cars 4\n\n\
 Sensors: hdl-64e (default), vlp-16, vlp-32c, os1-64, os1-128, rs-helios-32, pandar64, hdl-32e.\n\
 Families: urban, highway, rural, offroad, hills (each draws its road, sides, objects and the\n\
 lidar mount, 1.2-2.2 m high and tilted up to 5 degrees, from the seed; see docs/protocol.md).\n\
@@ -57,6 +58,10 @@ pub struct Args {
     /// Write every intensity as 0 (as from sensors or converters that drop the channel).
     #[arg(long)]
     pub zero_intensity: bool,
+    /// Vehicles driving along the road (moving between frames), per 100 m of road; their
+    /// points are SemanticKITTI moving-car (252). Default: the scene file's, else none.
+    #[arg(long, value_name = "PER_100M")]
+    pub moving_cars: Option<f64>,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -93,6 +98,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if args.zero_intensity {
         p.lidar.zero_intensity = true;
+    }
+    if let Some(m) = args.moving_cars {
+        p.objects.moving_cars = m;
     }
     if let Some(n) = args.frames {
         p.frames = n;
