@@ -3,8 +3,11 @@
 //! - [`cloud`]: the [`PointCloud`] type shared by every stage.
 //! - [`io`]: readers and writers for KITTI `.bin`, nuScenes `.pcd.bin`, PLY, PCD and
 //!   SemanticKITTI `.label` files.
+//! - [`accumulate`]: labels from neighbouring scans of a drive (poses, free-space test for
+//!   moving objects, k-d tree voting).
 //! - [`classes`]: the SemanticKITTI class ids the tool reads and writes.
 
+pub mod accumulate;
 pub mod classes;
 pub mod cloud;
 pub mod io;

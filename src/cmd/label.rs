@@ -16,7 +16,8 @@ use std::time::Instant;
 #[command(
     after_help = "Examples:\n  roadlabel label ../shared/data/semantickitti/sequences/00 --out out/seq00\n  \
 roadlabel label scan.bin --out out/one --sensor vlp-16 --ply\n  \
-roadlabel label velodyne/ --out out/tuned --config tuned.toml --force\n\n\
+roadlabel label velodyne/ --out out/tuned --config tuned.toml --force\n  \
+roadlabel label sim/sequences/00 --out out/acc --accumulate 2   (neighbouring scans, by the poses)\n\n\
 Writes DIR/labels/<frame>.label, DIR/stats/<frame>.json, DIR/ply/<frame>.ply (--ply),\n\
 DIR/summary.json and the effective DIR/config.toml. A rerun skips frames already done."
 )]
@@ -57,6 +58,11 @@ pub struct Args {
     /// the later runs are warm, as a long-running labeller is).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub repeat: u32,
+    /// Label each scan with the help of the K scans before and after it, brought into its
+    /// frame with the drive's poses (`poses.txt` and `calib.txt` of the sequence folder);
+    /// sets accumulate.scans. A drive without poses is labelled scan by scan, with a note.
+    #[arg(long, value_name = "K")]
+    pub accumulate: Option<usize>,
 }
 
 /// The effective params: preset, then the config file, then flags; validated once.
@@ -148,6 +154,20 @@ fn label_one(
         ms.sort_by(|a, b| a.total_cmp(b));
         r.stats.ms_total = ms[ms.len() / 2];
     }
+    write_frame(scan, out, ply, &cloud, &r, None)?;
+    Ok(r)
+}
+
+/// Write a labelled frame's outputs: PLY (when asked for), stats (with `extra` under
+/// `accumulate`), then the label file, whose presence marks the frame done.
+fn write_frame(
+    scan: &Path,
+    out: &Path,
+    ply: bool,
+    cloud: &autolabel::PointCloud,
+    r: &LabelResult,
+    extra: Option<serde_json::Value>,
+) -> Result<()> {
     let name = frame_name(scan);
     let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
     if ply {
@@ -165,6 +185,7 @@ fn label_one(
         "mount_estimate": r.mount_estimate,
         "warnings": r.warnings,
         "planes": r.planes,
+        "accumulate": extra,
         "units": {"ms_*": "milliseconds", "height_m": "metres", "roll_deg/pitch_deg": "degrees",
                   "planes": "levelled frame: normal up, normal . p + offset = height above the plane"},
     });
@@ -174,7 +195,7 @@ fn label_one(
     )?;
     // The label file last: its presence marks the frame done.
     io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
-    Ok(r)
+    Ok(())
 }
 
 /// Whether a frame's outputs are complete and newer than its scan: the label file (written
@@ -198,6 +219,15 @@ pub fn run(args: Args) -> Result<()> {
     if args.estimate_mount {
         params.mount.estimate = true;
     }
+    if let Some(k) = args.accumulate {
+        if args.repeat > 1 && k > 0 {
+            anyhow::bail!(
+                "--repeat times scan-by-scan labelling; it cannot be combined with --accumulate"
+            );
+        }
+        params.accumulate.scans = k;
+        params.validate()?;
+    }
     if args.print_config {
         print!("{}", params.to_toml_string());
         return Ok(());
@@ -206,6 +236,7 @@ pub fn run(args: Args) -> Result<()> {
     let (Some(input), Some(out)) = (args.input.clone(), args.out.clone()) else {
         anyhow::bail!("give INPUT and --out DIR");
     };
+    let poses = drive_poses(&input, &mut params)?;
     let lab = Labeller::new(params.clone())?;
     let mut scans = list_scans(&input)?;
     if let Some(n) = args.limit {
@@ -234,26 +265,39 @@ pub fn run(args: Args) -> Result<()> {
     let pb = crate::ui::progress(todo.len() as u64, "label");
     let failures = Mutex::new(Vec::new());
     let t0 = Instant::now();
-    let done: Vec<(String, autolabel::label::LabelStats)> = todo
-        .par_iter()
-        .filter_map(|s| {
-            let r = label_one(&lab, s, &out, args.ply, args.repeat);
-            pb.inc(1);
-            match r {
-                Ok(r) => Some((frame_name(s), r.stats)),
-                Err(e) => {
-                    pb.suspend(|| {
-                        crate::ui::print_error(&e.context(format!("frame {}", s.display())))
-                    });
-                    failures
-                        .lock()
-                        .map(|mut f| f.push(s.display().to_string()))
-                        .ok();
-                    None
+    let report = |s: &Path, e: anyhow::Error| {
+        pb.suspend(|| crate::ui::print_error(&e.context(format!("frame {}", s.display()))));
+        failures
+            .lock()
+            .map(|mut f| f.push(s.display().to_string()))
+            .ok();
+    };
+    let done: Vec<(String, autolabel::label::LabelStats)> = match &poses {
+        Some(poses) => label_accumulated(
+            &lab,
+            &scans,
+            &todo,
+            poses,
+            &out,
+            args.ply,
+            &|| pb.inc(1),
+            &report,
+        )?,
+        None => todo
+            .par_iter()
+            .filter_map(|s| {
+                let r = label_one(&lab, s, &out, args.ply, args.repeat);
+                pb.inc(1);
+                match r {
+                    Ok(r) => Some((frame_name(s), r.stats)),
+                    Err(e) => {
+                        report(s, e);
+                        None
+                    }
                 }
-            }
-        })
-        .collect();
+            })
+            .collect(),
+    };
     pb.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let failures = failures.into_inner().unwrap_or_default();
@@ -385,4 +429,105 @@ impl FolderSummary {
             .collect();
         format!(" ({})", parts.join(", "))
     }
+}
+
+// --accumulate K: labels from neighbouring scans (the per-drive work is
+// autolabel::accumulate::label_drive).
+
+/// The drive's poses when `accumulate.scans > 0`: `None` (and `accumulate.scans` set to 0,
+/// with a note) when the drive has none; an error when they cannot be read.
+fn drive_poses(
+    input: &Path,
+    params: &mut autolabel::label::LabelParams,
+) -> Result<Option<calib::Poses>> {
+    if params.accumulate.scans == 0 {
+        return Ok(None);
+    }
+    let dir = if input.is_file() {
+        input.parent().unwrap_or(input)
+    } else {
+        input
+    };
+    match calib::Poses::find(dir) {
+        Some(p) => {
+            Ok(Some(p.with_context(|| {
+                format!("reading the poses of {}", dir.display())
+            })?))
+        }
+        None => {
+            eprintln!(
+                "note: {} has no poses.txt (with calib.txt): --accumulate needs the drive's poses; labelling scan by scan",
+                dir.display()
+            );
+            params.accumulate.scans = 0;
+            Ok(None)
+        }
+    }
+}
+
+/// The frame number of a scan (its name, `000123.bin` -> 123), which indexes the poses.
+fn frame_number(scan: &Path) -> Result<usize> {
+    let name = frame_name(scan);
+    name.parse().map_err(|_| {
+        anyhow::anyhow!(
+            "{}: frame name `{name}` is not a frame number; --accumulate pairs scans with the lines of poses.txt by number (000000.bin, 000001.bin, ...)",
+            scan.display()
+        )
+    })
+}
+
+/// Label `todo` with the help of their neighbouring scans; failures go to `report`.
+#[allow(clippy::too_many_arguments)]
+fn label_accumulated(
+    lab: &Labeller,
+    scans: &[PathBuf],
+    todo: &[&PathBuf],
+    poses: &calib::Poses,
+    out: &Path,
+    ply: bool,
+    tick: &(dyn Fn() + Sync),
+    report: &(dyn Fn(&Path, anyhow::Error) + Sync),
+) -> Result<Vec<(String, autolabel::label::LabelStats)>> {
+    use autolabel::accumulate::{label_drive, Accumulator};
+    let mut by_frame = std::collections::BTreeMap::new();
+    for s in scans {
+        by_frame.insert(frame_number(s)?, s.clone());
+    }
+    let available: Vec<usize> = by_frame.keys().copied().collect();
+    let mut want: Vec<usize> = todo
+        .iter()
+        .map(|s| frame_number(s))
+        .collect::<Result<_>>()?;
+    want.sort_unstable();
+    let acc = Accumulator::new(lab.clone());
+    let done = Mutex::new(Vec::new());
+    let load = |f: usize| io::read_cloud(&by_frame[&f]).map_err(|e| e.to_string());
+    label_drive(&acc, &want, &available, &poses.lidar, load, |f, r| {
+        let scan = &by_frame[&f];
+        let written = r.map_err(anyhow::Error::from).and_then(|a| {
+            let cloud = if ply {
+                io::read_cloud(scan)?
+            } else {
+                Default::default()
+            };
+            write_frame(
+                scan,
+                out,
+                ply,
+                &cloud,
+                &a.result,
+                Some(serde_json::to_value(&a.stats)?),
+            )?;
+            Ok(a.result.stats)
+        });
+        tick();
+        match written {
+            Ok(st) => done
+                .lock()
+                .map(|mut d| d.push((frame_name(scan), st)))
+                .unwrap_or(()),
+            Err(e) => report(scan, e),
+        }
+    });
+    Ok(done.into_inner().unwrap_or_default())
 }

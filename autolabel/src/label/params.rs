@@ -547,6 +547,8 @@ pub struct LabelParams {
     pub roughness: RoughnessParams,
     /// Self-checks.
     pub checks: CheckParams,
+    /// Labels from neighbouring scans (`label --accumulate K`; off by default).
+    pub accumulate: crate::accumulate::AccumulateParams,
 }
 
 fn bad(field: &'static str, value: impl ToString, why: &'static str) -> LabelError {
@@ -585,6 +587,7 @@ fn nonneg(field: &'static str, v: f32) -> Result<(), LabelError> {
 impl LabelParams {
     /// Check ranges and consistency once, before any work.
     pub fn validate(&self) -> Result<(), LabelError> {
+        self.accumulate.validate()?;
         let p = &self.preprocess;
         nonneg("preprocess.min_range_m", p.min_range_m)?;
         pos("preprocess.max_range_m", p.max_range_m)?;

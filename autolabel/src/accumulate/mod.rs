@@ -1,0 +1,142 @@
+//! Labels from neighbouring scans: each scan of a drive is labelled with the help of the K
+//! scans before and after it (`label --accumulate K`).
+//!
+//! For a scan (the *centre*), [`Accumulator::label_window`] runs four steps, one file each:
+//! 1. [`free_space::RangeImage`]: the centre's nearest return per (azimuth, elevation) bin.
+//! 2. [`window::gather`]: the neighbours' points brought into the centre's frame by the
+//!    drive's poses, those nearer than `min_range_m` left out (the centre alone is dense
+//!    there), and those in space the centre saw to be free left out as moving (a car that
+//!    drove on: its points would smear over the road).
+//! 3. The labeller on the accumulated cloud (the centre's points first, then the kept
+//!    neighbour points), and, with `on_disagreement = "single"`, on the centre alone.
+//! 4. [`vote::vote`]: each centre point at least `min_range_m` from the sensor takes the
+//!    label of its `vote_neighbours` nearest labelled points within `vote_radius_m` in the
+//!    accumulated cloud (itself among them; weight `1 - d / radius`) when the winner holds
+//!    at least `min_agreement` of the weight; otherwise, by the documented rule
+//!    [`OnDisagreement`], its single-scan label or unknown. Nearer points keep their label in
+//!    the accumulated labelling.
+//!
+//! [`drive::label_drive`] runs this over a whole drive, loading each scan once per chunk
+//! of frames and labelling the chunk's frames in parallel.
+
+pub mod drive;
+pub mod free_space;
+pub mod params;
+pub mod vote;
+pub mod window;
+
+pub use drive::{label_drive, AccumulateError};
+pub use params::{AccumulateParams, OnDisagreement};
+pub use vote::VoteStats;
+pub use window::Neighbour;
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::label::points::Counts;
+use crate::label::{LabelError, LabelResult, Labeller};
+use crate::PointCloud;
+
+/// Counts and timings of one accumulated scan.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct AccumulateStats {
+    /// Neighbouring scans brought in.
+    pub neighbours: usize,
+    /// Neighbouring scans of the drive left out (unreadable, or without a pose).
+    pub neighbours_missing: usize,
+    /// Neighbour points kept in the accumulated cloud.
+    pub neighbour_points: usize,
+    /// Neighbour points left out as moving.
+    pub moving_left_out: usize,
+    /// The vote's counts.
+    pub vote: VoteStats,
+    /// Time spent on the range image and gathering, milliseconds.
+    pub ms_gather: f64,
+    /// Time spent labelling (the accumulated cloud, and the scan alone), milliseconds.
+    pub ms_label: f64,
+    /// Time spent voting (tree and queries), milliseconds.
+    pub ms_vote: f64,
+}
+
+/// One accumulated scan: the scan's labels (one per point of the scan) with the labelling's
+/// mount, planes and warnings, and the accumulation's counts.
+#[derive(Debug, Clone)]
+pub struct Accumulated {
+    /// The result; `stats` counts the scan's own points, `ms_total` is the whole window.
+    pub result: LabelResult,
+    /// The accumulation's counts.
+    pub stats: AccumulateStats,
+}
+
+/// The labeller with its `[accumulate]` params.
+#[derive(Debug, Clone)]
+pub struct Accumulator {
+    labeller: Labeller,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl Accumulator {
+    /// An accumulator labelling with `labeller` (its params' `accumulate` section applies).
+    pub fn new(labeller: Labeller) -> Self {
+        Self { labeller }
+    }
+
+    /// The `[accumulate]` params.
+    pub fn params(&self) -> &AccumulateParams {
+        &self.labeller.params().accumulate
+    }
+
+    /// The labeller.
+    pub fn labeller(&self) -> &Labeller {
+        &self.labeller
+    }
+
+    /// Label `scan` with the help of `neighbours` (each with the transform taking its
+    /// points into the scan's frame).
+    pub fn label_window(
+        &self,
+        scan: &PointCloud,
+        neighbours: &[Neighbour<'_>],
+    ) -> Result<Accumulated, LabelError> {
+        let p = self.params();
+        let t0 = Instant::now();
+        let mount_h = self.labeller.params().mount.height_m;
+        let image = free_space::RangeImage::new(scan, p, mount_h);
+        let g = window::gather(scan, neighbours, &image, p);
+        let ms_gather = ms(t0);
+        let t1 = Instant::now();
+        let mut acc = self.labeller.label(&g.cloud)?;
+        let fallback = match p.on_disagreement {
+            OnDisagreement::Single => self.labeller.label(scan)?.labels,
+            OnDisagreement::Unknown => vec![crate::classes::UNKNOWN; scan.len()],
+        };
+        let ms_label = ms(t1);
+        let t2 = Instant::now();
+        let xyz = g.cloud.xyz_vec();
+        let (labels, vote) = vote::vote(&xyz, &acc.labels, g.own, &fallback, p);
+        let ms_vote = ms(t2);
+        let c = Counts::of(&labels);
+        acc.labels = labels;
+        acc.stats.points = scan.len();
+        (acc.stats.road, acc.stats.other_ground) = (c.road, c.other_ground);
+        (acc.stats.not_ground, acc.stats.unknown) = (c.not_ground, c.unknown);
+        acc.stats.ms_total = ms(t0);
+        Ok(Accumulated {
+            result: acc,
+            stats: AccumulateStats {
+                neighbours: neighbours.len(),
+                neighbours_missing: 0,
+                neighbour_points: g.cloud.len() - g.own,
+                moving_left_out: g.moving,
+                vote,
+                ms_gather,
+                ms_label,
+                ms_vote,
+            },
+        })
+    }
+}

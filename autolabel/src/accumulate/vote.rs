@@ -1,0 +1,280 @@
+//! The vote: every point of the scan (at least `min_range_m` from its sensor) takes the
+//! label its nearest neighbours in the accumulated, labelled cloud agree on, found with a
+//! k-d tree (kiddo), each neighbour weighed `1 - d / radius`. Both sides are grouped in cubes
+//! of side `vote_voxel_m`: the tree holds one entry per cube of the accumulated cloud (its
+//! centroid, its points' label counts), and the scan's points of one cube are voted
+//! together from their centroid.
+
+use std::num::NonZero;
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+
+use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD};
+
+use super::params::AccumulateParams;
+
+/// Counts of one vote.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VoteStats {
+    /// Points of the scan voted on.
+    pub voted: usize,
+    /// Voted points whose neighbours disagreed (winner's share below `min_agreement`).
+    pub disagreed: usize,
+    /// Voted points whose label differs from their own in the accumulated labelling.
+    pub changed: usize,
+}
+
+/// The points of `xyz` (those `keep` accepts) grouped by the cube of side `voxel` they fall
+/// in: the point indices in group order and where each group starts (plus the end).
+pub fn voxel_groups(
+    xyz: &[[f32; 3]],
+    voxel: f32,
+    keep: impl Fn(usize) -> bool,
+) -> (Vec<u32>, Vec<usize>) {
+    let mut keyed: Vec<([i32; 3], u32)> = (0..xyz.len())
+        .filter(|&i| keep(i))
+        .map(|i| (xyz[i].map(|v| (v / voxel).floor() as i32), i as u32))
+        .collect();
+    keyed.sort_unstable();
+    let mut starts = Vec::new();
+    for (k, w) in keyed.iter().enumerate() {
+        if k == 0 || keyed[k - 1].0 != w.0 {
+            starts.push(k);
+        }
+    }
+    starts.push(keyed.len());
+    (keyed.into_iter().map(|(_, i)| i).collect(), starts)
+}
+
+fn centroid(xyz: &[[f32; 3]], group: &[u32]) -> [f32; 3] {
+    let mut c = [0.0f32; 3];
+    for &i in group {
+        for (a, v) in c.iter_mut().zip(xyz[i as usize]) {
+            *a += v;
+        }
+    }
+    c.map(|v| v / group.len() as f32)
+}
+
+/// The index of a label among the three that vote (unknown does not).
+fn slot(l: u16) -> Option<usize> {
+    match l {
+        ROAD => Some(0),
+        OTHER_GROUND => Some(1),
+        NOT_GROUND => Some(2),
+        _ => None,
+    }
+}
+
+const LABELS: [u16; 3] = [ROAD, OTHER_GROUND, NOT_GROUND];
+
+/// The labels of the scan's `own` points (the first of `xyz`), voted in the accumulated
+/// cloud `xyz` labelled `labels`; a point whose neighbours disagree gets `fallback[i]`, a
+/// point nearer than `min_range_m` (no neighbour scan reaches there) keeps its own label.
+pub fn vote(
+    xyz: &[[f32; 3]],
+    labels: &[u16],
+    own: usize,
+    fallback: &[u16],
+    p: &AccumulateParams,
+) -> (Vec<u16>, VoteStats) {
+    let far = |i: usize, r: f32| {
+        let q = xyz[i];
+        let d2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
+        d2.is_finite() && d2 >= r * r
+    };
+    // The tree holds the labelled points that can be a neighbour of a voted point, as one
+    // entry per cube: its centroid and its points' label counts.
+    let reach = (p.min_range_m - p.vote_radius_m).max(0.0);
+    let (order, starts) = voxel_groups(xyz, p.vote_voxel_m, |i| {
+        slot(labels[i]).is_some() && far(i, reach)
+    });
+    let mut pts = Vec::with_capacity(starts.len());
+    let mut counts: Vec<[f32; 3]> = Vec::with_capacity(starts.len());
+    for w in starts.windows(2) {
+        let g = &order[w[0]..w[1]];
+        pts.push(centroid(xyz, g));
+        let mut c = [0.0f32; 3];
+        for &i in g {
+            if let Some(s) = slot(labels[i as usize]) {
+                c[s] += 1.0;
+            }
+        }
+        counts.push(c);
+    }
+    let mut out = labels[..own].to_vec();
+    let mut st = VoteStats::default();
+    if pts.is_empty() {
+        return (out, st);
+    }
+    let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(&pts);
+    let k = NonZero::new(p.vote_neighbours).unwrap_or(NonZero::<usize>::MIN);
+    let r2 = p.vote_radius_m * p.vote_radius_m;
+    let (own_order, own_starts) =
+        voxel_groups(&xyz[..own], p.vote_voxel_m, |i| far(i, p.min_range_m));
+    for w in own_starts.windows(2) {
+        let group = &own_order[w[0]..w[1]];
+        let c = centroid(xyz, group);
+        let mut wt = [0.0f32; 3];
+        for nb in tree.nearest_n_within::<SquaredEuclidean>(&c, r2, k, true) {
+            let f = 1.0 - nb.distance.sqrt() / p.vote_radius_m;
+            for (a, n) in wt.iter_mut().zip(counts[nb.item as usize]) {
+                *a += f * n;
+            }
+        }
+        let total: f32 = wt.iter().sum();
+        if total <= 0.0 {
+            continue;
+        }
+        let (best, wb) = (0..3)
+            .map(|s| (s, wt[s]))
+            .fold((0, -1.0), |a, b| if b.1 > a.1 { b } else { a });
+        let agreed = wb >= p.min_agreement * total;
+        for &i in group {
+            let i = i as usize;
+            st.voted += 1;
+            let new = if agreed {
+                LABELS[best]
+            } else {
+                st.disagreed += 1;
+                fallback[i]
+            };
+            if new != out[i] {
+                st.changed += 1;
+            }
+            out[i] = new;
+        }
+    }
+    (out, st)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::classes::UNKNOWN;
+    use std::collections::HashMap;
+
+    type Cubes = HashMap<[i32; 3], Vec<usize>>;
+
+    /// Points grouped by cube, formed here with a hash map (the code under test sorts).
+    fn cubes(xyz: &[[f32; 3]], idx: impl Iterator<Item = usize>, v: f32) -> Cubes {
+        let mut m = Cubes::new();
+        for i in idx {
+            m.entry(xyz[i].map(|c| (c / v).floor() as i32))
+                .or_default()
+                .push(i);
+        }
+        m
+    }
+
+    fn mean(xyz: &[[f32; 3]], g: &[usize]) -> [f32; 3] {
+        let mut c = [0.0f32; 3];
+        for &i in g {
+            for a in 0..3 {
+                c[a] += xyz[i][a];
+            }
+        }
+        c.map(|v| v / g.len() as f32)
+    }
+
+    #[test]
+    fn tree_vote_matches_brute_force() {
+        // A seeded cloud of 3000 points in a 6 m x 6 m x 1 m block 20 m ahead, labels in
+        // stripes with noise: every voted label equals a brute-force vote over all cubes.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 3000;
+        let xyz: Vec<[f32; 3]> = (0..n)
+            .map(|_| {
+                [
+                    rng.gen_range(20.0..26.0),
+                    rng.gen_range(-3.0..3.0),
+                    rng.gen_range(-2.0..-1.0),
+                ]
+            })
+            .collect();
+        let labels: Vec<u16> = xyz
+            .iter()
+            .map(|q| {
+                if rng.gen::<f32>() < 0.15 {
+                    [ROAD, OTHER_GROUND, NOT_GROUND, UNKNOWN][rng.gen_range(0..4)]
+                } else if q[1] < 0.0 {
+                    ROAD
+                } else {
+                    OTHER_GROUND
+                }
+            })
+            .collect();
+        let own = 1000;
+        let fallback = vec![UNKNOWN; own];
+        let p = AccumulateParams::default();
+        let (out, st) = vote(&xyz, &labels, own, &fallback, &p);
+        let all = cubes(
+            &xyz,
+            (0..n).filter(|&i| labels[i] != UNKNOWN),
+            p.vote_voxel_m,
+        );
+        let entries: Vec<([f32; 3], [f32; 3])> = all
+            .values()
+            .map(|g| {
+                let mut c = [0.0; 3];
+                for &i in g {
+                    c[slot(labels[i]).unwrap()] += 1.0;
+                }
+                (mean(&xyz, g), c)
+            })
+            .collect();
+        let mut voted = 0;
+        for g in cubes(&xyz, 0..own, p.vote_voxel_m).values() {
+            let q = mean(&xyz, g);
+            let mut d: Vec<(f32, usize)> = entries
+                .iter()
+                .enumerate()
+                .map(|(j, e)| {
+                    (
+                        (0..3).map(|a| (e.0[a] - q[a]).powi(2)).sum::<f32>().sqrt(),
+                        j,
+                    )
+                })
+                .filter(|&(e, _)| e <= p.vote_radius_m)
+                .collect();
+            d.sort_by(|a, b| a.0.total_cmp(&b.0));
+            d.truncate(p.vote_neighbours);
+            let mut w = [0.0f32; 3];
+            for (e, j) in d {
+                for s in 0..3 {
+                    w[s] += (1.0 - e / p.vote_radius_m) * entries[j].1[s];
+                }
+            }
+            let total: f32 = w.iter().sum();
+            let best = (0..3).max_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap();
+            for &i in g {
+                if total <= 0.0 {
+                    assert_eq!(out[i], labels[i], "point {i}");
+                    continue;
+                }
+                voted += 1;
+                let want = if w[best] >= p.min_agreement * total {
+                    LABELS[best]
+                } else {
+                    UNKNOWN
+                };
+                assert_eq!(out[i], want, "point {i}");
+            }
+        }
+        assert_eq!(st.voted, voted);
+        assert!(
+            st.voted > 900 && st.disagreed > 0 && st.changed > 0,
+            "{st:?}"
+        );
+    }
+
+    #[test]
+    fn near_points_keep_their_own_label() {
+        let xyz = [[3.0, 0.0, -1.7], [3.1, 0.0, -1.7], [3.2, 0.0, -1.7]];
+        let labels = [ROAD, OTHER_GROUND, OTHER_GROUND];
+        let (out, st) = vote(&xyz, &labels, 1, &[UNKNOWN], &AccumulateParams::default());
+        assert_eq!(out, vec![ROAD]);
+        assert_eq!(st.voted, 0);
+    }
+}

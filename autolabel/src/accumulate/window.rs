@@ -1,0 +1,115 @@
+//! The accumulated cloud of one scan: its own points, then the static points of its
+//! neighbouring scans brought into its frame by the drive's poses.
+
+use nalgebra::{Isometry3, Matrix4};
+
+use crate::PointCloud;
+
+use super::free_space::RangeImage;
+use super::params::AccumulateParams;
+
+/// A scan's accumulated cloud.
+#[derive(Debug, Clone)]
+pub struct Gathered {
+    /// The scan's points (first, in input order), then the neighbours' kept points.
+    pub cloud: PointCloud,
+    /// Points of the scan itself (the first `own` of `cloud`).
+    pub own: usize,
+    /// Neighbour points left out as moving (in space the scan saw to be free).
+    pub moving: usize,
+}
+
+/// A neighbouring scan and the transform taking its points into the scan's frame.
+pub type Neighbour<'a> = (&'a PointCloud, Isometry3<f64>);
+
+/// Bring the neighbours' points into the scan's frame and keep those at least
+/// `min_range_m` from its sensor that the free-space test does not call moving. Intensity
+/// is kept when every cloud has it; ring and time are dropped (they belong to one scan).
+pub fn gather(
+    scan: &PointCloud,
+    neighbours: &[Neighbour<'_>],
+    image: &RangeImage,
+    p: &AccumulateParams,
+) -> Gathered {
+    let with_intensity =
+        scan.intensity.is_some() && neighbours.iter().all(|(c, _)| c.intensity.is_some());
+    let mut cloud = PointCloud::from_xyz(scan.x.clone(), scan.y.clone(), scan.z.clone());
+    let mut inten = with_intensity.then(|| scan.intensity.clone().unwrap_or_default());
+    let min_r2 = p.min_range_m * p.min_range_m;
+    let mut moving = 0;
+    for (nb, iso) in neighbours {
+        let m: Matrix4<f32> = iso.to_homogeneous().cast::<f32>();
+        for i in 0..nb.len() {
+            let [x, y, z] = nb.xyz(i);
+            let q = [
+                m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + m[(0, 3)],
+                m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + m[(1, 3)],
+                m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + m[(2, 3)],
+            ];
+            let r2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
+            // Also drops non-finite points (NaN comparisons are false).
+            if !(r2 >= min_r2 && r2.is_finite()) {
+                continue;
+            }
+            if image.sees_beyond(q) {
+                moving += 1;
+                continue;
+            }
+            cloud.x.push(q[0]);
+            cloud.y.push(q[1]);
+            cloud.z.push(q[2]);
+            if let (Some(v), Some(src)) = (inten.as_mut(), nb.intensity.as_ref()) {
+                v.push(src[i]);
+            }
+        }
+    }
+    cloud.intensity = inten;
+    Gathered {
+        cloud,
+        own: scan.len(),
+        moving,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    #[test]
+    fn neighbours_arrive_in_the_scan_frame_beyond_min_range() {
+        // The neighbour was taken 2 m further along x: its point (10, 0, -1.7) is the
+        // scan's (12, 0, -1.7); its point at 3 m is 5 m from the scan's sensor: left out.
+        let scan = PointCloud::from_xyz(vec![30.0], vec![0.0], vec![-1.7]);
+        let nb = PointCloud::from_xyz(vec![10.0, 3.0], vec![0.0, 0.0], vec![-1.7, -1.7]);
+        let iso =
+            Isometry3::from_parts(Translation3::new(2.0, 0.0, 0.0), UnitQuaternion::identity());
+        let p = AccumulateParams::default();
+        let im = RangeImage::new(&scan, &p, 1.73);
+        let g = gather(&scan, &[(&nb, iso)], &im, &p);
+        assert_eq!(g.own, 1);
+        assert_eq!(g.cloud.len(), 2);
+        assert!((g.cloud.x[1] - 12.0).abs() < 1e-5 && g.cloud.z[1] == -1.7);
+        assert!(g.cloud.intensity.is_none());
+    }
+
+    #[test]
+    fn a_car_that_moved_away_is_left_out() {
+        // The scan sees a wall at 40 m straight ahead; the neighbour saw a car 15 m ahead
+        // of the scan's sensor, on the same line of sight: the scan saw through it.
+        let mut wall = PointCloud::from_xyz(vec![], vec![], vec![]);
+        for i in 0..40 {
+            for k in 0..20 {
+                wall.x.push(40.0);
+                wall.y.push(-2.0 + 0.1 * i as f32);
+                wall.z.push(-0.5 + 0.1 * k as f32);
+            }
+        }
+        let car = PointCloud::from_xyz(vec![15.0, 15.0], vec![0.0, 0.3], vec![0.0, 0.2]);
+        let p = AccumulateParams::default();
+        let im = RangeImage::new(&wall, &p, 1.73);
+        let g = gather(&wall, &[(&car, Isometry3::identity())], &im, &p);
+        assert_eq!(g.moving, 2);
+        assert_eq!(g.cloud.len(), wall.len());
+    }
+}

@@ -1,0 +1,194 @@
+//! `roadlabel label --accumulate K` on a small simulated drive with moving vehicles: labels
+//! from neighbouring scans, the drive's poses found and checked, a drive without poses
+//! labelled scan by scan with a note.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_roadlabel"))
+        .args(args)
+        .output()
+        .expect("run roadlabel")
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn stats(dir: &Path, frame: &str) -> serde_json::Value {
+    let p = dir.join("stats").join(format!("{frame}.json"));
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// A 5-frame VLP-16 highway drive with 8 moving cars per 100 m.
+fn drive(root: &Path) -> std::path::PathBuf {
+    ok(&run(&[
+        "simulate",
+        "--out",
+        s(root),
+        "--family",
+        "highway",
+        "--seed",
+        "100",
+        "--sensor",
+        "vlp-16",
+        "--frames",
+        "5",
+        "--image",
+        "64x24",
+        "--moving-cars",
+        "8",
+    ]));
+    root.join("sequences/00")
+}
+
+#[test]
+fn accumulate_labels_every_scan_with_its_neighbours() {
+    let t = tempfile::tempdir().unwrap();
+    let seq = drive(t.path());
+    let (single, acc) = (t.path().join("single"), t.path().join("acc"));
+    ok(&run(&[
+        "label",
+        s(&seq),
+        "--out",
+        s(&single),
+        "--sensor",
+        "vlp-16",
+    ]));
+    let out = ok(&run(&[
+        "label",
+        s(&seq),
+        "--out",
+        s(&acc),
+        "--sensor",
+        "vlp-16",
+        "--accumulate",
+        "2",
+    ]));
+    assert!(out.contains("labelled 5 frames"), "{out}");
+    let config = std::fs::read_to_string(acc.join("config.toml")).unwrap();
+    assert!(
+        config.contains("[accumulate]") && config.contains("scans = 2"),
+        "{config}"
+    );
+    let (mut moving, mut changed) = (0, 0);
+    for (f, want) in [("000000", 2), ("000001", 3), ("000002", 4), ("000004", 2)] {
+        let st = stats(&acc, f);
+        let a = &st["accumulate"];
+        assert_eq!(a["neighbours"], want, "frame {f}: {a}");
+        assert!(
+            a["neighbour_points"].as_u64().unwrap() > 1000,
+            "frame {f}: {a}"
+        );
+        moving += a["moving_left_out"].as_u64().unwrap();
+        // One label per point of the scan itself, not of the accumulated cloud.
+        let n = std::fs::metadata(seq.join(format!("velodyne/{f}.bin")))
+            .unwrap()
+            .len()
+            / 16;
+        let l = std::fs::metadata(acc.join(format!("labels/{f}.label")))
+            .unwrap()
+            .len()
+            / 4;
+        assert_eq!(n, l, "frame {f}");
+        let a_lab = std::fs::read(acc.join(format!("labels/{f}.label"))).unwrap();
+        let s_lab = std::fs::read(single.join(format!("labels/{f}.label"))).unwrap();
+        changed += a_lab
+            .chunks(4)
+            .zip(s_lab.chunks(4))
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(stats(&single, f)["accumulate"].is_null());
+    }
+    assert!(moving > 0, "no neighbour point was left out as moving");
+    assert!(changed > 0, "the neighbours changed no label");
+}
+
+#[test]
+fn accumulate_without_poses_labels_scan_by_scan_and_says_so() {
+    let t = tempfile::tempdir().unwrap();
+    let seq = drive(t.path());
+    let bare = t.path().join("bare");
+    std::fs::create_dir_all(&bare).unwrap();
+    for f in ["000000", "000001"] {
+        std::fs::copy(
+            seq.join(format!("velodyne/{f}.bin")),
+            bare.join(format!("{f}.bin")),
+        )
+        .unwrap();
+    }
+    let out = t.path().join("out");
+    let o = run(&[
+        "label",
+        s(&bare),
+        "--out",
+        s(&out),
+        "--sensor",
+        "vlp-16",
+        "--accumulate",
+        "2",
+    ]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no poses.txt") && err.contains("scan by scan"),
+        "{err}"
+    );
+    let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(config.contains("scans = 0"), "{config}");
+}
+
+#[test]
+fn accumulate_reports_bad_and_missing_poses() {
+    let t = tempfile::tempdir().unwrap();
+    let seq = drive(t.path());
+    let poses = std::fs::read_to_string(seq.join("poses.txt")).unwrap();
+    // A line cut short: an error naming the file and the line, nothing labelled.
+    let mut lines: Vec<&str> = poses.lines().collect();
+    let cut = lines[2].rsplit_once(' ').unwrap().0.to_string();
+    lines[2] = &cut;
+    std::fs::write(seq.join("poses.txt"), lines.join("\n")).unwrap();
+    let o = run(&[
+        "label",
+        s(&seq),
+        "--out",
+        s(&t.path().join("a")),
+        "--accumulate",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("poses.txt") && err.contains("line 3") && err.contains("found 11"),
+        "{err}"
+    );
+    // Poses for 4 of 5 frames: frame 4 fails naming its missing pose, the rest are labelled.
+    let four: Vec<&str> = poses.lines().take(4).collect();
+    std::fs::write(seq.join("poses.txt"), four.join("\n")).unwrap();
+    let out = t.path().join("b");
+    let o = run(&[
+        "label",
+        s(&seq),
+        "--out",
+        s(&out),
+        "--sensor",
+        "vlp-16",
+        "--accumulate",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("frame 4") && err.contains("no pose"), "{err}");
+    assert!(out.join("labels/000003.label").is_file());
+    assert!(!out.join("labels/000004.label").exists());
+}
