@@ -96,7 +96,7 @@ impl AccumulateParams {
             ("accumulate.azimuth_bin_deg", self.azimuth_bin_deg),
             ("accumulate.elevation_bin_deg", self.elevation_bin_deg),
         ] {
-            if !(v.is_finite() && v >= 0.05 && v <= 10.0) {
+            if !(0.05..=10.0).contains(&v) {
                 return Err(bad(f, v, "must be within [0.05, 10] degrees"));
             }
         }

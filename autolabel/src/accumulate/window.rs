@@ -78,13 +78,17 @@ mod tests {
 
     #[test]
     fn neighbours_arrive_in_the_scan_frame_beyond_min_range() {
-        // The neighbour was taken 2 m further along x: its point (10, 0, -1.7) is the
-        // scan's (12, 0, -1.7); its point at 3 m is 5 m from the scan's sensor: left out.
+        // With min_range_m = 10: the neighbour was taken 2 m further along x, its point
+        // (10, 0, -1.7) is the scan's (12, 0, -1.7); its point at 3 m is 5 m from the
+        // scan's sensor: left out.
         let scan = PointCloud::from_xyz(vec![30.0], vec![0.0], vec![-1.7]);
         let nb = PointCloud::from_xyz(vec![10.0, 3.0], vec![0.0, 0.0], vec![-1.7, -1.7]);
         let iso =
             Isometry3::from_parts(Translation3::new(2.0, 0.0, 0.0), UnitQuaternion::identity());
-        let p = AccumulateParams::default();
+        let p = AccumulateParams {
+            min_range_m: 10.0,
+            ..Default::default()
+        };
         let im = RangeImage::new(&scan, &p, 1.73);
         let g = gather(&scan, &[(&nb, iso)], &im, &p);
         assert_eq!(g.own, 1);
