@@ -37,6 +37,9 @@ pub const POLE: u16 = 80;
 pub const TRAFFIC_SIGN: u16 = 81;
 /// The labeller's "not ground" output (SemanticKITTI's "other-object").
 pub const NOT_GROUND: u16 = 99;
+/// Moving car (SemanticKITTI's moving classes are 252-259): the simulator's vehicles that
+/// move between frames.
+pub const MOVING_CAR: u16 = 252;
 
 /// SemanticKITTI's colour map in RGB, every class of `semantic-kitti.yaml` (`color_map`, which
 /// lists BGR): the static classes, 99 other-object and the moving classes 252..259.
@@ -67,14 +70,14 @@ const COLOURS: [(u16, [u8; 3]); 34] = [
     (POLE, [255, 240, 150]),
     (TRAFFIC_SIGN, [255, 0, 0]),
     (NOT_GROUND, [50, 255, 255]),
-    (252, [100, 150, 245]), // moving-car
-    (253, [255, 40, 200]),  // moving-bicyclist
-    (254, [255, 30, 30]),   // moving-person
-    (255, [150, 30, 90]),   // moving-motorcyclist
-    (256, [0, 0, 255]),     // moving-on-rails
-    (257, [100, 80, 250]),  // moving-bus
-    (258, [80, 30, 180]),   // moving-truck
-    (259, [0, 0, 255]),     // moving-other-vehicle
+    (MOVING_CAR, [100, 150, 245]),
+    (253, [255, 40, 200]), // moving-bicyclist
+    (254, [255, 30, 30]),  // moving-person
+    (255, [150, 30, 90]),  // moving-motorcyclist
+    (256, [0, 0, 255]),    // moving-on-rails
+    (257, [100, 80, 250]), // moving-bus
+    (258, [80, 30, 180]),  // moving-truck
+    (259, [0, 0, 255]),    // moving-other-vehicle
 ];
 
 /// Grey: the colour of an id SemanticKITTI does not define.

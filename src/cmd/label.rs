@@ -18,7 +18,8 @@ use std::time::Instant;
 #[command(
     after_help = "Examples:\n  roadlabel label ../shared/data/semantickitti/sequences/00 --out out/seq00\n  \
 roadlabel label scan.bin --out out/one --sensor vlp-16 --ply\n  \
-roadlabel label velodyne/ --out out/tuned --config tuned.toml --force\n\n\
+roadlabel label velodyne/ --out out/tuned --config tuned.toml --force\n  \
+roadlabel label sim/sequences/00 --out out/acc --accumulate 2   (neighbouring scans, by the poses)\n\n\
 Writes DIR/labels/<frame>.label, DIR/stats/<frame>.json, DIR/ply/<frame>.ply (--ply),\n\
 DIR/summary.json and the effective DIR/config.toml. A rerun skips frames already done."
 )]
@@ -80,6 +81,12 @@ pub struct Args {
     /// The sequence XX of --out-layout semantickitti when INPUT is not under `sequences/`.
     #[arg(long)]
     pub sequence: Option<String>,
+    /// Label each scan with the help of the K scans before and after it, brought into its
+    /// frame with the drive's poses (KITTI: `poses.txt` and `calib.txt` of the sequence
+    /// folder; KITTI-360: `data_poses`); sets accumulate.scans. A drive without poses is
+    /// labelled scan by scan, with a note.
+    #[arg(long, value_name = "K")]
+    pub accumulate: Option<usize>,
 }
 
 /// The effective params: preset, then the config file, then flags; validated once.
@@ -129,23 +136,38 @@ fn label_one(
         ms.sort_by(|a, b| a.total_cmp(b));
         r.stats.ms_total = ms[ms.len() / 2];
     }
+    write_frame(frame, out, ply, &cloud, &r, None)?;
+    Ok(r)
+}
+
+/// Write a labelled frame's outputs: PLY (when asked for), stats (with `extra` under
+/// `accumulate`), then the label file, whose presence marks the frame done.
+pub(crate) fn write_frame(
+    frame: &drives::Frame,
+    out: &Path,
+    ply: bool,
+    cloud: &autolabel::PointCloud,
+    r: &LabelResult,
+    extra: Option<serde_json::Value>,
+) -> Result<()> {
     let name = &frame.name;
     let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
     if ply {
         io::write_cloud(
             out.join("ply").join(format!("{name}.ply")),
-            &cloud,
+            cloud,
             Some(&raw),
         )?;
     }
     let stats = json!({
         "frame": name,
-        "scan": scan.to_string(),
+        "scan": frame.scan.to_string(),
         "stats": r.stats,
         "mount": r.mount,
         "mount_estimate": r.mount_estimate,
         "warnings": r.warnings,
         "planes": r.planes,
+        "accumulate": extra,
         "units": {"ms_*": "milliseconds", "height_m": "metres", "roll_deg/pitch_deg": "degrees",
                   "planes": "levelled frame: normal up, normal . p + offset = height above the plane"},
     });
@@ -155,7 +177,7 @@ fn label_one(
     )?;
     // The label file last: its presence marks the frame done.
     io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
-    Ok(r)
+    Ok(())
 }
 
 /// Whether a frame's outputs are complete and newer than its scan: the label file (written
@@ -209,6 +231,15 @@ pub fn run(args: Args) -> Result<()> {
     let mut params = load_params(&args.sensor, args.config.as_deref())?;
     if args.estimate_mount {
         params.mount.estimate = true;
+    }
+    if let Some(k) = args.accumulate {
+        if args.repeat > 1 && k > 0 {
+            return Err(super::usage::usage(
+                "--repeat times scan-by-scan labelling; it cannot be combined with --accumulate",
+            ));
+        }
+        params.accumulate.scans = k;
+        params.validate()?;
     }
     if args.print_config {
         print!("{}", params.to_toml_string());
@@ -355,7 +386,19 @@ fn label_drive(
         std::fs::create_dir_all(out.join(sub))
             .with_context(|| format!("creating {}", out.join(sub).display()))?;
     }
-    let config = lab.params().to_toml_string();
+    let poses = match lab.params().accumulate.scans {
+        0 => None,
+        _ => super::label_accumulate::drive_poses(drive)?,
+    };
+    // A drive without poses is labelled scan by scan: its config.toml says so.
+    let config = match poses {
+        None if lab.params().accumulate.scans > 0 => {
+            let mut p = lab.params().clone();
+            p.accumulate.scans = 0;
+            p.to_toml_string()
+        }
+        _ => lab.params().to_toml_string(),
+    };
     let before = std::fs::read_to_string(out.join("config.toml")).ok();
     let changed = before.as_deref().is_some_and(|b| b != config);
     if changed && !args.force {
@@ -376,30 +419,45 @@ fn label_drive(
     let pb = crate::ui::progress(todo.len() as u64, "label");
     let failures = Mutex::new(Vec::new());
     let not_started = AtomicUsize::new(0);
-    let labelled_ms: Vec<f64> = todo
-        .par_iter()
-        .filter_map(|&i| {
-            if durable::interrupt::requested() {
-                not_started.fetch_add(1, Ordering::Relaxed);
-                return None;
-            }
-            let r = label_one(lab, drive, i, out, args.ply, args.repeat);
-            pb.inc(1);
-            let s = &frames[i].scan;
-            match r {
-                Ok(r) => Some(r.stats.ms_total),
-                Err(e) => {
-                    let e = e.context(format!("frame {s}"));
-                    pb.suspend(|| crate::ui::print_error(&e));
-                    failures
-                        .lock()
-                        .map(|mut f| f.push((s.to_string(), format!("{e:#}"))))
-                        .ok();
-                    None
+    let report = |i: usize, e: anyhow::Error| {
+        let s = &frames[i].scan;
+        let e = e.context(format!("frame {s}"));
+        pb.suspend(|| crate::ui::print_error(&e));
+        failures
+            .lock()
+            .map(|mut f| f.push((s.to_string(), format!("{e:#}"))))
+            .ok();
+    };
+    let labelled_ms: Vec<f64> = match &poses {
+        Some(poses) => super::label_accumulate::label_frames(
+            lab,
+            drive,
+            &todo,
+            poses,
+            (out, args.ply),
+            &|| pb.inc(1),
+            &report,
+            &not_started,
+        ),
+        None => todo
+            .par_iter()
+            .filter_map(|&i| {
+                if durable::interrupt::requested() {
+                    not_started.fetch_add(1, Ordering::Relaxed);
+                    return None;
                 }
-            }
-        })
-        .collect();
+                let r = label_one(lab, drive, i, out, args.ply, args.repeat);
+                pb.inc(1);
+                match r {
+                    Ok(r) => Some(r.stats.ms_total),
+                    Err(e) => {
+                        report(i, e);
+                        None
+                    }
+                }
+            })
+            .collect(),
+    };
     pb.finish_and_clear();
     let mut failed = failures.into_inner().unwrap_or_default();
     failed.sort();
