@@ -1,6 +1,6 @@
-//! `info`, `label` and `project` on drives of other layouts than KITTI odometry: a KITTI raw
-//! synced drive laid out from the real frame of `../shared/data/kitti-raw` (skipped with a
-//! message when it is absent), and `--layout` usage errors.
+//! `info`, `label`, `project` and `run` on drives of other layouts than KITTI odometry, laid
+//! out by `drives::fixtures` from the real samples of `../shared/data` (skipped with a message
+//! when it is absent), and `--layout` usage errors.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -31,38 +31,11 @@ fn ok(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-/// `<tmp>/2011_09_26/2011_09_26_drive_0001_sync` with the real frame as frames 0 and 1.
-fn kitti_raw(d: &Path, tmp: &Path) -> PathBuf {
-    let date = tmp.join("2011_09_26");
-    let drive = date.join("2011_09_26_drive_0001_sync");
-    for sub in ["velodyne_points/data", "image_02/data"] {
-        std::fs::create_dir_all(drive.join(sub)).unwrap();
-    }
-    let src = d.join("kitti-raw/2011_09_26");
-    for f in ["calib_cam_to_cam.txt", "calib_velo_to_cam.txt"] {
-        std::fs::copy(src.join(f), date.join(f)).unwrap();
-    }
-    for i in 0..2 {
-        let n = format!("{i:010}");
-        std::fs::copy(
-            src.join("frame/velodyne_front_half.bin"),
-            drive.join(format!("velodyne_points/data/{n}.bin")),
-        )
-        .unwrap();
-        std::fs::copy(
-            src.join("frame/image_02.png"),
-            drive.join(format!("image_02/data/{n}.png")),
-        )
-        .unwrap();
-    }
-    drive
-}
-
 #[test]
 fn info_label_and_project_read_a_kitti_raw_drive() {
     let Some(d) = shared() else { return };
     let tmp = tempfile::tempdir().unwrap();
-    let drive = kitti_raw(&d, tmp.path());
+    let drive = drives::fixtures::kitti_raw(&d, tmp.path(), 2);
     let p = drive.to_str().unwrap();
     let v: serde_json::Value = serde_json::from_str(&ok(&run(&["info", "--json", p]))).unwrap();
     assert_eq!(v["layout"], "kitti-raw");
@@ -108,4 +81,70 @@ fn a_forced_layout_that_does_not_fit_is_an_error_and_a_bad_one_a_usage_error() {
     assert_eq!(o.status.code(), Some(2));
     let o = run(&["label", p, "--out", p, "--max-stamp-gap", "-1"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// `run` on one drive: label, project and train (one epoch, tiny) end to end.
+fn run_end_to_end(drive: &Path, out: &Path, sensor: &str) -> String {
+    let o = run(&[
+        "run",
+        drive.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--sensor",
+        sensor,
+        "--epochs",
+        "1",
+        "--size",
+        "320x96",
+        "--encoder",
+        "resnet18",
+    ]);
+    let s = ok(&o);
+    assert!(s.contains("projected-only training"), "{s}");
+    assert!(out.join("train/last.safetensors").is_file(), "{s}");
+    s
+}
+
+/// Number of files in `dir`.
+fn files(dir: &Path) -> usize {
+    std::fs::read_dir(dir).map_or(0, |r| r.count())
+}
+
+#[test]
+fn run_goes_end_to_end_on_every_layout_with_cameras() {
+    let Some(d) = shared() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let raw = drives::fixtures::kitti_raw(&d, &t.join("raw"), 2);
+    let k360 = drives::fixtures::kitti360(&d, &t.join("k360"));
+    let nus = drives::fixtures::nuscenes(&d, &t.join("nus"));
+    let bag = t.join("bag/drive.mcap");
+    std::fs::create_dir_all(bag.parent().unwrap()).unwrap();
+    drives::fixtures::mcap_bag(&d, &bag);
+    // (drive, sensor, frames labelled, samples projected: frames x cameras with an image)
+    for (drive, sensor, frames, samples) in [
+        (&raw, "hdl-64e", 2, 2),
+        (&k360, "hdl-64e", 2, 2),
+        (&nus, "hdl-32e", 1, 6),
+        (&bag, "hdl-64e", 2, 1),
+    ] {
+        let out = t.join("runs").join(drive.file_name().unwrap());
+        let s = run_end_to_end(drive, &out, sensor);
+        assert_eq!(
+            files(&out.join("labels/labels")),
+            frames,
+            "{}: {s}",
+            drive.display()
+        );
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("dataset/manifest.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(
+            m["samples"].as_array().unwrap().len(),
+            samples,
+            "{}: {s}",
+            drive.display()
+        );
+    }
 }

@@ -22,6 +22,8 @@
 //! ```
 
 pub mod error;
+#[cfg(feature = "fixtures")]
+pub mod fixtures;
 pub mod frame;
 pub mod kitti;
 pub mod kitti360;
@@ -77,6 +79,13 @@ pub trait Drive: Send + Sync {
     /// poses (`None` where it has none).
     fn poses(&self) -> Result<Option<Vec<nalgebra::Isometry3<f64>>>, DriveError> {
         Ok(None)
+    }
+    /// Whether images are matched to scans by time stamp (a bag), so that a frame may have no
+    /// image of a camera within the tolerance: a consumer then leaves that camera out of that
+    /// frame instead of failing it. Where images are files of the frame (every other
+    /// layout), a missing one is an error.
+    fn images_by_stamp(&self) -> bool {
+        false
     }
 }
 

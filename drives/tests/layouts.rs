@@ -8,7 +8,6 @@
 
 use std::path::{Path, PathBuf};
 
-use drives::mcap::msgs::{self, CameraInfo, Header, Transform};
 use drives::{Drive, ImageData, Layout, OpenOptions, Source};
 
 fn shared() -> Option<PathBuf> {
@@ -99,44 +98,11 @@ fn check_pixels(d: &dyn Drive, camera: &str, golden: &[(usize, i64, i64)]) {
     }
 }
 
-fn copy(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to.parent().unwrap()).unwrap();
-    std::fs::copy(from, to).unwrap();
-}
-
-/// A KITTI raw synced drive of the one real frame: `<tmp>/2011_09_26/2011_09_26_drive_0001_sync`.
-fn kitti_raw_drive(d: &Path, tmp: &Path) -> PathBuf {
-    let date = tmp.join("2011_09_26");
-    for f in [
-        "calib_cam_to_cam.txt",
-        "calib_velo_to_cam.txt",
-        "calib_imu_to_velo.txt",
-    ] {
-        copy(&d.join("kitti-raw/2011_09_26").join(f), &date.join(f));
-    }
-    let drive = date.join("2011_09_26_drive_0001_sync");
-    let frame = d.join("kitti-raw/2011_09_26/frame");
-    copy(
-        &frame.join("velodyne_front_half.bin"),
-        &drive.join("velodyne_points/data/0000000000.bin"),
-    );
-    copy(
-        &frame.join("image_02.png"),
-        &drive.join("image_02/data/0000000000.png"),
-    );
-    std::fs::write(
-        drive.join("velodyne_points/timestamps.txt"),
-        "2011-09-26 13:02:25.964389445\n",
-    )
-    .unwrap();
-    drive
-}
-
 #[test]
 fn kitti_raw_drive_lists_reads_and_projects_like_numpy() {
     let Some(d) = shared() else { return };
     let tmp = tempfile::tempdir().unwrap();
-    let path = kitti_raw_drive(&d, tmp.path());
+    let path = drives::fixtures::kitti_raw(&d, tmp.path(), 1);
     assert_eq!(drives::detect(&path), Some(Layout::KittiRaw));
     let drive = drives::open(&path, &OpenOptions::default()).unwrap();
     assert_eq!(drive.layout(), Layout::KittiRaw);
@@ -161,19 +127,7 @@ fn kitti_raw_drive_lists_reads_and_projects_like_numpy() {
 fn nuscenes_tables_give_per_sample_calibration_like_numpy() {
     let Some(d) = shared() else { return };
     let tmp = tempfile::tempdir().unwrap();
-    let root = tmp.path().join("nuscenes");
-    let tables = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/nuscenes/v1.0-mini");
-    for e in std::fs::read_dir(&tables).unwrap() {
-        let p = e.unwrap().path();
-        copy(&p, &root.join("v1.0-mini").join(p.file_name().unwrap()));
-    }
-    for e in std::fs::read_dir(d.join("nuscenes")).unwrap() {
-        let p = e.unwrap().path();
-        let name = p.file_name().unwrap().to_string_lossy().into_owned();
-        if let Some(ch) = name.split("__").nth(1) {
-            copy(&p, &root.join("samples").join(ch).join(&name));
-        }
-    }
+    let root = drives::fixtures::nuscenes(&d, tmp.path());
     assert_eq!(drives::detect(&root), Some(Layout::Nuscenes));
     let drive = drives::open(&root, &OpenOptions::default()).unwrap();
     let names: Vec<String> = NUSCENES.iter().map(|(n, _)| n.to_string()).collect();
@@ -194,130 +148,12 @@ fn nuscenes_tables_give_per_sample_calibration_like_numpy() {
     assert!(poses[0].translation.vector.norm() < 1e-9);
 }
 
-/// A bag holding the KITTI raw frame: two scans 0.1 s apart, one image 0.02 s after the first,
-/// CameraInfo with K of P_rect_02, and tf_static base_link -> velodyne, base_link -> camera
-/// (so the reader must chain them).
-fn write_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage) {
-    let tmp = bag.parent().unwrap();
-    let raw = drives::open(&kitti_raw_drive(d, tmp), &OpenOptions::default()).unwrap();
-    let cloud = raw.read_scan(0).unwrap();
-    let cam = raw.rig(0).unwrap().get("image_02").unwrap().clone();
-    let img = image::open(d.join("kitti-raw/2011_09_26/frame/image_02.png"))
-        .unwrap()
-        .to_rgb8();
-    let mut w =
-        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(bag).unwrap())).unwrap();
-    let mut chan = |topic: &str, schema: &str| {
-        let s = w.add_schema(schema, "ros2msg", b"").unwrap();
-        w.add_channel(s, topic, "cdr", &Default::default()).unwrap()
-    };
-    let (pc, im, ci, tf) = (
-        chan("/velodyne_points", msgs::POINTCLOUD2),
-        chan("/cam2/image_raw", msgs::IMAGE),
-        chan("/cam2/camera_info", msgs::CAMERA_INFO),
-        chan("/tf_static", msgs::TF_MESSAGE),
-    );
-    let t0: u64 = 1_317_042_145_964_389_445;
-    let mut seq = 0;
-    let mut put = |w: &mut mcap::Writer<_>, ch: u16, t: u64, data: &[u8]| {
-        seq += 1;
-        let h = mcap::records::MessageHeader {
-            channel_id: ch,
-            sequence: seq,
-            log_time: t,
-            publish_time: t,
-        };
-        w.write_to_known_channel(&h, data).unwrap();
-    };
-    let hdr = |t: u64, f: &str| Header {
-        stamp_ns: t,
-        frame_id: f.into(),
-    };
-    // T_base_velo: 1.7 m up, yawed 10 degrees; T_base_cam = T_base_velo * T_cam_velo^-1.
-    let base_velo = nalgebra::Isometry3::new(
-        nalgebra::Vector3::new(0.3, 0.0, 1.7),
-        nalgebra::Vector3::z() * 10f64.to_radians(),
-    );
-    let cam_velo = drives::poses::isometry(&cam.t_cam_lidar);
-    let base_cam = base_velo * cam_velo.inverse();
-    let tfm = |child: &str, iso: &nalgebra::Isometry3<f64>| {
-        let q = iso.rotation.coords;
-        Transform {
-            parent: "base_link".into(),
-            child: child.into(),
-            translation: iso.translation.vector.into(),
-            rotation_xyzw: [q.x, q.y, q.z, q.w],
-        }
-    };
-    put(
-        &mut w,
-        tf,
-        t0,
-        &msgs::write_tf(&[tfm("velodyne", &base_velo), tfm("cam2_optical", &base_cam)]),
-    );
-    let k = cam.k;
-    let info = CameraInfo {
-        header: hdr(t0, "cam2_optical"),
-        width: img.width(),
-        height: img.height(),
-        distortion_model: "plumb_bob".into(),
-        d: vec![0.0; 5],
-        k: [
-            k[(0, 0)],
-            k[(0, 1)],
-            k[(0, 2)],
-            k[(1, 0)],
-            k[(1, 1)],
-            k[(1, 2)],
-            k[(2, 0)],
-            k[(2, 1)],
-            k[(2, 2)],
-        ],
-        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        p: [
-            k[(0, 0)],
-            0.0,
-            k[(0, 2)],
-            0.0,
-            0.0,
-            k[(1, 1)],
-            k[(1, 2)],
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-            0.0,
-        ],
-    };
-    put(&mut w, ci, t0, &msgs::write_camera_info(&info));
-    put(
-        &mut w,
-        pc,
-        t0,
-        &msgs::write_pointcloud2(&hdr(t0, "velodyne"), &cloud),
-    );
-    put(
-        &mut w,
-        im,
-        t0 + 20_000_000,
-        &msgs::write_image(&hdr(t0 + 20_000_000, "cam2_optical"), &img),
-    );
-    put(
-        &mut w,
-        pc,
-        t0 + 100_000_000,
-        &msgs::write_pointcloud2(&hdr(t0 + 100_000_000, "velodyne"), &cloud),
-    );
-    w.finish().unwrap();
-    (cloud, img)
-}
-
 #[test]
 fn mcap_bag_reads_the_same_points_and_image_and_projects_like_numpy() {
     let Some(d) = shared() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let bag = tmp.path().join("drive.mcap");
-    let (cloud, img) = write_bag(&d, &bag);
+    let (cloud, img) = drives::fixtures::mcap_bag(&d, &bag);
     assert_eq!(drives::detect(&bag), Some(Layout::Mcap));
     let drive = drives::open(&bag, &OpenOptions::default()).unwrap();
     assert_eq!(drive.cameras(), vec!["cam2".to_string()]);
@@ -357,11 +193,11 @@ fn mcap_bag_reads_the_same_points_and_image_and_projects_like_numpy() {
 fn las_scans_with_kitti_raw_calibration_project_like_numpy() {
     let Some(d) = shared() else { return };
     let tmp = tempfile::tempdir().unwrap();
-    let raw = kitti_raw_drive(&d, tmp.path());
+    let raw = drives::fixtures::kitti_raw(&d, tmp.path(), 1);
     let cloud = drives::read_scan(&raw.join("velodyne_points/data/0000000000.bin")).unwrap();
     let root = tmp.path().join("las");
     std::fs::create_dir_all(root.join("velodyne")).unwrap();
-    copy(
+    drives::fixtures::copy(
         &raw.join("image_02/data/0000000000.png"),
         &root.join("image_02/000000.png"),
     );
@@ -467,54 +303,17 @@ const KITTI360_IMAGE_00: [(usize, i64, i64); 8] = [
     (12961, 651, 209),
     (13958, 479, 220),
 ];
-/// make_golden.py: the calibration and poses lines written below, and the lidar position of
-/// frame 1 in frame 0's lidar frame, `inv(P0 T) (P1 T)` with `T = cam_to_pose inv(cam_to_velo)`.
-const C2V: &str = "0.0075337445526463135 0.014802486697248993 0.99986200999951302 0.27290342681154151 -0.99997146167539408 0.00072807324572306471 0.007523790233273776 -0.0019692658629497494 -0.00061660204650943276 -0.99989014418582978 0.014807551144296981 -0.072285900515428422";
-const CAM_TO_POSE: &str = "0 0 1 1.5 -1 0 0 0 0 -1 0 1";
-const POSE0: &str = "0.95533648912560598 -0.29552020666133955 0 100 0.29552020666133955 0.95533648912560598 0 200 0 0 1 5";
-const POSE1: &str = "0.93937271284737889 -0.34289780745545134 0 102 0.34289780745545134 0.93937271284737889 0 201 0 0 1 5.0999999999999996";
+/// make_golden.py: the lidar position of frame 1 in frame 0's lidar frame, `inv(P0 T) (P1 T)`
+/// with `T = cam_to_pose inv(cam_to_velo)`, from the lines of `drives::fixtures`.
 const KITTI360_REL_POSE_1_T: [f64; 3] = [2.199463448497511, 0.44217727523096073, 0.132894064938041];
 
 #[test]
 fn kitti360_sequence_projects_like_numpy_and_has_poses() {
     let Some(d) = shared() else { return };
     let tmp = tempfile::tempdir().unwrap();
-    let root = tmp.path().join("KITTI-360");
-    let seq = "2013_05_28_drive_0000_sync";
-    let raw = d.join("kitti-raw/2011_09_26");
-    // The KITTI raw intrinsics file has the keys of KITTI-360's perspective.txt.
-    copy(
-        &raw.join("calib_cam_to_cam.txt"),
-        &root.join("calibration/perspective.txt"),
-    );
-    std::fs::write(root.join("calibration/calib_cam_to_velo.txt"), C2V).unwrap();
-    std::fs::write(
-        root.join("calibration/calib_cam_to_pose.txt"),
-        format!("image_00: {CAM_TO_POSE}\n"),
-    )
-    .unwrap();
-    let vel = root.join("data_3d_raw").join(seq).join("velodyne_points");
-    for i in 0..2 {
-        copy(
-            &raw.join("frame/velodyne_front_half.bin"),
-            &vel.join(format!("data/000000000{i}.bin")),
-        );
-        copy(
-            &raw.join("frame/image_02.png"),
-            &root
-                .join("data_2d_raw")
-                .join(seq)
-                .join(format!("image_00/data_rect/000000000{i}.png")),
-        );
-    }
-    std::fs::write(
-        vel.join("timestamps.txt"),
-        "2013-05-28 08:46:02.906000000\n2013-05-28 08:46:03.010000000\n",
-    )
-    .unwrap();
+    let root = drives::fixtures::kitti360(&d, tmp.path());
+    let seq = drives::fixtures::KITTI360_SEQUENCE;
     let poses = root.join("data_poses").join(seq);
-    std::fs::create_dir_all(&poses).unwrap();
-    std::fs::write(poses.join("poses.txt"), format!("0 {POSE0}\n1 {POSE1}\n")).unwrap();
     for path in [root.clone(), root.join("data_3d_raw").join(seq)] {
         assert_eq!(drives::detect(&path), Some(Layout::Kitti360));
         let drive = drives::open(&path, &OpenOptions::default()).unwrap();
@@ -532,7 +331,11 @@ fn kitti360_sequence_projects_like_numpy_and_has_poses() {
         }
     }
     // A frame without a pose line is named.
-    std::fs::write(poses.join("poses.txt"), format!("0 {POSE0}\n")).unwrap();
+    std::fs::write(
+        poses.join("poses.txt"),
+        format!("0 {}\n", drives::fixtures::KITTI360_POSES[0]),
+    )
+    .unwrap();
     let e = drives::open(&root, &OpenOptions::default())
         .unwrap()
         .poses()

@@ -22,7 +22,7 @@ mod report;
 pub mod stages;
 
 pub use pipeline::{
-    compose, default_calib, label_drive, project_drive, simulate_drive, train_model, Compose,
+    compose, label_drive, open_drive, project_drive, simulate_drive, train_model, Compose,
     LabelSummary, Source,
 };
 
@@ -375,7 +375,7 @@ pub fn run(a: Args) -> Result<()> {
     for (w, ply) in [("train", cfg.ply_frames), ("lidar", 0), ("val", 0)] {
         stage(&mut st, &format!("label-{w}"), || {
             let s = label_drive(
-                &drive(w),
+                open_drive(&drive(w))?.as_ref(),
                 &lparams,
                 &out.join("labels").join(w),
                 ply,
@@ -394,7 +394,7 @@ pub fn run(a: Args) -> Result<()> {
     for w in ["train", "lidar", "val"] {
         stage(&mut st, &format!("project-{w}"), || {
             project_drive(
-                &drive(w),
+                open_drive(&drive(w))?.as_ref(),
                 &out.join("labels").join(w).join("labels"),
                 &drive(w).join("calib.txt"),
                 &out.join("dataset").join(w),

@@ -1,13 +1,12 @@
-//! `roadlabel run DRIVE --out DIR`: the demo's chain on a user's drive (KITTI /
-//! SemanticKITTI layout: scans, images, calibration): label into `DIR/labels`, project into
+//! `roadlabel run DRIVE --out DIR`: the demo's chain on a user's drive (any layout the
+//! `drives` crate reads: scans, images, calibration): label into `DIR/labels`, project into
 //! `DIR/dataset`, train into `DIR/train` (projected only; mixed with the dense masks when the
 //! drive has them). `DIR/stages.json` records the finished stages; a rerun continues from the
 //! first unfinished one (an interrupted training resumes from its last checkpoint).
 
 use crate::cmd::demo::stages::{write_atomic, Stages};
-use crate::cmd::demo::{
-    compose, default_calib, label_drive, project_drive, train_model, Compose, Source,
-};
+use crate::cmd::demo::{compose, label_drive, project_drive, train_model, Compose, Source};
+use crate::cmd::drive_args::DriveArgs;
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -19,15 +18,19 @@ use trainer::train::TrainParams;
 #[command(after_help = "Examples:\n  \
 roadlabel run ../shared/data/semantickitti/sequences/00 --out runs/seq00\n  \
 roadlabel run ../shared/data/kitti-object/training --out runs/obj --calib ../shared/data/kitti-object/training/calib\n  \
-roadlabel run sim/sequences/00 --out runs/sim --epochs 4 --size 320x96 --encoder resnet18\n\n\
+roadlabel run sim/sequences/00 --out runs/sim --epochs 4 --size 320x96 --encoder resnet18\n  \
+roadlabel run 2011_09_26/2011_09_26_drive_0001_sync --out runs/raw   (KITTI raw; also KITTI-360, nuScenes, .mcap)\n\n\
 Writes DIR/labels (labels/, summary.json, config.toml), DIR/dataset (the projected training\n\
 data; every 5th frame val), DIR/sets/mix when the drive has dense road masks, DIR/train (the run)\n\
 and DIR/stages.json. Ground-truth labels in DRIVE/labels (SemanticKITTI) are used only to score\n\
-the labeller.")]
+the labeller. A drive without cameras (a folder of LAS scans) is refused: there is nothing to train on.")]
 pub struct Args {
-    /// Drive folder (velodyne/, image_2/ ..., calib.txt or calib/; gt_road/ or gt_image_2/
-    /// dense masks optional).
+    /// Drive folder or bag of any layout (KITTI: velodyne/, image_2/ ..., calib.txt or calib/,
+    /// gt_road/ or gt_image_2/ dense masks optional; KITTI raw, KITTI-360, nuScenes, a ROS 2
+    /// bag; see --layout).
     pub drive: PathBuf,
+    #[command(flatten)]
+    pub read: DriveArgs,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -38,7 +41,8 @@ pub struct Args {
     /// Labeller params overriding the preset (TOML).
     #[arg(long)]
     pub label_config: Option<PathBuf>,
-    /// Calibration file or folder of per-frame files (default DRIVE/calib.txt, else DRIVE/calib/).
+    /// Calibration file or folder of per-frame files (default: the drive's own; KITTI:
+    /// DRIVE/calib.txt, else DRIVE/calib/).
     #[arg(long)]
     pub calib: Option<PathBuf>,
     /// TrainParams TOML; the flags below override it.
@@ -88,14 +92,16 @@ fn train_params(a: &Args) -> Result<TrainParams> {
 /// Run the subcommand.
 pub fn run(a: Args) -> Result<()> {
     let t0 = Instant::now();
-    if !a.drive.is_dir() {
-        bail!("{}: no such drive folder", a.drive.display());
-    }
     let mut tp = train_params(&a)?;
-    let calib = match &a.calib {
-        Some(c) => c.clone(),
-        None => default_calib(&a.drive)?,
-    };
+    let drive = a.read.open(&a.drive, a.calib.as_deref())?;
+    if drive.cameras().is_empty() {
+        bail!(
+            "{}: the drive ({} layout) has no camera images: run labels, projects into images and trains on them; use `roadlabel label` for scans alone",
+            a.drive.display(),
+            drive.layout()
+        );
+    }
+    let calib = a.calib.clone().unwrap_or_else(|| drive.calib_path(0));
     let lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
     let _lock = crate::fsutil::lock_folder(&a.out)?;
     let mut st = Stages::load(&a.out)?;
@@ -115,7 +121,7 @@ pub fn run(a: Args) -> Result<()> {
     let truth = a.drive.join("labels");
     run_stage(&mut st, "label", &mut || {
         let s = label_drive(
-            &a.drive,
+            drive.as_ref(),
             &lparams,
             &labels,
             if a.ply { usize::MAX } else { 0 },
@@ -136,7 +142,7 @@ pub fn run(a: Args) -> Result<()> {
     let dataset = a.out.join("dataset");
     run_stage(&mut st, "project", &mut || {
         let s = project_drive(
-            &a.drive,
+            drive.as_ref(),
             &labels.join("labels"),
             &calib,
             &dataset,

@@ -573,6 +573,9 @@ impl Drive for McapDrive {
     fn layout(&self) -> Layout {
         Layout::Mcap
     }
+    fn images_by_stamp(&self) -> bool {
+        true
+    }
     fn root(&self) -> &Path {
         &self.bag
     }

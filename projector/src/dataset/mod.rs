@@ -432,6 +432,8 @@ impl FrameCtx<'_> {
                     .drive
                     .image(self.index, name)
                     .map_err(|e| self.read_err(e))?,
+                // No image of this camera within the bag's stamp tolerance: not a sample.
+                false if self.drive.images_by_stamp() => continue,
                 false => {
                     return Err(FrameError::MissingImage {
                         frame: frame.clone(),

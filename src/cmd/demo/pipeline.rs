@@ -6,11 +6,11 @@ use super::stages::write_atomic;
 use anyhow::{Context, Result};
 use autolabel::io;
 use autolabel::label::{LabelParams, Labeller, Scores as LabelScores};
-use projector::dataset::{build_dataset, DatasetOptions, DatasetSummary, FrameOutcome};
+use projector::dataset::{build_dataset_from, DatasetOptions, DatasetSummary, FrameOutcome};
 use projector::ProjectParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use trainer::train::{self, EpochMetrics, Event, TrainParams};
 
 /// Simulates a drive into `out` (KITTI layout under `out/sequences/00`).
@@ -40,18 +40,18 @@ pub struct LabelSummary {
     pub ground_prf: Option<autolabel::label::eval::Prf>,
 }
 
-/// Labels every scan of `scans` (a drive or velodyne folder) into `out/labels/<frame>.label`,
-/// with coloured PLY files in `out/ply/` for the first `ply` scans (by name); scores against `truth/<frame>.label` when
-/// given. Writes `out/config.toml` (the params) and `out/summary.json`.
+/// Labels every frame of `drive` into `out/labels/<frame>.label`, with coloured PLY files in
+/// `out/ply/` for the first `ply` frames; scores against `truth/<frame>.label` when given.
+/// Writes `out/config.toml` (the params) and `out/summary.json`.
 pub fn label_drive(
-    scans: &Path,
+    drive: &dyn drives::Drive,
     params: &LabelParams,
     out: &Path,
     ply: usize,
     truth: Option<&Path>,
 ) -> Result<LabelSummary> {
     let lab = Labeller::new(params.clone())?;
-    let files = crate::cmd::label::list_scans(scans)?;
+    let frames = drive.frames();
     for sub in ["labels", "ply"] {
         if sub == "labels" || ply > 0 {
             std::fs::create_dir_all(out.join(sub))
@@ -59,16 +59,15 @@ pub fn label_drive(
         }
     }
     write_atomic(&out.join("config.toml"), params.to_toml_string().as_bytes())?;
-    let pb = crate::ui::progress(files.len() as u64, "label");
-    let per: Vec<(usize, usize, Option<LabelScores>)> = files
-        .par_iter()
-        .enumerate()
-        .map(|(k, scan)| -> Result<_> {
-            let name = crate::cmd::label::frame_name(scan);
-            let cloud = io::read_cloud(scan)?;
+    let pb = crate::ui::progress(frames.len() as u64, "label");
+    let per: Vec<(usize, usize, Option<LabelScores>)> = (0..frames.len())
+        .into_par_iter()
+        .map(|k| -> Result<_> {
+            let (name, scan) = (&frames[k].name, &frames[k].scan);
+            let cloud = drive.read_scan(k)?;
             let r = lab
                 .label(&cloud)
-                .with_context(|| format!("labelling {}", scan.display()))?;
+                .with_context(|| format!("labelling {scan}"))?;
             let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
             if k < ply {
                 io::write_cloud(
@@ -115,10 +114,10 @@ pub fn label_drive(
     Ok(summary)
 }
 
-/// Projects the labelled drive into the dataset folder `out` (every frame `val` when
-/// `all_val`, else every `val_every`-th; 0 = none).
+/// Projects the labelled drive into the dataset folder `out` (every `val_every`-th frame
+/// `val`; 0 = none), with the calibration `calib` recorded in the manifest.
 pub fn project_drive(
-    drive: &Path,
+    drive: &dyn drives::Drive,
     labels: &Path,
     calib: &Path,
     out: &Path,
@@ -127,7 +126,7 @@ pub fn project_drive(
     what: &str,
 ) -> Result<DatasetSummary> {
     let opts = DatasetOptions {
-        drive: drive.to_path_buf(),
+        drive: drive.root().to_path_buf(),
         labels: Some(labels.to_path_buf()),
         calib: calib.to_path_buf(),
         cameras: None,
@@ -137,9 +136,7 @@ pub fn project_drive(
         val_every,
         force: true,
     };
-    let n = projector::dataset::Drive::open(drive)
-        .map(|d| d.frames.len())
-        .unwrap_or(0);
+    let n = drive.frames().len();
     let pb = crate::ui::progress(n as u64, what);
     let on_frame = |frame: &str, o: &FrameOutcome| {
         if let FrameOutcome::Failed(e) = o {
@@ -148,19 +145,25 @@ pub fn project_drive(
         pb.set_message(frame.to_string());
         pb.inc(1);
     };
-    let summary = build_dataset(&opts, &on_frame)
-        .with_context(|| format!("projecting {} into {}", drive.display(), out.display()))?;
+    let root = drive.root().display();
+    let summary = build_dataset_from(drive, &opts, &on_frame)
+        .with_context(|| format!("projecting {root} into {}", out.display()))?;
     pb.finish_and_clear();
     if !summary.failed.is_empty() {
         anyhow::bail!(
-            "{} of {} frames of {} failed to project (see {}/manifest.json)",
+            "{} of {} frames of {root} failed to project (see {}/manifest.json)",
             summary.failed.len(),
             n,
-            drive.display(),
             out.display()
         );
     }
     Ok(summary)
+}
+
+/// Opens the drive at `path` with its layout detected from its files.
+pub fn open_drive(path: &Path) -> Result<Box<dyn drives::Drive>> {
+    drives::open(path, &drives::OpenOptions::default())
+        .with_context(|| format!("opening the drive {}", path.display()))
 }
 
 /// Which supervision of a source's training frames a composed dataset carries.
@@ -396,22 +399,6 @@ pub fn train_model(
         b.finish_and_clear();
     }
     Ok(train::read_metrics(&metrics)?)
-}
-
-/// The calibration of a drive: `drive/calib.txt`, else the per-frame folder `drive/calib/`.
-pub fn default_calib(drive: &Path) -> Result<PathBuf> {
-    let file = drive.join("calib.txt");
-    if file.is_file() {
-        Ok(file)
-    } else if drive.join("calib").is_dir() {
-        Ok(drive.join("calib"))
-    } else {
-        anyhow::bail!(
-            "no --calib given and neither {} nor {}/calib/ exists",
-            file.display(),
-            drive.display()
-        )
-    }
 }
 
 #[cfg(test)]
