@@ -148,3 +148,29 @@ fn run_goes_end_to_end_on_every_layout_with_cameras() {
         );
     }
 }
+
+#[test]
+fn run_goes_end_to_end_on_the_python_written_bag() {
+    // drives/tests/data/mcap_python: 500 points drawn uniformly in a box (no real ground), a
+    // 64x48 image matched to frame 0 only.
+    let bag =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("drives/tests/data/mcap_python/python.mcap");
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run(&[
+        "run",
+        bag.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--epochs",
+        "1",
+        "--size",
+        "64x32",
+        "--encoder",
+        "resnet18",
+    ]);
+    let s = ok(&o);
+    assert!(s.contains("projected 1 samples"), "{s}");
+    assert!(out.join("train/last.safetensors").is_file());
+    assert_eq!(files(&out.join("labels/labels")), 2);
+}

@@ -60,7 +60,8 @@ pub fn label_drive(
     }
     write_atomic(&out.join("config.toml"), params.to_toml_string().as_bytes())?;
     let pb = crate::ui::progress(frames.len() as u64, "label");
-    let per: Vec<(usize, usize, Option<LabelScores>)> = (0..frames.len())
+    type Frame = (usize, usize, Option<LabelScores>, Vec<String>);
+    let per: Vec<Frame> = (0..frames.len())
         .into_par_iter()
         .map(|k| -> Result<_> {
             let (name, scan) = (&frames[k].name, &frames[k].scan);
@@ -89,12 +90,16 @@ pub fn label_drive(
                 };
             io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
             pb.inc(1);
-            Ok((r.stats.points, r.stats.road, scores))
+            let warned = r.warnings.iter().map(|w| w.name()).collect();
+            Ok((r.stats.points, r.stats.road, scores, warned))
         })
         .collect::<Result<_>>()?;
     pb.finish_and_clear();
+    if let Some(w) = self_check_warning(per.iter().map(|p| &p.3), out) {
+        eprintln!("{w}");
+    }
     let mut pooled: Option<LabelScores> = None;
-    for (_, _, s) in &per {
+    for (_, _, s, _) in &per {
         if let Some(s) = s {
             pooled.get_or_insert_with(LabelScores::default).merge(s);
         }
@@ -112,6 +117,30 @@ pub fn label_drive(
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     Ok(summary)
+}
+
+/// The line saying how many frames the labeller's self-checks warned about, by warning (the
+/// chain goes on; `roadlabel label` writes the details per frame), or `None` when none did.
+fn self_check_warning<'a>(
+    frames: impl Iterator<Item = &'a Vec<String>>,
+    out: &Path,
+) -> Option<String> {
+    let mut by_name = std::collections::BTreeMap::<&str, usize>::new();
+    let mut warned = 0;
+    for w in frames {
+        warned += usize::from(!w.is_empty());
+        for n in w {
+            *by_name.entry(n.as_str()).or_default() += 1;
+        }
+    }
+    let names: Vec<String> = by_name.iter().map(|(k, v)| format!("{k}: {v}")).collect();
+    (warned > 0).then(|| {
+        format!(
+            "warning: the labeller's self-checks warned on {warned} frames ({}) of {}; `roadlabel label` writes the details per frame",
+            names.join(", "),
+            out.display()
+        )
+    })
 }
 
 /// Projects the labelled drive into the dataset folder `out` (every `val_every`-th frame
@@ -404,6 +433,18 @@ pub fn train_model(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn self_check_warnings_are_counted_per_frame_and_per_name() {
+        let w = |n: &[&str]| n.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let frames = [w(&[]), w(&["no_road", "ground_share_low"]), w(&["no_road"])];
+        let line = self_check_warning(frames.iter(), Path::new("out")).unwrap();
+        assert!(
+            line.contains("warned on 2 frames (ground_share_low: 1, no_road: 2) of out"),
+            "{line}"
+        );
+        assert!(self_check_warning([w(&[])].iter(), Path::new("out")).is_none());
+    }
 
     #[test]
     fn compose_leaves_out_frames_without_masks_and_counts_them() {
