@@ -5,6 +5,7 @@
 
 mod cmd;
 mod fsutil;
+mod pipeline;
 mod ui;
 
 use clap::{Parser, Subcommand};

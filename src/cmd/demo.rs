@@ -17,19 +17,17 @@
 //! (projected), `sets/{2d,proj,mix}` (the composed training sets), `runs/<model>` (each
 //! training run) and `eval/<model>.json`.
 
-mod pipeline;
 mod report;
-pub mod stages;
 
-pub use pipeline::{
+use crate::pipeline::{
     compose, label_drive, open_drive, project_drive, simulate_drive, train_model, Compose,
     LabelSummary, Source,
 };
 
+use crate::pipeline::stages::{write_atomic, Stages};
 use anyhow::{bail, Context, Result};
 use report::ModelRow;
 use serde::{Deserialize, Serialize};
-use stages::{write_atomic, Stages};
 use std::path::PathBuf;
 use std::time::Instant;
 use trainer::data::Dataset;

@@ -4,9 +4,9 @@
 //! drive has them). `DIR/stages.json` records the finished stages; a rerun continues from the
 //! first unfinished one (an interrupted training resumes from its last checkpoint).
 
-use crate::cmd::demo::stages::{write_atomic, Stages};
-use crate::cmd::demo::{compose, label_drive, project_drive, train_model, Compose, Source};
 use crate::cmd::drive_args::DriveArgs;
+use crate::pipeline::stages::{write_atomic, Stages};
+use crate::pipeline::{compose, label_drive, project_drive, train_model, Compose, Source};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::time::Instant;

@@ -1,8 +1,9 @@
-//! The stages the demo and `roadlabel run` chain, each a call into a library crate with a
-//! progress bar: simulate, label (with optional scoring against ground-truth labels), project,
-//! compose training sets, train.
+//! The stages `roadlabel demo` and `roadlabel run` chain, each a call into a library crate with
+//! a progress bar: simulate, label (with optional scoring against ground-truth labels), project,
+//! compose training sets, train; and [`stages`], the record of the finished ones.
 
-use super::stages::write_atomic;
+pub mod stages;
+
 use anyhow::{Context, Result};
 use autolabel::io;
 use autolabel::label::{LabelParams, Labeller, Scores as LabelScores};
@@ -10,6 +11,7 @@ use projector::dataset::{build_dataset_from, DatasetOptions, DatasetSummary, Fra
 use projector::ProjectParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use stages::write_atomic;
 use std::path::Path;
 use trainer::train::{self, EpochMetrics, Event, TrainParams};
 
