@@ -409,5 +409,5 @@ fn training_killed_at_every_write_resumes_to_the_uninterrupted_checkpoints() {
         k += 1;
     }
     // config.toml, then per epoch at least its metrics line and last.safetensors.
-    assert!(k - 1 >= 1 + 3 * 2, "{} write positions", k - 1);
+    assert!(k > 1 + 3 * 2, "{} write positions", k - 1);
 }

@@ -163,13 +163,12 @@ fn shared(rel: &str) -> Option<PathBuf> {
 
 const MUTANTS_PER_FILE: u64 = 300;
 
+/// A reader under test with what it captures: the file's path (for messages) and its bytes.
+type ReadFn<'a> = &'a dyn Fn(&Path, &[u8]) -> Result<(), String>;
+
 /// Runs every mutant of `file` through `read`; returns the failures (panics or inconsistent
 /// results), each with its seed.
-fn run_file(
-    file: &Path,
-    read: &dyn Fn(&Path, &[u8]) -> Result<(), String>,
-    text: bool,
-) -> Vec<String> {
+fn run_file(file: &Path, read: ReadFn, text: bool) -> Vec<String> {
     let bytes = std::fs::read(file).unwrap();
     let mut bad = Vec::new();
     for seed in 1..=MUTANTS_PER_FILE {

@@ -103,7 +103,7 @@ pub fn nuscenes(d: &Path, tmp: &Path) -> PathBuf {
         env!("CARGO_MANIFEST_DIR"),
         "/tests/data/nuscenes/v1.0-mini"
     ));
-    for e in std::fs::read_dir(&tables).unwrap() {
+    for e in std::fs::read_dir(tables).unwrap() {
         let p = e.unwrap().path();
         copy(&p, &root.join("v1.0-mini").join(p.file_name().unwrap()));
     }

@@ -79,7 +79,7 @@ pub fn label_frames(
             not_started.fetch_add(todo.len() - b * BATCH, Ordering::Relaxed);
             break;
         }
-        label_drive(&acc, batch, &available, poses, &load, |i, r| {
+        label_drive(&acc, batch, &available, poses, load, |i, r| {
             let frame = &drive.frames()[i];
             let written = r.map_err(anyhow::Error::from).and_then(|a| {
                 let cloud = if ply {

@@ -242,8 +242,8 @@ mod tests {
             d.truncate(p.vote_neighbours);
             let mut w = [0.0f32; 3];
             for (e, j) in d {
-                for s in 0..3 {
-                    w[s] += (1.0 - e / p.vote_radius_m) * entries[j].1[s];
+                for (ws, es) in w.iter_mut().zip(entries[j].1) {
+                    *ws += (1.0 - e / p.vote_radius_m) * es;
                 }
             }
             let total: f32 = w.iter().sum();
