@@ -34,3 +34,19 @@ pub fn frame_name(path: &Path) -> String {
 pub fn strip_scan_ext(name: &str) -> Option<&str> {
     SCAN_EXTS.iter().find_map(|ext| name.strip_suffix(ext))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scan_extensions_are_stripped_longest_first() {
+        assert_eq!(strip_scan_ext("000001.bin"), Some("000001"));
+        assert_eq!(
+            strip_scan_ext("n015__LIDAR_TOP__1.pcd.bin"),
+            Some("n015__LIDAR_TOP__1")
+        );
+        assert_eq!(strip_scan_ext("a.ply"), Some("a"));
+        assert_eq!(strip_scan_ext("notes.txt"), None);
+    }
+}

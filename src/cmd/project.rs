@@ -113,13 +113,13 @@ fn drive_options(
     d: &DriveEntry,
     drive: &dyn drives::Drive,
     params: &ProjectParams,
-) -> Result<DatasetOptions> {
+) -> DatasetOptions {
     let calib = args.calib.clone().unwrap_or_else(|| drive.calib_path(0));
     let labels = match (&args.labels, args.drives.is_some()) {
         (Some(l), true) => Some(d.out_dir(l).join("labels")),
         (l, _) => l.clone(),
     };
-    Ok(DatasetOptions {
+    DatasetOptions {
         drive: d.path.clone(),
         labels,
         calib,
@@ -129,7 +129,7 @@ fn drive_options(
         evocargo: args.format.is_some(),
         val_every: args.val_every,
         force: args.force,
-    })
+    }
 }
 
 /// Run the subcommand.
@@ -155,7 +155,7 @@ pub fn run(args: Args) -> Result<()> {
     let (mut manifests, mut failed, mut done, mut skipped) = (vec![], vec![], 0, 0);
     let mut interrupted = 0;
     for ((d, share), drive) in work.drives.iter().zip(&shares).zip(&opened) {
-        let opts = drive_options(&args, d, drive.as_ref(), &params)?;
+        let opts = drive_options(&args, d, drive.as_ref(), &params);
         if args.shard.is_none() {
             let dirs = projector::dataset::output_dirs();
             let dirs: Vec<&str> = dirs.iter().map(String::as_str).collect();

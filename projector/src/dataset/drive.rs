@@ -19,75 +19,7 @@ use std::path::{Path, PathBuf};
 
 use image::{GrayImage, Luma};
 
-use super::error::DatasetError;
-
 pub use drives::CalibSource;
-
-/// The frames of a drive, sorted by name.
-#[derive(Debug, Clone)]
-pub struct Drive {
-    /// The drive folder.
-    pub root: PathBuf,
-    /// Frame names (scan file names without extension), sorted.
-    pub frames: Vec<String>,
-    /// Scan file of each frame.
-    pub scans: Vec<PathBuf>,
-}
-
-/// The frame name of a scan file: the name without `.pcd.bin`, `.bin`, `.ply` or `.pcd`.
-fn frame_name(file: &str) -> Option<&str> {
-    drives::scan::strip_scan_ext(file)
-        .filter(|_| autolabel::io::Format::from_path(file.as_ref()).is_ok())
-}
-
-impl Drive {
-    /// List the scans in `root/velodyne/`.
-    pub fn open(root: &Path) -> Result<Self, DatasetError> {
-        let vel = root.join("velodyne");
-        let rd = std::fs::read_dir(&vel).map_err(|e| DatasetError::Drive {
-            drive: root.to_path_buf(),
-            what: format!(
-                "cannot list `{}`: {e} (expected KITTI layout: velodyne/, image_2/, ...)",
-                vel.display()
-            ),
-        })?;
-        let mut v: Vec<(String, PathBuf)> = rd
-            .filter_map(|e| e.ok())
-            .filter(|e| e.path().is_file())
-            .filter_map(|e| {
-                let name = e.file_name().to_string_lossy().into_owned();
-                frame_name(&name).map(|f| (f.to_string(), e.path()))
-            })
-            .collect();
-        if v.is_empty() {
-            return Err(DatasetError::Drive {
-                drive: root.to_path_buf(),
-                what: format!(
-                    "no scan (.bin, .pcd.bin, .ply, .pcd) in `{}`",
-                    vel.display()
-                ),
-            });
-        }
-        v.sort();
-        let (frames, scans) = v.into_iter().unzip();
-        Ok(Drive {
-            root: root.to_path_buf(),
-            frames,
-            scans,
-        })
-    }
-
-    /// The image of `frame` for `camera` and its path without extension (for messages).
-    pub fn image_path(&self, camera: &str, frame: &str) -> Result<PathBuf, PathBuf> {
-        drives::kitti::image_file(&self.root.join(camera), frame)
-            .ok_or_else(|| self.root.join(camera).join(frame))
-    }
-
-    /// The dense road mask of `frame` for `camera`, when the drive has one (see the module docs).
-    pub fn gt_path(&self, camera: &str, frame: &str) -> Option<(PathBuf, GtKind)> {
-        gt_path(&self.root, camera, frame)
-    }
-}
 
 /// The dense road mask of `frame` for `camera` in the drive folder `root`, when it has one
 /// (see the module docs).
@@ -158,17 +90,6 @@ pub fn read_gt(path: &Path, kind: GtKind) -> Result<GrayImage, image::ImageError
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn frame_names() {
-        assert_eq!(frame_name("000001.bin"), Some("000001"));
-        assert_eq!(
-            frame_name("n015__LIDAR_TOP__1.pcd.bin"),
-            Some("n015__LIDAR_TOP__1")
-        );
-        assert_eq!(frame_name("a.ply"), Some("a"));
-        assert_eq!(frame_name("notes.txt"), None);
-    }
 
     #[test]
     fn kitti_road_gt_is_magenta() {

@@ -36,7 +36,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-pub use drive::{CalibSource, Drive, GtKind};
+pub use drive::{CalibSource, GtKind};
 pub use error::{DatasetError, FrameError};
 pub use manifest::{FailedFrame, Manifest, SampleRecord};
 
@@ -176,7 +176,6 @@ pub fn build_frames(
     on_frame: &(dyn Fn(&str, &FrameOutcome) + Sync),
 ) -> Result<DatasetSummary, DatasetError> {
     opts.params.validate()?;
-    Drive::open(&opts.drive)?;
     let drive = drives::kitti::KittiDrive::open(&opts.drive, Some(&opts.calib))?;
     build_frames_from(&drive, opts, frames, on_frame)
 }
