@@ -117,9 +117,9 @@ pub fn nuscenes(d: &Path, tmp: &Path) -> PathBuf {
     root
 }
 
-/// A bag at `bag` holding the KITTI raw frame: two scans 0.1 s apart, one image 0.02 s after the first,
-/// CameraInfo with K of P_rect_02, and tf_static base_link -> velodyne, base_link -> camera
-/// (so the reader must chain them).
+/// A bag at `bag` holding the KITTI raw frame (see [`write_bag`]): CameraInfo with K of
+/// `P_rect_02`, and tf_static base_link -> velodyne 1.7 m up and yawed 10 degrees,
+/// base_link -> camera (so the reader must chain them).
 pub fn mcap_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage) {
     let tmp = bag.parent().unwrap();
     let raw = crate::open(&kitti_raw(d, tmp, 1), &OpenOptions::default()).unwrap();
@@ -128,41 +128,12 @@ pub fn mcap_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage
     let img = image::open(d.join("kitti-raw/2011_09_26/frame/image_02.png"))
         .unwrap()
         .to_rgb8();
-    let mut w =
-        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(bag).unwrap())).unwrap();
-    let mut chan = |topic: &str, schema: &str| {
-        let s = w.add_schema(schema, "ros2msg", b"").unwrap();
-        w.add_channel(s, topic, "cdr", &Default::default()).unwrap()
-    };
-    let (pc, im, ci, tf) = (
-        chan("/velodyne_points", msgs::POINTCLOUD2),
-        chan("/cam2/image_raw", msgs::IMAGE),
-        chan("/cam2/camera_info", msgs::CAMERA_INFO),
-        chan("/tf_static", msgs::TF_MESSAGE),
-    );
-    let t0: u64 = 1_317_042_145_964_389_445;
-    let mut seq = 0;
-    let mut put = |w: &mut mcap::Writer<_>, ch: u16, t: u64, data: &[u8]| {
-        seq += 1;
-        let h = mcap::records::MessageHeader {
-            channel_id: ch,
-            sequence: seq,
-            log_time: t,
-            publish_time: t,
-        };
-        w.write_to_known_channel(&h, data).unwrap();
-    };
-    let hdr = |t: u64, f: &str| Header {
-        stamp_ns: t,
-        frame_id: f.into(),
-    };
     // T_base_velo: 1.7 m up, yawed 10 degrees; T_base_cam = T_base_velo * T_cam_velo^-1.
     let base_velo = nalgebra::Isometry3::new(
         nalgebra::Vector3::new(0.3, 0.0, 1.7),
         nalgebra::Vector3::z() * 10f64.to_radians(),
     );
-    let cam_velo = crate::poses::isometry(&cam.t_cam_lidar);
-    let base_cam = base_velo * cam_velo.inverse();
+    let base_cam = base_velo * crate::poses::isometry(&cam.t_cam_lidar).inverse();
     let tfm = |child: &str, iso: &nalgebra::Isometry3<f64>| {
         let q = iso.rotation.coords;
         Transform {
@@ -172,19 +143,10 @@ pub fn mcap_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage
             rotation_xyzw: [q.x, q.y, q.z, q.w],
         }
     };
-    put(
-        &mut w,
-        tf,
-        t0,
-        &msgs::write_tf(&[tfm("velodyne", &base_velo), tfm("cam2_optical", &base_cam)]),
-    );
     let k = cam.k;
-    let info = CameraInfo {
-        header: hdr(t0, "cam2_optical"),
-        width: img.width(),
-        height: img.height(),
-        distortion_model: "plumb_bob".into(),
-        d: vec![0.0; 5],
+    let bag_content = BagContent {
+        cloud: &cloud,
+        image: &img,
         k: [
             k[(0, 0)],
             k[(0, 1)],
@@ -196,43 +158,90 @@ pub fn mcap_bag(d: &Path, bag: &Path) -> (autolabel::PointCloud, image::RgbImage
             k[(2, 1)],
             k[(2, 2)],
         ],
+        tf: [tfm("velodyne", &base_velo), tfm("cam2_optical", &base_cam)],
+    };
+    write_bag(bag, &bag_content);
+    (cloud, img)
+}
+
+/// Start of the fixture bags, nanoseconds (the KITTI raw frame's stamp).
+pub const BAG_T0_NS: u64 = 1_317_042_145_964_389_445;
+
+/// What [`write_bag`] writes.
+pub struct BagContent<'a> {
+    /// The scan, written twice.
+    pub cloud: &'a autolabel::PointCloud,
+    /// The rgb8 image of camera `cam2` (frame `cam2_optical`).
+    pub image: &'a image::RgbImage,
+    /// The camera's K, row-major (no distortion).
+    pub k: [f64; 9],
+    /// tf_static: base_link -> velodyne, base_link -> cam2_optical.
+    pub tf: [Transform; 2],
+}
+
+/// A ROS 2 bag written with the `mcap` crate: `/tf_static` and `/cam2/camera_info` at
+/// [`BAG_T0_NS`], the scan on `/velodyne_points` at T0 and T0 + 0.1 s, the image on
+/// `/cam2/image_raw` at T0 + 0.02 s.
+pub fn write_bag(bag: &Path, c: &BagContent) {
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(bag).unwrap())).unwrap();
+    let mut chan = |topic: &str, schema: &str| {
+        let s = w.add_schema(schema, "ros2msg", b"").unwrap();
+        w.add_channel(s, topic, "cdr", &Default::default()).unwrap()
+    };
+    let (tf, ci, pc, im) = (
+        chan("/tf_static", msgs::TF_MESSAGE),
+        chan("/cam2/camera_info", msgs::CAMERA_INFO),
+        chan("/velodyne_points", msgs::POINTCLOUD2),
+        chan("/cam2/image_raw", msgs::IMAGE),
+    );
+    let hdr = |t: u64, f: &str| Header {
+        stamp_ns: t,
+        frame_id: f.into(),
+    };
+    let k = c.k;
+    let info = CameraInfo {
+        header: hdr(BAG_T0_NS, "cam2_optical"),
+        width: c.image.width(),
+        height: c.image.height(),
+        distortion_model: "plumb_bob".into(),
+        d: vec![0.0; 5],
+        k,
         r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         p: [
-            k[(0, 0)],
-            0.0,
-            k[(0, 2)],
-            0.0,
-            0.0,
-            k[(1, 1)],
-            k[(1, 2)],
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-            0.0,
+            k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0,
         ],
     };
-    put(&mut w, ci, t0, &msgs::write_camera_info(&info));
-    put(
-        &mut w,
-        pc,
-        t0,
-        &msgs::write_pointcloud2(&hdr(t0, "velodyne"), &cloud),
-    );
-    put(
-        &mut w,
-        im,
-        t0 + 20_000_000,
-        &msgs::write_image(&hdr(t0 + 20_000_000, "cam2_optical"), &img),
-    );
-    put(
-        &mut w,
-        pc,
-        t0 + 100_000_000,
-        &msgs::write_pointcloud2(&hdr(t0 + 100_000_000, "velodyne"), &cloud),
-    );
+    let t0 = BAG_T0_NS;
+    let messages = [
+        (tf, t0, msgs::write_tf(&c.tf)),
+        (ci, t0, msgs::write_camera_info(&info)),
+        (
+            pc,
+            t0,
+            msgs::write_pointcloud2(&hdr(t0, "velodyne"), c.cloud),
+        ),
+        (
+            im,
+            t0 + 20_000_000,
+            msgs::write_image(&hdr(t0 + 20_000_000, "cam2_optical"), c.image),
+        ),
+        (
+            pc,
+            t0 + 100_000_000,
+            msgs::write_pointcloud2(&hdr(t0 + 100_000_000, "velodyne"), c.cloud),
+        ),
+    ];
+    for (seq, (ch, t, data)) in messages.iter().enumerate() {
+        let h = mcap::records::MessageHeader {
+            channel_id: *ch,
+            sequence: seq as u32 + 1,
+            log_time: *t,
+            publish_time: *t,
+        };
+        w.write_to_known_channel(&h, data).unwrap();
+    }
     w.finish().unwrap();
-    (cloud, img)
 }
 
 /// KITTI-360 `calib_cam_to_velo.txt` of the fixture (make_golden.py uses the same lines).

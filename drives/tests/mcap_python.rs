@@ -5,11 +5,11 @@
 
 use std::path::{Path, PathBuf};
 
-use drives::mcap::msgs::{self, CameraInfo, Header, Transform};
+use drives::mcap::msgs::Transform;
 use drives::{Drive, ImageData, Layout, OpenOptions, Source};
 
 /// Stamp of the first scan (as make_bag.py writes it).
-const T0: u64 = 1_317_042_145_964_389_445;
+const T0: u64 = drives::fixtures::BAG_T0_NS;
 
 fn data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mcap_python")
@@ -44,37 +44,11 @@ fn f64s(v: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
-/// The Python bag's content written with the `mcap` crate and `drives::mcap::msgs`: the same
-/// topics, stamps, frames, K and transforms (from expected.json), points and image.
+/// The Python bag's content written with the `mcap` crate and `drives::mcap::msgs`
+/// (`drives::fixtures::write_bag`): the same topics, stamps, frames, K and transforms (from
+/// expected.json), points and image.
 fn write_rust_bag(bag: &Path) {
     let (cloud, img, e) = (points(), png(), expected());
-    let mut w =
-        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(bag).unwrap())).unwrap();
-    let mut chan = |topic: &str, schema: &str| {
-        let s = w.add_schema(schema, "ros2msg", b"").unwrap();
-        w.add_channel(s, topic, "cdr", &Default::default()).unwrap()
-    };
-    let (tf, ci, pc, im) = (
-        chan("/tf_static", msgs::TF_MESSAGE),
-        chan("/cam2/camera_info", msgs::CAMERA_INFO),
-        chan("/velodyne_points", msgs::POINTCLOUD2),
-        chan("/cam2/image_raw", msgs::IMAGE),
-    );
-    let mut seq = 0;
-    let mut put = |w: &mut mcap::Writer<_>, ch: u16, t: u64, data: &[u8]| {
-        seq += 1;
-        let h = mcap::records::MessageHeader {
-            channel_id: ch,
-            sequence: seq,
-            log_time: t,
-            publish_time: t,
-        };
-        w.write_to_known_channel(&h, data).unwrap();
-    };
-    let hdr = |t: u64, f: &str| Header {
-        stamp_ns: t,
-        frame_id: f.into(),
-    };
     let tfm = |child: &str| {
         let v = &e["tf_xyzw"][child];
         let (t, q) = (f64s(&v[0]), f64s(&v[1]));
@@ -85,46 +59,13 @@ fn write_rust_bag(bag: &Path) {
             rotation_xyzw: [q[0], q[1], q[2], q[3]],
         }
     };
-    put(
-        &mut w,
-        tf,
-        T0,
-        &msgs::write_tf(&[tfm("velodyne"), tfm("cam2_optical")]),
-    );
-    let k: [f64; 9] = f64s(&e["k"]).try_into().unwrap();
-    let info = CameraInfo {
-        header: hdr(T0, "cam2_optical"),
-        width: img.width(),
-        height: img.height(),
-        distortion_model: "plumb_bob".into(),
-        d: vec![0.0; 5],
-        k,
-        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        p: [
-            k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0,
-        ],
+    let content = drives::fixtures::BagContent {
+        cloud: &cloud,
+        image: &img,
+        k: f64s(&e["k"]).try_into().unwrap(),
+        tf: [tfm("velodyne"), tfm("cam2_optical")],
     };
-    put(&mut w, ci, T0, &msgs::write_camera_info(&info));
-    for (ch, t, m) in [
-        (
-            pc,
-            T0,
-            msgs::write_pointcloud2(&hdr(T0, "velodyne"), &cloud),
-        ),
-        (
-            im,
-            T0 + 20_000_000,
-            msgs::write_image(&hdr(T0 + 20_000_000, "cam2_optical"), &img),
-        ),
-        (
-            pc,
-            T0 + 100_000_000,
-            msgs::write_pointcloud2(&hdr(T0 + 100_000_000, "velodyne"), &cloud),
-        ),
-    ] {
-        put(&mut w, ch, t, &m);
-    }
-    w.finish().unwrap();
+    drives::fixtures::write_bag(bag, &content);
 }
 
 fn pixels(d: &dyn Drive, i: usize) -> image::RgbImage {
