@@ -174,3 +174,27 @@ fn run_goes_end_to_end_on_the_python_written_bag() {
     assert!(out.join("train/last.safetensors").is_file());
     assert_eq!(files(&out.join("labels/labels")), 2);
 }
+
+#[test]
+fn a_bag_whose_images_match_no_scan_projects_nothing_and_says_so() {
+    // The Python bag's image is 0.02 s after the first scan: a 0.01 s tolerance matches none.
+    let bag =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("drives/tests/data/mcap_python/python.mcap");
+    let tmp = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "project",
+        "--drive",
+        bag.to_str().unwrap(),
+        "--max-stamp-gap",
+        "0.01",
+        "--out",
+        tmp.path().join("ds").to_str().unwrap(),
+    ]);
+    let s = ok(&o);
+    assert!(s.contains("0 samples"), "{s}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no sample written") && err.contains("--max-stamp-gap"),
+        "{err}"
+    );
+}

@@ -259,6 +259,14 @@ fn report(summary: &projector::dataset::DatasetSummary, out: &Path) {
             100.0 * on as f64 / all.max(1) as f64
         );
     }
+    if summary.done > 0 && summary.manifest.samples.is_empty() {
+        eprintln!(
+            "warning: {} frames projected but no sample written into {}: no frame has an image of the cameras ({}); for a bag, no image within --max-stamp-gap of a scan",
+            summary.done,
+            out.display(),
+            summary.manifest.cameras.join(", ")
+        );
+    }
     let warnings = projector::dataset::sanity::warnings(&summary.manifest.samples);
     for w in &warnings {
         eprintln!("warning: {w}");
