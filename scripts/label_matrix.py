@@ -34,6 +34,9 @@ FAMILIES = ["urban", "highway", "rural", "offroad", "hills"]
 SENSORS = ["hdl-64e", "vlp-16", "vlp-32c", "os1-64"]
 SEEDS = {"tuning": [100, 101, 102, 103, 104], "test": [200, 201, 202, 203, 204]}
 SIDEWALK = 48
+# Ground-truth classes whose points labelled road (40) are counted, to show where false road
+# comes from: parking, sidewalk, other ground (the offroad track), terrain, anything else.
+FALSE_ROAD = {"parking": [44], "sidewalk": [48], "other_ground": [49], "terrain": [72]}
 
 
 def prf(c):
@@ -45,7 +48,8 @@ def zero_counts():
     # ours ground, ours road, pw ground, pw road: tp fp fn; sidewalk points, of them labelled road
     return {"ours_ground": np.zeros(3, np.int64), "ours_road": np.zeros(3, np.int64),
             "pw_ground": np.zeros(3, np.int64), "pw_road": np.zeros(3, np.int64),
-            "sidewalk": np.zeros(2, np.int64), "frames": 0}
+            "sidewalk": np.zeros(2, np.int64), "false_road": np.zeros(len(FALSE_ROAD), np.int64),
+            "frames": 0}
 
 
 def add(a, b):
@@ -104,7 +108,8 @@ def unit(a, family, sensor, seed, pw_lock):
     out = {}
     for inten, src in [("present", seq), ("zero", os.path.join(base, "zero"))]:
         lab = os.path.join(base, "label_" + inten)
-        run([a.roadlabel, "label", src, "--out", lab, "--sensor", sensor, "--force"])
+        run([a.roadlabel, "label", src, "--out", lab, "--sensor", sensor, "--force"]
+            + a.label_args.split())
         c = zero_counts()
         with pw_lock:
             pw = patchwork()
@@ -115,6 +120,8 @@ def unit(a, family, sensor, seed, pw_lock):
             c["ours_road"] += conf(gt, ROAD, p == 40, ROAD_SKIP)
             sw = gt == SIDEWALK
             c["sidewalk"] += np.array([sw.sum(), (sw & (p == 40)).sum()], dtype=np.int64)
+            c["false_road"] += np.array([(np.isin(gt, v) & (p == 40)).sum()
+                                         for v in FALSE_ROAD.values()], dtype=np.int64)
             pw.estimateGround(scan)
             idx = np.asarray(pw.getGroundIndices(), dtype=np.int64)
             g = np.zeros(len(scan), bool)
@@ -139,6 +146,7 @@ def row(key, c):
                      "sidewalk_points": int(sw[0]), "sidewalk_as_road_pct": sw_road},
             "patchworkpp": {"ground_p": pg[0], "ground_r": pg[1], "ground_f1": pg[2],
                             "road_p": pr[0], "road_r": pr[1], "road_f1": pr[2]},
+            "false_road_points_by_gt": {k: int(v) for k, v in zip(FALSE_ROAD, c["false_road"])},
             "counts_tp_fp_fn": {k: [int(v) for v in c[k]] for k in
                                 ["ours_ground", "ours_road", "pw_ground", "pw_road"]}}
 
@@ -161,14 +169,20 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--keep", action="store_true", help="keep the simulated and labelled folders")
+    ap.add_argument("--families", default=",".join(FAMILIES), help="comma-separated subset")
+    ap.add_argument("--sensors", default=",".join(SENSORS), help="comma-separated subset")
+    ap.add_argument("--label-args", default="", help="extra arguments for `roadlabel label`")
     a = ap.parse_args()
+    families, sensors = a.families.split(","), a.sensors.split(",")
+    if not set(families) <= set(FAMILIES) or not set(sensors) <= set(SENSORS):
+        ap.error(f"families must be among {FAMILIES}, sensors among {SENSORS}")
     seeds = SEEDS[a.seeds][:1] if a.quick else SEEDS[a.seeds]
     if a.quick:
         a.frames = min(a.frames, 2)
     t0 = time.time()
     pw_lock = threading.Lock()
-    jobs = [(f, s, n) for f in FAMILIES for s in SENSORS for n in seeds]
-    totals = {(f, s, i): zero_counts() for f in FAMILIES for s in SENSORS for i in ["present", "zero"]}
+    jobs = [(f, s, n) for f in families for s in sensors for n in seeds]
+    totals = {(f, s, i): zero_counts() for f in families for s in sensors for i in ["present", "zero"]}
     mounts = {}
     with ThreadPoolExecutor(max_workers=a.jobs) as ex:
         for (f, s, n), out, mount in ex.map(lambda j: unit(a, *j, pw_lock), jobs):
@@ -186,7 +200,7 @@ def main():
             if k[2] == inten:
                 add(p, c)
         pooled_rows.append(row(("all", "all", inten), p))
-    for fam in FAMILIES:
+    for fam in families:
         p = zero_counts()
         for k, c in totals.items():
             if k[0] == fam:
@@ -202,6 +216,10 @@ def main():
     for r in pooled_rows:
         print(fmt(r).replace("| all      | all     |", "| pooled   | all     |"))
     print("(pooled: every row; by intensity; by family over sensors and intensities)")
+    print("points labelled road by ground-truth class, per pooled line: "
+          + ", ".join(FALSE_ROAD))
+    for r in pooled_rows:
+        print(f"  {r['family']} {r['intensity']}: {r['false_road_points_by_gt']}")
     print("true mounts (height m / pitch deg / roll deg; the labeller is given its preset's):")
     for k, m in sorted(mounts.items()):
         print(f"  {k}: {m[0]:.2f} / {m[1]:+.1f} / {m[2]:+.1f}")

@@ -11,6 +11,8 @@
 #   FRAMES=4                         frames per seed
 #   BIN=path/to/roadlabel            the binary (default: cargo build --release, then target/release)
 #   JOBS=2                           drives processed at once
+#   FAMILIES=urban,rural SENSORS=hdl-64e   a subset of the matrix (default: all)
+#   LABEL_ARGS="--config c.toml"     extra arguments for `roadlabel label`
 # Creates .venv-bench/ (gitignored) with pypatchworkpp and numpy from PyPI.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -29,6 +31,9 @@ WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 ARGS=(--roadlabel "$BIN" --work "$WORK" --json "$JSON" --seeds "${SEEDS:-test}"
       --frames "${FRAMES:-4}" --jobs "${JOBS:-2}")
+[ -n "${FAMILIES:-}" ] && ARGS+=(--families "$FAMILIES")
+[ -n "${SENSORS:-}" ] && ARGS+=(--sensors "$SENSORS")
+[ -n "${LABEL_ARGS:-}" ] && ARGS+=(--label-args "$LABEL_ARGS")
 if [ "${QUICK:-0}" = 1 ]; then
   ARGS+=(--quick)
 fi
