@@ -50,6 +50,18 @@ pub fn read_raw(cam_to_cam: &Path, velo_to_cam: &Path) -> Result<Rig, CalibError
     cam_to_cam_rig(&kv, &t_cam0_lidar, "P_rect_02")
 }
 
+/// File name of the KITTI raw IMU-to-lidar calibration (in the date folder).
+pub const IMU_TO_VELO_FILE: &str = "calib_imu_to_velo.txt";
+
+/// Read KITTI raw `calib_imu_to_velo.txt`: the rigid transform `[R | T]` that maps points
+/// of the OXTS IMU frame into the lidar frame (`x_velo = T_velo_imu * x_imu`).
+pub fn read_imu_to_velo(path: &Path) -> Result<Matrix4<f64>, CalibError> {
+    let kv = KeyValues::read(path)?;
+    let r = kv.rotation("R")?;
+    let t = kv.numbers("T", &[3])?;
+    Ok(geometry::from_rt(&r, &Vector3::new(t[0], t[1], t[2])))
+}
+
 /// Read the KITTI-360 pair in `dir` (the `calibration/` folder).
 pub fn read_kitti360_dir(dir: &Path) -> Result<Rig, CalibError> {
     read_kitti360(&dir.join(KITTI360_FILES[0]), &dir.join(KITTI360_FILES[1]))

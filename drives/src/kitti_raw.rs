@@ -2,7 +2,8 @@
 //! `image_0{0..3}/data/<frame>.png` (rectified), `velodyne_points/timestamps.txt`, and the
 //! calibration (`calib_cam_to_cam.txt`, `calib_velo_to_cam.txt`) in the date folder (or in the
 //! drive folder itself). Cameras `image_00`..`image_03` (rectified, [`calib::kitti_raw`]).
-//! Poses: none (the drive's OXTS GPS/IMU records are not read).
+//! Poses: from the OXTS GPS/IMU records `oxts/data/<frame>.txt` where the drive has them,
+//! with `calib_imu_to_velo.txt` from the calibration folder ([`crate::oxts`]).
 
 use std::path::{Path, PathBuf};
 
@@ -141,5 +142,17 @@ impl Drive for KittiRawDrive {
     }
     fn image(&self, i: usize, camera: &str) -> Result<ImageData, DriveError> {
         crate::file_image(self, i, camera)
+    }
+    fn poses(&self) -> Result<Option<Vec<nalgebra::Isometry3<f64>>>, DriveError> {
+        let oxts = self.root.join("oxts").join("data");
+        if !oxts.is_dir() {
+            return Ok(None);
+        }
+        let t_velo_imu = calib::kitti_raw::read_imu_to_velo(
+            &self.calib_dir.join(calib::kitti_raw::IMU_TO_VELO_FILE),
+        )?;
+        let names: Vec<&str> = self.frames.iter().map(|f| f.name.as_str()).collect();
+        let world = crate::oxts::lidar_world_poses(&oxts, &names, &t_velo_imu)?;
+        Ok(Some(crate::poses::relative_to_first(&world)))
     }
 }

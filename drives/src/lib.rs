@@ -32,6 +32,7 @@ pub mod las;
 pub mod layout;
 pub mod mcap;
 pub mod nuscenes;
+pub mod oxts;
 pub mod poses;
 pub mod scan;
 

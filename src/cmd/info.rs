@@ -319,6 +319,10 @@ fn print_text(v: &Value) {
 /// The cameras of a calibration or drive description, one block each.
 fn print_cameras(v: &Value) {
     for c in v["cameras"].as_array().into_iter().flatten() {
+        if let Some(e) = c["error"].as_str() {
+            println!("  calibration unreadable: {e}");
+            continue;
+        }
         let size = if c["width"] == 0 {
             "size from the images".to_string()
         } else {
@@ -344,9 +348,6 @@ fn print_cameras(v: &Value) {
         );
         if let Some(n) = c["frames_with_images"].as_u64() {
             println!("      frames with an image: {n}");
-        }
-        if let Some(e) = c["error"].as_str() {
-            println!("  calibration unreadable: {e}");
         }
         for row in c["t_cam_lidar"].as_array().into_iter().flatten().take(3) {
             let r: Vec<String> = row
