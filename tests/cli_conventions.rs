@@ -135,10 +135,35 @@ fn train_help_shows_every_default_and_the_value_sets() {
 }
 
 #[test]
+fn project_and_demo_show_their_defaults() {
+    // project's override flags name the params' defaults (ProjectParams::default()).
+    let help = ok(&run(&["project", "-h"]));
+    let d = projector::ProjectParams::default();
+    for want in [
+        format!("default {})", d.occlusion_radius_px),
+        format!("default {})", d.occlusion_depth_ratio),
+        format!("default {})", d.dilate_radius_px),
+    ] {
+        assert!(help.contains(&want), "project -h lacks {want:?}:\n{help}");
+    }
+    // demo --print-config: the effective config as TOML, --quick applied.
+    let text = ok(&run(&["demo", "--quick", "--print-config"]));
+    let cfg: toml::Table = toml::from_str(&text).unwrap();
+    assert_eq!(cfg["train_frames"].as_integer(), Some(16), "{text}");
+    assert_eq!(cfg["sensor"].as_str(), Some("hdl-64e"), "{text}");
+    let full = ok(&run(&["demo", "--print-config"]));
+    assert!(full.contains("train_frames = 48"), "{full}");
+}
+
+#[test]
 fn every_bad_flag_value_and_flag_combination_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let d = s(dir.path());
-    let cases: [&[&str]; 10] = [
+    let bad_demo = dir.path().join("demo.toml");
+    std::fs::write(&bad_demo, "epochz = 1\n").unwrap();
+    let zero_demo = dir.path().join("demo0.toml");
+    std::fs::write(&zero_demo, "epochs = 0\n").unwrap();
+    let cases: [&[&str]; 14] = [
         &[
             "train",
             "--data",
@@ -155,6 +180,10 @@ fn every_bad_flag_value_and_flag_combination_exits_2() {
         &["label", d, "--out", d, "--out-layout", "kitti"],
         &["label", d, "--out", d, "--sequence", "08"],
         &["simulate", "--out", d, "--sensor", "velodyne"],
+        &["simulate", "--out", d, "--frames", "0"],
+        &["simulate", "--out", d, "--tilt-deg", "50"],
+        &["demo", "--config", s(&bad_demo), "--out", d],
+        &["demo", "--config", s(&zero_demo), "--out", d],
         &["config", "print", "tune"],
         &[
             "tune", "--scans", d, "--labels", d, "--out", d, "--sensor", "x",

@@ -40,6 +40,14 @@ pub enum SimError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// An output file could not be written (the writer's error).
+    #[error("cannot write {path}: {msg}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What the writer said.
+        msg: String,
+    },
     /// An image could not be encoded.
     #[error("cannot write image {path}: {msg}")]
     Image {

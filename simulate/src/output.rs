@@ -116,6 +116,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
     durable::write_atomic(path, bytes).map_err(|e| SimError::io(path, e))
 }
 
+/// A writer's error on `path` (another crate's error type) as [`SimError::Write`].
+fn write_error(path: &Path, e: impl std::fmt::Display) -> SimError {
+    SimError::Write {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    }
+}
+
 fn write_png(
     path: &Path,
     w: u32,
@@ -183,8 +191,7 @@ pub fn write_sequence(
     write_atomic(&dir.join("scene.toml"), p.to_toml()?.as_bytes())?;
     let (pm, tr) = kitti_calib(&cam);
     let calib_path = dir.join("calib.txt");
-    calib::kitti::write_odometry(&calib_path, &pm, &tr)
-        .map_err(|e| SimError::Invalid(format!("cannot write {}: {e}", calib_path.display())))?;
+    calib::kitti::write_odometry(&calib_path, &pm, &tr).map_err(|e| write_error(&calib_path, e))?;
     // poses.txt: camera-0 poses in the frame of the first camera 0.
     let lidar_from_cam0: Isometry3<f64> = {
         let m = tr.try_inverse().unwrap_or_else(Matrix4::identity);
@@ -210,10 +217,10 @@ pub fn write_sequence(
             let name = format!("{i:06}");
             let bin = dir.join("velodyne").join(format!("{name}.bin"));
             autolabel::io::kitti::write_bin(&bin, &f.scan.cloud)
-                .map_err(|e| SimError::Invalid(format!("cannot write {}: {e}", bin.display())))?;
+                .map_err(|e| write_error(&bin, e))?;
             let lab = dir.join("labels").join(format!("{name}.label"));
             autolabel::io::labels::write_labels(&lab, &f.scan.labels)
-                .map_err(|e| SimError::Invalid(format!("cannot write {}: {e}", lab.display())))?;
+                .map_err(|e| write_error(&lab, e))?;
             let img = &f.rendered.image;
             write_png(
                 &dir.join("image_2").join(format!("{name}.png")),
@@ -235,8 +242,8 @@ pub fn write_sequence(
             Ok(s)
         })
         .collect::<Result<_, SimError>>()?;
-    let json =
-        serde_json::to_string_pretty(&stats).map_err(|e| SimError::Invalid(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&stats)
+        .map_err(|e| write_error(&dir.join("stats.json"), e))?;
     write_atomic(&dir.join("stats.json"), json.as_bytes())?;
     Ok(stats)
 }

@@ -475,6 +475,9 @@ impl SceneParams {
     /// Check every range; called by [`Self::resolved`].
     pub fn validate(&self) -> Result<(), SimError> {
         let bad = |m: String| Err(SimError::Invalid(m));
+        if !(1..=100_000).contains(&self.frames) {
+            return bad(format!("frames = {} must be in [1, 100000]", self.frames));
+        }
         let r = &self.road;
         if !(r.max_grade >= 0.0 && r.max_grade <= 0.08) {
             return bad(format!(
@@ -604,13 +607,13 @@ impl SceneParams {
             || o.pedestrians < 0.0
             || o.trees < 0.0
             || o.oncoming_cars < 0.0
-            || !(o.moving_cars >= 0.0 && o.moving_cars.is_finite())
+            || !(o.moving_cars >= 0.0 && o.moving_cars <= 50.0)
             || !(o.moving_speed[0] > 0.0
                 && o.moving_speed[0] <= o.moving_speed[1]
                 && o.moving_speed[1] < 100.0)
         {
             return bad(
-                "objects: probabilities in [0, 1], pole_spacing > 1 m, densities >= 0, 0 < moving_speed[0] <= moving_speed[1] < 100 m/s".into(),
+                "objects: probabilities in [0, 1], pole_spacing > 1 m, densities >= 0, moving_cars in [0, 50] per 100 m, 0 < moving_speed[0] <= moving_speed[1] < 100 m/s".into(),
             );
         }
         if matches!(o.guard_rail_offset, Some(d) if !(0.0..=10.0).contains(&d)) {

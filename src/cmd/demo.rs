@@ -40,7 +40,8 @@ use trainer::train::TrainParams;
 #[command(
     after_help = "Examples:\n  roadlabel demo                 (default size, 3 training seeds per model, under 20 minutes on 2 cores)\n  \
 roadlabel demo --quick --out runs/quick   (under 4 minutes; what CI runs)\n  \
-roadlabel demo --sweep          (adds 2D fractions 0, 0.25 and 0.5 on top of the lidar drive)\n\n\
+roadlabel demo --sweep          (adds 2D fractions 0, 0.25 and 0.5 on top of the lidar drive)\n  \
+roadlabel demo --quick --print-config   (the effective config, every field with its value)\n\n\
 Writes DIR/results.md, results.json, curves.png, montage.png (sweep.png with --sweep) and each\n\
 stage's output in sub-folders. A rerun skips the stages recorded in DIR/stages.json."
 )]
@@ -57,6 +58,9 @@ pub struct Args {
     /// TOML file overriding fields of the demo's config (see DIR/config.toml for them all).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Print the effective config (defaults, `--quick`, `--config` applied) as TOML and exit.
+    #[arg(long)]
+    pub print_config: bool,
 }
 
 /// Everything the demo is configured by (written to `DIR/config.toml`).
@@ -170,29 +174,35 @@ impl DemoConfig {
 
     fn validate(&self) -> Result<()> {
         if self.train_frames == 0 || self.val_frames == 0 || self.lidar_frames == 0 {
-            bail!("demo config: train_frames, lidar_frames and val_frames must be at least 1");
+            return Err(super::usage::usage(format!(
+                "demo config: train_frames, lidar_frames and val_frames must be at least 1"
+            )));
         }
         if self.frame_spacing_m.is_nan() || self.frame_spacing_m <= 0.0 {
-            bail!(
+            return Err(super::usage::usage(format!(
                 "demo config: frame_spacing_m = {} must be > 0",
                 self.frame_spacing_m
-            );
+            )));
         }
         if Encoder::parse(&self.encoder).is_none() {
-            bail!(
+            return Err(super::usage::usage(format!(
                 "demo config: encoder `{}`: expected resnet18, resnet34 or resnet50",
                 self.encoder
-            );
+            )));
         }
         if self.epochs == 0 || self.batch == 0 || self.repeats == 0 {
-            bail!("demo config: epochs, batch and repeats must be at least 1");
+            return Err(super::usage::usage(format!(
+                "demo config: epochs, batch and repeats must be at least 1"
+            )));
         }
         if let Some(f) = self
             .sweep_fractions
             .iter()
             .find(|f| !(0.0..=1.0).contains(*f))
         {
-            bail!("demo config: sweep fraction {f} must be in [0, 1]");
+            return Err(super::usage::usage(format!(
+                "demo config: sweep fraction {f} must be in [0, 1]"
+            )));
         }
         Ok(())
     }
@@ -310,8 +320,9 @@ fn stage(st: &mut Stages, name: &str, f: impl FnOnce() -> Result<()>) -> Result<
 }
 
 /// Run the subcommand.
-pub fn run(a: Args) -> Result<()> {
-    let t_all = Instant::now();
+/// The demo's config: the defaults (or `--quick`'s), with `--config`'s fields over them,
+/// validated. A wrong file or value is a usage error.
+fn effective_config(a: &Args) -> Result<DemoConfig> {
     let mut cfg = if a.quick {
         DemoConfig::quick()
     } else {
@@ -320,8 +331,8 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(c) = &a.config {
         let text =
             std::fs::read_to_string(c).with_context(|| format!("reading {}", c.display()))?;
-        let over: toml::Table =
-            toml::from_str(&text).with_context(|| format!("{}: invalid TOML", c.display()))?;
+        let over: toml::Table = toml::from_str(&text)
+            .map_err(|e| super::usage::usage(format!("{}: invalid TOML: {e}", c.display())))?;
         let mut base = toml::Table::try_from(&cfg)?;
         // Every field name, the optional ones included.
         let known = toml::Table::try_from(DemoConfig {
@@ -330,15 +341,28 @@ pub fn run(a: Args) -> Result<()> {
         })?;
         for (k, v) in over {
             if !known.contains_key(&k) {
-                bail!("{}: unknown demo config field `{k}`", c.display());
+                return Err(super::usage::usage(format!(
+                    "{}: unknown demo config field `{k}`",
+                    c.display()
+                )));
             }
             base.insert(k, v);
         }
         cfg = base
             .try_into()
-            .with_context(|| format!("{}: bad demo config", c.display()))?;
+            .map_err(|e| super::usage::usage(format!("{}: bad demo config: {e}", c.display())))?;
     }
     cfg.validate()?;
+    Ok(cfg)
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let t_all = Instant::now();
+    let cfg = effective_config(&a)?;
+    if a.print_config {
+        print!("{}", toml::to_string_pretty(&cfg)?);
+        return Ok(());
+    }
     let out = a.out.clone();
     let _lock = crate::fsutil::lock_folder(&out)?;
     let cfg_path = out.join("config.toml");

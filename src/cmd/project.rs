@@ -52,13 +52,13 @@ pub struct Args {
     /// Turn the occlusion filter off.
     #[arg(long)]
     pub no_occlusion: bool,
-    /// Occlusion z-buffer neighbourhood radius, pixels (overrides the config).
+    /// Occlusion z-buffer neighbourhood radius, pixels (overrides the config; default 3).
     #[arg(long)]
     pub occlusion_radius: Option<u32>,
-    /// Occlusion depth-ratio threshold (overrides the config).
+    /// Occlusion depth-ratio threshold (overrides the config; default 0.1).
     #[arg(long)]
     pub occlusion_ratio: Option<f64>,
-    /// Dilate points to disks of this radius, pixels (overrides the config).
+    /// Dilate points to disks of this radius, pixels (overrides the config; default 0).
     #[arg(long)]
     pub dilate: Option<u32>,
     /// Also write the paper's PyTorch layout (`evocargo`).

@@ -54,7 +54,8 @@ fn is_usage(e: &(dyn std::error::Error + 'static)) -> bool {
         || matches!(
             e.downcast_ref::<SimError>(),
             Some(
-                SimError::UnknownSensor { .. }
+                SimError::Invalid(_)
+                    | SimError::UnknownSensor { .. }
                     | SimError::UnknownFamily { .. }
                     | SimError::Parse { .. }
             )
