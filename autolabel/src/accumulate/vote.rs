@@ -25,25 +25,102 @@ pub struct VoteStats {
 }
 
 /// The points of `xyz` (those `keep` accepts) grouped by the cube of side `voxel` they fall
-/// in: the point indices in group order and where each group starts (plus the end).
+/// in: the point indices in group order and where each group starts (plus the end). Groups
+/// are in the lexicographic order of their cube's (x, y, z) index, points within a group in
+/// index order.
 pub fn voxel_groups(
     xyz: &[[f32; 3]],
     voxel: f32,
     keep: impl Fn(usize) -> bool,
 ) -> (Vec<u32>, Vec<usize>) {
-    let mut keyed: Vec<([i32; 3], u32)> = (0..xyz.len())
-        .filter(|&i| keep(i))
-        .map(|i| (xyz[i].map(|v| (v / voxel).floor() as i32), i as u32))
+    let kept: Vec<u32> = (0..xyz.len() as u32)
+        .filter(|&i| keep(i as usize))
         .collect();
-    keyed.sort_unstable();
+    let cubes: Vec<[i32; 3]> = kept
+        .iter()
+        .map(|&i| xyz[i as usize].map(|v| floor_i32(v / voxel)))
+        .collect();
+    let (order, keys) = match packed_sort(&kept, &cubes) {
+        Some(sorted) => sorted,
+        None => tuple_sort(&kept, &cubes),
+    };
     let mut starts = Vec::new();
-    for (k, w) in keyed.iter().enumerate() {
-        if k == 0 || keyed[k - 1].0 != w.0 {
+    for k in 0..keys.len() {
+        if k == 0 || keys[k - 1] != keys[k] {
             starts.push(k);
         }
     }
-    starts.push(keyed.len());
-    (keyed.into_iter().map(|(_, i)| i).collect(), starts)
+    starts.push(keys.len());
+    (order, starts)
+}
+
+/// `t.floor() as i32` for every `f32` (saturating, NaN to 0) without a call to libm's
+/// `floorf` (baseline x86-64 has no rounding instruction).
+#[inline]
+fn floor_i32(t: f32) -> i32 {
+    let i = t as i32;
+    if (i as f32) > t {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
+}
+
+/// Bits per axis of a packed cube index, and the bits left for the point index.
+const AXIS_BITS: u32 = 14;
+const INDEX_BITS: u32 = 64 - 3 * AXIS_BITS;
+
+/// [`voxel_groups`]'s sort with each point's cube (relative to the smallest) and index packed
+/// into one `u64` (a plain integer sort, several times faster than sorting tuples); `None`
+/// when the cloud spans too many cubes or holds too many points for the packing.
+fn packed_sort(kept: &[u32], cubes: &[[i32; 3]]) -> Option<(Vec<u32>, Vec<u64>)> {
+    if kept.len() as u64 >= 1u64 << INDEX_BITS {
+        return None;
+    }
+    let mut lo = [i32::MAX; 3];
+    let mut hi = [i32::MIN; 3];
+    for c in cubes {
+        for a in 0..3 {
+            lo[a] = lo[a].min(c[a]);
+            hi[a] = hi[a].max(c[a]);
+        }
+    }
+    let span = (0..3)
+        .map(|a| hi[a] as i64 - lo[a] as i64)
+        .max()
+        .unwrap_or(0);
+    if span >= 1i64 << AXIS_BITS {
+        return None;
+    }
+    let mut packed: Vec<u64> = kept
+        .iter()
+        .zip(cubes)
+        .map(|(&i, c)| {
+            let k = (0..3).fold(0u64, |k, a| (k << AXIS_BITS) | (c[a] - lo[a]) as u64);
+            (k << INDEX_BITS) | i as u64
+        })
+        .collect();
+    packed.sort_unstable();
+    let mask = (1u64 << INDEX_BITS) - 1;
+    let order = packed.iter().map(|&v| (v & mask) as u32).collect();
+    let keys = packed.into_iter().map(|v| v >> INDEX_BITS).collect();
+    Some((order, keys))
+}
+
+/// [`voxel_groups`]'s sort of (cube, index) tuples, for any extent.
+fn tuple_sort(kept: &[u32], cubes: &[[i32; 3]]) -> (Vec<u32>, Vec<u64>) {
+    let mut keyed: Vec<([i32; 3], u32)> = kept.iter().zip(cubes).map(|(&i, &c)| (c, i)).collect();
+    keyed.sort_unstable();
+    // Distinct cubes as consecutive group ids (only equality of keys matters to the caller).
+    let mut keys = Vec::with_capacity(keyed.len());
+    let mut id = 0u64;
+    for k in 0..keyed.len() {
+        if k > 0 && keyed[k - 1].0 != keyed[k].0 {
+            id += 1;
+        }
+        keys.push(id);
+    }
+    (keyed.into_iter().map(|(_, i)| i).collect(), keys)
 }
 
 fn centroid(xyz: &[[f32; 3]], group: &[u32]) -> [f32; 3] {
@@ -175,6 +252,62 @@ mod tests {
             }
         }
         c.map(|v| v / g.len() as f32)
+    }
+
+    #[test]
+    fn floor_i32_is_floor() {
+        let vals = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999,
+            -2.999,
+            1e9,
+            -1e9,
+            3e9,
+            -3e9,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            1e-40,
+            -1e-40,
+        ];
+        for v in vals {
+            assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
+        }
+    }
+
+    #[test]
+    fn packed_and_tuple_sorts_group_alike() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let cubes: Vec<[i32; 3]> = (0..5000)
+            .map(|_| {
+                [
+                    rng.gen_range(-40..40),
+                    rng.gen_range(-40..40),
+                    rng.gen_range(-3..3),
+                ]
+            })
+            .collect();
+        let kept: Vec<u32> = (0..5000).collect();
+        let (o1, k1) = packed_sort(&kept, &cubes).unwrap();
+        let (o2, k2) = tuple_sort(&kept, &cubes);
+        assert_eq!(o1, o2);
+        let starts = |k: &[u64]| {
+            (1..k.len())
+                .filter(|&i| k[i] != k[i - 1])
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(starts(&k1), starts(&k2));
+        // Too wide for the packing: the tuple sort takes over.
+        let wide = vec![[0, 0, 0], [1 << 20, 0, 0]];
+        assert!(packed_sort(&[0, 1], &wide).is_none());
     }
 
     #[test]
