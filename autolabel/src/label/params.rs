@@ -474,6 +474,14 @@ pub struct RoughnessParams {
     /// road's intensity falls off with range; a brighter surface next to it is a jump).
     /// 0..=1, default 0 (a fixed reference: following lets gradual transitions leak).
     pub intensity_follow: f32,
+    /// The second road growth compares a cell with the road's own intensity at its range:
+    /// the median mean intensity of the first growth's road cells within this many metres of
+    /// the cell's range (at least 8 cells), where that is darker than the seed road's median
+    /// (road and what borders it both darken with range and incidence, so a bound fixed at
+    /// the near road lets far grass and sidewalk through). Metres; 0 turns it off. Default 5
+    /// (set before any run, not tuned; tuning seeds 100-104 with intensity, road F1 78.7 ->
+    /// 79.4, VLP-32C rural 53.3 -> 60.5; the SemanticKITTI check 94.66 -> 94.72).
+    pub range_reference_m: f32,
 }
 
 impl Default for RoughnessParams {
@@ -483,6 +491,7 @@ impl Default for RoughnessParams {
             use_intensity: true,
             max_intensity_sigma: 0.8,
             intensity_follow: 0.0,
+            range_reference_m: 5.0,
         }
     }
 }
@@ -798,6 +807,7 @@ impl LabelParams {
         pos("checks.max_mount_jump_deg", ck.max_mount_jump_deg)?;
         let r = &self.roughness;
         pos("roughness.max_std_m", r.max_std_m)?;
+        nonneg("roughness.range_reference_m", r.range_reference_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
         if !(r.intensity_follow >= 0.0 && r.intensity_follow <= 1.0) {
             return Err(bad(
