@@ -188,9 +188,7 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
 /// relative to it, so its grades and camber are followed at any range, and empty cells are
-/// crossed up to `road.max_gap_cells` in a row (far rings lie several cells apart). With
-/// `row_ref` (per radial row of the grid, the road's own intensity at that range, NaN where
-/// unknown) the intensity bound starts from the darker of it and the seed road's median.
+/// crossed up to `road.max_gap_cells` in a row (far rings lie several cells apart).
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
     grid: &FineGrid,
@@ -202,7 +200,6 @@ pub fn grow_road(
     intensity_ref: Option<(f32, f32)>,
     surface: Option<&Surface>,
     raised: Option<&[bool]>,
-    row_ref: Option<&[f32]>,
     road: &mut Vec<bool>,
 ) -> usize {
     let (c, r) = (&p.road, &p.roughness);
@@ -299,18 +296,7 @@ pub fn grow_road(
             if surface.is_some() && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
                 continue;
             }
-            let ref_here = match row_ref {
-                Some(rr) => {
-                    let v = rr[b / grid.sectors as usize];
-                    if v.is_nan() {
-                        ref_i[a]
-                    } else {
-                        v.min(ref_i[a])
-                    }
-                }
-                None => ref_i[a],
-            };
-            if use_intensity && (st.mean_i - ref_here) > r.max_intensity_sigma * is {
+            if use_intensity && (st.mean_i - ref_i[a]) > r.max_intensity_sigma * is {
                 continue;
             }
             road[b] = true;
@@ -362,7 +348,7 @@ mod tests {
         ) -> Vec<bool> {
             let mut road = Vec::new();
             grow_road(
-                &self.grid, &self.cen, st, ground, seeds, p, None, surface, raised, None, &mut road,
+                &self.grid, &self.cen, st, ground, seeds, p, None, surface, raised, &mut road,
             );
             road
         }

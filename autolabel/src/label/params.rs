@@ -363,6 +363,12 @@ pub struct RoadParams {
     pub rise_tol_m: f32,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
+    /// Points of a ground cell next to a road cell take the road's height (and can be road)
+    /// only within this horizontal distance of the road cell, metres; 0: the whole cell. The
+    /// road's edge crosses cells, but a large far cell (several metres on a sparse sensor) is
+    /// not road across its whole extent because its neighbour is. Default 0.5 (set before any
+    /// run, not tuned: about the fine cells' size near the sensor, where this changes little).
+    pub edge_reach_m: f32,
     /// Beyond this horizontal range, ground outside the road that is smooth, not raised and
     /// not a curb is unknown (0), not other ground: the road growth's reach is no evidence
     /// there (a 64-beam sensor's rings lie more than 4 m apart beyond it). Metres; default 50.
@@ -384,6 +390,7 @@ impl Default for RoadParams {
             max_rise: 0.03,
             rise_tol_m: 0.015,
             max_gap_cells: 3,
+            edge_reach_m: 0.5,
             confident_range_m: 50.0,
             unknown_beyond_m: 20.0,
         }
@@ -474,14 +481,6 @@ pub struct RoughnessParams {
     /// road's intensity falls off with range; a brighter surface next to it is a jump).
     /// 0..=1, default 0 (a fixed reference: following lets gradual transitions leak).
     pub intensity_follow: f32,
-    /// The second road growth compares a cell with the road's own intensity at its range:
-    /// the median mean intensity of the first growth's road cells within this many metres of
-    /// the cell's range (at least 8 cells), where that is darker than the seed road's median
-    /// (road and what borders it both darken with range and incidence, so a bound fixed at
-    /// the near road lets far grass and sidewalk through). Metres; 0 turns it off. Default 5
-    /// (set before any run, not tuned; tuning seeds 100-104 with intensity, road F1 78.7 ->
-    /// 79.4, VLP-32C rural 53.3 -> 60.5; the SemanticKITTI check 94.66 -> 94.72).
-    pub range_reference_m: f32,
 }
 
 impl Default for RoughnessParams {
@@ -491,7 +490,6 @@ impl Default for RoughnessParams {
             use_intensity: true,
             max_intensity_sigma: 0.8,
             intensity_follow: 0.0,
-            range_reference_m: 5.0,
         }
     }
 }
@@ -807,7 +805,7 @@ impl LabelParams {
         pos("checks.max_mount_jump_deg", ck.max_mount_jump_deg)?;
         let r = &self.roughness;
         pos("roughness.max_std_m", r.max_std_m)?;
-        nonneg("roughness.range_reference_m", r.range_reference_m)?;
+        nonneg("road.edge_reach_m", self.road.edge_reach_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
         if !(r.intensity_follow >= 0.0 && r.intensity_follow <= 1.0) {
             return Err(bad(

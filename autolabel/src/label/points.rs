@@ -9,7 +9,9 @@ use super::grids::Grids;
 use super::ground::GroundCells;
 use super::params::LabelParams;
 use super::preprocess::Levelled;
+use super::region_grow::neighbours;
 use super::road::RoadCells;
+use super::zones::FineGrid;
 use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
 
 /// Counts of the labels of one scan.
@@ -71,6 +73,20 @@ pub fn assign(
             && !rc.raised.as_ref().is_some_and(|r| r[c])
             && !rc.brighter_than_road(gc, c, p)
     };
+    // A point of a ground cell next to the road takes the road's height (the road's edge
+    // crosses cells), but only within `road.edge_reach_m` of a road cell: a large far cell
+    // is not road across its whole extent because its neighbour is.
+    let reach_m = p.road.edge_reach_m;
+    let near_road = |i: usize, c: usize| {
+        if reach_m <= 0.0 {
+            return true;
+        }
+        let mut nb = [0usize; 8];
+        let k = neighbours(&g.fine, c, &mut nb);
+        nb[..k]
+            .iter()
+            .any(|&m| rc.road[m] && distance_to_cell(&g.fine, c, m, lev.r[i], lev.az[i]) <= reach_m)
+    };
     let mut labels = vec![UNKNOWN; lev.cell.len()];
     for (i, label) in labels.iter_mut().enumerate() {
         let c = lev.cell[i];
@@ -94,7 +110,7 @@ pub fn assign(
         let is_ground = cand.cand[i] && ground[c] && z - s.min_z <= above;
         *label = if !is_ground {
             NOT_GROUND
-        } else if (z - rc.road_h[c]) <= p.road.point_above_m {
+        } else if (z - rc.road_h[c]) <= p.road.point_above_m && (rc.road[c] || near_road(i, c)) {
             ROAD
         } else if unsure(c) {
             UNKNOWN
@@ -103,6 +119,36 @@ pub fn assign(
         };
     }
     labels
+}
+
+/// Horizontal distance from a point at range `r`, grid azimuth `az` in cell `c` to its
+/// neighbour cell `m` (metres): past the ring edge they share radially, along the arc past the
+/// sector edge they share, combined for a diagonal neighbour.
+fn distance_to_cell(grid: &FineGrid, c: usize, m: usize, r: f32, az: f32) -> f32 {
+    let ns = grid.sectors as usize;
+    let (ri, s) = (c / ns, c % ns);
+    let (rj, t) = (m / ns, m % ns);
+    let dr = match rj.cmp(&ri) {
+        std::cmp::Ordering::Less => r - grid.edges[ri],
+        std::cmp::Ordering::Greater => grid.edges[ri + 1] - r,
+        std::cmp::Ordering::Equal => 0.0,
+    }
+    .max(0.0);
+    let da = if t == s {
+        0.0
+    } else {
+        let w = std::f32::consts::TAU / ns as f32;
+        let prev = if s == 0 { ns - 1 } else { s - 1 };
+        let edge = if t == prev {
+            s as f32 * w
+        } else {
+            (s + 1) as f32 * w
+        };
+        let a = az.rem_euclid(std::f32::consts::TAU);
+        // The sector's own extent is at most `w`: clamp what float rounding puts past it.
+        r * (a - edge).abs().min(w)
+    };
+    (dr * dr + da * da).sqrt()
 }
 
 /// Per fine sector the farthest range of a road cell in it or the two sectors on each side,
@@ -121,4 +167,40 @@ fn road_reach(rc: &RoadCells, g: &Grids) -> Vec<f32> {
                 .fold(0f32, f32::max)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distance_to_a_neighbour_cell_is_radial_arc_or_both() {
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let ns = grid.sectors as usize;
+        let w = std::f32::consts::TAU / ns as f32;
+        // A radial row well inside the grid, sector 10.
+        let ri = grid.radial() / 2;
+        let c = ri * ns + 10;
+        let (lo, hi) = (grid.edges[ri], grid.edges[ri + 1]);
+        let r = lo + 0.25 * (hi - lo);
+        let az = (10.0 + 0.5) * w;
+        // The inner neighbour: the distance past the inner ring edge.
+        let d = distance_to_cell(&grid, c, (ri - 1) * ns + 10, r, az);
+        assert!((d - (r - lo)).abs() < 1e-5, "{d}");
+        // The outer neighbour: to the outer edge.
+        let d = distance_to_cell(&grid, c, (ri + 1) * ns + 10, r, az);
+        assert!((d - (hi - r)).abs() < 1e-4, "{d}");
+        // The next sector: half a sector of arc at range r.
+        let d = distance_to_cell(&grid, c, ri * ns + 11, r, az);
+        assert!((d - r * 0.5 * w).abs() < 1e-4, "{d}");
+        // Diagonal: both, combined.
+        let d = distance_to_cell(&grid, c, (ri - 1) * ns + 9, r, az);
+        let want = ((r - lo).powi(2) + (r * 0.5 * w).powi(2)).sqrt();
+        assert!((d - want).abs() < 1e-4, "{d} vs {want}");
+        // Sector 0's previous sector wraps to the last one.
+        let c0 = ri * ns;
+        let d = distance_to_cell(&grid, c0, ri * ns + ns - 1, r, 0.25 * w);
+        assert!((d - r * 0.25 * w).abs() < 1e-4, "{d}");
+    }
 }

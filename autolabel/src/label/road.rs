@@ -2,9 +2,8 @@
 //! curbs, rough ground and (with intensity) brighter surfaces ([`super::curbs`]); a road
 //! surface fitted from below to that first growth ([`super::surface`]) then bounds a second
 //! growth (grades, camber and grade changes followed at any range, empty cells between far
-//! rings crossed, nothing more than `surface.above_m` above it, where the raised-cell test is
-//! on no cell raised above nearby smooth ground, and with intensity no cell brighter than the
-//! first growth's road at its own range allows, `roughness.range_reference_m`).
+//! rings crossed, nothing more than `surface.above_m` above it, and where the raised-cell
+//! test is on no cell raised above nearby smooth ground).
 
 use super::candidates::Candidates;
 use super::curbs;
@@ -53,10 +52,7 @@ impl RoadCells {
         let intensity_ref =
             intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p));
         self.intensity_ref = intensity_ref;
-        let grow = |surface: Option<&Surface>,
-                    raised: Option<&[bool]>,
-                    row_ref: Option<&[f32]>,
-                    road: &mut Vec<bool>| {
+        let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(
                 &g.fine,
                 &g.centres,
@@ -67,15 +63,11 @@ impl RoadCells {
                 intensity_ref,
                 surface,
                 raised,
-                row_ref,
                 road,
             )
         };
         let mut road = std::mem::take(&mut self.road);
-        grow(None, None, None, &mut road);
-        let half = p.roughness.range_reference_m;
-        let row_ref =
-            (intensity_ref.is_some() && half > 0.0).then(|| row_reference(g, stats, &road, half));
+        grow(None, None, &mut road);
         let with_raised = intensity.is_none() || p.raised.with_intensity;
         self.raised = (p.raised.radius_m > 0.0 && with_raised).then(|| {
             let mut r = Vec::new();
@@ -99,12 +91,7 @@ impl RoadCells {
             })
             .flatten();
         if let Some(sf) = &self.surface {
-            grow(
-                Some(sf),
-                self.raised.as_deref(),
-                row_ref.as_deref(),
-                &mut road,
-            );
+            grow(Some(sf), self.raised.as_deref(), &mut road);
         }
         self.road = road;
         curbs::curb_cells(
@@ -151,39 +138,6 @@ impl RoadCells {
             }
         }
     }
-}
-
-/// Per radial row of the fine grid, the median mean intensity of the road cells whose range
-/// lies within `half_m` of the row's (NaN where fewer than 8 such cells): the road's own
-/// intensity at that range (`roughness.range_reference_m`).
-fn row_reference(
-    g: &Grids,
-    stats: &[super::roughness::CellStats],
-    road: &[bool],
-    half_m: f32,
-) -> Vec<f32> {
-    let ns = g.fine.sectors as usize;
-    let nr = g.fine.radial();
-    let mut rows: Vec<Vec<f32>> = vec![Vec::new(); nr];
-    for (c, _) in road.iter().enumerate().filter(|(_, &r)| r) {
-        if stats[c].n_ground > 0 {
-            rows[c / ns].push(stats[c].mean_i);
-        }
-    }
-    (0..nr)
-        .map(|ri| {
-            let rc = g.fine.centre_range(ri);
-            let mut v: Vec<f32> = (0..nr)
-                .filter(|&rj| (g.fine.centre_range(rj) - rc).abs() <= half_m)
-                .flat_map(|rj| rows[rj].iter().copied())
-                .collect();
-            if v.len() < 8 {
-                return f32::NAN;
-            }
-            let mid = v.len() / 2;
-            *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
-        })
-        .collect()
 }
 
 /// The seed road's intensity: median and robust spread of its ground points' intensities.
