@@ -324,7 +324,11 @@ fn demo_config_errors_name_the_file_and_the_field() {
             .arg(tmp.path().join("out"))
             .output()
             .expect("running roadlabel");
-        assert_eq!(o.status.code(), Some(2), "{text}: a config error is a usage error");
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{text}: a config error is a usage error"
+        );
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle), "{text}: {err}");
         assert!(
