@@ -174,9 +174,9 @@ impl DemoConfig {
 
     fn validate(&self) -> Result<()> {
         if self.train_frames == 0 || self.val_frames == 0 || self.lidar_frames == 0 {
-            return Err(super::usage::usage(format!(
-                "demo config: train_frames, lidar_frames and val_frames must be at least 1"
-            )));
+            return Err(super::usage::usage(
+                "demo config: train_frames, lidar_frames and val_frames must be at least 1",
+            ));
         }
         if self.frame_spacing_m.is_nan() || self.frame_spacing_m <= 0.0 {
             return Err(super::usage::usage(format!(
@@ -191,9 +191,9 @@ impl DemoConfig {
             )));
         }
         if self.epochs == 0 || self.batch == 0 || self.repeats == 0 {
-            return Err(super::usage::usage(format!(
-                "demo config: epochs, batch and repeats must be at least 1"
-            )));
+            return Err(super::usage::usage(
+                "demo config: epochs, batch and repeats must be at least 1",
+            ));
         }
         if let Some(f) = self
             .sweep_fractions
