@@ -433,3 +433,45 @@ fn plan_k8s_writes_an_indexed_job_with_the_schema_required_fields() {
         }
     }
 }
+
+#[test]
+fn merge_reads_the_drives_with_the_shards_drive_flags_and_refuses_mixed_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let list = fleet(dir.path());
+    let l = s(&list);
+    let label = |out: &Path, shard: &str, extra: &[&str]| {
+        let mut a = vec![
+            "label",
+            "--drives",
+            l,
+            "--out",
+            s(out),
+            "--sensor",
+            "vlp-16",
+            "--shard",
+            shard,
+        ];
+        a.extend_from_slice(extra);
+        roadlabel(&a)
+    };
+    // Both shards with --layout kitti: the reports record it, merge reads the drives so.
+    let same = dir.path().join("same");
+    for k in ["0/2", "1/2"] {
+        assert!(label(&same, k, &["--layout", "kitti"]).status.success());
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(same.join("shards/0-of-2.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["payload"]["read"]["layout"], "kitti", "{report}");
+    ok(&["merge", s(&same)]);
+    // One shard forced the layout, the other detected it: merge refuses, naming the flags.
+    let mixed = dir.path().join("mixed");
+    assert!(label(&mixed, "0/2", &["--layout", "kitti"])
+        .status
+        .success());
+    assert!(label(&mixed, "1/2", &[]).status.success());
+    let o = roadlabel(&["merge", s(&mixed)]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("drive flags"), "{err}");
+}

@@ -44,6 +44,55 @@ impl DriveArgs {
     }
 }
 
+/// [`DriveArgs`] as a shard report records them, so that `roadlabel merge` reads each drive
+/// as the shards did (the same layout, topics and stamp tolerance).
+#[derive(serde::Serialize, serde::Deserialize, Debug, Clone, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ReadFlags {
+    /// `--layout` (its name; `None`: detected).
+    pub layout: Option<String>,
+    /// `--lidar-topic`.
+    pub lidar_topic: Option<String>,
+    /// `--image-topics`.
+    pub image_topics: Option<Vec<String>>,
+    /// `--max-stamp-gap`, seconds (`None` in reports written before it was recorded: the
+    /// default).
+    pub max_stamp_gap_s: Option<f64>,
+}
+
+impl From<&DriveArgs> for ReadFlags {
+    fn from(a: &DriveArgs) -> Self {
+        ReadFlags {
+            layout: a.layout.map(|l| l.name().to_string()),
+            lidar_topic: a.lidar_topic.clone(),
+            image_topics: a.image_topics.clone(),
+            max_stamp_gap_s: Some(a.max_stamp_gap),
+        }
+    }
+}
+
+impl ReadFlags {
+    /// The flags back as [`DriveArgs`]; a layout name this binary does not know is an error.
+    pub fn drive_args(&self) -> Result<DriveArgs> {
+        use clap::ValueEnum;
+        let layout =
+            match &self.layout {
+                Some(name) => Some(drives::Layout::from_str(name, true).map_err(|e| {
+                    anyhow::anyhow!("unknown layout `{name}` in a shard report: {e}")
+                })?),
+                None => None,
+            };
+        Ok(DriveArgs {
+            layout,
+            lidar_topic: self.lidar_topic.clone(),
+            image_topics: self.image_topics.clone(),
+            max_stamp_gap: self
+                .max_stamp_gap_s
+                .unwrap_or(drives::mcap::DEFAULT_MAX_GAP_S),
+        })
+    }
+}
+
 /// clap value parser of a duration in seconds, finite and >= 0 (anything else: exit 2).
 fn seconds(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {

@@ -224,6 +224,9 @@ pub struct LabelShard {
     pub ms: Vec<Vec<f64>>,
     /// Per drive: frames already done.
     pub skipped: Vec<usize>,
+    /// How the drives were read (`--layout`, the bag's topics); absent in older reports.
+    #[serde(default)]
+    pub read: super::drive_args::ReadFlags,
 }
 
 /// Run the subcommand.
@@ -342,6 +345,7 @@ pub fn run(args: Args) -> Result<()> {
             limit: args.limit,
             ms: runs.iter().map(|r| r.labelled_ms.clone()).collect(),
             skipped: runs.iter().map(|r| r.skipped).collect(),
+            read: (&args.read).into(),
         };
         let path = super::shard::write_report(&out, "label", run, payload)?;
         println!(

@@ -124,9 +124,13 @@ fn missing_error(c: &Checked, d: usize, missing: &[(usize, String)], dir: &Path)
 fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
     let p: Vec<LabelShard> = payloads(c, out)?;
     for (r, q) in c.reports.iter().zip(&p) {
-        if (&q.sensor, &q.config, q.limit) != (&p[0].sensor, &p[0].config, p[0].limit) {
+        let same = q.sensor == p[0].sensor
+            && q.config == p[0].config
+            && q.limit == p[0].limit
+            && q.read == p[0].read;
+        if !same {
             bail!(
-                "shard {} labelled with other params or --limit than shard 0: rerun {} with the same flags",
+                "shard {} labelled with other params, --limit or drive flags (--layout, topics) than shard 0: rerun {} with the same flags",
                 r.shard,
                 rerun_flags(&[r.shard], c.n)
             );
@@ -136,12 +140,12 @@ fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
         .overridden_by(&p[0].config, "the shard reports' config")?;
     let wall_s = c.reports.iter().map(|r| r.wall_s).fold(0.0, f64::max);
     let threads = c.reports.iter().map(|r| r.threads).max().unwrap_or(1);
+    let read = p[0].read.drive_args()?;
     for (d, share) in c.drives.iter().enumerate() {
         let dir = entry(share).out_dir(out);
-        // The drive is read as its layout is detected (the shards' --layout and topic flags
-        // are not in their reports): the frame names and scans to check against.
-        let drive = drives::open(Path::new(&share.path), &drives::OpenOptions::default())
-            .with_context(|| format!("opening the drive {}", share.path))?;
+        // The drive is read as the shards read it (their --layout and topic flags, from
+        // their reports): the frame names and scans to check against.
+        let drive = read.open(Path::new(&share.path), None)?;
         let frames = &drive.frames()[..share.frames.min(drive.frames().len())];
         let names = crate::cmd::label::frame_names(drive.as_ref(), p[0].limit);
         if names.len() != share.frames {
