@@ -198,3 +198,46 @@ fn a_bag_whose_images_match_no_scan_projects_nothing_and_says_so() {
         "{err}"
     );
 }
+
+#[test]
+fn run_labels_every_good_frame_and_names_each_bad_one() {
+    // A simulated drive of 3 frames whose frame 1 is cut to 10 bytes: run's label stage labels
+    // frames 0 and 2, names 000001.bin, and the run exits 1 before projecting.
+    let tmp = tempfile::tempdir().unwrap();
+    let sim = tmp.path().join("sim");
+    ok(&run(&[
+        "simulate",
+        "--out",
+        sim.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--sensor",
+        "vlp-16",
+        "--image",
+        "64x24",
+    ]));
+    let seq = sim.join("sequences/00");
+    std::fs::write(seq.join("velodyne/000001.bin"), [0u8; 10]).unwrap();
+    let out = tmp.path().join("r");
+    let o = run(&[
+        "run",
+        seq.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--sensor",
+        "vlp-16",
+        "--epochs",
+        "1",
+        "--size",
+        "64x32",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("000001.bin") && err.contains("1 of 3 frames failed"),
+        "{err}"
+    );
+    assert!(out.join("labels/labels/000000.label").is_file());
+    assert!(out.join("labels/labels/000002.label").is_file());
+    assert!(!out.join("train/last.safetensors").exists());
+}

@@ -4,7 +4,7 @@
 
 pub mod stages;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use autolabel::io;
 use autolabel::label::{LabelParams, Labeller, Scores as LabelScores};
 use projector::dataset::{build_dataset_from, DatasetOptions, DatasetSummary, FrameOutcome};
@@ -63,7 +63,9 @@ pub fn label_drive(
     write_atomic(&out.join("config.toml"), params.to_toml_string().as_bytes())?;
     let pb = crate::ui::progress(frames.len() as u64, "label");
     type Frame = (usize, usize, Option<LabelScores>, Vec<String>);
-    let per: Vec<Frame> = (0..frames.len())
+    // Every frame is tried; a bad one is reported and the others go on (the stage fails at
+    // the end, naming each bad frame).
+    let results: Vec<Result<Frame>> = (0..frames.len())
         .into_par_iter()
         .map(|k| -> Result<_> {
             let (name, scan) = (&frames[k].name, &frames[k].scan);
@@ -95,8 +97,29 @@ pub fn label_drive(
             let warned = r.warnings.iter().map(|w| w.name()).collect();
             Ok((r.stats.points, r.stats.road, scores, warned))
         })
-        .collect::<Result<_>>()?;
+        .collect();
     pb.finish_and_clear();
+    let mut per: Vec<Frame> = Vec::with_capacity(results.len());
+    let mut failed = Vec::new();
+    for (k, r) in results.into_iter().enumerate() {
+        match r {
+            Ok(f) => per.push(f),
+            Err(e) => {
+                let e = e.context(format!("frame {}", frames[k].scan));
+                crate::ui::print_error(&e);
+                failed.push(frames[k].name.clone());
+            }
+        }
+    }
+    if !failed.is_empty() {
+        bail!(
+            "{} of {} frames failed to label ({}); the others are in {}",
+            failed.len(),
+            frames.len(),
+            failed.join(", "),
+            out.join("labels").display()
+        );
+    }
     if let Some(w) = self_check_warning(per.iter().map(|p| &p.3), out) {
         eprintln!("{w}");
     }
@@ -181,7 +204,7 @@ pub fn project_drive(
         .with_context(|| format!("projecting {root} into {}", out.display()))?;
     pb.finish_and_clear();
     if !summary.failed.is_empty() {
-        anyhow::bail!(
+        bail!(
             "{} of {} frames of {root} failed to project (see {}/manifest.json)",
             summary.failed.len(),
             n,
