@@ -33,25 +33,24 @@ pub fn voxel_groups(
     voxel: f32,
     keep: impl Fn(usize) -> bool,
 ) -> (Vec<u32>, Vec<usize>) {
-    let kept: Vec<u32> = (0..xyz.len() as u32)
-        .filter(|&i| keep(i as usize))
+    // One integer per point, `(x, y, z, index)` in 32 bits each (an i32 with its sign bit
+    // flipped orders as a u32): a plain integer sort, several times faster than sorting tuples.
+    let mut keyed: Vec<u128> = (0..xyz.len())
+        .filter(|&i| keep(i))
+        .map(|i| {
+            let c = xyz[i].map(|v| (floor_i32(v / voxel) as u32 ^ 0x8000_0000) as u128);
+            (c[0] << 96) | (c[1] << 64) | (c[2] << 32) | i as u128
+        })
         .collect();
-    let cubes: Vec<[i32; 3]> = kept
-        .iter()
-        .map(|&i| xyz[i as usize].map(|v| floor_i32(v / voxel)))
-        .collect();
-    let (order, keys) = match packed_sort(&kept, &cubes) {
-        Some(sorted) => sorted,
-        None => tuple_sort(&kept, &cubes),
-    };
+    keyed.sort_unstable();
     let mut starts = Vec::new();
-    for k in 0..keys.len() {
-        if k == 0 || keys[k - 1] != keys[k] {
+    for k in 0..keyed.len() {
+        if k == 0 || keyed[k - 1] >> 32 != keyed[k] >> 32 {
             starts.push(k);
         }
     }
-    starts.push(keys.len());
-    (order, starts)
+    starts.push(keyed.len());
+    (keyed.into_iter().map(|v| v as u32).collect(), starts)
 }
 
 /// `t.floor() as i32` for every `f32` (saturating, NaN to 0) without a call to libm's
@@ -64,63 +63,6 @@ fn floor_i32(t: f32) -> i32 {
     } else {
         i
     }
-}
-
-/// Bits per axis of a packed cube index, and the bits left for the point index.
-const AXIS_BITS: u32 = 14;
-const INDEX_BITS: u32 = 64 - 3 * AXIS_BITS;
-
-/// [`voxel_groups`]'s sort with each point's cube (relative to the smallest) and index packed
-/// into one `u64` (a plain integer sort, several times faster than sorting tuples); `None`
-/// when the cloud spans too many cubes or holds too many points for the packing.
-fn packed_sort(kept: &[u32], cubes: &[[i32; 3]]) -> Option<(Vec<u32>, Vec<u64>)> {
-    if kept.len() as u64 >= 1u64 << INDEX_BITS {
-        return None;
-    }
-    let mut lo = [i32::MAX; 3];
-    let mut hi = [i32::MIN; 3];
-    for c in cubes {
-        for a in 0..3 {
-            lo[a] = lo[a].min(c[a]);
-            hi[a] = hi[a].max(c[a]);
-        }
-    }
-    let span = (0..3)
-        .map(|a| hi[a] as i64 - lo[a] as i64)
-        .max()
-        .unwrap_or(0);
-    if span >= 1i64 << AXIS_BITS {
-        return None;
-    }
-    let mut packed: Vec<u64> = kept
-        .iter()
-        .zip(cubes)
-        .map(|(&i, c)| {
-            let k = (0..3).fold(0u64, |k, a| (k << AXIS_BITS) | (c[a] - lo[a]) as u64);
-            (k << INDEX_BITS) | i as u64
-        })
-        .collect();
-    packed.sort_unstable();
-    let mask = (1u64 << INDEX_BITS) - 1;
-    let order = packed.iter().map(|&v| (v & mask) as u32).collect();
-    let keys = packed.into_iter().map(|v| v >> INDEX_BITS).collect();
-    Some((order, keys))
-}
-
-/// [`voxel_groups`]'s sort of (cube, index) tuples, for any extent.
-fn tuple_sort(kept: &[u32], cubes: &[[i32; 3]]) -> (Vec<u32>, Vec<u64>) {
-    let mut keyed: Vec<([i32; 3], u32)> = kept.iter().zip(cubes).map(|(&i, &c)| (c, i)).collect();
-    keyed.sort_unstable();
-    // Distinct cubes as consecutive group ids (only equality of keys matters to the caller).
-    let mut keys = Vec::with_capacity(keyed.len());
-    let mut id = 0u64;
-    for k in 0..keyed.len() {
-        if k > 0 && keyed[k - 1].0 != keyed[k].0 {
-            id += 1;
-        }
-        keys.push(id);
-    }
-    (keyed.into_iter().map(|(_, i)| i).collect(), keys)
 }
 
 fn centroid(xyz: &[[f32; 3]], group: &[u32]) -> [f32; 3] {
@@ -283,31 +225,34 @@ mod tests {
     }
 
     #[test]
-    fn packed_and_tuple_sorts_group_alike() {
+    fn voxel_groups_match_a_tuple_sort() {
+        // Groups and order equal those of sorting (cube, index) tuples, negative cubes and
+        // cubes far apart included.
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let cubes: Vec<[i32; 3]> = (0..5000)
+        let mut xyz: Vec<[f32; 3]> = (0..5000)
             .map(|_| {
                 [
-                    rng.gen_range(-40..40),
-                    rng.gen_range(-40..40),
-                    rng.gen_range(-3..3),
+                    rng.gen_range(-10.0..10.0),
+                    rng.gen_range(-10.0..10.0),
+                    rng.gen_range(-1.0..1.0),
                 ]
             })
             .collect();
-        let kept: Vec<u32> = (0..5000).collect();
-        let (o1, k1) = packed_sort(&kept, &cubes).unwrap();
-        let (o2, k2) = tuple_sort(&kept, &cubes);
-        assert_eq!(o1, o2);
-        let starts = |k: &[u64]| {
-            (1..k.len())
-                .filter(|&i| k[i] != k[i - 1])
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(starts(&k1), starts(&k2));
-        // Too wide for the packing: the tuple sort takes over.
-        let wide = vec![[0, 0, 0], [1 << 20, 0, 0]];
-        assert!(packed_sort(&[0, 1], &wide).is_none());
+        xyz.push([1e7, -1e7, 0.0]);
+        let v = 0.25;
+        let (order, starts) = voxel_groups(&xyz, v, |i| i % 7 != 0);
+        let mut keyed: Vec<([i32; 3], u32)> = (0..xyz.len())
+            .filter(|i| i % 7 != 0)
+            .map(|i| (xyz[i].map(|c| (c / v).floor() as i32), i as u32))
+            .collect();
+        keyed.sort_unstable();
+        assert_eq!(order, keyed.iter().map(|k| k.1).collect::<Vec<_>>());
+        let want: Vec<usize> = (0..keyed.len())
+            .filter(|&k| k == 0 || keyed[k - 1].0 != keyed[k].0)
+            .chain([keyed.len()])
+            .collect();
+        assert_eq!(starts, want);
     }
 
     #[test]
