@@ -98,8 +98,8 @@ pub fn imu_poses(packets: &[OxtsPacket]) -> Vec<Matrix4<f64>> {
 }
 
 /// The lidar's world pose per frame from the OXTS files `oxts_dir/<name>.txt` of the frames
-/// named, and `T_velo_imu` (`calib_imu_to_velo.txt`). A missing or malformed record is an
-/// error naming its file.
+/// named, and `T_velo_imu` (`calib_imu_to_velo.txt`, a checked rigid transform). A missing
+/// or malformed record is an error naming its file.
 pub fn lidar_world_poses(
     oxts_dir: &Path,
     names: &[&str],
@@ -109,9 +109,10 @@ pub fn lidar_world_poses(
         .iter()
         .map(|n| read_packet(&oxts_dir.join(format!("{n}.txt"))))
         .collect::<Result<_, _>>()?;
-    let t_imu_velo = t_velo_imu
-        .try_inverse()
-        .ok_or_else(|| DriveError::invalid(oxts_dir, "calib_imu_to_velo.txt is not invertible"))?;
+    // A rigid transform (calib checked its rotation): inverted as an isometry, never fails.
+    let t_imu_velo = crate::poses::isometry(t_velo_imu)
+        .inverse()
+        .to_homogeneous();
     Ok(imu_poses(&packets)
         .into_iter()
         .map(|w| w * t_imu_velo)
