@@ -16,6 +16,7 @@
 //!   `D` for the raw images; the lidar-to-camera transform from `tf2_msgs/msg/TFMessage` on
 //!   `/tf_static`, chained from the point cloud's `frame_id` to the CameraInfo's.
 
+mod chunk;
 pub mod cdr;
 pub mod msgs;
 
@@ -31,6 +32,10 @@ use crate::error::DriveError;
 use crate::frame::{Frame, ImageData, Source};
 use crate::layout::{files, Layout};
 use crate::Drive;
+
+/// Bytes of a scan's or image's payload read when the bag is indexed: its ROS header (stamp
+/// and frame id) with room to spare.
+const HEADER_BYTES: u64 = 4096;
 
 /// Default largest gap between a scan's stamp and its image's, seconds.
 pub const DEFAULT_MAX_GAP_S: f64 = 0.05;
@@ -60,6 +65,7 @@ impl Default for McapOptions {
 #[derive(Debug, Clone)]
 struct MsgRef {
     chunk: usize,
+    channel: u16,
     entry: MessageIndexEntry,
     stamp_ns: u64,
 }
@@ -317,47 +323,49 @@ impl McapDrive {
                 .summary
                 .read_message_indexes(&self.map, chunk)
                 .map_err(|e| mcap_err(bag, e))?;
-            let mut entries: HashMap<u16, std::collections::VecDeque<MessageIndexEntry>> = idx
+            let is_stamped = |id: u16| id == lidar.id || images.iter().any(|c| c.id == id);
+            let info_of = |id: u16| infos.iter().position(|c| c.id == id);
+            // The messages this chunk must give, in offset order: every scan and image (its
+            // header), the CameraInfos not yet read, every static transform (whole).
+            let mut want: Vec<(MessageIndexEntry, Arc<Channel>)> = idx
                 .into_iter()
-                .map(|(c, mut v)| {
-                    v.sort_by_key(|e| e.offset);
-                    (c.id, v.into())
+                .filter(|(c, _)| {
+                    is_stamped(c.id)
+                        || info_of(c.id).is_some_and(|k| info_msgs[k].is_none())
+                        || tfs.iter().any(|t| t.id == c.id)
                 })
+                .flat_map(|(c, v)| v.into_iter().map(move |e| (e, c.clone())))
                 .collect();
-            let wanted = |id: u16| {
-                id == lidar.id
-                    || images.iter().any(|c| c.id == id)
-                    || infos.iter().any(|c| c.id == id)
-                    || tfs.iter().any(|c| c.id == id)
-            };
-            if !entries.keys().any(|&id| wanted(id)) {
+            if want.is_empty() {
                 continue;
             }
-            for m in self
-                .summary
-                .stream_chunk(&self.map, chunk)
-                .map_err(|e| mcap_err(bag, e))?
-            {
-                let m = m.map_err(|e| mcap_err(bag, e))?;
-                let id = m.channel.id;
-                let entry = entries.get_mut(&id).and_then(|q| q.pop_front());
-                if !wanted(id) {
-                    continue;
+            want.sort_by_key(|(e, _)| e.offset);
+            let in_chunk = |w: String| DriveError::invalid(bag, format!("chunk {ci}: {w}"));
+            let mut cur = chunk::Cursor::open(&self.map, chunk).map_err(in_chunk)?;
+            for (entry, ch) in want {
+                let (id, topic) = (ch.id, &ch.topic);
+                let max = if is_stamped(id) { HEADER_BYTES } else { u64::MAX };
+                let m = cur.message(entry.offset, max).map_err(in_chunk)?;
+                if m.channel != id {
+                    return Err(in_chunk(format!(
+                        "the index puts a message of `{topic}` at offset {}, the record there is of channel {}",
+                        entry.offset, m.channel
+                    )));
                 }
-                let entry = entry.ok_or_else(|| {
-                    DriveError::invalid(
-                        bag,
-                        format!(
-                            "chunk {ci}: a message of `{}` missing from the chunk's index",
-                            m.channel.topic
-                        ),
-                    )
-                })?;
-                let topic = &m.channel.topic;
-                if id == lidar.id || images.iter().any(|c| c.id == id) {
-                    let h = msgs::read_header(&m.data).map_err(|e| bad(topic, e))?;
+                if is_stamped(id) {
+                    let h = match msgs::read_header(&m.data) {
+                        Ok(h) => h,
+                        // A header longer than the prefix read: read the whole message.
+                        Err(_) if m.len > m.data.len() as u64 => {
+                            let whole = read_message(&self.map, chunk, &entry, id)
+                                .map_err(in_chunk)?;
+                            msgs::read_header(&whole).map_err(|e| bad(topic, e))?
+                        }
+                        Err(e) => return Err(bad(topic, e)),
+                    };
                     let r = MsgRef {
                         chunk: ci,
+                        channel: id,
                         entry,
                         stamp_ns: h.stamp_ns,
                     };
@@ -369,7 +377,7 @@ impl McapDrive {
                     } else if let Some(k) = images.iter().position(|c| c.id == id) {
                         out.images[k].push(r);
                     }
-                } else if let Some(k) = infos.iter().position(|c| c.id == id) {
+                } else if let Some(k) = info_of(id) {
                     if info_msgs[k].is_none() {
                         info_msgs[k] =
                             Some(msgs::read_camera_info(&m.data).map_err(|e| bad(topic, e))?);
@@ -459,12 +467,26 @@ impl McapDrive {
     }
 
     fn message(&self, r: &MsgRef) -> Result<Vec<u8>, DriveError> {
-        let m = self
-            .summary
-            .seek_message(&self.map, self.chunk(r.chunk), &r.entry)
-            .map_err(|e| mcap_err(&self.bag, e))?;
-        Ok(m.data.into_owned())
+        read_message(&self.map, self.chunk(r.chunk), &r.entry, r.channel)
+            .map_err(|w| DriveError::invalid(&self.bag, format!("chunk {}: {w}", r.chunk)))
     }
+}
+
+/// The whole payload of the message `entry` of channel `channel` in the chunk `index`.
+fn read_message(
+    map: &[u8],
+    index: &ChunkIndex,
+    entry: &MessageIndexEntry,
+    channel: u16,
+) -> Result<Vec<u8>, String> {
+    let m = chunk::Cursor::open(map, index)?.message(entry.offset, u64::MAX)?;
+    if m.channel != channel {
+        return Err(format!(
+            "the record at offset {} is of channel {}, not {channel}",
+            entry.offset, m.channel
+        ));
+    }
+    Ok(m.data)
 }
 
 struct Index {
