@@ -475,3 +475,56 @@ fn merge_reads_the_drives_with_the_shards_drive_flags_and_refuses_mixed_ones() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("drive flags"), "{err}");
 }
+
+#[test]
+fn project_merge_reads_the_drives_with_the_shards_flags_and_refuses_mixed_or_changed_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let list = fleet(dir.path());
+    let l = s(&list);
+    let labels = dir.path().join("labels");
+    ok(&["label", "--drives", l, "--out", s(&labels), "--sensor", "vlp-16"]);
+    let project = |out: &Path, shard: &str, extra: &[&str]| {
+        let mut a = vec![
+            "project",
+            "--drives",
+            l,
+            "--labels",
+            s(&labels),
+            "--out",
+            s(out),
+            "--shard",
+            shard,
+        ];
+        a.extend_from_slice(extra);
+        roadlabel(&a)
+    };
+    // Both shards with --layout kitti: the reports record it, merge reads the drives so.
+    let same = dir.path().join("same");
+    for k in ["0/2", "1/2"] {
+        assert!(project(&same, k, &["--layout", "kitti"]).status.success());
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(same.join("shards/1-of-2.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["payload"]["read"]["layout"], "kitti", "{report}");
+    ok(&["merge", s(&same)]);
+    // One shard forced the layout, the other detected it: merge refuses, naming the flags.
+    let mixed = dir.path().join("mixed");
+    assert!(project(&mixed, "0/2", &["--layout", "kitti"]).status.success());
+    assert!(project(&mixed, "1/2", &[]).status.success());
+    let o = roadlabel(&["merge", s(&mixed)]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("drive flags"), "{err}");
+    // A drive that lost a scan after the shards ran: merge refuses, naming the drive.
+    let changed = dir.path().join("changed");
+    for k in ["0/2", "1/2"] {
+        assert!(project(&changed, k, &[]).status.success());
+    }
+    let d1 = dir.path().join("fleet/d1/sequences/00");
+    std::fs::remove_file(d1.join("velodyne/000003.bin")).unwrap();
+    let o = roadlabel(&["merge", s(&changed)]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("the drive changed") && err.contains("d1"), "{err}");
+}

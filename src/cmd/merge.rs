@@ -196,8 +196,28 @@ fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
 
 fn merge_project(out: &Path, c: &Checked) -> Result<usize> {
     let p: Vec<ProjectShard> = payloads(c, out)?;
+    for (r, q) in c.reports.iter().zip(&p) {
+        if q.read != p[0].read || q.calib != p[0].calib {
+            bail!(
+                "shard {} read the drives with other drive flags (--layout, topics, --calib) than shard 0: rerun {} with the same flags",
+                r.shard,
+                rerun_flags(&[r.shard], c.n)
+            );
+        }
+    }
+    let read = p[0].read.drive_args()?;
     for (d, share) in c.drives.iter().enumerate() {
         let dir = entry(share).out_dir(out);
+        // The drive is read as the shards read it: it must still have the frames they had.
+        let drive = read.open(Path::new(&share.path), p[0].calib.as_deref())?;
+        if drive.frames().len() != share.frames {
+            bail!(
+                "{}: {} frames now, {} when the shards ran: the drive changed, rerun every shard",
+                share.path,
+                drive.frames().len(),
+                share.frames
+            );
+        }
         let parts: Vec<Manifest> = p.iter().map(|q| q.manifests[d].clone()).collect();
         for (r, m) in c.reports.iter().zip(&parts) {
             if m.settings() != parts[0].settings() {

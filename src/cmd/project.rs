@@ -79,6 +79,12 @@ pub struct Args {
 pub struct ProjectShard {
     /// Per drive: the manifest of the shard's frames.
     pub manifests: Vec<projector::dataset::Manifest>,
+    /// How the drives were read (`--layout`, the bag's topics); absent in older reports.
+    #[serde(default)]
+    pub read: super::drive_args::ReadFlags,
+    /// `--calib`, the calibration the drives were opened with (`None`: each drive's own).
+    #[serde(default)]
+    pub calib: Option<std::path::PathBuf>,
 }
 
 fn load_params(args: &Args) -> Result<ProjectParams> {
@@ -206,8 +212,12 @@ pub fn run(args: Args) -> Result<()> {
             failed,
             wall_s: t0.elapsed().as_secs_f64(),
         };
-        let path =
-            super::shard::write_report(&args.out, "project", run, ProjectShard { manifests })?;
+        let payload = ProjectShard {
+            manifests,
+            read: (&args.read).into(),
+            calib: args.calib.clone(),
+        };
+        let path = super::shard::write_report(&args.out, "project", run, payload)?;
         println!(
             "{}",
             super::shard::report_line(spec, done, skipped, nfail, &path)
