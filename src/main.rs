@@ -3,9 +3,9 @@
 //! (0 success, 1 the work failed, 2 bad usage, 130 interrupted by SIGINT / SIGTERM after the
 //! frames in flight and the summary were written).
 
+mod chain;
 mod cmd;
 mod fsutil;
-mod pipeline;
 mod ui;
 
 use clap::{Parser, Subcommand};

@@ -16,6 +16,44 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
+/// A progress bar that shows what [`pipeline`] reports: frames done, each bad frame's error
+/// (with its causes), notes.
+pub struct BarProgress(ProgressBar);
+
+impl BarProgress {
+    /// A bar titled `what`, over `len` frames until the run says how many it labels.
+    pub fn new(len: u64, what: &str) -> Self {
+        BarProgress(progress(len, what))
+    }
+
+    /// Clears the bar.
+    pub fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
+impl pipeline::Progress for BarProgress {
+    fn start(&self, frames: usize) {
+        self.0.set_length(frames as u64);
+    }
+    fn tick(&self) {
+        self.0.inc(1);
+    }
+    fn failed(&self, scan: &str, error: &pipeline::PipelineError) {
+        self.0.suspend(|| {
+            eprintln!("error: frame {scan}");
+            let mut cause: Option<&dyn std::error::Error> = Some(error);
+            while let Some(c) = cause {
+                eprintln!("  caused by: {c}");
+                cause = c.source();
+            }
+        });
+    }
+    fn note(&self, text: &str) {
+        self.0.suspend(|| eprintln!("note: {text}"));
+    }
+}
+
 /// Print an error and its chain of causes to stderr.
 pub fn print_error(e: &anyhow::Error) {
     eprintln!("error: {e}");

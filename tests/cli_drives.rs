@@ -200,9 +200,11 @@ fn a_bag_whose_images_match_no_scan_projects_nothing_and_says_so() {
 }
 
 #[test]
-fn run_labels_every_good_frame_and_names_each_bad_one() {
-    // A simulated drive of 3 frames whose frame 1 is cut to 10 bytes: run's label stage labels
-    // frames 0 and 2, names 000001.bin, and the run exits 1 before projecting.
+fn run_labels_every_good_frame_goes_on_with_them_and_a_rerun_labels_only_the_bad_one() {
+    // A simulated drive of 3 frames whose frame 1 is cut to 10 bytes: run's label stage (the
+    // library loop `roadlabel label` uses) labels frames 0 and 2 and names 000001.bin; the run
+    // projects and trains on the others, records no stage as done and exits 1. With the scan
+    // restored, a rerun labels only frame 1, trains from scratch and exits 0.
     let tmp = tempfile::tempdir().unwrap();
     let sim = tmp.path().join("sim");
     ok(&run(&[
@@ -217,9 +219,11 @@ fn run_labels_every_good_frame_and_names_each_bad_one() {
         "64x24",
     ]));
     let seq = sim.join("sequences/00");
-    std::fs::write(seq.join("velodyne/000001.bin"), [0u8; 10]).unwrap();
+    let scan = seq.join("velodyne/000001.bin");
+    let good = std::fs::read(&scan).unwrap();
+    std::fs::write(&scan, [0u8; 10]).unwrap();
     let out = tmp.path().join("r");
-    let o = run(&[
+    let args = [
         "run",
         seq.to_str().unwrap(),
         "--out",
@@ -230,14 +234,49 @@ fn run_labels_every_good_frame_and_names_each_bad_one() {
         "1",
         "--size",
         "64x32",
-    ]);
+    ];
+    let o = run(&args);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("000001.bin") && err.contains("1 of 3 frames failed"),
+        err.contains("000001.bin") && err.contains("1 of 3 frames failed to label"),
         "{err}"
     );
     assert!(out.join("labels/labels/000000.label").is_file());
     assert!(out.join("labels/labels/000002.label").is_file());
-    assert!(!out.join("train/last.safetensors").exists());
+    assert!(
+        out.join("labels/stats/000002.json").is_file(),
+        "label's stats"
+    );
+    assert!(
+        out.join("train/last.safetensors").is_file(),
+        "trained on the others"
+    );
+    let json = |p: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(p)).unwrap()).unwrap()
+    };
+    let stages = json("stages.json");
+    assert_eq!(stages["partial"], true, "{stages}");
+    assert_eq!(stages["done"].as_array().unwrap().len(), 0, "{stages}");
+    let m = json("dataset/manifest.json");
+    assert_eq!(m["failed"][0]["frame"], "000001", "{m}");
+
+    std::fs::write(&scan, good).unwrap();
+    let o = run(&args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("redone from scratch"), "{err}");
+    let summary = json("labels/summary.json");
+    assert_eq!(summary["labelled"], 1, "{summary}");
+    assert_eq!(summary["skipped_done"], 2, "{summary}");
+    assert_eq!(summary["frames_with_labels"], 3, "{summary}");
+    let stages = json("stages.json");
+    assert!(stages.get("partial").is_none(), "{stages}");
+    assert_eq!(
+        json("dataset/manifest.json")["failed"]
+            .as_array()
+            .unwrap()
+            .len(),
+        0
+    );
 }

@@ -482,7 +482,15 @@ fn project_merge_reads_the_drives_with_the_shards_flags_and_refuses_mixed_or_cha
     let list = fleet(dir.path());
     let l = s(&list);
     let labels = dir.path().join("labels");
-    ok(&["label", "--drives", l, "--out", s(&labels), "--sensor", "vlp-16"]);
+    ok(&[
+        "label",
+        "--drives",
+        l,
+        "--out",
+        s(&labels),
+        "--sensor",
+        "vlp-16",
+    ]);
     let project = |out: &Path, shard: &str, extra: &[&str]| {
         let mut a = vec![
             "project",
@@ -510,7 +518,9 @@ fn project_merge_reads_the_drives_with_the_shards_flags_and_refuses_mixed_or_cha
     ok(&["merge", s(&same)]);
     // One shard forced the layout, the other detected it: merge refuses, naming the flags.
     let mixed = dir.path().join("mixed");
-    assert!(project(&mixed, "0/2", &["--layout", "kitti"]).status.success());
+    assert!(project(&mixed, "0/2", &["--layout", "kitti"])
+        .status
+        .success());
     assert!(project(&mixed, "1/2", &[]).status.success());
     let o = roadlabel(&["merge", s(&mixed)]);
     assert!(!o.status.success());
@@ -526,5 +536,8 @@ fn project_merge_reads_the_drives_with_the_shards_flags_and_refuses_mixed_or_cha
     let o = roadlabel(&["merge", s(&changed)]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("the drive changed") && err.contains("d1"), "{err}");
+    assert!(
+        err.contains("the drive changed") && err.contains("d1"),
+        "{err}"
+    );
 }

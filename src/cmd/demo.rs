@@ -13,18 +13,19 @@
 //! a rerun skips them; an interrupted training resumes), `results.md`, `results.json`,
 //! `curves.png`, `montage.png`, `sweep.png` (with `--sweep`), and one sub-folder per stage:
 //! `sim/{train,lidar,val}` (drives, with `scene.toml`), `labels/{train,lidar,val}` (labels,
-//! `ply/`, `config.toml`, `summary.json` with the labeller's scores), `dataset/{train,lidar,val}`
+//! `stats/`, `ply/`, `config.toml`, `summary.json` as `roadlabel label` writes them, `scores.json`
+//! with the labeller's scores), `dataset/{train,lidar,val}`
 //! (projected), `sets/{2d,proj,mix}` (the composed training sets), `runs/<model>` (each
 //! training run) and `eval/<model>.json`.
 
 mod report;
 
-use crate::pipeline::{
+use crate::chain::{
     compose, label_drive, open_drive, project_drive, simulate_drive, train_model, Compose,
     LabelSummary, Source,
 };
 
-use crate::pipeline::stages::{write_atomic, Stages};
+use crate::chain::stages::{write_atomic, Stages};
 use anyhow::{bail, Context, Result};
 use report::ModelRow;
 use serde::{Deserialize, Serialize};
@@ -398,11 +399,20 @@ pub fn run(a: Args) -> Result<()> {
         stage(&mut st, &format!("label-{w}"), || {
             let s = label_drive(
                 open_drive(&drive(w))?.as_ref(),
-                &lparams,
+                (&cfg.sensor, &lparams),
                 &out.join("labels").join(w),
                 ply,
                 Some(&drive(w).join("labels")),
             )?;
+            // The demo's drives are simulated: a frame that fails to label is a defect, and
+            // the demo stops there (`roadlabel run` goes on with the other frames).
+            if !s.failed.is_empty() {
+                bail!(
+                    "{} frames of the simulated {w} drive failed to label ({})",
+                    s.failed.len(),
+                    s.failed.join(", ")
+                );
+            }
             if let Some(r) = s.road_prf {
                 eprintln!(
                     "autolabel on the {w} drive: road precision {:.1}%, recall {:.1}%",
@@ -423,6 +433,7 @@ pub fn run(a: Args) -> Result<()> {
                 &pparams,
                 0,
                 &format!("proj {w}"),
+                &[],
             )
             .map(|_| ())
         })?;
@@ -536,8 +547,8 @@ pub fn run(a: Args) -> Result<()> {
     let gap = 100.0 * (d2.iou_mean - pr.iou_mean);
     let mix_delta = 100.0 * (mx.iou_mean - d2.iou_mean);
     let label_train: LabelSummary = serde_json::from_str(
-        &std::fs::read_to_string(out.join("labels/train/summary.json"))
-            .context("reading labels/train/summary.json")?,
+        &std::fs::read_to_string(out.join("labels/train/scores.json"))
+            .context("reading labels/train/scores.json")?,
     )
     .unwrap_or(LabelSummary {
         frames: 0,
@@ -546,6 +557,7 @@ pub fn run(a: Args) -> Result<()> {
         scores: None,
         road_prf: None,
         ground_prf: None,
+        failed: Vec::new(),
     });
     let manifest: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(ds_train.join("manifest.json"))

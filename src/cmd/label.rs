@@ -1,16 +1,11 @@
 //! `roadlabel label INPUT --out DIR`: label lidar scans as road / other ground / not ground.
 
 use crate::cmd::drive_args::DriveArgs;
-use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
-use autolabel::io;
-use autolabel::label::params::CheckParams;
-use autolabel::label::{checks, presets, LabelParams, LabelResult, Labeller, Mount};
-use rayon::prelude::*;
-use serde_json::json;
+use autolabel::label::{presets, LabelParams, Labeller};
+use pipeline::LabelOptions;
+pub use pipeline::{frame_names, write_summary, DriveRun, Summary};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 /// Label lidar scans: road (40), other ground (49), not ground (99), unknown (0).
@@ -109,104 +104,6 @@ pub fn frame_name(path: &Path) -> String {
 /// The scan files of INPUT (a file, `velodyne/`, or a folder of scans), sorted by name.
 pub fn list_scans(input: &Path) -> Result<Vec<PathBuf>> {
     Ok(drives::kitti::list_scans(input)?)
-}
-
-fn label_one(
-    lab: &Labeller,
-    drive: &dyn drives::Drive,
-    i: usize,
-    out: &Path,
-    ply: bool,
-    repeat: u32,
-) -> Result<LabelResult> {
-    let frame = &drive.frames()[i];
-    let scan = &frame.scan;
-    let cloud = drive.read_scan(i)?;
-    if cloud.is_empty() {
-        anyhow::bail!("{scan}: the scan holds no points");
-    }
-    let mut r = lab
-        .label(&cloud)
-        .with_context(|| format!("labelling {scan}"))?;
-    if repeat > 1 {
-        let mut ms = vec![r.stats.ms_total];
-        for _ in 1..repeat {
-            ms.push(lab.label(&cloud)?.stats.ms_total);
-        }
-        ms.sort_by(|a, b| a.total_cmp(b));
-        r.stats.ms_total = ms[ms.len() / 2];
-    }
-    write_frame(frame, out, ply, &cloud, &r, None)?;
-    Ok(r)
-}
-
-/// Write a labelled frame's outputs: PLY (when asked for), stats (with `extra` under
-/// `accumulate`), then the label file, whose presence marks the frame done.
-pub(crate) fn write_frame(
-    frame: &drives::Frame,
-    out: &Path,
-    ply: bool,
-    cloud: &autolabel::PointCloud,
-    r: &LabelResult,
-    extra: Option<serde_json::Value>,
-) -> Result<()> {
-    let name = &frame.name;
-    let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
-    if ply {
-        io::write_cloud(
-            out.join("ply").join(format!("{name}.ply")),
-            cloud,
-            Some(&raw),
-        )?;
-    }
-    let stats = json!({
-        "frame": name,
-        "scan": frame.scan.to_string(),
-        "stats": r.stats,
-        "mount": r.mount,
-        "mount_estimate": r.mount_estimate,
-        "warnings": r.warnings,
-        "planes": r.planes,
-        "accumulate": extra,
-        "units": {"ms_*": "milliseconds", "height_m": "metres", "roll_deg/pitch_deg": "degrees",
-                  "planes": "levelled frame: normal up, normal . p + offset = height above the plane"},
-    });
-    write_atomic(
-        &out.join("stats").join(format!("{name}.json")),
-        serde_json::to_string(&stats)?.as_bytes(),
-    )?;
-    // The label file last: its presence marks the frame done.
-    io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
-    Ok(())
-}
-
-/// Whether a frame's outputs are complete and newer than its scan: the label file (written
-/// last), its stats, its PLY when asked for. A scan rewritten after its label is redone.
-fn frame_done(out: &Path, frame: &drives::Frame, ply: bool) -> bool {
-    let (name, scan) = (&frame.name, frame.scan.file());
-    let label = out.join("labels").join(format!("{name}.label"));
-    let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    let fresh = match (mtime(&label), mtime(scan)) {
-        (Some(l), Some(s)) => l >= s,
-        _ => false,
-    };
-    fresh
-        && out.join("stats").join(format!("{name}.json")).is_file()
-        && (!ply || out.join("ply").join(format!("{name}.ply")).is_file())
-}
-
-/// What labelling one drive's frames did.
-pub struct DriveRun {
-    /// Labelling time of each frame labelled now, milliseconds.
-    pub labelled_ms: Vec<f64>,
-    /// Frames already done.
-    pub skipped: usize,
-    /// Scans that failed, with the error.
-    pub failed: Vec<(String, String)>,
-    /// Frames labelled or tried now.
-    pub tried: usize,
-    /// Frames not started because an interrupt arrived.
-    pub not_started: usize,
 }
 
 /// The shard part of `label`'s report (`shards/K-of-N.json`): what `roadlabel merge` needs to
@@ -369,15 +266,8 @@ pub fn run(args: Args) -> Result<()> {
     }
 }
 
-/// The names of a drive's first `limit` frames (all without a limit), in order.
-pub fn frame_names(drive: &dyn drives::Drive, limit: Option<usize>) -> Vec<String> {
-    let frames = drive.frames();
-    let n = limit.map_or(frames.len(), |n| n.min(frames.len()));
-    frames[..n].iter().map(|f| f.name.clone()).collect()
-}
-
-/// Labels the frames `range` of `drive` into `out` (a shard writes no `config.toml`:
-/// `roadlabel merge` does, once every shard has reported).
+/// Labels the frames `range` of `drive` into `out` with a progress bar (a shard writes no
+/// `config.toml`: `roadlabel merge` does, once every shard has reported).
 fn label_drive(
     lab: &Labeller,
     args: &Args,
@@ -385,234 +275,14 @@ fn label_drive(
     drive: &dyn drives::Drive,
     range: std::ops::Range<usize>,
 ) -> Result<DriveRun> {
-    let frames = drive.frames();
-    for sub in ["labels", "stats"].iter().chain(args.ply.then_some(&"ply")) {
-        std::fs::create_dir_all(out.join(sub))
-            .with_context(|| format!("creating {}", out.join(sub).display()))?;
-    }
-    let poses = match lab.params().accumulate.scans {
-        0 => None,
-        _ => super::label_accumulate::drive_poses(drive)?,
+    let opts = LabelOptions {
+        ply: if args.ply { usize::MAX } else { 0 },
+        force: args.force,
+        repeat: args.repeat,
+        write_config: args.shard.is_none(),
     };
-    // A drive without poses is labelled scan by scan: its config.toml says so.
-    let config = match poses {
-        None if lab.params().accumulate.scans > 0 => {
-            let mut p = lab.params().clone();
-            p.accumulate.scans = 0;
-            p.to_toml_string()
-        }
-        _ => lab.params().to_toml_string(),
-    };
-    let before = std::fs::read_to_string(out.join("config.toml")).ok();
-    let changed = before.as_deref().is_some_and(|b| b != config);
-    if changed && !args.force {
-        eprintln!(
-            "note: {} was labelled with other parameters (its config.toml differs): every frame is labelled again",
-            out.display()
-        );
-    }
-    if args.shard.is_none() {
-        write_atomic(&out.join("config.toml"), config.as_bytes())?;
-    }
-    let redo = args.force || changed;
-    let todo: Vec<usize> = range
-        .clone()
-        .filter(|&i| redo || !frame_done(out, &frames[i], args.ply))
-        .collect();
-    let skipped = range.len() - todo.len();
-    let pb = crate::ui::progress(todo.len() as u64, "label");
-    let failures = Mutex::new(Vec::new());
-    let not_started = AtomicUsize::new(0);
-    let report = |i: usize, e: anyhow::Error| {
-        let s = &frames[i].scan;
-        let e = e.context(format!("frame {s}"));
-        pb.suspend(|| crate::ui::print_error(&e));
-        failures
-            .lock()
-            .map(|mut f| f.push((s.to_string(), format!("{e:#}"))))
-            .ok();
-    };
-    let labelled_ms: Vec<f64> = match &poses {
-        Some(poses) => super::label_accumulate::label_frames(
-            lab,
-            drive,
-            &todo,
-            poses,
-            (out, args.ply),
-            &|| pb.inc(1),
-            &report,
-            &not_started,
-        ),
-        None => todo
-            .par_iter()
-            .filter_map(|&i| {
-                if durable::interrupt::requested() {
-                    not_started.fetch_add(1, Ordering::Relaxed);
-                    return None;
-                }
-                let r = label_one(lab, drive, i, out, args.ply, args.repeat);
-                pb.inc(1);
-                match r {
-                    Ok(r) => Some(r.stats.ms_total),
-                    Err(e) => {
-                        report(i, e);
-                        None
-                    }
-                }
-            })
-            .collect(),
-    };
-    pb.finish_and_clear();
-    let mut failed = failures.into_inner().unwrap_or_default();
-    failed.sort();
-    Ok(DriveRun {
-        labelled_ms,
-        skipped,
-        failed,
-        tried: todo.len(),
-        not_started: not_started.into_inner(),
-    })
-}
-
-/// What a folder's `summary.json` says beside the per-frame stats.
-pub struct Summary<'a> {
-    /// The input as given.
-    pub input: &'a str,
-    /// The sensor preset.
-    pub sensor: &'a str,
-    /// The names of every frame of the input (in order).
-    pub frames: &'a [String],
-    /// Wall time, seconds.
-    pub wall_s: f64,
-    /// Worker threads.
-    pub threads: usize,
-}
-
-/// Writes `out/summary.json` (the totals and warnings over every labelled frame of the
-/// folder) and returns `label`'s last line. `roadlabel merge` writes it this way too.
-pub fn write_summary(
-    out: &Path,
-    s: &Summary,
-    run: &DriveRun,
-    checks: &CheckParams,
-) -> Result<String> {
-    let mut ms = run.labelled_ms.clone();
-    ms.sort_by(|a, b| a.total_cmp(b));
-    let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
-    let failures: Vec<&str> = run.failed.iter().map(|f| f.0.as_str()).collect();
-    let folder = FolderSummary::read(out, s.frames, checks)?;
-    let summary = json!({
-        "input": s.input,
-        "sensor": s.sensor,
-        "frames": s.frames.len(),
-        "labelled": run.labelled_ms.len(),
-        "skipped_done": run.skipped,
-        "failed": failures,
-        "interrupted_not_started": run.not_started,
-        "frames_with_labels": folder.frames,
-        "points": folder.counts[0],
-        "road": folder.counts[1],
-        "other_ground": folder.counts[2],
-        "not_ground": folder.counts[3],
-        "unknown": folder.counts[4],
-        "warnings": folder.by_name,
-        "frames_with_warnings": folder.warned,
-        "median_ms_per_scan": median,
-        "wall_s": s.wall_s,
-        "threads": s.threads,
-        "units": {"wall_s": "seconds", "median_ms_per_scan": "milliseconds (this invocation's frames)",
-                  "points/road/...": "points, over every labelled frame of the folder"},
-    });
-    write_atomic(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    Ok(format!(
-        "labelled {} frames ({} already done, {} failed) in {:.2} s; median {:.2} ms/scan; {} warnings on {} frames{}; output {}",
-        run.labelled_ms.len(),
-        run.skipped,
-        run.failed.len(),
-        s.wall_s,
-        median,
-        folder.total_warnings(),
-        folder.warned.len(),
-        folder.names_line(),
-        out.display()
-    ))
-}
-
-/// The folder's totals over every frame with labels (this run's and earlier runs'), from
-/// the per-frame stats files, and the self-check warnings, including mount jumps between
-/// consecutive frames (name order).
-struct FolderSummary {
-    /// Frames with a stats file.
-    frames: usize,
-    /// Points, road, other ground, not ground, unknown.
-    counts: [u64; 5],
-    /// Warning name -> number of frames with it.
-    by_name: std::collections::BTreeMap<String, usize>,
-    /// Frame -> its warnings.
-    warned: std::collections::BTreeMap<String, Vec<serde_json::Value>>,
-}
-
-impl FolderSummary {
-    fn read(out: &Path, frames: &[String], checks: &CheckParams) -> Result<Self> {
-        let mut f = FolderSummary {
-            frames: 0,
-            counts: [0; 5],
-            by_name: Default::default(),
-            warned: Default::default(),
-        };
-        let mut prev: Option<Mount> = None;
-        for name in frames {
-            let path = out.join("stats").join(format!("{name}.json"));
-            let Ok(text) = std::fs::read_to_string(&path) else {
-                prev = None;
-                continue;
-            };
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a stats file", path.display()))?;
-            f.frames += 1;
-            for (k, key) in ["points", "road", "other_ground", "not_ground", "unknown"]
-                .iter()
-                .enumerate()
-            {
-                f.counts[k] += v["stats"][key].as_u64().unwrap_or(0);
-            }
-            let mut w: Vec<serde_json::Value> =
-                v["warnings"].as_array().cloned().unwrap_or_default();
-            let est: Option<Mount> = serde_json::from_value(v["mount_estimate"].clone()).ok();
-            if let (Some(a), Some(b)) = (&prev, &est) {
-                if let Some(j) = checks::mount_jump(a, b, checks) {
-                    w.push(serde_json::to_value(j)?);
-                }
-            }
-            prev = est;
-            for x in &w {
-                let n = x["warning"].as_str().unwrap_or("unknown").to_string();
-                *f.by_name.entry(n).or_default() += 1;
-            }
-            if !w.is_empty() {
-                f.warned.insert(name.clone(), w);
-            }
-        }
-        Ok(f)
-    }
-
-    fn total_warnings(&self) -> usize {
-        self.by_name.values().sum()
-    }
-
-    /// ` (name: count, ...)` or nothing.
-    fn names_line(&self) -> String {
-        if self.by_name.is_empty() {
-            return String::new();
-        }
-        let parts: Vec<String> = self
-            .by_name
-            .iter()
-            .map(|(k, v)| format!("{k}: {v}"))
-            .collect();
-        format!(" ({})", parts.join(", "))
-    }
+    let progress = crate::ui::BarProgress::new(range.len() as u64, "label");
+    let run = pipeline::label_drive(lab, drive, out, range, &opts, &progress)?;
+    progress.finish();
+    Ok(run)
 }

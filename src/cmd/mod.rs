@@ -7,7 +7,6 @@ pub mod eval;
 pub mod eval_labels;
 pub mod info;
 pub mod label;
-pub mod label_accumulate;
 pub mod merge;
 pub mod out_layout;
 pub mod plan;

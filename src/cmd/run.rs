@@ -4,9 +4,9 @@
 //! drive has them). `DIR/stages.json` records the finished stages; a rerun continues from the
 //! first unfinished one (an interrupted training resumes from its last checkpoint).
 
+use crate::chain::stages::{write_atomic, Stages};
+use crate::chain::{compose, label_drive, project_drive, train_model, Compose, Source};
 use crate::cmd::drive_args::DriveArgs;
-use crate::pipeline::stages::{write_atomic, Stages};
-use crate::pipeline::{compose, label_drive, project_drive, train_model, Compose, Source};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -20,7 +20,7 @@ roadlabel run ../shared/data/semantickitti/sequences/00 --out runs/seq00\n  \
 roadlabel run ../shared/data/kitti-object/training --out runs/obj --calib ../shared/data/kitti-object/training/calib\n  \
 roadlabel run sim/sequences/00 --out runs/sim --epochs 4 --size 320x96 --encoder resnet18\n  \
 roadlabel run 2011_09_26/2011_09_26_drive_0001_sync --out runs/raw   (KITTI raw; also KITTI-360, nuScenes, .mcap)\n\n\
-Writes DIR/labels (labels/, summary.json, config.toml), DIR/dataset (the projected training\n\
+Writes DIR/labels (as `roadlabel label` does, and scores.json), DIR/dataset (the projected training\n\
 data; every 5th frame val), DIR/sets/mix when the drive has dense road masks, DIR/train (the run)\n\
 and DIR/stages.json. Ground-truth labels in DRIVE/labels (SemanticKITTI) are used only to score\n\
 the labeller. A drive without cameras (a folder of LAS scans) is refused: there is nothing to train on.")]
@@ -105,29 +105,59 @@ pub fn run(a: Args) -> Result<()> {
     let lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
     let _lock = crate::fsutil::lock_folder(&a.out)?;
     let mut st = Stages::load(&a.out)?;
-    let run_stage =
-        |st: &mut Stages, name: &str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {
+    // A stage is recorded done only when every earlier stage of this run was complete: after a
+    // label stage with bad frames the run goes on with the others, records nothing more, and
+    // a rerun (once the scans are fixed) labels only the frames missing and redoes the rest.
+    let mut partial = false;
+    let train_dir = a.out.join("train");
+    if st.partial && train_dir.exists() {
+        eprintln!(
+            "note: the last run went on past frames that failed to label; its training ({}) is redone from scratch",
+            train_dir.display()
+        );
+        std::fs::remove_dir_all(&train_dir)
+            .with_context(|| format!("removing {}", train_dir.display()))?;
+    }
+    let mut run_stage =
+        |st: &mut Stages, name: &str, f: &mut dyn FnMut() -> Result<bool>| -> Result<()> {
             if st.is_done(name) {
                 eprintln!("{name}: done before, skipped");
                 return Ok(());
             }
             let t = Instant::now();
-            f().with_context(|| format!("stage {name}"))?;
+            let complete = f().with_context(|| format!("stage {name}"))?;
             let dt = t.elapsed().as_secs_f64();
+            if !complete && !partial {
+                st.set_partial(true)?;
+            }
+            partial |= !complete;
+            if partial {
+                eprintln!("{name}: {dt:.1} s (not recorded as done: frames failed to label)");
+                return Ok(());
+            }
             eprintln!("{name}: {dt:.1} s");
             st.finish(name, dt)
         };
     let labels = a.out.join("labels");
     let truth = a.drive.join("labels");
+    let mut unlabelled: Vec<String> = Vec::new();
     run_stage(&mut st, "label", &mut || {
         let s = label_drive(
             drive.as_ref(),
-            &lparams,
+            (&a.sensor, &lparams),
             &labels,
             if a.ply { usize::MAX } else { 0 },
             truth.is_dir().then_some(truth.as_path()),
         )?;
-        println!("labelled {} scans ({} road points)", s.frames, s.road);
+        println!(
+            "labelled {} scans ({} road points){}",
+            s.frames,
+            s.road,
+            match s.failed.len() {
+                0 => String::new(),
+                n => format!("; {n} failed, the run goes on with the others"),
+            }
+        );
         if let Some(r) = s.road_prf {
             println!(
                 "against {}: road precision {:.2}%, recall {:.2}%, IoU {:.2}%",
@@ -137,7 +167,8 @@ pub fn run(a: Args) -> Result<()> {
                 r.iou
             );
         }
-        Ok(())
+        unlabelled = s.failed;
+        Ok(unlabelled.is_empty())
     })?;
     let dataset = a.out.join("dataset");
     run_stage(&mut st, "project", &mut || {
@@ -149,6 +180,7 @@ pub fn run(a: Args) -> Result<()> {
             &projector::ProjectParams::default(),
             5,
             "project",
+            &unlabelled,
         )?;
         println!(
             "projected {} samples ({} kept points, {} road)",
@@ -156,7 +188,7 @@ pub fn run(a: Args) -> Result<()> {
             s.manifest.totals.kept,
             s.manifest.totals.road_points
         );
-        Ok(())
+        Ok(true)
     })?;
     let ds = trainer::data::Dataset::open(&dataset)?;
     let has_gt = ds.frames.iter().any(|f| f.gt.is_some());
@@ -177,7 +209,7 @@ pub fn run(a: Args) -> Result<()> {
                 None,
             )?;
             println!("{}", c.describe(&mix));
-            Ok(())
+            Ok(true)
         })?;
         tp.data.mix_2d = a.mix_2d.unwrap_or(1.0);
         mix
@@ -204,7 +236,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut last = Vec::new();
     run_stage(&mut st, "train", &mut || {
         last = train_model(&data, &run, &tp, "train")?;
-        Ok(())
+        Ok(true)
     })?;
     if last.is_empty() {
         last = trainer::train::read_metrics(&run.join("metrics.jsonl"))?;
@@ -230,5 +262,16 @@ pub fn run(a: Args) -> Result<()> {
         t0.elapsed().as_secs_f64(),
         run.join("last.safetensors").display()
     );
+    if !unlabelled.is_empty() {
+        bail!(
+            "{} of {} frames failed to label ({}); the run went on with the others; fix them and rerun: the label stage labels only the frames missing",
+            unlabelled.len(),
+            drive.frames().len(),
+            unlabelled.join(", ")
+        );
+    }
+    if st.partial {
+        st.set_partial(false)?;
+    }
     Ok(())
 }

@@ -137,7 +137,10 @@ impl<'a> Cursor<'a> {
         let short = || format!("a chunk's records end before {n} more bytes");
         let v = match &mut self.inner {
             Inner::Plain(b) => {
-                let k = usize::try_from(n).ok().filter(|&k| k <= b.len()).ok_or_else(short)?;
+                let k = usize::try_from(n)
+                    .ok()
+                    .filter(|&k| k <= b.len())
+                    .ok_or_else(short)?;
                 let (head, rest) = b.split_at(k);
                 *b = rest;
                 head.to_vec()
@@ -238,7 +241,10 @@ mod tests {
         let mut cur = Cursor::open(&map, ci).unwrap();
         assert!(cur.message(at + 1, u64::MAX).is_err(), "inside a record");
         let mut cur = Cursor::open(&map, ci).unwrap();
-        assert!(cur.message(ci.uncompressed_size + 10, 10).is_err(), "past the end");
+        assert!(
+            cur.message(ci.uncompressed_size + 10, 10).is_err(),
+            "past the end"
+        );
         let mut cur = Cursor::open(&map, ci).unwrap();
         cur.message(at, u64::MAX).unwrap();
         assert!(cur.message(at, u64::MAX).is_err(), "backwards");

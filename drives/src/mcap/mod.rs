@@ -16,8 +16,8 @@
 //!   `D` for the raw images; the lidar-to-camera transform from `tf2_msgs/msg/TFMessage` on
 //!   `/tf_static`, chained from the point cloud's `frame_id` to the CameraInfo's.
 
-mod chunk;
 pub mod cdr;
+mod chunk;
 pub mod msgs;
 
 use std::collections::HashMap;
@@ -344,7 +344,11 @@ impl McapDrive {
             let mut cur = chunk::Cursor::open(&self.map, chunk).map_err(in_chunk)?;
             for (entry, ch) in want {
                 let (id, topic) = (ch.id, &ch.topic);
-                let max = if is_stamped(id) { HEADER_BYTES } else { u64::MAX };
+                let max = if is_stamped(id) {
+                    HEADER_BYTES
+                } else {
+                    u64::MAX
+                };
                 let m = cur.message(entry.offset, max).map_err(in_chunk)?;
                 if m.channel != id {
                     return Err(in_chunk(format!(
@@ -357,8 +361,8 @@ impl McapDrive {
                         Ok(h) => h,
                         // A header longer than the prefix read: read the whole message.
                         Err(_) if m.len > m.data.len() as u64 => {
-                            let whole = read_message(&self.map, chunk, &entry, id)
-                                .map_err(in_chunk)?;
+                            let whole =
+                                read_message(&self.map, chunk, &entry, id).map_err(in_chunk)?;
                             msgs::read_header(&whole).map_err(|e| bad(topic, e))?
                         }
                         Err(e) => return Err(bad(topic, e)),

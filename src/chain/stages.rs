@@ -20,6 +20,10 @@ pub struct StageRecord {
 pub struct Stages {
     /// Finished stages.
     pub done: Vec<StageRecord>,
+    /// The last run went on past frames that failed to label: what it wrote after its label
+    /// stage is stale (a rerun redoes it, training from scratch).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub partial: bool,
     #[serde(skip)]
     path: PathBuf,
 }
@@ -43,6 +47,12 @@ impl Stages {
     /// Whether `name` finished.
     pub fn is_done(&self, name: &str) -> bool {
         self.done.iter().any(|r| r.name == name)
+    }
+
+    /// Records whether this run is partial (see [`Stages::partial`]) and writes the file.
+    pub fn set_partial(&mut self, partial: bool) -> Result<()> {
+        self.partial = partial;
+        write_atomic(&self.path, serde_json::to_string_pretty(self)?.as_bytes())
     }
 
     /// Records `name` as finished and writes the file atomically.

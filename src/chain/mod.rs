@@ -25,7 +25,8 @@ pub fn simulate_drive(p: &simulate::SceneParams, out: &Path, what: &str) -> Resu
     Ok(())
 }
 
-/// What labelling a drive did.
+/// The labeller's scores on a drive with ground-truth labels (`scores.json` of its label
+/// folder).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LabelSummary {
     /// Scans labelled.
@@ -40,108 +41,141 @@ pub struct LabelSummary {
     pub road_prf: Option<autolabel::label::eval::Prf>,
     /// Ground precision / recall / F1 / IoU (percent) of the pooled scores.
     pub ground_prf: Option<autolabel::label::eval::Prf>,
+    /// The frames that failed to label (each printed as it failed); the scores are over the
+    /// others.
+    #[serde(default)]
+    pub failed: Vec<String>,
 }
 
-/// Labels every frame of `drive` into `out/labels/<frame>.label`, with coloured PLY files in
-/// `out/ply/` for the first `ply` frames; scores against `truth/<frame>.label` when given.
-/// Writes `out/config.toml` (the params) and `out/summary.json`.
+/// Labels every frame of `drive` into `out` as `roadlabel label` does (the same library
+/// loop: `labels/`, `stats/`, `config.toml`, `summary.json`; a rerun skips the frames done),
+/// with coloured PLY files in `out/ply/` for the first `ply` frames. Scores the labels against
+/// `truth/<frame>.label` when given, into `out/scores.json`. A bad frame is printed and the
+/// others go on; [`LabelSummary::failed`] names them (the caller decides what follows).
 pub fn label_drive(
     drive: &dyn drives::Drive,
-    params: &LabelParams,
+    (sensor, params): (&str, &LabelParams),
     out: &Path,
     ply: usize,
     truth: Option<&Path>,
 ) -> Result<LabelSummary> {
     let lab = Labeller::new(params.clone())?;
     let frames = drive.frames();
-    for sub in ["labels", "ply"] {
-        if sub == "labels" || ply > 0 {
-            std::fs::create_dir_all(out.join(sub))
-                .with_context(|| format!("creating {}", out.join(sub).display()))?;
-        }
-    }
-    write_atomic(&out.join("config.toml"), params.to_toml_string().as_bytes())?;
-    let pb = crate::ui::progress(frames.len() as u64, "label");
-    type Frame = (usize, usize, Option<LabelScores>, Vec<String>);
-    // Every frame is tried; a bad one is reported and the others go on (the stage fails at
-    // the end, naming each bad frame).
-    let results: Vec<Result<Frame>> = (0..frames.len())
-        .into_par_iter()
-        .map(|k| -> Result<_> {
-            let (name, scan) = (&frames[k].name, &frames[k].scan);
-            let cloud = drive.read_scan(k)?;
-            let r = lab
-                .label(&cloud)
-                .with_context(|| format!("labelling {scan}"))?;
-            let raw: Vec<u32> = r.labels.iter().map(|&l| l as u32).collect();
-            if k < ply {
-                io::write_cloud(
-                    out.join("ply").join(format!("{name}.ply")),
-                    &cloud,
-                    Some(&raw),
-                )?;
-            }
-            let scores =
-                match truth {
-                    Some(t) => {
-                        let tf = t.join(format!("{name}.label"));
-                        let gt = io::labels::read_labels(&tf)?;
-                        Some(LabelScores::score(&r.labels, &gt).with_context(|| {
-                            format!("scoring {} against {}", name, tf.display())
-                        })?)
-                    }
-                    None => None,
-                };
-            io::labels::write_labels(out.join("labels").join(format!("{name}.label")), &raw)?;
-            pb.inc(1);
-            let warned = r.warnings.iter().map(|w| w.name()).collect();
-            Ok((r.stats.points, r.stats.road, scores, warned))
-        })
-        .collect();
-    pb.finish_and_clear();
-    let mut per: Vec<Frame> = Vec::with_capacity(results.len());
-    let mut failed = Vec::new();
-    for (k, r) in results.into_iter().enumerate() {
-        match r {
-            Ok(f) => per.push(f),
-            Err(e) => {
-                let e = e.context(format!("frame {}", frames[k].scan));
-                crate::ui::print_error(&e);
-                failed.push(frames[k].name.clone());
-            }
-        }
-    }
-    if !failed.is_empty() {
-        bail!(
-            "{} of {} frames failed to label ({}); the others are in {}",
-            failed.len(),
-            frames.len(),
-            failed.join(", "),
-            out.join("labels").display()
-        );
-    }
-    if let Some(w) = self_check_warning(per.iter().map(|p| &p.3), out) {
+    let t = std::time::Instant::now();
+    let opts = pipeline::LabelOptions {
+        ply,
+        force: false,
+        repeat: 1,
+        write_config: true,
+    };
+    let progress = crate::ui::BarProgress::new(frames.len() as u64, "label");
+    let run = pipeline::label_drive(&lab, drive, out, 0..frames.len(), &opts, &progress)?;
+    progress.finish();
+    let names = pipeline::frame_names(drive, None);
+    let s = pipeline::Summary {
+        input: &drive.root().display().to_string(),
+        sensor,
+        frames: &names,
+        wall_s: t.elapsed().as_secs_f64(),
+        threads: rayon::current_num_threads(),
+    };
+    pipeline::write_summary(out, &s, &run, &params.checks)?;
+    if let Some(w) = self_check_warning(folder_warnings(out)?.iter(), out) {
         eprintln!("{w}");
     }
+    let bad: Vec<&str> = run.failed.iter().map(|f| f.0.as_str()).collect();
+    let mut summary = score_drive(drive, out, truth, &bad)?;
+    summary.failed = frames
+        .iter()
+        .filter(|f| bad.contains(&f.scan.to_string().as_str()))
+        .map(|f| f.name.clone())
+        .collect();
+    write_atomic(
+        &out.join("scores.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok(summary)
+}
+
+/// The totals of the label folder `out` and, with `truth`, the pooled scores of its labels
+/// against `truth/<frame>.label`, leaving out the scans `failed`.
+fn score_drive(
+    drive: &dyn drives::Drive,
+    out: &Path,
+    truth: Option<&Path>,
+    failed: &[&str],
+) -> Result<LabelSummary> {
+    type Frame = (usize, usize, Option<LabelScores>);
+    let per: Vec<Frame> = drive
+        .frames()
+        .par_iter()
+        .filter(|f| !failed.contains(&f.scan.to_string().as_str()))
+        .map(|f| -> Result<Frame> {
+            let lf = out.join("labels").join(format!("{}.label", f.name));
+            let raw = io::labels::read_labels(&lf)?;
+            let labels: Vec<u16> = raw
+                .iter()
+                .map(|&l| u16::try_from(l).ok())
+                .collect::<Option<_>>()
+                .with_context(|| {
+                    format!("{}: a label the labeller does not write", lf.display())
+                })?;
+            let road = labels
+                .iter()
+                .filter(|&&l| l == autolabel::classes::ROAD)
+                .count();
+            let scores = match truth {
+                Some(t) => {
+                    let tf = t.join(format!("{}.label", f.name));
+                    let gt = io::labels::read_labels(&tf)?;
+                    Some(LabelScores::score(&labels, &gt).with_context(|| {
+                        format!("scoring {} against {}", lf.display(), tf.display())
+                    })?)
+                }
+                None => None,
+            };
+            Ok((labels.len(), road, scores))
+        })
+        .collect::<Result<_>>()?;
     let mut pooled: Option<LabelScores> = None;
-    for (_, _, s, _) in &per {
+    for (_, _, s) in &per {
         if let Some(s) = s {
             pooled.get_or_insert_with(LabelScores::default).merge(s);
         }
     }
-    let summary = LabelSummary {
+    Ok(LabelSummary {
         frames: per.len(),
         points: per.iter().map(|p| p.0).sum(),
         road: per.iter().map(|p| p.1).sum(),
         road_prf: pooled.map(|s| s.road.prf()),
         ground_prf: pooled.map(|s| s.ground.prf()),
         scores: pooled,
-    };
-    write_atomic(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    Ok(summary)
+        failed: Vec::new(),
+    })
+}
+
+/// The names of the self-check warnings of each frame with any, from the folder's
+/// `summary.json` (mount jumps between frames included).
+fn folder_warnings(out: &Path) -> Result<Vec<Vec<String>>> {
+    let path = out.join("summary.json");
+    let v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?,
+    )
+    .with_context(|| format!("{}: not a label summary", path.display()))?;
+    let frames = v["frames_with_warnings"]
+        .as_object()
+        .cloned()
+        .unwrap_or_default();
+    Ok(frames
+        .values()
+        .map(|w| {
+            w.as_array()
+                .into_iter()
+                .flatten()
+                .map(|x| x["warning"].as_str().unwrap_or("unknown").to_string())
+                .collect()
+        })
+        .collect())
 }
 
 /// The line saying how many frames the labeller's self-checks warned about, by warning (the
@@ -169,7 +203,10 @@ fn self_check_warning<'a>(
 }
 
 /// Projects the labelled drive into the dataset folder `out` (every `val_every`-th frame
-/// `val`; 0 = none), with the calibration `calib` recorded in the manifest.
+/// `val`; 0 = none), with the calibration `calib` recorded in the manifest. The frames named
+/// in `unlabelled` (whose labelling failed, already reported) are left out quietly: the
+/// manifest lists them as failed; any other failed frame fails the stage.
+#[allow(clippy::too_many_arguments)]
 pub fn project_drive(
     drive: &dyn drives::Drive,
     labels: &Path,
@@ -178,6 +215,7 @@ pub fn project_drive(
     params: &ProjectParams,
     val_every: usize,
     what: &str,
+    unlabelled: &[String],
 ) -> Result<DatasetSummary> {
     let opts = DatasetOptions {
         drive: drive.root().to_path_buf(),
@@ -194,7 +232,9 @@ pub fn project_drive(
     let pb = crate::ui::progress(n as u64, what);
     let on_frame = |frame: &str, o: &FrameOutcome| {
         if let FrameOutcome::Failed(e) = o {
-            pb.suspend(|| eprintln!("error: {e}"));
+            if !unlabelled.iter().any(|u| u == frame) {
+                pb.suspend(|| eprintln!("error: {e}"));
+            }
         }
         pb.set_message(frame.to_string());
         pb.inc(1);
@@ -203,10 +243,12 @@ pub fn project_drive(
     let summary = build_dataset_from(drive, &opts, &on_frame)
         .with_context(|| format!("projecting {root} into {}", out.display()))?;
     pb.finish_and_clear();
-    if !summary.failed.is_empty() {
+    let failed = summary.manifest.failed.iter();
+    let failed = failed.filter(|f| !unlabelled.contains(&f.frame)).count();
+    if failed > 0 {
         bail!(
             "{} of {} frames of {root} failed to project (see {}/manifest.json)",
-            summary.failed.len(),
+            failed,
             n,
             out.display()
         );
