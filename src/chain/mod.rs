@@ -80,6 +80,12 @@ pub fn label_drive(
         threads: rayon::current_num_threads(),
     };
     pipeline::write_summary(out, &s, &run, &params.checks)?;
+    if run.not_started > 0 {
+        return Err(crate::ui::Interrupted {
+            left: run.not_started,
+        }
+        .into());
+    }
     if let Some(w) = self_check_warning(folder_warnings(out)?.iter(), out) {
         eprintln!("{w}");
     }

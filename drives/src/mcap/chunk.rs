@@ -46,27 +46,88 @@ pub(super) struct Message {
     pub data: Vec<u8>,
 }
 
+/// The chunk record of `index` in the mapped file: its header and its (compressed) records.
+fn chunk_record<'a>(
+    map: &'a [u8],
+    index: &ChunkIndex,
+) -> Result<(::mcap::records::ChunkHeader, &'a [u8]), String> {
+    let start = index.chunk_start_offset as usize;
+    let end = start
+        .checked_add(index.chunk_length as usize)
+        .filter(|&e| e <= map.len() && start + 9 <= e)
+        .ok_or("a chunk index points outside the file")?;
+    if map[start] != op::CHUNK {
+        return Err(format!("no chunk at offset {start}"));
+    }
+    let (header, data) = match ::mcap::parse_record(op::CHUNK, &map[start + 9..end]) {
+        Ok(Record::Chunk { header, data }) => (header, data),
+        Ok(_) => return Err(format!("no chunk at offset {start}")),
+        Err(e) => return Err(format!("the chunk at offset {start}: {e}")),
+    };
+    // Records of a chunk parsed from the mapped file borrow from it.
+    match data {
+        std::borrow::Cow::Borrowed(b) => Ok((header, b)),
+        std::borrow::Cow::Owned(_) => Err("a chunk that is not in the file".into()),
+    }
+}
+
+thread_local! {
+    /// Each thread's zstd decompression context, kept between chunks.
+    static ZSTD: std::cell::RefCell<Option<zstd::bulk::Decompressor<'static>>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Largest chunk decompressed whole, bytes: a header stating more is refused before any
+/// memory is asked for.
+const MAX_WHOLE: u64 = 1 << 32;
+
+/// The message record at uncompressed `offset` of the chunk `index`, read by decompressing
+/// the whole chunk in one call: for a message that fills most of its chunk (a point cloud),
+/// where it saves the streaming decoder's window copies. Chunks that are not zstd go through
+/// a [`Cursor`].
+pub(super) fn whole(map: &[u8], index: &ChunkIndex, offset: u64) -> Result<Message, String> {
+    let (header, data) = chunk_record(map, index)?;
+    if header.compression != "zstd" {
+        return Cursor::open(map, index)?.message(offset, u64::MAX);
+    }
+    let size = header.uncompressed_size;
+    if size > MAX_WHOLE {
+        return Err(format!("a chunk of {size} bytes uncompressed"));
+    }
+    let mut buf = Vec::with_capacity(size as usize);
+    ZSTD.with(|z| -> Result<(), String> {
+        let mut z = z.borrow_mut();
+        if z.is_none() {
+            *z = Some(zstd::bulk::Decompressor::new().map_err(|e| format!("zstd: {e}"))?);
+        }
+        let d = z.as_mut().expect("set above");
+        d.decompress_to_buffer(data, &mut buf)
+            .map_err(|e| format!("decompressing a zstd chunk: {e}"))?;
+        Ok(())
+    })?;
+    if buf.len() as u64 != size {
+        return Err(format!(
+            "a chunk of {} bytes uncompressed where its header says {size}",
+            buf.len()
+        ));
+    }
+    let m = Cursor {
+        inner: Inner::Plain(&buf),
+        pos: 0,
+        size,
+    }
+    .message(offset, 0)?;
+    let start = (offset + 9 + MESSAGE_FIELDS) as usize;
+    buf.truncate(start + m.len as usize);
+    buf.drain(..start);
+    Ok(Message { data: buf, ..m })
+}
+
 impl<'a> Cursor<'a> {
     /// A cursor at the start of the records of the chunk `index` of the mapped file `map`.
     pub fn open(map: &'a [u8], index: &ChunkIndex) -> Result<Self, String> {
         let start = index.chunk_start_offset as usize;
-        let end = start
-            .checked_add(index.chunk_length as usize)
-            .filter(|&e| e <= map.len() && start + 9 <= e)
-            .ok_or("a chunk index points outside the file")?;
-        if map[start] != op::CHUNK {
-            return Err(format!("no chunk at offset {start}"));
-        }
-        let (header, data) = match ::mcap::parse_record(op::CHUNK, &map[start + 9..end]) {
-            Ok(Record::Chunk { header, data }) => (header, data),
-            Ok(_) => return Err(format!("no chunk at offset {start}")),
-            Err(e) => return Err(format!("the chunk at offset {start}: {e}")),
-        };
-        // Records of a chunk parsed from the mapped file borrow from it.
-        let data: &'a [u8] = match data {
-            std::borrow::Cow::Borrowed(b) => b,
-            std::borrow::Cow::Owned(_) => return Err("a chunk that is not in the file".into()),
-        };
+        let (header, data) = chunk_record(map, index)?;
         let inner = match header.compression.as_str() {
             "" => Inner::Plain(data),
             "zstd" => Inner::Stream(Box::new(
@@ -223,6 +284,8 @@ mod tests {
                     assert_eq!(m.data, &*want.data, "{c:?} offset {}", e.offset);
                     let p = pre.message(e.offset, 100).unwrap();
                     assert_eq!(p.data, &want.data[..want.data.len().min(100)]);
+                    let w = whole(&map, ci, e.offset).unwrap();
+                    assert_eq!((w.channel, &w.data[..]), (id, &*want.data));
                     seen += 1;
                 }
             }

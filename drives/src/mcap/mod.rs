@@ -66,6 +66,8 @@ impl Default for McapOptions {
 struct MsgRef {
     chunk: usize,
     channel: u16,
+    /// The message fills most of its chunk: read it by decompressing the chunk whole.
+    whole: bool,
     entry: MessageIndexEntry,
     stamp_ns: u64,
 }
@@ -370,6 +372,7 @@ impl McapDrive {
                     let r = MsgRef {
                         chunk: ci,
                         channel: id,
+                        whole: m.len.saturating_mul(2) >= chunk.uncompressed_size,
                         entry,
                         stamp_ns: h.stamp_ns,
                     };
@@ -471,8 +474,22 @@ impl McapDrive {
     }
 
     fn message(&self, r: &MsgRef) -> Result<Vec<u8>, DriveError> {
-        read_message(&self.map, self.chunk(r.chunk), &r.entry, r.channel)
-            .map_err(|w| DriveError::invalid(&self.bag, format!("chunk {}: {w}", r.chunk)))
+        let index = self.chunk(r.chunk);
+        let data = if r.whole {
+            chunk::whole(&self.map, index, r.entry.offset).and_then(|m| {
+                if m.channel == r.channel {
+                    Ok(m.data)
+                } else {
+                    Err(format!(
+                        "the record at offset {} is of channel {}, not {}",
+                        r.entry.offset, m.channel, r.channel
+                    ))
+                }
+            })
+        } else {
+            read_message(&self.map, index, &r.entry, r.channel)
+        };
+        data.map_err(|w| DriveError::invalid(&self.bag, format!("chunk {}: {w}", r.chunk)))
     }
 }
 
