@@ -1,7 +1,8 @@
 //! Seeded mutation smoke test (issue 14): real fixture files, each mutated a few hundred times
 //! (bit flips, bytes set to 0 / 0xff / random, truncation, deleted, duplicated and inserted
 //! runs of bytes, and for text files edited numbers and lines), go through the library
-//! readers: every scan format, SemanticKITTI labels, and every calibration format. A reader
+//! readers: every scan format, SemanticKITTI labels, every calibration format, and a small ROS 2
+//! bag opened and read as a drive (index, chunks, CDR messages). A reader
 //! must return `Ok` or an error, never panic, and an `Ok` cloud must be consistent (one value
 //! per point in every field). The seeds are fixed, so a failure names a mutant that can be
 //! made again. The fixtures are those of `tests/data`, and the real samples of
@@ -154,6 +155,54 @@ fn read_calib_in(target: &Path, file: &Path, b: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// Mutated bags that still opened as a drive (the test needs some of each kind).
+static BAGS_OPENED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// An MCAP bag: the mutant is written to a file and opened as a drive (index, tf chain,
+/// CameraInfo), then every scan and image is read.
+fn read_bag(p: &Path, b: &[u8]) -> Result<(), String> {
+    std::fs::write(p, b).unwrap();
+    let Ok(d) = drives::open(p, &drives::OpenOptions::default()) else {
+        return Ok(());
+    };
+    BAGS_OPENED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    for i in 0..d.frames().len() {
+        if let Ok(c) = d.read_scan(i) {
+            cloud_ok(&c)?;
+        }
+        for cam in d.cameras() {
+            let _ = d.image(i, &cam);
+        }
+    }
+    Ok(())
+}
+
+/// A small ROS 2 bag (200 points of the real scan, an 8 x 4 image) written by the fixtures'
+/// writer (the mcap crate, zstd chunks) into `dir`.
+fn small_bag(scan: &Path, dir: &Path) -> PathBuf {
+    let full = autolabel::io::read_cloud(scan).unwrap();
+    let keep: Vec<usize> = (0..200).collect();
+    let cloud = full.select(&keep);
+    let image = image::RgbImage::from_fn(8, 4, |x, y| image::Rgb([x as u8 * 30, y as u8 * 60, 7]));
+    let tf = |child: &str, z: f64| drives::mcap::msgs::Transform {
+        parent: "base_link".into(),
+        child: child.into(),
+        translation: [0.0, 0.0, z],
+        rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
+    let bag = dir.join("small.mcap");
+    let content = drives::fixtures::BagContent {
+        cloud: &cloud,
+        image: &image,
+        k: [4.0, 0.0, 4.0, 0.0, 4.0, 2.0, 0.0, 0.0, 1.0],
+        tf: [tf("velodyne", 1.7), tf("cam2_optical", 1.5)],
+    };
+    drives::fixtures::write_bag(&bag, &content);
+    let d = drives::open(&bag, &drives::OpenOptions::default()).unwrap();
+    assert_eq!((d.frames().len(), d.read_scan(0).unwrap().len()), (2, 200));
+    bag
+}
+
 fn shared(rel: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/data")
@@ -267,6 +316,16 @@ fn mutated_real_files_never_panic_a_reader() {
             mutants += MUTANTS_PER_FILE;
         }
     }
+    // A ROS 2 bag (index, chunks, CDR messages), opened and read as a drive.
+    let tmp = tempfile::tempdir().unwrap();
+    let bag = small_bag(&data.join("seq/velodyne/000000.bin"), tmp.path());
+    bad.extend(run_file(&bag, &read_bag, false));
+    mutants += MUTANTS_PER_FILE;
+    let opened = BAGS_OPENED.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(
+        opened > 0 && opened < MUTANTS_PER_FILE,
+        "{opened} of {MUTANTS_PER_FILE} mutated bags opened: the mutants test nothing"
+    );
     std::panic::set_hook(hook);
     assert!(
         bad.is_empty(),
