@@ -10,17 +10,9 @@ use crate::noise;
 use crate::objects::ObjectMaterial;
 use crate::scene::{Scene, Surface};
 
-/// Names of the presets, as `--sensor` takes them.
-pub const PRESET_NAMES: [&str; 8] = [
-    "hdl-64e",
-    "vlp-16",
-    "vlp-32c",
-    "os1-64",
-    "os1-128",
-    "rs-helios-32",
-    "pandar64",
-    "hdl-32e",
-];
+/// Names of the presets, as `--sensor` takes them: the one sensor registry, the labeller's
+/// (every name has a simulated lidar below; `tests/params.rs` checks it).
+pub use autolabel::label::presets::PRESET_NAMES;
 
 /// A lidar model.
 #[derive(Debug, Clone, PartialEq)]
