@@ -8,13 +8,27 @@ cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-600}
 shift || true
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(kitti_bin nuscenes_bin labels ply pcd lzf)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(kitti_bin nuscenes_bin labels ply pcd lzf mcap)
+# The bag target's seeds: 200 points of the real scan as a zstd and an uncompressed bag,
+# written by drives/examples/scans_to_mcap.
+mcap_seeds() {
+  local d=fuzz/seeds/mcap tmp
+  [ -f "$d/zstd.mcap" ] && return
+  tmp=$(mktemp -d)
+  mkdir -p "$d" "$tmp/v"
+  head -c 3200 tests/data/seq/velodyne/000000.bin >"$tmp/v/000000.bin"
+  cp "$tmp/v/000000.bin" "$tmp/v/000001.bin"
+  cargo run -q -p drives --example scans_to_mcap -- "$tmp/v" "$d/zstd.mcap" zstd >/dev/null
+  cargo run -q -p drives --example scans_to_mcap -- "$tmp/v" "$d/plain.mcap" none >/dev/null
+  rm -rf "$tmp"
+}
 seeds() {
   case "$1" in
     kitti_bin|nuscenes_bin) echo tests/data/seq/velodyne ;;
     labels) echo tests/data/seq/labels ;;
     ply) echo tests/data/ply ;;
     pcd|lzf) echo tests/data/pcd ;;
+    mcap) mcap_seeds; echo fuzz/seeds/mcap ;;
   esac
 }
 for t in "${TARGETS[@]}"; do

@@ -101,7 +101,11 @@ fn main() {
     };
     if let Err(e) = result {
         ui::print_error(&e);
-        if e.downcast_ref::<ui::Interrupted>().is_some() {
+        let train_interrupted = matches!(
+            e.downcast_ref::<trainer::train::TrainError>(),
+            Some(trainer::train::TrainError::Interrupted { .. })
+        );
+        if e.downcast_ref::<ui::Interrupted>().is_some() || train_interrupted {
             std::process::exit(durable::interrupt::EXIT_CODE);
         }
         std::process::exit(cmd::usage::exit_code(&e));

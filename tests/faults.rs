@@ -411,3 +411,49 @@ fn training_killed_at_every_write_resumes_to_the_uninterrupted_checkpoints() {
     // config.toml, then per epoch at least its metrics line and last.safetensors.
     assert!(k > 1 + 3 * 2, "{} write positions", k - 1);
 }
+
+#[test]
+fn an_interrupted_training_stops_at_the_next_step_exits_130_and_resumes_to_the_same_checkpoints() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    trainer::synthetic::write_dataset(&data, 8, 4).unwrap();
+    let cfg = tmp.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY_TRAINING).unwrap();
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "train",
+            "--data",
+            s(&data),
+            "--out",
+            s(out),
+            "--config",
+            s(&cfg),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let reference = tmp.path().join("reference");
+    let a = args(&reference);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    assert!(roadlabel(&a, None).status.success());
+    // Write 2 comes as epoch 1 ends (config.toml is write 1): the interrupt is seen at the
+    // first step of epoch 2.
+    let out = tmp.path().join("interrupted");
+    let b = args(&out);
+    let b: Vec<&str> = b.iter().map(String::as_str).collect();
+    let o = roadlabel(&b, Some("interrupt@2"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted in epoch"), "{err}");
+    let (_, epochs) = checkpoint(&out.join("last.safetensors"));
+    assert!(epochs < 3, "stopped before the end: {epochs} epochs");
+    let o = roadlabel(&b, None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["last.safetensors", "best.safetensors"] {
+        assert!(
+            checkpoint(&out.join(f)) == checkpoint(&reference.join(f)),
+            "{f} differs from the uninterrupted run's"
+        );
+    }
+    assert_eq!(metrics(&out), metrics(&reference));
+}

@@ -249,6 +249,12 @@ pub fn project_drive(
     let summary = build_dataset_from(drive, &opts, &on_frame)
         .with_context(|| format!("projecting {root} into {}", out.display()))?;
     pb.finish_and_clear();
+    if summary.interrupted > 0 {
+        return Err(crate::ui::Interrupted {
+            left: summary.interrupted,
+        }
+        .into());
+    }
     let failed = summary.manifest.failed.iter();
     let failed = failed.filter(|f| !unlabelled.contains(&f.frame)).count();
     if failed > 0 {

@@ -366,6 +366,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let out = a.out.clone();
     let _lock = crate::fsutil::lock_folder(&out)?;
+    crate::ui::watch_interrupts()?;
     let cfg_path = out.join("config.toml");
     let cfg_text = toml::to_string(&cfg)?;
     if cfg_path.is_file() {

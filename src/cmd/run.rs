@@ -104,6 +104,7 @@ pub fn run(a: Args) -> Result<()> {
     let calib = a.calib.clone().unwrap_or_else(|| drive.calib_path(0));
     let lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
     let _lock = crate::fsutil::lock_folder(&a.out)?;
+    crate::ui::watch_interrupts()?;
     let mut st = Stages::load(&a.out)?;
     // A stage is recorded done only when every earlier stage of this run was complete: after a
     // label stage with bad frames the run goes on with the others, records nothing more, and

@@ -248,6 +248,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     params.validate()?;
     let _lock = crate::fsutil::lock_folder(&run_dir)?;
+    crate::ui::watch_interrupts()?;
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut spe = 0;
     let summary = train::train(&a.data, &run_dir, &params, resume, &mut |ev| match ev {

@@ -135,6 +135,15 @@ pub enum TrainError {
         /// What the run folder keeps.
         kept: String,
     },
+    /// An interrupt (SIGINT / SIGTERM, `durable::interrupt`) arrived: training stopped before
+    /// the next step; the same command resumes from the last committed epoch.
+    #[error("interrupted in epoch {epoch}; training stopped ({kept}); the same command goes on from the last committed epoch")]
+    Interrupted {
+        /// Epoch (1-based).
+        epoch: usize,
+        /// What the run folder keeps.
+        kept: String,
+    },
 }
 
 impl TrainParams {
@@ -351,6 +360,12 @@ pub fn train(
         let jobs = epoch_jobs(&sup, p.seed, epoch);
         let (mut loss_sum, mut images, mut lr) = (0.0, 0usize, 0.0);
         for (k, batch) in Loader::spawn(ds.clone(), jobs, p.batch, p.data.clone()).enumerate() {
+            if durable::interrupt::requested() {
+                return Err(TrainError::Interrupted {
+                    epoch: epoch + 1,
+                    kept: kept(run, epoch),
+                });
+            }
             let b = batch?;
             lr = optim::lr_at(
                 adam.step_count(),
