@@ -135,7 +135,7 @@ pub fn vote(
         let group = &own_order[w[0]..w[1]];
         let c = centroid(xyz, group);
         let mut wt = [0.0f32; 3];
-        for nb in tree.nearest_n_within::<SquaredEuclidean>(&c, r2, k, true) {
+        for nb in tree.nearest_n_within::<SquaredEuclidean>(&c, r2, k, false) {
             let f = 1.0 - nb.distance.sqrt() / p.vote_radius_m;
             for (a, n) in wt.iter_mut().zip(counts[nb.item as usize]) {
                 *a += f * n;
