@@ -35,7 +35,8 @@ for t in "${TARGETS[@]}"; do
   mkdir -p "fuzz/corpus/$t"
   log=$(mktemp)
   rc=0
-  (cd fuzz && cargo +nightly fuzz run "$t" "corpus/$t" "../$(seeds "$t")" -- \
+  seed_dir=$(seeds "$t")
+  (cd fuzz && cargo +nightly fuzz run "$t" "corpus/$t" "../$seed_dir" -- \
      -max_total_time="$SECONDS_EACH" -rss_limit_mb=4096 -print_final_stats=1) >"$log" 2>&1 || rc=$?
   runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' || echo '?')
   echo "$t: $runs executions in ${SECONDS_EACH} s, exit $rc$( [ $rc -eq 0 ] || echo ", see $log")"

@@ -29,6 +29,8 @@ pub(super) struct Cursor<'a> {
     pos: u64,
     /// The chunk's uncompressed size, as its header states.
     size: u64,
+    /// The chunk's compressed bytes.
+    compressed: usize,
 }
 
 enum Inner<'a> {
@@ -79,7 +81,14 @@ thread_local! {
 
 /// Largest chunk decompressed whole, bytes: a header stating more is refused before any
 /// memory is asked for.
-const MAX_WHOLE: u64 = 1 << 32;
+const MAX_WHOLE: u64 = 1 << 30;
+
+/// Bytes a chunk of `compressed` bytes is taken to hold at most before its bytes arrive:
+/// memory asked for up front (a chunk whose header states more is read as a stream, its
+/// buffers growing with what it really holds).
+fn plausible(compressed: usize) -> u64 {
+    16 * compressed as u64 + (1 << 20)
+}
 
 /// The message record at uncompressed `offset` of the chunk `index`, read by decompressing
 /// the whole chunk in one call: for a message that fills most of its chunk (a point cloud),
@@ -93,6 +102,9 @@ pub(super) fn whole(map: &[u8], index: &ChunkIndex, offset: u64) -> Result<Messa
     let size = header.uncompressed_size;
     if size > MAX_WHOLE {
         return Err(format!("a chunk of {size} bytes uncompressed"));
+    }
+    if size > plausible(data.len()) {
+        return Cursor::open(map, index)?.message(offset, u64::MAX);
     }
     let mut buf = Vec::with_capacity(size as usize);
     ZSTD.with(|z| -> Result<(), String> {
@@ -115,6 +127,7 @@ pub(super) fn whole(map: &[u8], index: &ChunkIndex, offset: u64) -> Result<Messa
         inner: Inner::Plain(&buf),
         pos: 0,
         size,
+        compressed: buf.len(),
     }
     .message(offset, 0)?;
     let start = (offset + 9 + MESSAGE_FIELDS) as usize;
@@ -144,6 +157,7 @@ impl<'a> Cursor<'a> {
             inner,
             pos: 0,
             size: header.uncompressed_size,
+            compressed: data.len(),
         })
     }
 
@@ -207,8 +221,10 @@ impl<'a> Cursor<'a> {
                 head.to_vec()
             }
             Inner::Stream(r) => {
-                // At most 64 MiB up front: the rest grows as the bytes arrive.
-                let mut v = Vec::with_capacity(n.min(self.size - self.pos).min(1 << 26) as usize);
+                // Up front only what the chunk can plausibly hold: the rest grows as the
+                // bytes arrive.
+                let cap = n.min(self.size - self.pos).min(plausible(self.compressed));
+                let mut v = Vec::with_capacity(cap as usize);
                 r.take(n)
                     .read_to_end(&mut v)
                     .map_err(|e| format!("decompressing a chunk: {e}"))?;

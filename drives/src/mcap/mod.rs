@@ -19,6 +19,7 @@
 pub mod cdr;
 mod chunk;
 pub mod msgs;
+mod summary;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -157,6 +158,7 @@ impl McapDrive {
         // SAFETY: the map is only read; a bag changed on disk while it is open gives wrong
         // bytes (caught by the CDR and MCAP checks), as with any reader of a changing file.
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| DriveError::io(&bag, e))?;
+        summary::check(&map).map_err(|w| DriveError::invalid(&bag, w))?;
         let summary = Summary::read(&map)
             .map_err(|e| mcap_err(&bag, e))?
             .filter(|s| !s.chunk_indexes.is_empty())
