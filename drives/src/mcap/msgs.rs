@@ -111,8 +111,9 @@ pub fn read_pointcloud2(msg: &[u8]) -> R<(Header, PointCloud)> {
     let step = r.u32("point_step")? as usize;
     let _row_step = r.u32("row_step")?;
     let data = r.byte_seq("data")?;
-    let n = height * width;
-    if step == 0 || data.len() < n * step {
+    let n = height.saturating_mul(width);
+    // (A stated size beyond the address space holds more bytes than any message.)
+    if step == 0 || n.checked_mul(step).is_none_or(|b| data.len() < b) {
         return Err(CdrError(format!(
             "data holds {} bytes for {height} x {width} points of {step} bytes",
             data.len()
@@ -396,4 +397,27 @@ pub fn write_tf(ts: &[Transform]) -> Vec<u8> {
         }
     }
     w.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 2^31 x 2^31 points of 16 bytes: more than the address space (found by the `mcap`
+    /// fuzz target, where the product overflowed and panicked).
+    #[test]
+    fn a_pointcloud2_whose_stated_size_overflows_is_an_error() {
+        let h = Header {
+            stamp_ns: 1,
+            frame_id: "v".into(),
+        };
+        let mut w = Writer::default();
+        write_header(&mut w, &h);
+        w.u32(1 << 31).u32(1 << 31).u32(1);
+        w.string("x").u32(0).u8(7).u32(1);
+        w.u8(0).u32(16).u32(16);
+        w.byte_seq(&[0u8; 32]).u8(1);
+        let e = read_pointcloud2(&w.finish()).unwrap_err();
+        assert!(e.0.contains("points of 16 bytes"), "{}", e.0);
+    }
 }
