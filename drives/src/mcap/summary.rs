@@ -6,18 +6,25 @@
 /// Bytes of the footer record (opcode, length, two offsets, CRC) and the closing magic.
 const FOOTER_AND_MAGIC: usize = 1 + 8 + 8 + 8 + 4 + 8;
 
+/// The summary start of the footer at the end of `map` (read here, as the crate's summary
+/// reader does, whatever the file's first bytes are), or `None` without a footer.
+fn summary_start(map: &[u8]) -> Option<u64> {
+    let at = map.len().checked_sub(FOOTER_AND_MAGIC)?;
+    let f = &map[at..];
+    let le = |b: &[u8]| u64::from_le_bytes(b.try_into().expect("8 bytes"));
+    // Like the crate's reader: the opcode is checked, the stated length is not.
+    (f[0] == ::mcap::records::op::FOOTER).then(|| le(&f[9..17]))
+}
+
 /// `Err` naming the first summary record that runs past the footer (or a summary start past
-/// it). A file without a readable footer or summary passes: the crate's reader says what is
-/// wrong with it.
+/// it). A file without a footer or summary passes: the crate's reader says what is wrong
+/// with it.
 pub(super) fn check(map: &[u8]) -> Result<(), String> {
-    let Ok(footer) = ::mcap::read::footer(map) else {
+    let Some(start) = summary_start(map).filter(|&s| s != 0) else {
         return Ok(());
     };
-    if footer.summary_start == 0 || map.len() < FOOTER_AND_MAGIC {
-        return Ok(());
-    }
     let end = (map.len() - FOOTER_AND_MAGIC) as u64;
-    let mut pos = footer.summary_start;
+    let mut pos = start;
     if pos > end {
         return Err(format!(
             "the footer puts the summary at byte {pos}, past the footer (byte {end})"
@@ -77,5 +84,11 @@ mod tests {
         let f = good.len() - FOOTER_AND_MAGIC + 9;
         bad[f..f + 8].copy_from_slice(&(good.len() as u64).to_le_bytes());
         assert!(check(&bad).unwrap_err().contains("past the footer"));
+        // The same lie behind a damaged leading magic (the crate's summary reader does not
+        // look at it; the second bag the fuzzer found).
+        let mut bad = good.clone();
+        bad[start + 1..start + 9].copy_from_slice(&4_172_955_877u64.to_le_bytes());
+        bad[2] = b'4';
+        assert!(check(&bad).unwrap_err().contains("claims 4172955877 bytes"));
     }
 }
