@@ -167,6 +167,12 @@ impl<'a> Cursor<'a> {
         if offset < self.pos {
             return Err(format!("message offsets out of order at {offset}"));
         }
+        if offset.saturating_add(9) > self.size {
+            return Err(format!(
+                "a message offset {offset} at or past the chunk's end ({} bytes)",
+                self.size
+            ));
+        }
         self.skip(offset - self.pos)?;
         let head = self.read(9)?;
         let record_len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
@@ -223,7 +229,9 @@ impl<'a> Cursor<'a> {
             Inner::Stream(r) => {
                 // Up front only what the chunk can plausibly hold: the rest grows as the
                 // bytes arrive.
-                let cap = n.min(self.size - self.pos).min(plausible(self.compressed));
+                let cap = n
+                    .min(self.size.saturating_sub(self.pos))
+                    .min(plausible(self.compressed));
                 let mut v = Vec::with_capacity(cap as usize);
                 r.take(n)
                     .read_to_end(&mut v)
@@ -327,6 +335,11 @@ mod tests {
         let mut cur = Cursor::open(&map, ci).unwrap();
         cur.message(at, u64::MAX).unwrap();
         assert!(cur.message(at, u64::MAX).is_err(), "backwards");
+        // An offset past the chunk's stated size (found by the fuzzer: the size arithmetic
+        // underflowed).
+        let mut cur = Cursor::open(&map, ci).unwrap();
+        cur.size = at - 1;
+        assert!(cur.message(at, 10).is_err(), "past the stated size");
         let mut moved = ci.clone();
         moved.chunk_start_offset += 1;
         assert!(Cursor::open(&map, &moved).is_err(), "not a chunk");
