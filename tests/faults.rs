@@ -339,14 +339,14 @@ fn checkpoint(p: &Path) -> (BTreeMap<String, Vec<u8>>, usize) {
     (t, trainer::checkpoint::read_meta(p).unwrap().epochs_done)
 }
 
-#[test]
-fn training_killed_at_every_write_resumes_to_the_uninterrupted_checkpoints() {
-    let tmp = tempfile::tempdir().unwrap();
-    let data = tmp.path().join("data");
+/// A tiny synthetic dataset and config in `dir`, and the `train` arguments of a run into a
+/// given folder.
+fn tiny_training(dir: &Path) -> impl Fn(&Path) -> Vec<String> {
+    let data = dir.join("data");
     trainer::synthetic::write_dataset(&data, 8, 4).unwrap();
-    let cfg = tmp.path().join("tiny.toml");
+    let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, TINY_TRAINING).unwrap();
-    let args = |out: &Path| -> Vec<String> {
+    move |out: &Path| {
         [
             "train",
             "--data",
@@ -358,7 +358,13 @@ fn training_killed_at_every_write_resumes_to_the_uninterrupted_checkpoints() {
         ]
         .map(String::from)
         .to_vec()
-    };
+    }
+}
+
+#[test]
+fn training_killed_at_every_write_resumes_to_the_uninterrupted_checkpoints() {
+    let tmp = tempfile::tempdir().unwrap();
+    let args = tiny_training(tmp.path());
     let reference = tmp.path().join("reference");
     let a = args(&reference);
     let o = roadlabel(&a.iter().map(String::as_str).collect::<Vec<_>>(), None);
@@ -415,23 +421,7 @@ fn training_killed_at_every_write_resumes_to_the_uninterrupted_checkpoints() {
 #[test]
 fn an_interrupted_training_stops_at_the_next_step_exits_130_and_resumes_to_the_same_checkpoints() {
     let tmp = tempfile::tempdir().unwrap();
-    let data = tmp.path().join("data");
-    trainer::synthetic::write_dataset(&data, 8, 4).unwrap();
-    let cfg = tmp.path().join("tiny.toml");
-    std::fs::write(&cfg, TINY_TRAINING).unwrap();
-    let args = |out: &Path| -> Vec<String> {
-        [
-            "train",
-            "--data",
-            s(&data),
-            "--out",
-            s(out),
-            "--config",
-            s(&cfg),
-        ]
-        .map(String::from)
-        .to_vec()
-    };
+    let args = tiny_training(tmp.path());
     let reference = tmp.path().join("reference");
     let a = args(&reference);
     let a: Vec<&str> = a.iter().map(String::as_str).collect();

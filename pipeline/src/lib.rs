@@ -15,4 +15,4 @@ pub mod summary;
 
 pub use error::PipelineError;
 pub use label::{frame_names, label_drive, DriveRun, LabelOptions, Progress};
-pub use summary::{write_summary, Summary};
+pub use summary::{write_summary, Summary, Written};

@@ -30,7 +30,7 @@ pub fn write_summary(
     s: &Summary,
     run: &DriveRun,
     checks: &CheckParams,
-) -> Result<String, PipelineError> {
+) -> Result<Written, PipelineError> {
     let mut ms = run.labelled_ms.clone();
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
@@ -64,7 +64,7 @@ pub fn write_summary(
         source,
     })?;
     write_atomic(&path, text.as_bytes())?;
-    Ok(format!(
+    let line = format!(
         "labelled {} frames ({} already done, {} failed) in {:.2} s; median {:.2} ms/scan; {} warnings on {} frames{}; output {}",
         run.labelled_ms.len(),
         run.skipped,
@@ -75,7 +75,27 @@ pub fn write_summary(
         folder.warned.len(),
         folder.names_line(),
         out.display()
-    ))
+    );
+    let warned = folder
+        .warned
+        .iter()
+        .map(|(frame, w)| {
+            let names = w
+                .iter()
+                .map(|x| x["warning"].as_str().unwrap_or("unknown").to_string());
+            (frame.clone(), names.collect())
+        })
+        .collect();
+    Ok(Written { line, warned })
+}
+
+/// What [`write_summary`] wrote: `label`'s last line and the self-check warnings of the folder.
+#[derive(Debug, Clone)]
+pub struct Written {
+    /// The line `roadlabel label` prints.
+    pub line: String,
+    /// Frame -> the names of its warnings (mount jumps included), for the frames with any.
+    pub warned: std::collections::BTreeMap<String, Vec<String>>,
 }
 
 /// The folder's totals over every frame with labels (this run's and earlier runs'), from

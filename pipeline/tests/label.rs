@@ -113,7 +113,9 @@ fn reruns_skip_fresh_frames_redo_changed_ones_and_bad_frames_are_reported() {
         wall_s: 0.0,
         threads: 1,
     };
-    let line = write_summary(&out, &s, &run, &other.params().checks).unwrap();
+    let line = write_summary(&out, &s, &run, &other.params().checks)
+        .unwrap()
+        .line;
     assert!(
         line.contains("labelled 2 frames (0 already done, 1 failed)"),
         "{line}"

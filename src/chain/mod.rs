@@ -79,14 +79,14 @@ pub fn label_drive(
         wall_s: t.elapsed().as_secs_f64(),
         threads: rayon::current_num_threads(),
     };
-    pipeline::write_summary(out, &s, &run, &params.checks)?;
+    let written = pipeline::write_summary(out, &s, &run, &params.checks)?;
     if run.not_started > 0 {
         return Err(crate::ui::Interrupted {
             left: run.not_started,
         }
         .into());
     }
-    if let Some(w) = self_check_warning(folder_warnings(out)?.iter(), out) {
+    if let Some(w) = self_check_warning(written.warned.values(), out) {
         eprintln!("{w}");
     }
     let bad: Vec<&str> = run.failed.iter().map(|f| f.0.as_str()).collect();
@@ -158,30 +158,6 @@ fn score_drive(
         scores: pooled,
         failed: Vec::new(),
     })
-}
-
-/// The names of the self-check warnings of each frame with any, from the folder's
-/// `summary.json` (mount jumps between frames included).
-fn folder_warnings(out: &Path) -> Result<Vec<Vec<String>>> {
-    let path = out.join("summary.json");
-    let v: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?,
-    )
-    .with_context(|| format!("{}: not a label summary", path.display()))?;
-    let frames = v["frames_with_warnings"]
-        .as_object()
-        .cloned()
-        .unwrap_or_default();
-    Ok(frames
-        .values()
-        .map(|w| {
-            w.as_array()
-                .into_iter()
-                .flatten()
-                .map(|x| x["warning"].as_str().unwrap_or("unknown").to_string())
-                .collect()
-        })
-        .collect())
 }
 
 /// The line saying how many frames the labeller's self-checks warned about, by warning (the

@@ -207,7 +207,7 @@ pub fn run(args: Args) -> Result<()> {
             };
             println!(
                 "{}",
-                write_summary(&d.out_dir(&out), &s, &r, &params.checks)?
+                write_summary(&d.out_dir(&out), &s, &r, &params.checks)?.line
             );
         }
         runs.push(r);

@@ -189,7 +189,7 @@ fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
             wall_s,
             threads,
         };
-        println!("{}", write_summary(&dir, &s, &run, &params.checks)?);
+        println!("{}", write_summary(&dir, &s, &run, &params.checks)?.line);
     }
     Ok(c.drives.iter().map(|d| d.frames).sum())
 }

@@ -222,7 +222,7 @@ pub fn run(a: Args) -> Result<()> {
         dataset.clone()
     };
     tp.validate()?;
-    let run = a.out.join("train");
+    let run = train_dir;
     let cfg = serde_json::json!({
         "drive": a.drive.display().to_string(),
         "calib": calib.display().to_string(),

@@ -365,8 +365,8 @@ impl McapDrive {
                         Ok(h) => h,
                         // A header longer than the prefix read: read the whole message.
                         Err(_) if m.len > m.data.len() as u64 => {
-                            let whole =
-                                read_message(&self.map, chunk, &entry, id).map_err(in_chunk)?;
+                            let whole = read_message(&self.map, chunk, &entry, id, false)
+                                .map_err(in_chunk)?;
                             msgs::read_header(&whole).map_err(|e| bad(topic, e))?
                         }
                         Err(e) => return Err(bad(topic, e)),
@@ -476,33 +476,25 @@ impl McapDrive {
     }
 
     fn message(&self, r: &MsgRef) -> Result<Vec<u8>, DriveError> {
-        let index = self.chunk(r.chunk);
-        let data = if r.whole {
-            chunk::whole(&self.map, index, r.entry.offset).and_then(|m| {
-                if m.channel == r.channel {
-                    Ok(m.data)
-                } else {
-                    Err(format!(
-                        "the record at offset {} is of channel {}, not {}",
-                        r.entry.offset, m.channel, r.channel
-                    ))
-                }
-            })
-        } else {
-            read_message(&self.map, index, &r.entry, r.channel)
-        };
-        data.map_err(|w| DriveError::invalid(&self.bag, format!("chunk {}: {w}", r.chunk)))
+        read_message(&self.map, self.chunk(r.chunk), &r.entry, r.channel, r.whole)
+            .map_err(|w| DriveError::invalid(&self.bag, format!("chunk {}: {w}", r.chunk)))
     }
 }
 
-/// The whole payload of the message `entry` of channel `channel` in the chunk `index`.
+/// The whole payload of the message `entry` of channel `channel` in the chunk `index`, read
+/// by decompressing the chunk in one call when it fills the chunk (`whole`), else streamed.
 fn read_message(
     map: &[u8],
     index: &ChunkIndex,
     entry: &MessageIndexEntry,
     channel: u16,
+    whole: bool,
 ) -> Result<Vec<u8>, String> {
-    let m = chunk::Cursor::open(map, index)?.message(entry.offset, u64::MAX)?;
+    let m = if whole {
+        chunk::whole(map, index, entry.offset)?
+    } else {
+        chunk::Cursor::open(map, index)?.message(entry.offset, u64::MAX)?
+    };
     if m.channel != channel {
         return Err(format!(
             "the record at offset {} is of channel {}, not {channel}",
