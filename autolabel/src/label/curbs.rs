@@ -437,7 +437,7 @@ mod tests {
             .collect();
         let seeds = seed_cells(cen, &st, &ground, p, 0.0);
         let first = f.grow(&st, &ground, &seeds, p, None, None);
-        let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None).unwrap();
+        let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None, 0.0).unwrap();
         let far = |road: &[bool]| {
             (0..grid.n_cells())
                 .filter(|&c| road[c] && cen[c][0] > 30.0 && cen[c][1].abs() < 2.0)

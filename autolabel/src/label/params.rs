@@ -407,6 +407,12 @@ pub struct SurfaceParams {
     pub above_m: f32,
     /// ... and at most this below it, metres. Default 0.15.
     pub below_m: f32,
+    /// Cells more than this above the current fit leave the surface fit's next round (what
+    /// stands above the road is not road), metres. Default 0.07 (0.03 and 0.02 lift the
+    /// simulated tuning seeds' pooled road F1 76.5 -> 78.2 / 78.3, but on the SemanticKITTI
+    /// check road recall falls 94.0 -> 56.4 / 51.2: real asphalt lies farther from any smooth
+    /// fit than the simulator's).
+    pub fit_above_m: f32,
     /// Reweighting rounds of the surface fit. Default 6.
     pub iterations: u32,
     /// Fastest rise followed by the second road growth, relative to the surface, rise
@@ -423,6 +429,15 @@ pub struct SurfaceParams {
     /// metres; 0 fits the quadratic alone. Default 10 (on SemanticKITTI 00 frames 0-2: road
     /// precision 93.34 -> 93.71, F1 94.28 -> 94.49; 5 m: F1 94.02, 15 m: 94.33).
     pub profile_m: f32,
+    /// Knot spacing of the surface's lateral profile, held concave (a crowned road: both
+    /// halves slope away from the centre line, which a quadratic does not follow across
+    /// several lanes, and the road beyond the crown then lies under the fit; see
+    /// [`super::surface::fit`]), metres; 0: none. Used only with the longitudinal profile
+    /// (`profile_m > 0`). Default 4 (chosen on the simulated tuning seeds 100-104, every
+    /// family x sensor x intensity, 400 scans: pooled road F1 72.2 (none) -> 76.4 / 76.5 /
+    /// 76.5 for 3 / 4 / 6 m, sidewalk labelled road 14.0 -> 14.4 / 14.2 / 14.2 %; without
+    /// intensity 65.4 -> 74.1; unconstrained, 2 m: 71.6 and 20.4 %).
+    pub lateral_m: f32,
 }
 
 impl Default for SurfaceParams {
@@ -430,10 +445,12 @@ impl Default for SurfaceParams {
         Self {
             above_m: 0.07,
             below_m: 0.15,
+            fit_above_m: 0.07,
             iterations: 6,
             max_rise: 0.03,
             max_rise_without_intensity: 0.0,
             profile_m: 10.0,
+            lateral_m: 4.0,
         }
     }
 }
@@ -778,6 +795,8 @@ impl LabelParams {
             ));
         }
         nonneg("surface.profile_m", sf.profile_m)?;
+        nonneg("surface.lateral_m", sf.lateral_m)?;
+        nonneg("surface.fit_above_m", sf.fit_above_m)?;
         nonneg("surface.max_rise", sf.max_rise)?;
         nonneg(
             "surface.max_rise_without_intensity",

@@ -81,12 +81,14 @@ impl RoadCells {
                     stats,
                     &road,
                     &self.seeds,
-                    p.surface.above_m,
+                    p.surface.fit_above_m,
                     p.surface.iterations,
                     (p.surface.profile_m > 0.0).then_some(surface::Profile {
                         step_m: p.surface.profile_m,
                         strip_m: p.road.seed_lateral_m,
+                        lateral_m: p.surface.lateral_m,
                     }),
+                    lev.yaw,
                 )
             })
             .flatten();

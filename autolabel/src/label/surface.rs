@@ -14,11 +14,22 @@
 //! starts above the fit and is discounted like a sidewalk. [`fit`] with a [`Profile`] (the
 //! default, `surface.profile_m`) adds a piecewise-linear longitudinal profile and starts from
 //! the profile of the lane strip's road cells, where no sidewalk lies.
+//!
+//! Roads are crowned: both halves fall away from the centre line (2 % is usual), and across
+//! the lanes of a wide road the quadratic's `v^2` cannot follow the kink; the road beyond
+//! the crown then lies centimetres off the fit, and the second growth (which follows no
+//! rise relative to the surface without intensity) stops there. With `Profile::lateral_m`
+//! the surface adds a piecewise-linear lateral profile, held concave (a cross-section never
+//! rises towards its edges, where kerbs, sidewalks and verges stand), in place of `v^2`.
+//!
+//! Both profiles run along and across the vehicle's axis: with an estimated mount the fine
+//! grid is rotated by the points' principal axis, so [`fit`] takes the grid's yaw and
+//! [`Surface::height`] turns grid coordinates into the vehicle frame.
 
 use super::roughness::CellStats;
 
 /// A quadratic height field `z = c0 + c1 u + c2 v + c3 u^2 + c4 u v + c5 v^2` with
-/// `u = x / scale`, `v = y / scale`.
+/// `u = x / scale`, `v = y / scale`, plus piecewise-linear profiles along x and along y.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Surface {
     /// Coefficients (metres).
@@ -31,16 +42,35 @@ pub struct Surface {
     pub profile: Vec<f64>,
     /// Knot spacing of `profile`, metres.
     pub profile_step: f64,
+    /// Lateral profile added too: heights (metres) at the knots
+    /// `y = -LATERAL_HALF_M + k * lateral_step`, linearly interpolated along y (constant
+    /// beyond the ends): a road's crown, where its two halves slope away from the centre
+    /// line, which no quadratic follows across several lanes. Empty: none.
+    pub lateral: Vec<f64>,
+    /// Knot spacing of `lateral`, metres.
+    pub lateral_step: f64,
+    /// Cosine and sine of the grid's yaw: the surface is a function of the vehicle frame's
+    /// `(x, y)` (x forward, along the road the vehicle drives), and [`Surface::height`]
+    /// takes grid coordinates, which an estimated mount rotates by the points' principal
+    /// axis (see [`super::preprocess::Levelled::yaw`]).
+    pub yaw: [f64; 2],
 }
 
 /// Half-extent along x covered by the profile's knots, metres.
 pub const PROFILE_HALF_M: f64 = 100.0;
 
+/// Second-difference penalty of the lateral profile, times the mean cell weight.
+const LATERAL_SMOOTH: f64 = 1.0;
+
+/// Half-extent along y covered by the lateral profile's knots, metres (a road of four lanes
+/// each way with shoulders and a median lies within it).
+pub const LATERAL_HALF_M: f64 = 30.0;
+
 /// The profile's hat-basis weights at `x`: `(k, w)` such that the profile is
 /// `(1 - w) g[k] + w g[k + 1]` (`k + 1` clamped to the last knot).
 #[inline]
-fn hat(x: f64, step: f64, n: usize) -> (usize, f64) {
-    let t = ((x + PROFILE_HALF_M) / step).clamp(0.0, (n - 1) as f64);
+fn hat(x: f64, half: f64, step: f64, n: usize) -> (usize, f64) {
+    let t = ((x + half) / step).clamp(0.0, (n - 1) as f64);
     let k = (t.floor() as usize).min(n.saturating_sub(2));
     (k, t - k as f64)
 }
@@ -48,26 +78,42 @@ fn hat(x: f64, step: f64, n: usize) -> (usize, f64) {
 impl Surface {
     /// Height of the surface at `(x, y)`, metres.
     #[inline]
-    pub fn height(&self, x: f32, y: f32) -> f32 {
-        let (u, v) = (x as f64 / self.scale, y as f64 / self.scale);
+    pub fn height(&self, gx: f32, gy: f32) -> f32 {
+        let (x, y) = vehicle(self.yaw, gx, gy);
+        let (u, v) = (x / self.scale, y / self.scale);
         let c = &self.c;
         let mut z = c[0] + c[1] * u + c[2] * v + c[3] * u * u + c[4] * u * v + c[5] * v * v;
         if self.profile.len() >= 2 {
-            let (k, w) = hat(x as f64, self.profile_step, self.profile.len());
+            let (k, w) = hat(x, PROFILE_HALF_M, self.profile_step, self.profile.len());
             z += (1.0 - w) * self.profile[k] + w * self.profile[k + 1];
+        }
+        if self.lateral.len() >= 2 {
+            let (k, w) = hat(y, LATERAL_HALF_M, self.lateral_step, self.lateral.len());
+            z += (1.0 - w) * self.lateral[k] + w * self.lateral[k + 1];
         }
         z as f32
     }
 }
 
-/// The longitudinal profile of [`fit`]: knots every `step_m` metres along x (at least 1 m),
-/// started from the road cells in the lane strip `|y| <= strip_m`.
+/// Grid coordinates `(gx, gy)` in the vehicle frame, for a grid rotated by the yaw whose
+/// cosine and sine are `yaw`.
+#[inline]
+fn vehicle(yaw: [f64; 2], gx: f32, gy: f32) -> (f64, f64) {
+    let (c, s, gx, gy) = (yaw[0], yaw[1], gx as f64, gy as f64);
+    (c * gx - s * gy, s * gx + c * gy)
+}
+
+/// The profiles of [`fit`]: knots every `step_m` metres along x (at least 1 m), started
+/// from the road cells in the lane strip `|y| <= strip_m`, and, with `lateral_m > 0`, knots
+/// every `lateral_m` metres along y (at least 0.5 m), fitted in the reweighting rounds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Profile {
     /// Knot spacing, metres.
     pub step_m: f32,
     /// Half-width of the lane strip the start is fitted to, metres.
     pub strip_m: f32,
+    /// Knot spacing of the lateral profile, metres; 0: none.
+    pub lateral_m: f32,
 }
 
 /// Dense solve of the `n x n` row-major system by Gaussian elimination with partial
@@ -103,35 +149,86 @@ fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
     Some(x)
 }
 
-/// A cell's design row for [`solve_surface`]: the six quadratic terms, its profile knot
-/// `k` with the interpolation weight `t` (`(1 - t)` on knot `k`, `t` on `k + 1`; unused
-/// without a profile), its height.
+/// A cell's design row for [`solve_surface`]: the six quadratic terms, its knot and
+/// interpolation weight on the x profile and on the y profile (`(1 - t)` on knot `k`, `t`
+/// on `k + 1`; unused where the basis has no such profile), its height.
 #[derive(Clone, Copy)]
 struct Row {
     q: [f64; 6],
-    k: usize,
-    t: f64,
+    x: (usize, f64),
+    y: (usize, f64),
     z: f64,
 }
 
-/// The knot layout of a surface: `nk` knots `step` metres apart (`nk = 0`: no profile,
-/// else at least 2).
+/// The knot layout of one profile: `nk` knots `step` metres apart over `[-half, half]`
+/// (`nk = 0`: no profile, else at least 2).
 #[derive(Clone, Copy)]
 struct Knots {
     nk: usize,
     step: f64,
+    half: f64,
 }
 
 impl Knots {
-    const NONE: Knots = Knots { nk: 0, step: 0.0 };
+    const NONE: Knots = Knots {
+        nk: 0,
+        step: 0.0,
+        half: 0.0,
+    };
 
-    /// Knots every `step_m` metres (at least 1 m) over `[-PROFILE_HALF_M, PROFILE_HALF_M]`.
-    fn every(step_m: f32) -> Self {
-        let step = step_m.max(1.0) as f64;
+    /// Knots every `step_m` metres (at least `min_step`) over `[-half, half]`.
+    fn every(step_m: f32, min_step: f64, half: f64) -> Self {
+        let step = (step_m as f64).max(min_step);
         Knots {
-            nk: ((2.0 * PROFILE_HALF_M / step).ceil() as usize + 1).max(2),
+            nk: ((2.0 * half / step).ceil() as usize + 1).max(2),
             step,
+            half,
         }
+    }
+
+    /// The hat-basis knot and weight at `t` (`(0, 0)` without knots).
+    fn at(&self, t: f64) -> (usize, f64) {
+        if self.nk > 0 {
+            hat(t, self.half, self.step, self.nk)
+        } else {
+            (0, 0.0)
+        }
+    }
+}
+
+/// The surface's basis: the quadratic's six terms, then the x profile's knots, then the y
+/// profile's.
+#[derive(Clone, Copy)]
+struct Basis {
+    x: Knots,
+    y: Knots,
+}
+
+impl Basis {
+    const QUADRATIC: Basis = Basis {
+        x: Knots::NONE,
+        y: Knots::NONE,
+    };
+
+    fn len(&self) -> usize {
+        6 + self.x.nk + self.y.nk
+    }
+
+    /// The row's non-zero basis values, in increasing column order.
+    fn entries(&self, r: &Row) -> ([(usize, f64); 10], usize) {
+        let mut e = [(0usize, 0f64); 10];
+        for (i, &q) in r.q.iter().enumerate() {
+            e[i] = (i, q);
+        }
+        let mut m = 6;
+        for (kn, (k, t), off) in [(self.x, r.x, 6), (self.y, r.y, 6 + self.x.nk)] {
+            if kn.nk > 0 {
+                e[m] = (off + k, 1.0 - t);
+                e[m + 1] = (off + k + 1, t);
+                m += 2;
+            }
+        }
+        (e, m)
     }
 }
 
@@ -139,78 +236,119 @@ fn rows(
     centres: &[[f32; 2]],
     stats: &[CellStats],
     cells: &[usize],
-    knots: Knots,
-    scale: f64,
+    basis: Basis,
+    frame: ([f64; 2], f64),
 ) -> Vec<Row> {
+    let (yaw, scale) = frame;
     cells
         .iter()
         .map(|&c| {
-            let [x, y] = centres[c];
-            let (u, v) = (x as f64 / scale, y as f64 / scale);
-            let (k, t) = if knots.nk > 0 {
-                hat(x as f64, knots.step, knots.nk)
-            } else {
-                (0, 0.0)
-            };
+            let [gx, gy] = centres[c];
+            let (x, y) = vehicle(yaw, gx, gy);
+            let (u, v) = (x / scale, y / scale);
             Row {
                 q: [1.0, u, v, u * u, u * v, v * v],
-                k,
-                t,
+                x: basis.x.at(x),
+                y: basis.y.at(y),
                 z: stats[c].mean_z as f64,
             }
         })
         .collect()
 }
 
-/// One weighted least-squares solve of the quadratic (plus the longitudinal profile when
-/// `knots.nk > 0`) over the design `rows` with per-row weights `w` (0 leaves a row out).
-/// `free` selects which of the six quadratic terms are fitted (the others are pinned to 0);
-/// the free curvature terms carry a light ridge (1 % of their own weight), which keeps nearly
-/// degenerate fits (a road seen along one line only) from bending wildly. The profile is
-/// regularised by a second-difference penalty (`smooth` times the mean weight; it
-/// extrapolates linearly where there are no cells) and a tiny ridge (it shares its constant
-/// and slope with the quadratic). `None` with no weighted row or a singular system; callers
-/// check that enough rows carry weight.
+/// The height `surf` gives a design row (no division per cell).
+fn predict(surf: &Surface, r: &Row) -> f64 {
+    let mut h: f64 = r.q.iter().zip(&surf.c).map(|(q, c)| q * c).sum();
+    for (g, (k, t)) in [(&surf.profile, r.x), (&surf.lateral, r.y)] {
+        if !g.is_empty() {
+            h += (1.0 - t) * g[k] + t * g[k + 1];
+        }
+    }
+    h
+}
+
+/// Solve the normal equations `a x = b` with the lateral profile (the y knots of `basis`)
+/// held concave: a road's cross-section is crowned (falls away from its centre line) or
+/// slopes one way, but never rises towards its edges, where kerbs, sidewalks and verges
+/// stand above it; a profile free to bend up would follow them. Active set: every knot
+/// whose second difference comes out positive (a bend up) is held straight by a stiff
+/// penalty, and the system solved again, until no knot bends up (at most `nk` rounds).
+fn solve_concave(
+    a: Vec<f64>,
+    b: Vec<f64>,
+    n: usize,
+    basis: Basis,
+    mean_w: f64,
+) -> Option<Vec<f64>> {
+    let (nk, off) = (basis.y.nk, 6 + basis.x.nk);
+    if nk < 3 {
+        return solve(a, b, n);
+    }
+    let stiff = 1e4 * mean_w.max(1e-9);
+    let mut held = vec![false; nk];
+    for _ in 0..nk {
+        let mut a2 = a.clone();
+        for k in (1..nk - 1).filter(|&k| held[k]) {
+            let idx = [off + k - 1, off + k, off + k + 1];
+            let coef = [1.0, -2.0, 1.0];
+            for (p, &ip) in idx.iter().enumerate() {
+                for (q, &iq) in idx.iter().enumerate() {
+                    a2[ip * n + iq] += stiff * coef[p] * coef[q];
+                }
+            }
+        }
+        let x = solve(a2, b.clone(), n)?;
+        let g = &x[off..off + nk];
+        let mut more = false;
+        for k in 1..nk - 1 {
+            if !held[k] && g[k - 1] - 2.0 * g[k] + g[k + 1] > 1e-4 {
+                held[k] = true;
+                more = true;
+            }
+        }
+        if !more {
+            return Some(x);
+        }
+    }
+    None
+}
+
+/// One weighted least-squares solve of the quadratic (plus the profiles of `basis`) over the
+/// design `rows` with per-row weights `w` (0 leaves a row out). `free` selects which of the
+/// six quadratic terms are fitted (the others are pinned to 0); the free curvature terms
+/// carry a light ridge (1 % of their own weight), which keeps nearly degenerate fits (a road
+/// seen along one line only) from bending wildly. Each profile is regularised by a
+/// second-difference penalty (`smooth[0]` for x, `smooth[1]` for y, times the mean weight;
+/// it extrapolates linearly where there are no cells) and a tiny ridge (it shares its
+/// constant and slope with the quadratic). `None` with no weighted row or a singular system;
+/// callers check that enough rows carry weight.
 fn solve_surface(
     rows: &[Row],
     w: &[f64],
     free: [bool; 6],
-    knots: Knots,
-    scale: f64,
-    smooth: f64,
+    basis: Basis,
+    frame: ([f64; 2], f64),
+    smooth: [f64; 2],
 ) -> Option<Surface> {
-    let nk = knots.nk;
-    let n = 6 + nk;
-    // Normal equations, flat row-major; the quadratic block (upper triangle), the quadratic x
-    // profile block and the profile's tridiagonal band are accumulated separately.
+    let n = basis.len();
+    // Normal equations, flat row-major, upper triangle accumulated from each row's
+    // non-zero basis values, then mirrored.
     let mut a = vec![0f64; n * n];
     let mut b = vec![0f64; n];
-    let mut qq = [[0f64; 6]; 6];
     let mut wsum = 0.0;
     let mut used = 0usize;
     for (r, &wi) in rows.iter().zip(w) {
         if wi <= 0.0 {
             continue;
         }
-        let (h0, h1) = (1.0 - r.t, r.t);
-        let (k0, k1) = (6 + r.k, 6 + r.k + 1);
-        for i in 0..6 {
-            let wq = wi * r.q[i];
-            for (qij, &qj) in qq[i][i..].iter_mut().zip(&r.q[i..]) {
-                *qij += wq * qj;
+        let (e, m) = basis.entries(r);
+        for p in 0..m {
+            let (i, vi) = e[p];
+            let wv = wi * vi;
+            b[i] += wv * r.z;
+            for &(j, vj) in &e[p..m] {
+                a[i * n + j] += wv * vj;
             }
-            b[i] += wq * r.z;
-            if nk > 0 {
-                a[i * n + k0] += wq * h0;
-                a[i * n + k1] += wq * h1;
-            }
-        }
-        if nk > 0 {
-            a[k0 * n + k0] += wi * h0 * h0;
-            a[k0 * n + k1] += wi * h0 * h1;
-            a[k1 * n + k1] += wi * h1 * h1;
-            b[k0] += wi * h0 * r.z;
-            b[k1] += wi * h1 * r.z;
         }
         wsum += wi;
         used += 1;
@@ -218,21 +356,21 @@ fn solve_surface(
     if used == 0 {
         return None;
     }
-    for i in 0..6 {
-        for j in i..6 {
-            a[i * n + j] = qq[i][j];
-        }
-    }
-    // Mirror the upper triangle (the profile band's lower half included).
     for i in 0..n {
         for j in 0..i {
             a[i * n + j] = a[j * n + i];
         }
     }
-    if nk > 0 {
-        let lam = smooth * wsum / used as f64;
-        for k in 1..nk - 1 {
-            let idx = [6 + k - 1, 6 + k, 6 + k + 1];
+    for (kn, off, sm) in [
+        (basis.x, 6, smooth[0]),
+        (basis.y, 6 + basis.x.nk, smooth[1]),
+    ] {
+        if kn.nk == 0 {
+            continue;
+        }
+        let lam = sm * wsum / used as f64;
+        for k in 1..kn.nk - 1 {
+            let idx = [off + k - 1, off + k, off + k + 1];
             let coef = [1.0, -2.0, 1.0];
             for (p, &ip) in idx.iter().enumerate() {
                 for (q, &iq) in idx.iter().enumerate() {
@@ -240,8 +378,8 @@ fn solve_surface(
                 }
             }
         }
-        for k in 0..nk {
-            a[(6 + k) * n + 6 + k] += 1e-6 * lam.max(1e-9);
+        for k in 0..kn.nk {
+            a[(off + k) * n + off + k] += 1e-6 * lam.max(1e-9);
         }
     }
     for j in 0..6 {
@@ -256,14 +394,18 @@ fn solve_surface(
             a[j * n + j] *= 1.01;
         }
     }
-    let x = solve(a, b, n)?;
+    let x = solve_concave(a, b, n, basis, wsum / used as f64)?;
     let mut c = [0f64; 6];
     c.copy_from_slice(&x[..6]);
+    let nx = 6 + basis.x.nk;
     Some(Surface {
         c,
-        scale,
-        profile: x[6..].to_vec(),
-        profile_step: knots.step,
+        scale: frame.1,
+        profile: x[6..nx].to_vec(),
+        profile_step: basis.x.step,
+        lateral: x[nx..].to_vec(),
+        lateral_step: basis.y.step,
+        yaw: frame.0,
     })
 }
 
@@ -284,7 +426,13 @@ fn solve_surface(
 /// follow), the start is the profile of the road cells in the lane strip (no sidewalk lies
 /// there; at least 12 cells needed), fitted with a cross slope and no curvature: the seed
 /// plane, flat, would discount the road climbing out of a sag as if it were a sidewalk. It
-/// falls back to the seed plane when the strip has too few cells.
+/// falls back to the seed plane when the strip has too few cells. The start has no lateral
+/// profile (the lane strip says nothing of the other lanes); the reweighting rounds fit it.
+///
+/// `grid_yaw` is the azimuth of the grid's axes in the vehicle frame (radians,
+/// [`super::preprocess::Levelled::yaw`]): the lane strip and the profiles are taken in the
+/// vehicle frame.
+#[allow(clippy::too_many_arguments)]
 pub fn fit(
     centres: &[[f32; 2]],
     stats: &[CellStats],
@@ -293,19 +441,33 @@ pub fn fit(
     above_m: f32,
     iterations: u32,
     profile: Option<Profile>,
+    grid_yaw: f32,
 ) -> Option<Surface> {
     const MIN_CELLS: usize = 12;
-    let scale = 20.0f64;
-    let smooth = 1.0;
+    let (sy, cy) = (grid_yaw as f64).sin_cos();
+    let frame = ([cy, sy], 20.0f64);
+    let smooth = [1.0, LATERAL_SMOOTH];
     let cells: Vec<usize> = (0..road.len())
         .filter(|&c| road[c] && stats[c].n_ground > 0)
         .collect();
     if cells.len() < MIN_CELLS {
         return None;
     }
-    let knots = profile.map_or(Knots::NONE, |p| Knots::every(p.step_m));
+    let basis = Basis {
+        x: profile.map_or(Knots::NONE, |p| Knots::every(p.step_m, 1.0, PROFILE_HALF_M)),
+        y: profile
+            .filter(|p| p.lateral_m > 0.0)
+            .map_or(Knots::NONE, |p| {
+                Knots::every(p.lateral_m, 0.5, LATERAL_HALF_M)
+            }),
+    };
+    // The start has no lateral profile: the lane strip says nothing about the other lanes.
+    let start_basis = Basis {
+        y: Knots::NONE,
+        ..basis
+    };
     let weight = |c: usize| (stats[c].n_ground as f64).sqrt();
-    let design = rows(centres, stats, &cells, knots, scale);
+    let design = rows(centres, stats, &cells, basis, frame);
     let base: Vec<f64> = cells.iter().map(|&c| weight(c)).collect();
     let plane = [true, true, true, false, false, false];
     // Start: the lane strip's profile, with a cross slope and no curvature.
@@ -314,7 +476,8 @@ pub fn fit(
             .iter()
             .zip(&base)
             .map(|(&c, &w)| {
-                if centres[c][1].abs() <= p.strip_m {
+                let [gx, gy] = centres[c];
+                if vehicle(frame.0, gx, gy).1.abs() <= p.strip_m as f64 {
                     w
                 } else {
                     0.0
@@ -323,7 +486,7 @@ pub fn fit(
             .collect();
         let n = w.iter().filter(|&&w| w > 0.0).count();
         (n >= MIN_CELLS)
-            .then(|| solve_surface(&design, &w, plane, knots, scale, smooth))
+            .then(|| solve_surface(&design, &w, plane, start_basis, frame, smooth))
             .flatten()
     });
     // Else the seed lane's plane.
@@ -335,28 +498,26 @@ pub fn fit(
                 return None;
             }
             let w: Vec<f64> = sc.iter().map(|&c| weight(c)).collect();
+            let q = Basis::QUADRATIC;
             solve_surface(
-                &rows(centres, stats, &sc, Knots::NONE, scale),
+                &rows(centres, stats, &sc, q, frame),
                 &w,
                 plane,
-                Knots::NONE,
-                scale,
+                q,
+                frame,
                 smooth,
             )?
         }
     };
+    // With a lateral profile the cross-section's curvature is the profile's (held concave),
+    // not the quadratic's `v^2`, which could bend up into the sidewalks.
+    let free = [true, true, true, true, true, basis.y.nk == 0];
     for _ in 0..iterations.max(1) {
-        // Residuals from the design rows (no division per cell).
-        let g = &surf.profile;
         let w: Vec<f64> = design
             .iter()
             .zip(&base)
             .map(|(r, &w)| {
-                let mut h: f64 = r.q.iter().zip(&surf.c).map(|(q, c)| q * c).sum();
-                if !g.is_empty() {
-                    h += (1.0 - r.t) * g[r.k] + r.t * g[r.k + 1];
-                }
-                if r.z - h > above_m as f64 {
+                if r.z - predict(&surf, r) > above_m as f64 {
                     // Above the road: (almost) out of the fit.
                     w * 1e-3
                 } else {
@@ -364,7 +525,7 @@ pub fn fit(
                 }
             })
             .collect();
-        surf = solve_surface(&design, &w, [true; 6], knots, scale, smooth)?;
+        surf = solve_surface(&design, &w, free, basis, frame, smooth)?;
     }
     Some(surf)
 }
@@ -429,9 +590,10 @@ mod tests {
             Some(Profile {
                 step_m: 10.0,
                 strip_m,
+                lateral_m: 0.0,
             })
         };
-        let p = fit(&cen, &st, &all, &seeds, 0.07, 6, pr(2.0)).unwrap();
+        let p = fit(&cen, &st, &all, &seeds, 0.07, 6, pr(2.0), 0.0).unwrap();
         assert_eq!(p.profile.len(), 21);
         for (k, &[x, y]) in cen.iter().enumerate() {
             if !is_sw[k] {
@@ -448,17 +610,17 @@ mod tests {
         }
         // The quadratic from the seed lane's plane discounts the climb like a sidewalk: at
         // 40 m the road lies far more than the 7 cm margin above it.
-        let q = fit(&cen, &st, &all, &seeds, 0.07, 6, None).unwrap();
+        let q = fit(&cen, &st, &all, &seeds, 0.07, 6, None, 0.0).unwrap();
         assert!(q.profile.is_empty());
         assert!(road_z(40.0, 0.0) - q.height(40.0, 0.0) > 0.3);
         // Without lane-strip cells (none within 0.1 m of the axis), the start falls back to
         // the seed plane, and the result is still a surface with a profile.
-        let f = fit(&cen, &st, &all, &seeds, 0.07, 6, pr(0.1)).unwrap();
+        let f = fit(&cen, &st, &all, &seeds, 0.07, 6, pr(0.1), 0.0).unwrap();
         assert_eq!(f.profile.len(), 21);
         // Neither a strip nor seeds: no start, no surface.
         let none = vec![false; cen.len()];
-        assert!(fit(&cen, &st, &all, &none, 0.07, 6, pr(0.1)).is_none());
-        assert!(fit(&cen, &st, &all, &none, 0.07, 6, pr(2.0)).is_some());
+        assert!(fit(&cen, &st, &all, &none, 0.07, 6, pr(0.1), 0.0).is_none());
+        assert!(fit(&cen, &st, &all, &none, 0.07, 6, pr(2.0), 0.0).is_some());
     }
 
     #[test]
@@ -474,7 +636,7 @@ mod tests {
             seeds,
         } = street(-30..=30, road_z);
         let all = vec![true; cen.len()];
-        let s = fit(&cen, &st, &all, &seeds, 0.04, 6, None).unwrap();
+        let s = fit(&cen, &st, &all, &seeds, 0.04, 6, None, 0.0).unwrap();
         for (k, &[x, y]) in cen.iter().enumerate() {
             if !is_sw[k] {
                 let e = s.height(x, y) - road_z(x, y);
@@ -487,17 +649,140 @@ mod tests {
         // Plain least squares from a flat start (no seed plane, no reweighting) bends up into
         // the sidewalks: the road's edge sits 6 cm under it.
         let flat = vec![true; cen.len()];
-        let ls = fit(&cen, &st, &all, &flat, 1e3, 1, None).unwrap();
+        let ls = fit(&cen, &st, &all, &flat, 1e3, 1, None, 0.0).unwrap();
         assert!(ls.height(0.0, 4.0) - road_z(0.0, 4.0) > 0.04);
         // Too few cells or seeds: no surface.
-        assert!(fit(&cen[..5], &st[..5], &all[..5], &seeds[..5], 0.04, 6, None).is_none());
+        assert!(fit(
+            &cen[..5],
+            &st[..5],
+            &all[..5],
+            &seeds[..5],
+            0.04,
+            6,
+            None,
+            0.0
+        )
+        .is_none());
         let none = vec![false; cen.len()];
-        assert!(fit(&cen, &st, &all, &none, 0.04, 6, None).is_none());
+        assert!(fit(&cen, &st, &all, &none, 0.04, 6, None, 0.0).is_none());
         // Road cells without ground points do not count towards the 12.
         let mut empty = st.clone();
         for e in empty.iter_mut().skip(5) {
             *e = CellStats::default();
         }
-        assert!(fit(&cen, &empty, &all, &seeds, 0.04, 6, None).is_none());
+        assert!(fit(&cen, &empty, &all, &seeds, 0.04, 6, None, 0.0).is_none());
+    }
+
+    /// A crowned road of three lanes each way, |y| <= 10.5 m, crown at y = 1.5 m (2 %
+    /// cross-fall on both sides), 1 % grade; sidewalks 5 cm above the road's edge for
+    /// 10.5 < |y| <= 13.5 m. Cells every 1 m along x and 0.5 m across, given in a grid
+    /// frame rotated by `yaw` from the vehicle frame (grid = R(-yaw) vehicle).
+    /// Returns the street (grid-frame centres) and the cells' vehicle-frame centres.
+    fn crowned(yaw: f32) -> (Street, Vec<[f32; 2]>) {
+        let road_z = |x: f32, y: f32| 0.01 * x - 0.02 * (y - 1.5).abs();
+        let (sy, cy) = yaw.sin_cos();
+        let mut s = Street {
+            cen: Vec::new(),
+            st: Vec::new(),
+            is_sw: Vec::new(),
+            seeds: Vec::new(),
+        };
+        let mut veh = Vec::new();
+        for i in -25..=40 {
+            for j in -27..=27 {
+                let (x, y) = (i as f32, j as f32 * 0.5);
+                let side = y.abs() > 10.5;
+                let z = if side {
+                    road_z(x, 10.5f32.copysign(y)) + 0.05
+                } else {
+                    road_z(x, y)
+                };
+                s.cen.push([cy * x + sy * y, -sy * x + cy * y]);
+                veh.push([x, y]);
+                s.st.push(CellStats::level(z, 9, 0.005));
+                s.is_sw.push(side);
+                s.seeds.push(x.abs() < 6.0 && y.abs() < 2.0);
+            }
+        }
+        (s, veh)
+    }
+
+    #[test]
+    fn a_concave_lateral_profile_follows_a_crowned_road_and_not_its_sidewalks() {
+        let road_z = |x: f32, y: f32| 0.01 * x - 0.02 * (y - 1.5).abs();
+        let (
+            Street {
+                cen,
+                st,
+                is_sw,
+                seeds,
+            },
+            _,
+        ) = crowned(0.0);
+        let all = vec![true; cen.len()];
+        let pr = |lateral_m| {
+            Some(Profile {
+                step_m: 10.0,
+                strip_m: 2.0,
+                lateral_m,
+            })
+        };
+        let s = fit(&cen, &st, &all, &seeds, 0.03, 6, pr(4.0), 0.0).unwrap();
+        assert_eq!(s.lateral.len(), 16);
+        let mut worst = 0f32;
+        for (k, &[x, y]) in cen.iter().enumerate() {
+            if is_sw[k] {
+                // The 5 cm kerb's sidewalk stays above the fit: a profile that could bend up
+                // would follow it (they are a tenth of the cells).
+                let r = st[k].mean_z - s.height(x, y);
+                assert!(r > 0.04, "sidewalk only {r} above at ({x}, {y})");
+            } else {
+                worst = worst.max((s.height(x, y) - road_z(x, y)).abs());
+            }
+        }
+        // The kink between knots costs at most a centimetre or so.
+        assert!(worst < 0.015, "road residual {worst}");
+        // The quadratic (no lateral profile) misses the far lanes by more than the second
+        // growth's 1.5 cm rise tolerance.
+        let q = fit(&cen, &st, &all, &seeds, 0.07, 6, pr(0.0), 0.0).unwrap();
+        assert!(q.lateral.is_empty());
+        let qworst = cen
+            .iter()
+            .zip(&is_sw)
+            .filter(|(_, &sw)| !sw)
+            .map(|(&[x, y], _)| (q.height(x, y) - road_z(x, y)).abs())
+            .fold(0f32, f32::max);
+        assert!(qworst > 0.03, "quadratic residual only {qworst}");
+    }
+
+    #[test]
+    fn the_surface_is_fitted_in_the_vehicle_frame_whatever_the_grid_yaw() {
+        // An estimated mount rotates the grid by the points' principal axis; the profiles
+        // run along and across the vehicle's axis all the same.
+        let pr = Some(Profile {
+            step_m: 10.0,
+            strip_m: 2.0,
+            lateral_m: 4.0,
+        });
+        let (s0, veh) = crowned(0.0);
+        let (st, seeds) = (&s0.st, &s0.seeds);
+        let all = vec![true; st.len()];
+        let yaw = 1.2f32;
+        let cen = crowned(yaw).0.cen;
+        let s0 = fit(&s0.cen, st, &all, seeds, 0.07, 6, pr, 0.0).unwrap();
+        let s = fit(&cen, st, &all, seeds, 0.07, 6, pr, yaw).unwrap();
+        for (k, &[x, y]) in veh.iter().enumerate() {
+            let [gx, gy] = cen[k];
+            let d = (s.height(gx, gy) - s0.height(x, y)).abs();
+            assert!(d < 1e-4, "{d} at ({x}, {y})");
+        }
+        // Taken as a vehicle frame, the rotated grid's strip and profiles miss the road.
+        let wrong = fit(&cen, st, &all, seeds, 0.07, 6, pr, 0.0).unwrap();
+        let off = veh
+            .iter()
+            .zip(&cen)
+            .map(|(&[x, y], &[gx, gy])| (wrong.height(gx, gy) - s0.height(x, y)).abs())
+            .fold(0f32, f32::max);
+        assert!(off > 0.03, "{off}");
     }
 }
