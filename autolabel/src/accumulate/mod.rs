@@ -4,7 +4,7 @@
 //! For a scan (the *centre*), [`Accumulator::label_window`] runs four steps, one file each:
 //! 1. [`free_space::RangeImage`]: the centre's nearest return per (azimuth, elevation) bin.
 //! 2. [`window::gather`]: the neighbours' points brought into the centre's frame by the
-//!    drive's poses, those nearer than `min_range_m` left out (the centre alone is dense
+//!    drive's poses and shifted vertically onto its ground ([`align`]), those nearer than `min_range_m` left out (the centre alone is dense
 //!    there), and those in space the centre saw to be free left out as moving (a car that
 //!    drove on: its points would smear over the road).
 //! 3. The labeller on the accumulated cloud (the centre's points first, then the kept
@@ -19,6 +19,7 @@
 //! [`drive::label_drive`] runs this over a whole drive, loading each scan once per chunk
 //! of frames and labelling the chunk's frames in parallel.
 
+pub mod align;
 pub mod drive;
 pub mod free_space;
 pub mod params;
@@ -49,6 +50,10 @@ pub struct AccumulateStats {
     pub neighbour_points: usize,
     /// Neighbour points left out as moving.
     pub moving_left_out: usize,
+    /// Vertical shift applied to each neighbour to bring it onto the scan's ground, at the
+    /// scan's sensor (`align_heights`; the shift is a plane), metres.
+    #[serde(default)]
+    pub shifts_m: Vec<f32>,
     /// The vote's counts.
     pub vote: VoteStats,
     /// Time spent on the range image and gathering, milliseconds.
@@ -132,6 +137,7 @@ impl Accumulator {
                 neighbours_missing: 0,
                 neighbour_points: g.cloud.len() - g.own,
                 moving_left_out: g.moving,
+                shifts_m: g.shifts_m.clone(),
                 vote,
                 ms_gather,
                 ms_label,

@@ -50,6 +50,11 @@ pub struct AccumulateParams {
     /// The label of a point whose neighbours disagree. Default `unknown` (`single` labels
     /// each scan a second time, alone).
     pub on_disagreement: OnDisagreement,
+    /// Shift each neighbour vertically onto the scan's ground (a plane fitted to the height
+    /// differences of their lowest points per 1 m column, see [`super::align`]) before
+    /// labelling.
+    /// Default true.
+    pub align_heights: bool,
 }
 
 impl Default for AccumulateParams {
@@ -65,6 +70,7 @@ impl Default for AccumulateParams {
             vote_voxel_m: 0.25,
             min_agreement: 0.6,
             on_disagreement: OnDisagreement::Unknown,
+            align_heights: true,
         }
     }
 }

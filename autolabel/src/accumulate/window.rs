@@ -5,6 +5,7 @@ use nalgebra::{Isometry3, Matrix4};
 
 use crate::PointCloud;
 
+use super::align::Columns;
 use super::free_space::RangeImage;
 use super::params::AccumulateParams;
 
@@ -17,14 +18,18 @@ pub struct Gathered {
     pub own: usize,
     /// Neighbour points left out as moving (in space the scan saw to be free).
     pub moving: usize,
+    /// The vertical shift applied to each neighbour at its sensor's foot (the plane's
+    /// constant; `accumulate.align_heights`, 0 where none was found), metres.
+    pub shifts_m: Vec<f32>,
 }
 
 /// A neighbouring scan and the transform taking its points into the scan's frame.
 pub type Neighbour<'a> = (&'a PointCloud, Isometry3<f64>);
 
-/// Bring the neighbours' points into the scan's frame and keep those at least
-/// `min_range_m` from its sensor that the free-space test does not call moving. Intensity
-/// is kept when every cloud has it; ring and time are dropped (they belong to one scan).
+/// Bring the neighbours' points into the scan's frame (shifted onto its ground with
+/// `align_heights`, see [`super::align`]) and keep those at least `min_range_m` from its
+/// sensor that the free-space test does not call moving. Intensity is kept when every cloud
+/// has it; ring and time are dropped (they belong to one scan).
 pub fn gather(
     scan: &PointCloud,
     neighbours: &[Neighbour<'_>],
@@ -37,15 +42,31 @@ pub fn gather(
     let mut inten = with_intensity.then(|| scan.intensity.clone().unwrap_or_default());
     let min_r2 = p.min_range_m * p.min_range_m;
     let mut moving = 0;
+    let mut shifts_m = Vec::with_capacity(neighbours.len());
+    let own_columns = p.align_heights.then(|| {
+        let mut c = Columns::new();
+        (0..scan.len()).for_each(|i| c.add(scan.xyz(i)));
+        c
+    });
     for (nb, iso) in neighbours {
         let m: Matrix4<f32> = iso.to_homogeneous().cast::<f32>();
-        for i in 0..nb.len() {
+        let at = |i: usize| {
             let [x, y, z] = nb.xyz(i);
-            let q = [
+            [
                 m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + m[(0, 3)],
                 m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + m[(1, 3)],
                 m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + m[(2, 3)],
-            ];
+            ]
+        };
+        let shift = own_columns.as_ref().map_or([0.0; 3], |own| {
+            let mut c = Columns::new();
+            (0..nb.len()).for_each(|i| c.add(at(i)));
+            own.shift_to(&c).unwrap_or([0.0; 3])
+        });
+        shifts_m.push(shift[0]);
+        for i in 0..nb.len() {
+            let mut q = at(i);
+            q[2] -= shift[0] + shift[1] * q[0] + shift[2] * q[1];
             let r2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
             // Also drops non-finite points (NaN comparisons are false).
             if !(r2 >= min_r2 && r2.is_finite()) {
@@ -68,6 +89,7 @@ pub fn gather(
         cloud,
         own: scan.len(),
         moving,
+        shifts_m,
     }
 }
 
