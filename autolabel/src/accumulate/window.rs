@@ -48,24 +48,27 @@ pub fn gather(
         (0..scan.len()).for_each(|i| c.add(scan.xyz(i)));
         c
     });
+    let mut qs: Vec<[f32; 3]> = Vec::new();
     for (nb, iso) in neighbours {
         let m: Matrix4<f32> = iso.to_homogeneous().cast::<f32>();
-        let at = |i: usize| {
+        // Each point transformed once, for the alignment's columns and for the cloud.
+        qs.clear();
+        qs.extend((0..nb.len()).map(|i| {
             let [x, y, z] = nb.xyz(i);
             [
                 m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + m[(0, 3)],
                 m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + m[(1, 3)],
                 m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + m[(2, 3)],
             ]
-        };
+        }));
         let shift = own_columns.as_ref().map_or([0.0; 3], |own| {
             let mut c = Columns::new();
-            (0..nb.len()).for_each(|i| c.add(at(i)));
+            qs.iter().for_each(|&q| c.add(q));
             own.shift_to(&c).unwrap_or([0.0; 3])
         });
         shifts_m.push(shift[0]);
-        for i in 0..nb.len() {
-            let mut q = at(i);
+        for (i, &q) in qs.iter().enumerate() {
+            let mut q = q;
             q[2] -= shift[0] + shift[1] * q[0] + shift[2] * q[1];
             let r2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
             // Also drops non-finite points (NaN comparisons are false).
