@@ -14,6 +14,8 @@
 //! the differences' spread falls from 1.5-3.5 cm about their median to 0.7-1.0 cm about
 //! the plane.
 
+use crate::label::curbs::robust_stats;
+
 /// Column side, metres.
 const COLUMN_M: f32 = 1.0;
 /// Columns within this horizontal range of the sensor are compared, metres.
@@ -34,7 +36,8 @@ const MIN_COLUMNS: usize = 300;
 /// ground (a sparse sensor's rings, kerbs, cars) scatter far more.
 const MAX_SCATTER_M: f32 = 0.015;
 /// ... and when it shifts no point within `OUTER_M` by more than this, metres: the poses
-/// are trusted to this; a larger plane is a bad fit, not a registration error.
+/// are trusted to this; scans whose ground a confident plane puts farther apart are not
+/// accumulated ([`Alignment::Apart`]).
 const MAX_SHIFT_M: f32 = 0.15;
 /// ... and only when it shifts some point within `OUTER_M` by at least this, metres: less
 /// is the estimate's own noise, not a registration error (between scans of exact poses,
@@ -45,6 +48,19 @@ const MIN_SHIFT_M: f32 = 0.03;
 /// points depends on where they fall in the column (a 3 % camber spans 3 cm across it),
 /// which on a sparse sensor's far rings tilted the fitted plane by centimetres at 40 m.
 const MIN_POINTS: u16 = 4;
+
+/// What [`Columns::shift_to`] found between a neighbour and the scan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Alignment {
+    /// Shift the neighbour down by this plane `[a, b, c]` (`a + b x + c y`, metres).
+    Shift([f32; 3]),
+    /// No shift: within the estimate's noise, or too little well-agreeing overlap to tell.
+    Keep,
+    /// A confident plane that moves some point within `OUTER_M` by more than
+    /// `MAX_SHIFT_M` (this many metres): the poses put the two scans' ground apart, and
+    /// the neighbour is left out.
+    Apart(f32),
+}
 
 /// The lowest point of each 1 m column within `OUTER_M` of the sensor.
 #[derive(Debug, Clone)]
@@ -96,17 +112,20 @@ impl Columns {
         )
     }
 
-    /// The plane `[a, b, c]` (`a + b x + c y`, metres) fitted to the differences `other -
-    /// self` over the columns both hold whose minimum here lies within `GROUND_BAND_M` of
-    /// this cloud's median column minimum, each holding `MIN_POINTS` points in both; `None`
-    /// with fewer than `MIN_COLUMNS` such columns (or a degenerate spread of them).
-    pub fn shift_to(&self, other: &Columns) -> Option<[f32; 3]> {
+    /// How to bring `other` onto this cloud's ground: a plane fitted to the differences
+    /// `other - self` over the columns both hold whose minimum here lies within
+    /// `GROUND_BAND_M` of this cloud's median column minimum, each holding `MIN_POINTS`
+    /// points in both. [`Alignment::Keep`] with fewer than `MIN_COLUMNS` such columns, a
+    /// degenerate spread of them, a scatter above `MAX_SCATTER_M` or a shift below
+    /// `MIN_SHIFT_M`.
+    pub fn shift_to(&self, other: &Columns) -> Alignment {
         let mut own: Vec<f32> = self.min.iter().copied().filter(|v| v.is_finite()).collect();
-        if own.len() < MIN_COLUMNS {
-            return None;
-        }
-        let mid = own.len() / 2;
-        let ground = *own.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+        let Some((ground, _)) = (own.len() >= MIN_COLUMNS)
+            .then(|| robust_stats(&mut own))
+            .flatten()
+        else {
+            return Alignment::Keep;
+        };
         let d: Vec<(f32, f32, f32)> = (0..self.min.len())
             .filter(|&k| {
                 let (a, b) = (self.min[k], other.min[k]);
@@ -120,9 +139,17 @@ impl Columns {
                 (x, y, other.min[k] - self.min[k])
             })
             .collect();
-        let (p, scatter) = trimmed_plane(&d)?;
+        let Some((p, scatter)) = trimmed_plane(&d) else {
+            return Alignment::Keep;
+        };
         let reach = p[0].abs() + OUTER_M * (p[1] * p[1] + p[2] * p[2]).sqrt();
-        (scatter <= MAX_SCATTER_M && (MIN_SHIFT_M..=MAX_SHIFT_M).contains(&reach)).then_some(p)
+        if scatter > MAX_SCATTER_M || reach < MIN_SHIFT_M {
+            Alignment::Keep
+        } else if reach > MAX_SHIFT_M {
+            Alignment::Apart(reach)
+        } else {
+            Alignment::Shift(p)
+        }
     }
 }
 
@@ -228,21 +255,26 @@ mod tests {
             let at = nb.index(x, y).unwrap();
             nb.min[at] = road(x, y) + 1.0;
         }
-        let p = scan.shift_to(&nb).unwrap();
+        let Alignment::Shift(p) = scan.shift_to(&nb) else {
+            panic!("no shift");
+        };
         // Within 2 mm: the lowest of a column's 4 points sits where the grade and the roll
         // put it, a millimetre apart between the two clouds.
         assert!(
             (p[0] - 0.04).abs() < 2e-3 && p[1].abs() < 1e-4 && (p[2] - 0.002).abs() < 1e-4,
             "{p:?}"
         );
-        // Exact poses: no shift (below the estimate's noise); 25 cm apart: a bad fit, not a
-        // registration error, no shift either.
-        assert!(scan.shift_to(&ground(road)).is_none());
-        assert!(scan.shift_to(&ground(|x, y| road(x, y) + 0.25)).is_none());
+        // Exact poses: no shift (below the estimate's noise); 25 cm apart: the poses do not
+        // hold, the neighbour is apart.
+        assert_eq!(scan.shift_to(&ground(road)), Alignment::Keep);
+        let Alignment::Apart(reach) = scan.shift_to(&ground(|x, y| road(x, y) + 0.25)) else {
+            panic!("not apart");
+        };
+        assert!((reach - 0.25).abs() < 2e-3, "{reach}");
         // Too little overlap: no shift.
         let mut far = Columns::new();
         far.add([30.0, 0.0, -1.7]);
-        assert!(scan.shift_to(&far).is_none());
+        assert_eq!(scan.shift_to(&far), Alignment::Keep);
         // Columns of fewer than 4 points (a sparse sensor's far ring) are not compared.
         let sparse = ground(|x, y| road(x, y) + 0.04);
         let mut thin = Columns::new();
@@ -252,7 +284,7 @@ mod tests {
                 thin.add([x, y, z]);
             }
         }
-        assert!(scan.shift_to(&thin).is_none());
-        assert!(Columns::new().shift_to(&nb).is_none());
+        assert_eq!(scan.shift_to(&thin), Alignment::Keep);
+        assert_eq!(Columns::new().shift_to(&nb), Alignment::Keep);
     }
 }

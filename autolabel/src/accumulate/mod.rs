@@ -50,10 +50,14 @@ pub struct AccumulateStats {
     pub neighbour_points: usize,
     /// Neighbour points left out as moving.
     pub moving_left_out: usize,
-    /// Vertical shift applied to each neighbour to bring it onto the scan's ground, at the
-    /// scan's sensor (`align_heights`; the shift is a plane), metres.
+    /// The plane `[a, b, c]` (`a + b x + c y`, metres) each neighbour brought in was shifted
+    /// down by to lie on the scan's ground (`align_heights`; zeros: no shift).
     #[serde(default)]
-    pub shifts_m: Vec<f32>,
+    pub shift_planes: Vec<[f32; 3]>,
+    /// Neighbouring scans left out because their ground lay apart from the scan's by more
+    /// than the poses are trusted to (a `neighbour_apart` warning each).
+    #[serde(default)]
+    pub neighbours_apart: usize,
     /// The vote's counts.
     pub vote: VoteStats,
     /// Time spent on the range image and gathering, milliseconds.
@@ -130,14 +134,20 @@ impl Accumulator {
         (acc.stats.road, acc.stats.other_ground) = (c.road, c.other_ground);
         (acc.stats.not_ground, acc.stats.unknown) = (c.not_ground, c.unknown);
         acc.stats.ms_total = ms(t0);
+        acc.warnings.extend(
+            g.apart_m
+                .iter()
+                .map(|&m| crate::label::Warning::NeighbourApart { apart_m: m }),
+        );
         Ok(Accumulated {
             result: acc,
             stats: AccumulateStats {
-                neighbours: neighbours.len(),
+                neighbours: neighbours.len() - g.apart_m.len(),
                 neighbours_missing: 0,
                 neighbour_points: g.cloud.len() - g.own,
                 moving_left_out: g.moving,
-                shifts_m: g.shifts_m.clone(),
+                shift_planes: g.shift_planes.clone(),
+                neighbours_apart: g.apart_m.len(),
                 vote,
                 ms_gather,
                 ms_label,

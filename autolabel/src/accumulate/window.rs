@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Matrix4};
 
 use crate::PointCloud;
 
-use super::align::Columns;
+use super::align::{Alignment, Columns};
 use super::free_space::RangeImage;
 use super::params::AccumulateParams;
 
@@ -18,16 +18,20 @@ pub struct Gathered {
     pub own: usize,
     /// Neighbour points left out as moving (in space the scan saw to be free).
     pub moving: usize,
-    /// The vertical shift applied to each neighbour at its sensor's foot (the plane's
-    /// constant; `accumulate.align_heights`, 0 where none was found), metres.
-    pub shifts_m: Vec<f32>,
+    /// The plane `[a, b, c]` (`a + b x + c y`, metres) each neighbour was shifted down by
+    /// (`accumulate.align_heights`; zeros where none was needed or found).
+    pub shift_planes: Vec<[f32; 3]>,
+    /// Neighbours left out because the poses put their ground apart from the scan's
+    /// ([`Alignment::Apart`]): how far, metres.
+    pub apart_m: Vec<f32>,
 }
 
 /// A neighbouring scan and the transform taking its points into the scan's frame.
 pub type Neighbour<'a> = (&'a PointCloud, Isometry3<f64>);
 
 /// Bring the neighbours' points into the scan's frame (shifted onto its ground with
-/// `align_heights`, see [`super::align`]) and keep those at least `min_range_m` from its
+/// `align_heights`, see [`super::align`]; a neighbour whose ground lies apart is left out)
+/// and keep those at least `min_range_m` from its
 /// sensor that the free-space test does not call moving. Intensity is kept when every cloud
 /// has it; ring and time are dropped (they belong to one scan).
 pub fn gather(
@@ -42,7 +46,8 @@ pub fn gather(
     let mut inten = with_intensity.then(|| scan.intensity.clone().unwrap_or_default());
     let min_r2 = p.min_range_m * p.min_range_m;
     let mut moving = 0;
-    let mut shifts_m = Vec::with_capacity(neighbours.len());
+    let mut shift_planes = Vec::with_capacity(neighbours.len());
+    let mut apart_m = Vec::new();
     let own_columns = p.align_heights.then(|| {
         let mut c = Columns::new();
         (0..scan.len()).for_each(|i| c.add(scan.xyz(i)));
@@ -61,12 +66,20 @@ pub fn gather(
                 m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + m[(2, 3)],
             ]
         }));
-        let shift = own_columns.as_ref().map_or([0.0; 3], |own| {
+        let alignment = own_columns.as_ref().map_or(Alignment::Keep, |own| {
             let mut c = Columns::new();
             qs.iter().for_each(|&q| c.add(q));
-            own.shift_to(&c).unwrap_or([0.0; 3])
+            own.shift_to(&c)
         });
-        shifts_m.push(shift[0]);
+        let shift = match alignment {
+            Alignment::Shift(p) => p,
+            Alignment::Keep => [0.0; 3],
+            Alignment::Apart(reach) => {
+                apart_m.push(reach);
+                continue;
+            }
+        };
+        shift_planes.push(shift);
         for (i, &q) in qs.iter().enumerate() {
             let mut q = q;
             q[2] -= shift[0] + shift[1] * q[0] + shift[2] * q[1];
@@ -92,7 +105,8 @@ pub fn gather(
         cloud,
         own: scan.len(),
         moving,
-        shifts_m,
+        shift_planes,
+        apart_m,
     }
 }
 
@@ -140,5 +154,40 @@ mod tests {
         let g = gather(&wall, &[(&car, Isometry3::identity())], &im, &p);
         assert_eq!(g.moving, 2);
         assert_eq!(g.cloud.len(), wall.len());
+    }
+
+    #[test]
+    fn a_neighbour_whose_ground_lies_30_cm_off_is_left_out_and_one_4_cm_off_is_shifted() {
+        // Flat ground every 0.5 m out to 40 m; the neighbour is the same ground 30 cm higher
+        // (a pose error), then 4 cm higher (within what the poses are trusted to).
+        let flat = |dz: f32| {
+            let mut c = PointCloud::from_xyz(vec![], vec![], vec![]);
+            for i in -80..80 {
+                for j in -80..80 {
+                    c.x.push(i as f32 * 0.5 + 0.25);
+                    c.y.push(j as f32 * 0.5 + 0.25);
+                    c.z.push(-1.73 + dz);
+                }
+            }
+            c
+        };
+        let scan = flat(0.0);
+        let p = AccumulateParams::default();
+        let im = RangeImage::new(&scan, &p, 1.73);
+        let far = flat(0.3);
+        let g = gather(&scan, &[(&far, Isometry3::identity())], &im, &p);
+        assert_eq!(g.apart_m.len(), 1);
+        assert!((g.apart_m[0] - 0.3).abs() < 1e-3, "{:?}", g.apart_m);
+        assert!(g.shift_planes.is_empty());
+        assert_eq!(g.cloud.len(), scan.len());
+        let near = flat(0.04);
+        let g = gather(&scan, &[(&near, Isometry3::identity())], &im, &p);
+        assert!(g.apart_m.is_empty() && (g.shift_planes[0][0] - 0.04).abs() < 1e-3);
+        assert!(g.cloud.len() > scan.len());
+        let moved = g.cloud.z[scan.len()..].iter();
+        assert!(
+            moved.clone().all(|&z| (z + 1.73).abs() < 1e-3),
+            "not shifted down"
+        );
     }
 }

@@ -56,6 +56,14 @@ pub enum Warning {
     },
     /// No point was labelled road.
     NoRoad,
+    /// `--accumulate`: a neighbouring scan's ground lay apart from this scan's after the
+    /// poses (a confident plane through their height differences moved some point within
+    /// 40 m by more than 15 cm): the poses do not hold there, and the neighbour was left
+    /// out (see `autolabel::accumulate::align`).
+    NeighbourApart {
+        /// The plane's largest shift within 40 m, metres.
+        apart_m: f32,
+    },
 }
 
 impl Warning {
@@ -180,6 +188,7 @@ mod name_tests {
     #[test]
     fn names_are_the_json_tags() {
         assert_eq!(Warning::NoRoad.name(), "no_road");
+        assert_eq!(Warning::NeighbourApart { apart_m: 0.2 }.name(), "neighbour_apart");
         assert_eq!(Warning::MountNotEstimated.name(), "mount_not_estimated");
         let w = Warning::IntensityUninformative { distinct: 1 };
         assert_eq!(w.name(), "intensity_uninformative");

@@ -75,6 +75,24 @@ fn hat(x: f64, half: f64, step: f64, n: usize) -> (usize, f64) {
     (k, t - k as f64)
 }
 
+/// A profile's height from its hat-basis knot and weight: `(1 - t) g[k] + t g[k + 1]`.
+#[inline]
+fn interp(g: &[f64], (k, t): (usize, f64)) -> f64 {
+    (1.0 - t) * g[k] + t * g[k + 1]
+}
+
+/// Add `lam` times the squared second difference of the knots `at - 1, at, at + 1` to the
+/// row-major `n x n` normal matrix `a` (a profile's bend at knot `at`).
+fn add_bend(a: &mut [f64], n: usize, at: usize, lam: f64) {
+    let idx = [at - 1, at, at + 1];
+    let coef = [1.0, -2.0, 1.0];
+    for (p, &ip) in idx.iter().enumerate() {
+        for (q, &iq) in idx.iter().enumerate() {
+            a[ip * n + iq] += lam * coef[p] * coef[q];
+        }
+    }
+}
+
 impl Surface {
     /// Height of the surface at `(x, y)`, metres.
     #[inline]
@@ -84,12 +102,12 @@ impl Surface {
         let c = &self.c;
         let mut z = c[0] + c[1] * u + c[2] * v + c[3] * u * u + c[4] * u * v + c[5] * v * v;
         if self.profile.len() >= 2 {
-            let (k, w) = hat(x, PROFILE_HALF_M, self.profile_step, self.profile.len());
-            z += (1.0 - w) * self.profile[k] + w * self.profile[k + 1];
+            let n = self.profile.len();
+            z += interp(&self.profile, hat(x, PROFILE_HALF_M, self.profile_step, n));
         }
         if self.lateral.len() >= 2 {
-            let (k, w) = hat(y, LATERAL_HALF_M, self.lateral_step, self.lateral.len());
-            z += (1.0 - w) * self.lateral[k] + w * self.lateral[k + 1];
+            let n = self.lateral.len();
+            z += interp(&self.lateral, hat(y, LATERAL_HALF_M, self.lateral_step, n));
         }
         z as f32
     }
@@ -259,9 +277,9 @@ fn rows(
 /// The height `surf` gives a design row (no division per cell).
 fn predict(surf: &Surface, r: &Row) -> f64 {
     let mut h: f64 = r.q.iter().zip(&surf.c).map(|(q, c)| q * c).sum();
-    for (g, (k, t)) in [(&surf.profile, r.x), (&surf.lateral, r.y)] {
+    for (g, at) in [(&surf.profile, r.x), (&surf.lateral, r.y)] {
         if !g.is_empty() {
-            h += (1.0 - t) * g[k] + t * g[k + 1];
+            h += interp(g, at);
         }
     }
     h
@@ -289,13 +307,7 @@ fn solve_concave(
     for _ in 0..nk {
         let mut a2 = a.clone();
         for k in (1..nk - 1).filter(|&k| held[k]) {
-            let idx = [off + k - 1, off + k, off + k + 1];
-            let coef = [1.0, -2.0, 1.0];
-            for (p, &ip) in idx.iter().enumerate() {
-                for (q, &iq) in idx.iter().enumerate() {
-                    a2[ip * n + iq] += stiff * coef[p] * coef[q];
-                }
-            }
+            add_bend(&mut a2, n, off + k, stiff);
         }
         let x = solve(a2, b.clone(), n)?;
         let g = &x[off..off + nk];
@@ -370,13 +382,7 @@ fn solve_surface(
         }
         let lam = sm * wsum / used as f64;
         for k in 1..kn.nk - 1 {
-            let idx = [off + k - 1, off + k, off + k + 1];
-            let coef = [1.0, -2.0, 1.0];
-            for (p, &ip) in idx.iter().enumerate() {
-                for (q, &iq) in idx.iter().enumerate() {
-                    a[ip * n + iq] += lam * coef[p] * coef[q];
-                }
-            }
+            add_bend(&mut a, n, off + k, lam);
         }
         for k in 0..kn.nk {
             a[(off + k) * n + off + k] += 1e-6 * lam.max(1e-9);
