@@ -63,7 +63,7 @@ pub fn assign(
     let far2 = p.road.confident_range_m * p.road.confident_range_m;
     let reach = road_reach(rc, g);
     let ns = g.fine.sectors as usize;
-    let unsure = |c: usize| {
+    let unsure_cell = |c: usize| {
         let [x, y] = g.centres[c];
         x * x + y * y > far2
             && g.fine.centre_range(c / ns) <= reach[c % ns] + p.road.unknown_beyond_m
@@ -86,6 +86,14 @@ pub fn assign(
         nb[..k]
             .iter()
             .any(|&m| rc.road[m] && distance_to_cell(&g.fine, c, m, lev.r[i], lev.az[i]) <= reach_m)
+    };
+    // Per cell, computed once at its first point: 0 not yet, 1 no, 2 yes.
+    let mut unsure_memo = vec![0u8; g.fine.n_cells()];
+    let mut unsure = |c: usize| {
+        if unsure_memo[c] == 0 {
+            unsure_memo[c] = 1 + unsure_cell(c) as u8;
+        }
+        unsure_memo[c] == 2
     };
     let mut labels = vec![UNKNOWN; lev.cell.len()];
     for (i, label) in labels.iter_mut().enumerate() {

@@ -38,14 +38,13 @@ pub struct Levelled {
 /// Whether a sensor-frame point passes the range limits and the ego box.
 #[inline]
 pub fn keep(p: &PreprocessParams, x: f32, y: f32, z: f32) -> bool {
-    if !(x.is_finite() && y.is_finite() && z.is_finite()) {
-        return false;
-    }
+    // Non-short-circuit `&` and `|`: no branch, so that loops over points vectorise (a
+    // non-finite coordinate fails the finite test whatever the others give).
+    let finite = x.is_finite() & y.is_finite() & z.is_finite();
     let r2 = x * x + y * y;
-    if r2 < p.min_range_m * p.min_range_m || r2 > p.max_range_m * p.max_range_m {
-        return false;
-    }
-    !(x.abs() < p.ego_half_length_m && y.abs() < p.ego_half_width_m)
+    let in_range = (r2 >= p.min_range_m * p.min_range_m) & (r2 <= p.max_range_m * p.max_range_m);
+    let ego = (x.abs() < p.ego_half_length_m) & (y.abs() < p.ego_half_width_m);
+    finite & in_range & !ego
 }
 
 fn refill<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
@@ -72,22 +71,32 @@ impl Levelled {
         refill(&mut self.bin, n, u32::MAX);
         let m = mount.rotation();
         let h0 = mount.height_m;
-        // Second moments of the horizontal positions (for the grid's yaw, see below).
-        let (mut sxx, mut sxy, mut syy) = (0f64, 0f64, 0f64);
-        self.n_valid = 0;
-        for i in 0..n {
-            let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
-            if !keep(p, x, y, z) {
-                continue;
-            }
+        // Branch-free (vectorised): the levelled coordinates of every point, zero where it
+        // is not considered.
+        for (((((&x, &y), &z), ox), (oy, oz)), ov) in cloud
+            .x
+            .iter()
+            .zip(&cloud.y)
+            .zip(&cloud.z)
+            .zip(self.x.iter_mut())
+            .zip(self.y.iter_mut().zip(self.z.iter_mut()))
+            .zip(self.valid.iter_mut())
+        {
+            let ok = keep(p, x, y, z);
             let px = m[0][0] * x + m[0][1] * y + m[0][2] * z;
             let py = m[1][0] * x + m[1][1] * y + m[1][2] * z;
-            self.x[i] = px;
-            self.y[i] = py;
-            self.z[i] = m[2][0] * x + m[2][1] * y + m[2][2] * z + h0;
-            self.valid[i] = true;
-            self.n_valid += 1;
-            if mount.estimated {
+            let pz = m[2][0] * x + m[2][1] * y + m[2][2] * z + h0;
+            *ox = if ok { px } else { 0.0 };
+            *oy = if ok { py } else { 0.0 };
+            *oz = if ok { pz } else { 0.0 };
+            *ov = ok;
+        }
+        self.n_valid = self.valid.iter().filter(|&&v| v).count();
+        // Second moments of the horizontal positions (for the grid's yaw, see below); the
+        // points not considered add zeros.
+        let (mut sxx, mut sxy, mut syy) = (0f64, 0f64, 0f64);
+        if mount.estimated {
+            for (&px, &py) in self.x.iter().zip(&self.y) {
                 sxx += (px * px) as f64;
                 sxy += (px * py) as f64;
                 syy += (py * py) as f64;
@@ -123,19 +132,25 @@ impl Levelled {
                 t
             };
         }
-        for i in 0..self.x.len() {
-            if !self.valid[i] {
+        for (((&ok, &r), &a), (cell, bin)) in self
+            .valid
+            .iter()
+            .zip(&self.r)
+            .zip(&self.az)
+            .zip(self.cell.iter_mut().zip(self.bin.iter_mut()))
+        {
+            if !ok {
                 continue;
             }
-            let a = if self.az[i] >= std::f32::consts::TAU {
-                self.az[i] - std::f32::consts::TAU
+            let a = if a >= std::f32::consts::TAU {
+                a - std::f32::consts::TAU
             } else {
-                self.az[i]
+                a
             };
-            let c = g.fine.cell(self.r[i], a);
+            let c = g.fine.cell(r, a);
             if c != u32::MAX {
-                self.cell[i] = c;
-                self.bin[i] = g.cell_bin[c as usize];
+                *cell = c;
+                *bin = g.cell_bin[c as usize];
             }
         }
     }

@@ -325,15 +325,61 @@ fn solve_concave(
     None
 }
 
+/// Weighted normal equations `a x = b` of design rows over a basis (flat row-major, upper
+/// triangle accumulated, mirrored when solved), with the weights' sum and the number of
+/// weighted rows. Rows are added with any weight, also a negative one that takes back part
+/// of an earlier addition (the reweighting rounds change only the rows that moved).
+#[derive(Clone)]
+struct Normal {
+    n: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    wsum: f64,
+    used: usize,
+}
+
+impl Normal {
+    fn new(n: usize) -> Self {
+        Normal {
+            n,
+            a: vec![0f64; n * n],
+            b: vec![0f64; n],
+            wsum: 0.0,
+            used: 0,
+        }
+    }
+
+    /// Add `w` times row `r`'s outer product (its non-zero basis values only).
+    fn add(&mut self, basis: Basis, r: &Row, w: f64) {
+        let (e, m) = basis.entries(r);
+        let n = self.n;
+        for p in 0..m {
+            let (i, vi) = e[p];
+            let wv = w * vi;
+            self.b[i] += wv * r.z;
+            let row = &mut self.a[i * n..(i + 1) * n];
+            for &(j, vj) in &e[p..m] {
+                row[j] += wv * vj;
+            }
+        }
+        self.wsum += w;
+    }
+
+    /// The normal equations of `rows` with per-row weights `w` (0 leaves a row out).
+    fn of(rows: &[Row], w: &[f64], basis: Basis) -> Self {
+        let mut ne = Normal::new(basis.len());
+        for (r, &wi) in rows.iter().zip(w) {
+            if wi > 0.0 {
+                ne.add(basis, r, wi);
+                ne.used += 1;
+            }
+        }
+        ne
+    }
+}
+
 /// One weighted least-squares solve of the quadratic (plus the profiles of `basis`) over the
-/// design `rows` with per-row weights `w` (0 leaves a row out). `free` selects which of the
-/// six quadratic terms are fitted (the others are pinned to 0); the free curvature terms
-/// carry a light ridge (1 % of their own weight), which keeps nearly degenerate fits (a road
-/// seen along one line only) from bending wildly. Each profile is regularised by a
-/// second-difference penalty (`smooth[0]` for x, `smooth[1]` for y, times the mean weight;
-/// it extrapolates linearly where there are no cells) and a tiny ridge (it shares its
-/// constant and slope with the quadratic). `None` with no weighted row or a singular system;
-/// callers check that enough rows carry weight.
+/// design `rows` with per-row weights `w` (0 leaves a row out); see [`solve_normal`].
 fn solve_surface(
     rows: &[Row],
     w: &[f64],
@@ -342,29 +388,31 @@ fn solve_surface(
     frame: ([f64; 2], f64),
     smooth: [f64; 2],
 ) -> Option<Surface> {
-    let n = basis.len();
-    // Normal equations, flat row-major, upper triangle accumulated from each row's
-    // non-zero basis values, then mirrored.
-    let mut a = vec![0f64; n * n];
-    let mut b = vec![0f64; n];
-    let mut wsum = 0.0;
-    let mut used = 0usize;
-    for (r, &wi) in rows.iter().zip(w) {
-        if wi <= 0.0 {
-            continue;
-        }
-        let (e, m) = basis.entries(r);
-        for p in 0..m {
-            let (i, vi) = e[p];
-            let wv = wi * vi;
-            b[i] += wv * r.z;
-            for &(j, vj) in &e[p..m] {
-                a[i * n + j] += wv * vj;
-            }
-        }
-        wsum += wi;
-        used += 1;
-    }
+    solve_normal(Normal::of(rows, w, basis), free, basis, frame, smooth)
+}
+
+/// Solve accumulated normal equations. `free` selects which of the
+/// six quadratic terms are fitted (the others are pinned to 0); the free curvature terms
+/// carry a light ridge (1 % of their own weight), which keeps nearly degenerate fits (a road
+/// seen along one line only) from bending wildly. Each profile is regularised by a
+/// second-difference penalty (`smooth[0]` for x, `smooth[1]` for y, times the mean weight;
+/// it extrapolates linearly where there are no cells) and a tiny ridge (it shares its
+/// constant and slope with the quadratic). `None` with no weighted row or a singular system;
+/// callers check that enough rows carry weight.
+fn solve_normal(
+    ne: Normal,
+    free: [bool; 6],
+    basis: Basis,
+    frame: ([f64; 2], f64),
+    smooth: [f64; 2],
+) -> Option<Surface> {
+    let Normal {
+        n,
+        mut a,
+        mut b,
+        wsum,
+        used,
+    } = ne;
     if used == 0 {
         return None;
     }
@@ -518,20 +566,27 @@ pub fn fit(
     // With a lateral profile the cross-section's curvature is the profile's (held concave),
     // not the quadratic's `v^2`, which could bend up into the sidewalks.
     let free = [true, true, true, true, true, basis.y.nk == 0];
-    for _ in 0..iterations.max(1) {
-        let w: Vec<f64> = design
-            .iter()
-            .zip(&base)
-            .map(|(r, &w)| {
-                if r.z - predict(&surf, r) > above_m as f64 {
-                    // Above the road: (almost) out of the fit.
-                    w * 1e-3
-                } else {
-                    w
-                }
-            })
-            .collect();
-        surf = solve_surface(&design, &w, free, basis, frame, smooth)?;
+    // Each round a cell farther than `above_m` above the current fit is (almost) out of the
+    // next (its weight times 1e-3). The rounds' normal equations differ only in the cells
+    // that crossed the bound: they are updated, not accumulated again; a round in which no
+    // cell crosses would solve the same system again, so the fit has converged.
+    const OUT: f64 = 1e-3;
+    let mut ne = Normal::of(&design, &base, basis);
+    let mut out = vec![false; design.len()];
+    for round in 0..iterations.max(1) {
+        let mut moved = false;
+        for ((r, &w), o) in design.iter().zip(&base).zip(out.iter_mut()) {
+            let above = r.z - predict(&surf, r) > above_m as f64;
+            if above != *o {
+                ne.add(basis, r, if above { -(1.0 - OUT) * w } else { (1.0 - OUT) * w });
+                *o = above;
+                moved = true;
+            }
+        }
+        if round > 0 && !moved {
+            break;
+        }
+        surf = solve_normal(ne.clone(), free, basis, frame, smooth)?;
     }
     Some(surf)
 }
