@@ -134,37 +134,40 @@ pub struct Profile {
     pub lateral_m: f32,
 }
 
-/// Dense solve of the `n x n` row-major system by Gaussian elimination with partial
-/// pivoting (`None` if singular).
+/// Solve the symmetric positive definite `n x n` row-major system (normal equations with
+/// their penalties; only the lower triangle is read) by Cholesky factorisation, in place
+/// (`None` if not positive definite: singular).
 fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
-    for k in 0..n {
-        let p = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))?;
-        if a[p * n + k].abs() < 1e-12 {
+    // a = L L^T, L stored in the lower triangle.
+    for j in 0..n {
+        let row_j = &mut a[j * n..(j + 1) * n];
+        let d = row_j[j] - row_j[..j].iter().map(|v| v * v).sum::<f64>();
+        // Relative to the diagonal's own size: a pivot this small is a singular system.
+        if d <= 1e-12 * row_j[j].abs().max(1e-300) {
             return None;
         }
-        if p != k {
-            for j in 0..n {
-                a.swap(k * n + j, p * n + j);
-            }
-            b.swap(k, p);
-        }
-        for i in k + 1..n {
-            let f = a[i * n + k] / a[k * n + k];
-            if f == 0.0 {
-                continue;
-            }
-            for j in k..n {
-                a[i * n + j] -= f * a[k * n + j];
-            }
-            b[i] -= f * b[k];
+        row_j[j] = d.sqrt();
+        for i in j + 1..n {
+            let (upto_i, from_i) = a.split_at_mut(i * n);
+            let (lj, li) = (&upto_i[j * n..j * n + j + 1], &mut from_i[..j + 1]);
+            let v = li[j] - li[..j].iter().zip(&lj[..j]).map(|(p, q)| p * q).sum::<f64>();
+            li[j] = v / lj[j];
         }
     }
-    let mut x = vec![0f64; n];
-    for k in (0..n).rev() {
-        let s: f64 = (k + 1..n).map(|j| a[k * n + j] * x[j]).sum();
-        x[k] = (b[k] - s) / a[k * n + k];
+    // L y = b, then L^T x = y.
+    for i in 0..n {
+        let row = &a[i * n..i * n + i];
+        let s: f64 = row.iter().zip(&b[..i]).map(|(l, y)| l * y).sum();
+        b[i] = (b[i] - s) / a[i * n + i];
     }
-    Some(x)
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= a[k * n + i] * b[k];
+        }
+        b[i] = s / a[i * n + i];
+    }
+    Some(b)
 }
 
 /// A cell's design row for [`solve_surface`]: the six quadratic terms, its knot and
