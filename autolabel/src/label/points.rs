@@ -96,26 +96,27 @@ pub fn assign(
         unsure_memo[c] == 2
     };
     let mut labels = vec![UNKNOWN; lev.cell.len()];
-    for (i, label) in labels.iter_mut().enumerate() {
-        let c = lev.cell[i];
-        if c == u32::MAX || cand.below[i] {
+    let points = lev.cell.iter().zip(&cand.below).zip(cand.cand.iter().zip(&lev.z));
+    for (i, (label, ((&c, &below), (&is_cand, &z)))) in labels.iter_mut().zip(points).enumerate() {
+        if c == u32::MAX || below {
             continue;
         }
         let c = c as usize;
-        let s = &stats[c];
         // In a cell that also holds something tall (a wall, a car's side, a trunk), only
         // the points close to the cell's ground are ground.
         // In a rough cell with nothing tall (grass, gravel) the ground band is widened by
         // the cell's own spread: its lowest point lies below the surface the rest forms.
-        let above = if s.max_all - s.min_z > p.grow.obstacle_height_m {
-            p.grow.obstacle_point_above_m
-        } else if curbs::is_rough(s, &p.roughness) {
-            p.grow.point_above_m + p.grow.rough_spread_factor * s.std_z
-        } else {
-            p.grow.point_above_m
+        let is_ground = is_cand && ground[c] && {
+            let s = &stats[c];
+            let above = if s.max_all - s.min_z > p.grow.obstacle_height_m {
+                p.grow.obstacle_point_above_m
+            } else if curbs::is_rough(s, &p.roughness) {
+                p.grow.point_above_m + p.grow.rough_spread_factor * s.std_z
+            } else {
+                p.grow.point_above_m
+            };
+            z - s.min_z <= above
         };
-        let z = lev.z[i];
-        let is_ground = cand.cand[i] && ground[c] && z - s.min_z <= above;
         *label = if !is_ground {
             NOT_GROUND
         } else if (z - rc.road_h[c]) <= p.road.point_above_m && (rc.road[c] || near_road(i, c)) {

@@ -47,8 +47,9 @@ pub fn keep(p: &PreprocessParams, x: f32, y: f32, z: f32) -> bool {
     finite & in_range & !ego
 }
 
-fn refill<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
-    v.clear();
+/// `n` elements (the kept ones unchanged, new ones `x`), for buffers overwritten whole.
+fn resize<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
+    v.truncate(n);
     v.resize(n, x);
 }
 
@@ -57,6 +58,7 @@ impl Levelled {
     /// value's buffers).
     pub fn compute(&mut self, cloud: &PointCloud, p: &PreprocessParams, mount: &Mount, g: &Grids) {
         let n = cloud.len();
+        // Every element is written below: the buffers are only sized (no fill).
         for v in [
             &mut self.x,
             &mut self.y,
@@ -64,11 +66,11 @@ impl Levelled {
             &mut self.r,
             &mut self.az,
         ] {
-            refill(v, n, 0f32);
+            resize(v, n, 0f32);
         }
-        refill(&mut self.valid, n, false);
-        refill(&mut self.cell, n, u32::MAX);
-        refill(&mut self.bin, n, u32::MAX);
+        resize(&mut self.valid, n, false);
+        resize(&mut self.cell, n, u32::MAX);
+        resize(&mut self.bin, n, u32::MAX);
         let m = mount.rotation();
         let h0 = mount.height_m;
         // Branch-free (vectorised): the levelled coordinates of every point, zero where it
@@ -139,6 +141,7 @@ impl Levelled {
             .zip(&self.az)
             .zip(self.cell.iter_mut().zip(self.bin.iter_mut()))
         {
+            (*cell, *bin) = (u32::MAX, u32::MAX);
             if !ok {
                 continue;
             }

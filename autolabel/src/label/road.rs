@@ -151,15 +151,18 @@ fn seed_intensity(
     it: &[f32],
     p: &LabelParams,
 ) -> Option<(f32, f32)> {
-    let mut v: Vec<f32> = (0..lev.cell.len())
-        .filter(|&i| {
-            let c = lev.cell[i];
+    let mut v: Vec<f32> = lev
+        .cell
+        .iter()
+        .zip(&cand.cand)
+        .zip(lev.z.iter().zip(it))
+        .filter(|&((&c, &is_cand), (&z, _))| {
             c != u32::MAX
+                && is_cand
                 && seeds[c as usize]
-                && cand.cand[i]
-                && lev.z[i] - gc.stats[c as usize].min_z <= p.grow.point_above_m
+                && z - gc.stats[c as usize].min_z <= p.grow.point_above_m
         })
-        .map(|i| it[i])
+        .map(|(_, (_, &i))| i)
         .collect();
     curbs::robust_stats(&mut v)
 }

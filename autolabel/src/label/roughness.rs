@@ -70,28 +70,26 @@ pub fn cell_stats(
 ) {
     out.clear();
     out.resize(n_cells, CellStats::default());
-    for i in 0..cell.len() {
-        let c = cell[i];
+    for ((&c, &is_cand), &z) in cell.iter().zip(cand).zip(z) {
         if c == u32::MAX {
             continue;
         }
         let s = &mut out[c as usize];
         s.n_all += 1;
-        s.max_all = s.max_all.max(z[i]);
-        if cand[i] {
+        s.max_all = s.max_all.max(z);
+        if is_cand {
             s.n_cand += 1;
-            s.min_z = s.min_z.min(z[i]);
+            s.min_z = s.min_z.min(z);
         }
     }
     // Second pass: moments of the candidates in the band (sums kept in the output fields).
     let mut sq = vec![0f32; n_cells];
-    for i in 0..cell.len() {
-        let c = cell[i];
-        if c == u32::MAX || !cand[i] {
+    for (i, ((&c, &is_cand), &z)) in cell.iter().zip(cand).zip(z).enumerate() {
+        if c == u32::MAX || !is_cand {
             continue;
         }
         let s = &mut out[c as usize];
-        let d = z[i] - s.min_z;
+        let d = z - s.min_z;
         if d <= band {
             s.n_ground += 1;
             s.mean_z += d;
