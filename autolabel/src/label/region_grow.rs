@@ -19,24 +19,24 @@ pub fn neighbours(grid: &FineGrid, c: usize, out: &mut [usize; 8]) -> usize {
     let nr = grid.radial();
     let (ri, s) = (c / ns, c % ns);
     // The sectors on each side, wrapped without a division per neighbour.
-    let sectors = [
-        if s == 0 { ns - 1 } else { s - 1 },
-        s,
-        if s + 1 == ns { 0 } else { s + 1 },
-    ];
+    let left = if s == 0 { ns - 1 } else { s - 1 };
+    let right = if s + 1 == ns { 0 } else { s + 1 };
+    // Ring inside (left, same, right), own ring (left, right), ring outside (left, same,
+    // right); the rings past the grid's first and last are left out.
     let mut k = 0;
-    for dr in [-1isize, 0, 1] {
-        let r2 = ri as isize + dr;
-        if r2 < 0 || r2 as usize >= nr {
-            continue;
-        }
-        for (j, &s2) in sectors.iter().enumerate() {
-            if dr == 0 && j == 1 {
-                continue;
-            }
-            out[k] = r2 as usize * ns + s2;
-            k += 1;
-        }
+    if ri > 0 {
+        let b = (ri - 1) * ns;
+        out[..3].copy_from_slice(&[b + left, b + s, b + right]);
+        k = 3;
+    }
+    let b = ri * ns;
+    out[k] = b + left;
+    out[k + 1] = b + right;
+    k += 2;
+    if ri + 1 < nr {
+        let b = (ri + 1) * ns;
+        out[k..k + 3].copy_from_slice(&[b + left, b + s, b + right]);
+        k += 3;
     }
     k
 }
