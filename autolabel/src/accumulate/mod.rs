@@ -118,7 +118,7 @@ impl Accumulator {
         let g = window::gather(scan, neighbours, &image, p);
         let ms_gather = ms(t0);
         let t1 = Instant::now();
-        let mut acc = self.labeller.label(&g.cloud)?;
+        let mut acc = self.labeller.label_sources(&g.cloud, &g.sources)?;
         let fallback = match p.on_disagreement {
             OnDisagreement::Single => self.labeller.label(scan)?.labels,
             OnDisagreement::Unknown => vec![crate::classes::UNKNOWN; scan.len()],

@@ -16,6 +16,9 @@ pub struct Gathered {
     pub cloud: PointCloud,
     /// Points of the scan itself (the first `own` of `cloud`).
     pub own: usize,
+    /// Where each scan's points start in `cloud` (the scan's own at 0, then each neighbour
+    /// brought in), ascending: the labeller measures a cell's roughness within each scan.
+    pub sources: Vec<usize>,
     /// Neighbour points left out as moving (in space the scan saw to be free).
     pub moving: usize,
     /// The plane `[a, b, c]` (`a + b x + c y`, metres) each neighbour was shifted down by
@@ -54,6 +57,7 @@ pub fn gather(
         c
     });
     let mut qs: Vec<[f32; 3]> = Vec::new();
+    let mut sources = vec![0];
     for (nb, iso) in neighbours {
         let m: Matrix4<f32> = iso.to_homogeneous().cast::<f32>();
         // Each point transformed once, for the alignment's columns and for the cloud.
@@ -80,6 +84,7 @@ pub fn gather(
             }
         };
         shift_planes.push(shift);
+        sources.push(cloud.x.len());
         for (i, &q) in qs.iter().enumerate() {
             let mut q = q;
             q[2] -= shift[0] + shift[1] * q[0] + shift[2] * q[1];
@@ -104,6 +109,7 @@ pub fn gather(
     Gathered {
         cloud,
         own: scan.len(),
+        sources,
         moving,
         shift_planes,
         apart_m,

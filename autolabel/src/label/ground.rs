@@ -26,6 +26,7 @@ impl GroundCells {
         lev: &Levelled,
         cand: &Candidates,
         intensity: Option<&[f32]>,
+        sources: &[usize],
         g: &Grids,
         p: &LabelParams,
     ) {
@@ -38,6 +39,16 @@ impl GroundCells {
             p.grow.point_above_m,
             &mut self.stats,
         );
+        if sources.len() > 1 {
+            roughness::pooled_spread(
+                &lev.cell,
+                &cand.cand,
+                &lev.z,
+                sources,
+                p.grow.point_above_m,
+                &mut self.stats,
+            );
+        }
         region_grow::grow_ground(&g.fine, &g.centres, &self.stats, &p.grow, &mut self.ground);
     }
 }

@@ -107,13 +107,26 @@ impl Labeller {
 
     /// Label one scan.
     pub fn label(&self, cloud: &PointCloud) -> Result<LabelResult, LabelError> {
-        self.run(cloud, false).map(|(r, _)| r)
+        self.run(cloud, false, &[]).map(|(r, _)| r)
+    }
+
+    /// Label a cloud gathered from several scans, `sources` holding where each scan's
+    /// points start (ascending, the first 0; see [`crate::accumulate`]). A cell's roughness
+    /// is then its ground's spread within each scan, pooled: the rings of different scans
+    /// in one cell lie at different ranges (on a grade or camber, a few centimetres apart),
+    /// which is no roughness of the surface. With fewer than two sources, as [`Self::label`].
+    pub fn label_sources(
+        &self,
+        cloud: &PointCloud,
+        sources: &[usize],
+    ) -> Result<LabelResult, LabelError> {
+        self.run(cloud, false, sources).map(|(r, _)| r)
     }
 
     /// Label one scan and return the fine grid's intermediate state too (for inspection
     /// and tests).
     pub fn inspect(&self, cloud: &PointCloud) -> Result<(LabelResult, Inspection), LabelError> {
-        self.run(cloud, true)
+        self.run(cloud, true, &[])
             .map(|(r, i)| (r, i.unwrap_or_else(Inspection::empty)))
     }
 
@@ -169,6 +182,7 @@ impl Labeller {
         &self,
         cloud: &PointCloud,
         inspect: bool,
+        sources: &[usize],
     ) -> Result<(LabelResult, Option<Inspection>), LabelError> {
         if !cloud.is_consistent() {
             return Err(LabelError::BadCloud(format!(
@@ -191,7 +205,7 @@ impl Labeller {
         let t2 = Instant::now();
         let (inten, intensity_warning) = self.intensity(cloud);
         warnings.extend(intensity_warning);
-        s.ground.compute(&s.lev, &s.cand, inten, g, p);
+        s.ground.compute(&s.lev, &s.cand, inten, sources, g, p);
         let ms_ground = ms(t2);
         let t3 = Instant::now();
         s.road.compute(&s.lev, &s.cand, &s.ground, inten, g, p);

@@ -110,9 +110,84 @@ pub fn cell_stats(
     }
 }
 
+/// Replace each cell's `std_z` by its ground's spread within each source, pooled: the
+/// points `sources[k]..sources[k + 1]` (the last to the end) come from one scan, and the
+/// spread about each scan's own mean in the cell, summed over the scans, over all the
+/// cell's ground points. Offsets between the scans' rings in a cell (they lie at different
+/// ranges, on a grade or camber) do not count; a rough surface, rough within every scan's
+/// rings, does. `out` holds [`cell_stats`] of the same points (its `min_z` sets the band).
+pub fn pooled_spread(
+    cell: &[u32],
+    cand: &[bool],
+    z: &[f32],
+    sources: &[usize],
+    band: f32,
+    out: &mut [CellStats],
+) {
+    let n_cells = out.len();
+    // Per cell: the sum of squares about the cell's band floor, and the part of it the
+    // scans' own means explain (sum_k S_k^2 / n_k).
+    let mut sq = vec![0f32; n_cells];
+    let mut explained = vec![0f32; n_cells];
+    let (mut sum, mut count) = (vec![0f32; n_cells], vec![0u32; n_cells]);
+    let mut touched: Vec<u32> = Vec::new();
+    for (k, &start) in sources.iter().enumerate() {
+        let end = sources.get(k + 1).copied().unwrap_or(cell.len()).min(cell.len());
+        for i in start.min(end)..end {
+            let c = cell[i];
+            if c == u32::MAX || !cand[i] {
+                continue;
+            }
+            let d = z[i] - out[c as usize].min_z;
+            if d <= band {
+                let c = c as usize;
+                if count[c] == 0 {
+                    touched.push(c as u32);
+                }
+                count[c] += 1;
+                sum[c] += d;
+                sq[c] += d * d;
+            }
+        }
+        for &c in &touched {
+            let c = c as usize;
+            explained[c] += sum[c] * sum[c] / count[c] as f32;
+            (sum[c], count[c]) = (0.0, 0);
+        }
+        touched.clear();
+    }
+    for ((s, q), e) in out.iter_mut().zip(sq).zip(explained) {
+        if s.n_ground > 0 {
+            s.std_z = ((q - e) / s.n_ground as f32).max(0.0).sqrt();
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pooled_spread_ignores_offsets_between_sources_not_roughness() {
+        // Cell 0: scan A's four points at 0, scan B's four at 5 cm (two flat rings): spread
+        // 2.5 cm over all, 0 within each scan. Cell 1: in both scans half at 0, half at 6
+        // cm (rough within each): 3 cm either way (hand-derived population deviations).
+        let cell = vec![0, 0, 0, 0, 1, 1, 1, 1, 0, 0, 0, 0, 1, 1, 1, 1];
+        let z = vec![
+            0.0, 0.0, 0.0, 0.0, 0.0, 0.06, 0.0, 0.06, // scan A
+            0.05, 0.05, 0.05, 0.05, 0.0, 0.06, 0.0, 0.06, // scan B
+        ];
+        let cand = vec![true; 16];
+        let mut out = Vec::new();
+        cell_stats(2, &cell, &cand, &z, None, 0.2, &mut out);
+        assert!((out[0].std_z - 0.025).abs() < 1e-4);
+        assert!((out[1].std_z - 0.03).abs() < 1e-4);
+        pooled_spread(&cell, &cand, &z, &[0, 8], 0.2, &mut out);
+        assert!(out[0].std_z < 1e-3, "offset rings: {}", out[0].std_z);
+        assert!((out[1].std_z - 0.03).abs() < 1e-4, "rough: {}", out[1].std_z);
+        // The mean height is still over every point.
+        assert!((out[0].mean_z - 0.025).abs() < 1e-4);
+    }
 
     #[test]
     fn smooth_and_stepped_cells() {
