@@ -14,7 +14,9 @@ labelled scan by scan (`label --sensor S`) and with `--accumulate K`, and both a
 - flips: the share of static points (gt neither 0, 1 nor 252-259) of a scan whose road /
   not-road label differs from the majority label of the previous scan's static points in the
   same 0.2 m voxel of the drive's first lidar frame (poses.txt + calib.txt's Tr), over the
-  points whose voxel holds a point of the previous scan;
+  points whose voxel holds a point of the previous scan; the same measure of the ground
+  truth's road labels is printed beside it (what a perfect labelling flips: voxels across a
+  road edge, ground truth that changes between scans);
 - moving points labelled road: the share of gt 252-259 points labelled 40.
 
 Counts are pooled over the frames and seeds of a sensor (and over everything for `all`).
@@ -56,7 +58,8 @@ def lidar_poses(seq):
 
 def zero():
     return {"road": np.zeros(3, np.int64), "far": np.zeros(2, np.int64),
-            "flip": np.zeros(2, np.int64), "moving": np.zeros(2, np.int64), "frames": 0}
+            "flip": np.zeros(2, np.int64), "flip_gt": np.zeros(2, np.int64),
+            "moving": np.zeros(2, np.int64), "frames": 0}
 
 
 def add(a, b):
@@ -86,16 +89,21 @@ def score_drive(seq, pred_dir, frames):
         keys = np.floor(w / VOXEL_M).astype(np.int64)
         keys = (keys[:, 0] * 1_000_003 + keys[:, 1]) * 1_000_033 + keys[:, 2]
         r = road[static]
+        # The same measure on the ground truth's road: the share a perfect labelling flips
+        # (voxels across a road edge, and the ground truth's own changes between scans).
+        rg = np.isin(gt, ROAD)[static]
+        uk, inv = np.unique(keys, return_inverse=True)
+        count = np.bincount(inv, minlength=len(uk))
+        shares = [np.bincount(inv, weights=v.astype(float), minlength=len(uk)) / count for v in (r, rg)]
         if prev is not None and int(name) == prev[0] + 1:
-            pk, share = prev[1], prev[2]
+            pk = prev[1]
             idx = np.searchsorted(pk, keys)
             idx = np.minimum(idx, len(pk) - 1)
             hit = pk[idx] == keys
-            flips = r[hit] != (share[idx[hit]] >= 0.5)
-            c["flip"] += [int(flips.sum()), int(hit.sum())]
-        uk, inv = np.unique(keys, return_inverse=True)
-        share = np.bincount(inv, weights=r.astype(float), minlength=len(uk)) / np.bincount(inv, minlength=len(uk))
-        prev = (int(name), uk, share)
+            for key, v, share in (("flip", r, prev[2][0]), ("flip_gt", rg, prev[2][1])):
+                flips = v[hit] != (share[idx[hit]] >= 0.5)
+                c[key] += [int(flips.sum()), int(hit.sum())]
+        prev = (int(name), uk, shares)
         c["frames"] += 1
     return c
 
@@ -104,7 +112,8 @@ def summary(c):
     p, r, f = prf(c["road"])[:3]
     d = lambda a: 100.0 * a[0] / a[1] if a[1] else float("nan")
     return {"road_precision": p, "road_recall": r, "road_f1": f, "road_recall_beyond_30m": d(c["far"]),
-            "flip_share": d(c["flip"]), "moving_labelled_road": d(c["moving"]),
+            "flip_share": d(c["flip"]), "flip_share_ground_truth": d(c["flip_gt"]),
+            "moving_labelled_road": d(c["moving"]),
             "frames": c["frames"], "far_road_points": int(c["far"][1]),
             "moving_points": int(c["moving"][1]), "flip_points": int(c["flip"][1])}
 
@@ -152,14 +161,15 @@ def main():
                                     "acc": summary(score_drive(a.kitti, acc, names))}
     print(f"K = {a.k}, seeds {a.seeds} {SEEDS[a.seeds]}, {a.frames} frames, moving cars {a.moving_cars} per 100 m; "
           "%: road P R F1, road recall beyond 30 m, static points flipping, moving points labelled road")
-    print("| drive | labels | road P | road R | road F1 | R > 30 m | flips | moving as road |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    print("| drive | labels | road P | road R | road F1 | R > 30 m | flips | flips of the ground truth | moving as road |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in rows.items():
         for m in ("single", "acc"):
             s = r[m]
             lab = "single scan" if m == "single" else f"K = {a.k}"
             print(f"| {name} | {lab} | {s['road_precision']:.1f} | {s['road_recall']:.1f} | {s['road_f1']:.1f} | "
-                  f"{s['road_recall_beyond_30m']:.1f} | {s['flip_share']:.2f} | {s['moving_labelled_road']:.2f} |")
+                  f"{s['road_recall_beyond_30m']:.1f} | {s['flip_share']:.2f} | "
+                  f"{s['flip_share_ground_truth']:.2f} | {s['moving_labelled_road']:.2f} |")
     if a.json:
         out = {n: {m: v for m, v in r.items() if m != "_counts"} for n, r in rows.items()}
         json.dump(out, open(a.json, "w"), indent=1)
