@@ -4,6 +4,7 @@
 Usage: accumulate_floors.py --roadlabel BIN --work DIR [--seeds test|tuning] [--frames 8]
                             [--k 2] [--moving-cars 5] [--families urban,highway]
                             [--sensors hdl-64e,vlp-16] [--kitti SEQ] [--json OUT.json]
+                            [--config PARAMS.toml]
 
 For every family x sensor x seed, `roadlabel simulate --family F --sensor S --seed N
 --moving-cars M` writes FRAMES scans with moving vehicles (moving-car, 252); each drive is
@@ -118,10 +119,11 @@ def summary(c):
             "moving_points": int(c["moving"][1]), "flip_points": int(c["flip"][1])}
 
 
-def label_both(bin_, seq, work, sensor, k):
+def label_both(bin_, seq, work, sensor, k, config=None):
     single, acc = os.path.join(work, "single"), os.path.join(work, f"acc{k}")
-    run([bin_, "label", seq, "--out", single, "--sensor", sensor, "--force"])
-    run([bin_, "label", seq, "--out", acc, "--sensor", sensor, "--accumulate", str(k), "--force"])
+    extra = ["--config", config] if config else []
+    run([bin_, "label", seq, "--out", single, "--sensor", sensor, "--force"] + extra)
+    run([bin_, "label", seq, "--out", acc, "--sensor", sensor, "--accumulate", str(k), "--force"] + extra)
     return single, acc
 
 
@@ -132,6 +134,7 @@ def main():
     ap.add_argument("--seeds", default="test", choices=SEEDS)
     ap.add_argument("--frames", type=int, default=8)
     ap.add_argument("--k", type=int, default=2)
+    ap.add_argument("--config", help="a label params TOML for both runs (e.g. an [accumulate] section)")
     ap.add_argument("--moving-cars", type=float, default=5.0)
     ap.add_argument("--families", default="urban,highway")
     ap.add_argument("--sensors", default="hdl-64e,vlp-16")
@@ -147,7 +150,7 @@ def main():
                 run([a.roadlabel, "simulate", "--out", work, "--family", fam, "--sensor", sensor,
                      "--seed", str(seed), "--frames", str(a.frames), "--moving-cars", str(a.moving_cars)])
                 seq = os.path.join(work, "sequences", "00")
-                single, acc = label_both(a.roadlabel, seq, work, sensor, a.k)
+                single, acc = label_both(a.roadlabel, seq, work, sensor, a.k, a.config)
                 names = sorted(f[:-4] for f in os.listdir(os.path.join(seq, "velodyne")))
                 add(tot["single"], score_drive(seq, single, names))
                 add(tot["acc"], score_drive(seq, acc, names))
@@ -155,7 +158,7 @@ def main():
             rows[f"{fam} {sensor}"]["_counts"] = tot
     if a.kitti:
         work = os.path.join(a.work, "kitti")
-        single, acc = label_both(a.roadlabel, a.kitti, work, "hdl-64e", a.k)
+        single, acc = label_both(a.roadlabel, a.kitti, work, "hdl-64e", a.k, a.config)
         names = sorted(f[:-6] for f in os.listdir(os.path.join(a.kitti, "labels")))
         rows["semantickitti 00"] = {"single": summary(score_drive(a.kitti, single, names)),
                                     "acc": summary(score_drive(a.kitti, acc, names))}
