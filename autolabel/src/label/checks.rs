@@ -188,7 +188,10 @@ mod name_tests {
     #[test]
     fn names_are_the_json_tags() {
         assert_eq!(Warning::NoRoad.name(), "no_road");
-        assert_eq!(Warning::NeighbourApart { apart_m: 0.2 }.name(), "neighbour_apart");
+        assert_eq!(
+            Warning::NeighbourApart { apart_m: 0.2 }.name(),
+            "neighbour_apart"
+        );
         assert_eq!(Warning::MountNotEstimated.name(), "mount_not_estimated");
         let w = Warning::IntensityUninformative { distinct: 1 };
         assert_eq!(w.name(), "intensity_uninformative");

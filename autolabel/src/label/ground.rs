@@ -37,18 +37,9 @@ impl GroundCells {
             &lev.z,
             intensity,
             p.grow.point_above_m,
+            sources,
             &mut self.stats,
         );
-        if sources.len() > 1 {
-            roughness::pooled_spread(
-                &lev.cell,
-                &cand.cand,
-                &lev.z,
-                sources,
-                p.grow.point_above_m,
-                &mut self.stats,
-            );
-        }
         region_grow::grow_ground(&g.fine, &g.centres, &self.stats, &p.grow, &mut self.ground);
     }
 }

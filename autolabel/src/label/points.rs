@@ -96,7 +96,11 @@ pub fn assign(
         unsure_memo[c] == 2
     };
     let mut labels = vec![UNKNOWN; lev.cell.len()];
-    let points = lev.cell.iter().zip(&cand.below).zip(cand.cand.iter().zip(&lev.z));
+    let points = lev
+        .cell
+        .iter()
+        .zip(&cand.below)
+        .zip(cand.cand.iter().zip(&lev.z));
     for (i, (label, ((&c, &below), (&is_cand, &z)))) in labels.iter_mut().zip(points).enumerate() {
         if c == u32::MAX || below {
             continue;

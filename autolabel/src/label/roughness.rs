@@ -56,9 +56,66 @@ impl CellStats {
     }
 }
 
+/// Where the points of each source start (0 first, `len` last, ascending, no repeats): the
+/// ranges `bounds[k]..bounds[k + 1]` cover every point once.
+fn source_bounds(sources: &[usize], len: usize) -> Vec<usize> {
+    let mut b: Vec<usize> = std::iter::once(0)
+        .chain(sources.iter().map(|&s| s.min(len)))
+        .chain(std::iter::once(len))
+        .collect();
+    b.sort_unstable();
+    b.dedup();
+    b
+}
+
+/// The part of each cell's sum of squares that its sources' own means explain
+/// (`sum_k S_k^2 / n_k` over the sources `k`), accumulated one source at a time.
+struct SourceMeans {
+    sum: Vec<f32>,
+    count: Vec<u32>,
+    touched: Vec<u32>,
+    explained: Vec<f32>,
+}
+
+impl SourceMeans {
+    fn new(n_cells: usize) -> Self {
+        Self {
+            sum: vec![0.0; n_cells],
+            count: vec![0; n_cells],
+            touched: Vec::new(),
+            explained: vec![0.0; n_cells],
+        }
+    }
+
+    fn add(&mut self, c: usize, d: f32) {
+        if self.count[c] == 0 {
+            self.touched.push(c as u32);
+        }
+        self.count[c] += 1;
+        self.sum[c] += d;
+    }
+
+    /// The current source is done: fold its means in.
+    fn close(&mut self) {
+        for &c in &self.touched {
+            let c = c as usize;
+            self.explained[c] += self.sum[c] * self.sum[c] / self.count[c] as f32;
+            (self.sum[c], self.count[c]) = (0.0, 0);
+        }
+        self.touched.clear();
+    }
+}
+
 /// Compute the statistics of every cell. `cell[i]` is the cell of point `i` (`u32::MAX` for
 /// none), `cand[i]` whether it is a ground candidate, `band` the height above the cell's lowest
 /// candidate up to which candidates count as the cell's ground (metres).
+///
+/// `sources` (empty for one scan) holds where each scan's points start in a cloud gathered
+/// from several: `std_z` is then the ground's spread about each scan's own mean in the cell,
+/// pooled over the scans. Offsets between the scans' rings in a cell (they lie at different
+/// ranges, on a grade or camber) do not count; a rough surface, rough within every scan's
+/// rings, does. The other statistics are over every point.
+#[allow(clippy::too_many_arguments)]
 pub fn cell_stats(
     n_cells: usize,
     cell: &[u32],
@@ -66,6 +123,7 @@ pub fn cell_stats(
     z: &[f32],
     intensity: Option<&[f32]>,
     band: f32,
+    sources: &[usize],
     out: &mut Vec<CellStats>,
 ) {
     out.clear();
@@ -82,83 +140,46 @@ pub fn cell_stats(
             s.min_z = s.min_z.min(z);
         }
     }
-    // Second pass: moments of the candidates in the band (sums kept in the output fields).
+    // Second pass, source by source: moments of the candidates in the band (sums kept in
+    // the output fields).
+    let bounds = source_bounds(sources, cell.len());
+    let mut means = (bounds.len() > 2).then(|| SourceMeans::new(n_cells));
     let mut sq = vec![0f32; n_cells];
-    for (i, ((&c, &is_cand), &z)) in cell.iter().zip(cand).zip(z).enumerate() {
-        if c == u32::MAX || !is_cand {
-            continue;
-        }
-        let s = &mut out[c as usize];
-        let d = z - s.min_z;
-        if d <= band {
-            s.n_ground += 1;
-            s.mean_z += d;
-            sq[c as usize] += d * d;
-            if let Some(it) = intensity {
-                s.mean_i += it[i];
+    for w in bounds.windows(2) {
+        let range = w[0]..w[1];
+        let points = cell[range.clone()].iter().zip(&cand[range.clone()]);
+        for (i, ((&c, &is_cand), &z)) in range.clone().zip(points.zip(&z[range])) {
+            if c == u32::MAX || !is_cand {
+                continue;
+            }
+            let s = &mut out[c as usize];
+            let d = z - s.min_z;
+            if d <= band {
+                s.n_ground += 1;
+                s.mean_z += d;
+                sq[c as usize] += d * d;
+                if let Some(it) = intensity {
+                    s.mean_i += it[i];
+                }
+                if let Some(m) = means.as_mut() {
+                    m.add(c as usize, d);
+                }
             }
         }
+        if let Some(m) = means.as_mut() {
+            m.close();
+        }
     }
-    for (s, q) in out.iter_mut().zip(sq) {
+    for (c, (s, q)) in out.iter_mut().zip(sq).enumerate() {
         if s.n_ground > 0 {
             let n = s.n_ground as f32;
             let m = s.mean_z / n;
-            s.std_z = (q / n - m * m).max(0.0).sqrt();
+            s.std_z = match &means {
+                Some(sm) => ((q - sm.explained[c]) / n).max(0.0).sqrt(),
+                None => (q / n - m * m).max(0.0).sqrt(),
+            };
             s.mean_z = s.min_z + m;
             s.mean_i /= n;
-        }
-    }
-}
-
-/// Replace each cell's `std_z` by its ground's spread within each source, pooled: the
-/// points `sources[k]..sources[k + 1]` (the last to the end) come from one scan, and the
-/// spread about each scan's own mean in the cell, summed over the scans, over all the
-/// cell's ground points. Offsets between the scans' rings in a cell (they lie at different
-/// ranges, on a grade or camber) do not count; a rough surface, rough within every scan's
-/// rings, does. `out` holds [`cell_stats`] of the same points (its `min_z` sets the band).
-pub fn pooled_spread(
-    cell: &[u32],
-    cand: &[bool],
-    z: &[f32],
-    sources: &[usize],
-    band: f32,
-    out: &mut [CellStats],
-) {
-    let n_cells = out.len();
-    // Per cell: the sum of squares about the cell's band floor, and the part of it the
-    // scans' own means explain (sum_k S_k^2 / n_k).
-    let mut sq = vec![0f32; n_cells];
-    let mut explained = vec![0f32; n_cells];
-    let (mut sum, mut count) = (vec![0f32; n_cells], vec![0u32; n_cells]);
-    let mut touched: Vec<u32> = Vec::new();
-    for (k, &start) in sources.iter().enumerate() {
-        let end = sources.get(k + 1).copied().unwrap_or(cell.len()).min(cell.len());
-        for i in start.min(end)..end {
-            let c = cell[i];
-            if c == u32::MAX || !cand[i] {
-                continue;
-            }
-            let d = z[i] - out[c as usize].min_z;
-            if d <= band {
-                let c = c as usize;
-                if count[c] == 0 {
-                    touched.push(c as u32);
-                }
-                count[c] += 1;
-                sum[c] += d;
-                sq[c] += d * d;
-            }
-        }
-        for &c in &touched {
-            let c = c as usize;
-            explained[c] += sum[c] * sum[c] / count[c] as f32;
-            (sum[c], count[c]) = (0.0, 0);
-        }
-        touched.clear();
-    }
-    for ((s, q), e) in out.iter_mut().zip(sq).zip(explained) {
-        if s.n_ground > 0 {
-            s.std_z = ((q - e) / s.n_ground as f32).max(0.0).sqrt();
         }
     }
 }
@@ -168,7 +189,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn pooled_spread_ignores_offsets_between_sources_not_roughness() {
+    fn spread_within_sources_ignores_offsets_between_them_not_roughness() {
         // Cell 0: scan A's four points at 0, scan B's four at 5 cm (two flat rings): spread
         // 2.5 cm over all, 0 within each scan. Cell 1: in both scans half at 0, half at 6
         // cm (rough within each): 3 cm either way (hand-derived population deviations).
@@ -179,14 +200,25 @@ mod tests {
         ];
         let cand = vec![true; 16];
         let mut out = Vec::new();
-        cell_stats(2, &cell, &cand, &z, None, 0.2, &mut out);
+        cell_stats(2, &cell, &cand, &z, None, 0.2, &[], &mut out);
         assert!((out[0].std_z - 0.025).abs() < 1e-4);
         assert!((out[1].std_z - 0.03).abs() < 1e-4);
-        pooled_spread(&cell, &cand, &z, &[0, 8], 0.2, &mut out);
-        assert!(out[0].std_z < 1e-3, "offset rings: {}", out[0].std_z);
-        assert!((out[1].std_z - 0.03).abs() < 1e-4, "rough: {}", out[1].std_z);
-        // The mean height is still over every point.
-        assert!((out[0].mean_z - 0.025).abs() < 1e-4);
+        let mut pooled = Vec::new();
+        cell_stats(2, &cell, &cand, &z, None, 0.2, &[0, 8], &mut pooled);
+        assert!(pooled[0].std_z < 1e-3, "offset rings: {}", pooled[0].std_z);
+        let rough = pooled[1].std_z;
+        assert!((rough - 0.03).abs() < 1e-4, "rough: {rough}");
+        // The other statistics are over every point.
+        assert!((pooled[0].mean_z - 0.025).abs() < 1e-4);
+        assert_eq!((pooled[0].n_ground, pooled[1].n_ground), (8, 8));
+    }
+
+    #[test]
+    fn source_bounds_cover_every_point_once() {
+        assert_eq!(source_bounds(&[], 5), vec![0, 5]);
+        assert_eq!(source_bounds(&[0, 3], 5), vec![0, 3, 5]);
+        // Unordered, repeated or past the end: still one range per point.
+        assert_eq!(source_bounds(&[3, 0, 3, 9], 5), vec![0, 3, 5]);
     }
 
     #[test]
@@ -196,7 +228,7 @@ mod tests {
         let z = vec![0.0, 0.01, -0.01, 0.0, 0.0, 0.0, 0.12, 0.12, 1.5];
         let cand = vec![true, true, true, true, true, true, true, true, false];
         let mut out = Vec::new();
-        cell_stats(2, &cell, &cand, &z, None, 0.2, &mut out);
+        cell_stats(2, &cell, &cand, &z, None, 0.2, &[], &mut out);
         assert_eq!(out[0].n_all, 5);
         assert_eq!(out[0].n_ground, 4);
         assert!((out[0].min_z + 0.01).abs() < 1e-6);

@@ -150,7 +150,12 @@ fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
         for i in j + 1..n {
             let (upto_i, from_i) = a.split_at_mut(i * n);
             let (lj, li) = (&upto_i[j * n..j * n + j + 1], &mut from_i[..j + 1]);
-            let v = li[j] - li[..j].iter().zip(&lj[..j]).map(|(p, q)| p * q).sum::<f64>();
+            let v = li[j]
+                - li[..j]
+                    .iter()
+                    .zip(&lj[..j])
+                    .map(|(p, q)| p * q)
+                    .sum::<f64>();
             li[j] = v / lj[j];
         }
     }
@@ -466,6 +471,57 @@ fn solve_normal(
     })
 }
 
+/// The reweighting rounds of [`fit`]: the design rows of the road cells, their base weights
+/// and the basis, frame and smoothing they are solved with.
+struct Reweighting<'a> {
+    design: &'a [Row],
+    base: &'a [f64],
+    basis: Basis,
+    frame: ([f64; 2], f64),
+    smooth: [f64; 2],
+}
+
+impl Reweighting<'_> {
+    /// From the start `surf`, `iterations` rounds (at most) in which a cell farther than
+    /// `above_m` above the current fit leaves the next.
+    fn rounds(&self, mut surf: Surface, above_m: f32, iterations: u32) -> Option<Surface> {
+        // With a lateral profile the cross-section's curvature is the profile's (held concave),
+        // not the quadratic's `v^2`, which could bend up into the sidewalks.
+        let free = [true, true, true, true, true, self.basis.y.nk == 0];
+        // Each round a cell farther than `above_m` above the current fit is (almost) out of the
+        // next (its weight times 1e-3). The rounds' normal equations differ only in the cells
+        // that crossed the bound: they are updated, not accumulated again; a round in which no
+        // cell crosses would solve the same system again, so the fit has converged.
+        const OUT: f64 = 1e-3;
+        let mut ne = Normal::of(self.design, self.base, self.basis);
+        let mut out = vec![false; self.design.len()];
+        for round in 0..iterations.max(1) {
+            let mut moved = false;
+            for ((r, &w), o) in self.design.iter().zip(self.base).zip(out.iter_mut()) {
+                let above = r.z - predict(&surf, r) > above_m as f64;
+                if above != *o {
+                    ne.add(
+                        self.basis,
+                        r,
+                        if above {
+                            -(1.0 - OUT) * w
+                        } else {
+                            (1.0 - OUT) * w
+                        },
+                    );
+                    *o = above;
+                    moved = true;
+                }
+            }
+            if round > 0 && !moved {
+                break;
+            }
+            surf = solve_normal(ne.clone(), free, self.basis, self.frame, self.smooth)?;
+        }
+        Some(surf)
+    }
+}
+
 /// Fit the road surface to the cells with `road[c]` set (weights: square root of the ground
 /// points per cell) by iteratively reweighted least squares: `above_m` is the residual
 /// above the current fit beyond which a cell leaves the fit (weight 1e-3), `iterations` the
@@ -547,7 +603,7 @@ pub fn fit(
             .flatten()
     });
     // Else the seed lane's plane.
-    let mut surf = match strip {
+    let surf = match strip {
         Some(s) => s,
         None => {
             let sc: Vec<usize> = (0..seeds.len()).filter(|&c| seeds[c]).collect();
@@ -566,32 +622,14 @@ pub fn fit(
             )?
         }
     };
-    // With a lateral profile the cross-section's curvature is the profile's (held concave),
-    // not the quadratic's `v^2`, which could bend up into the sidewalks.
-    let free = [true, true, true, true, true, basis.y.nk == 0];
-    // Each round a cell farther than `above_m` above the current fit is (almost) out of the
-    // next (its weight times 1e-3). The rounds' normal equations differ only in the cells
-    // that crossed the bound: they are updated, not accumulated again; a round in which no
-    // cell crosses would solve the same system again, so the fit has converged.
-    const OUT: f64 = 1e-3;
-    let mut ne = Normal::of(&design, &base, basis);
-    let mut out = vec![false; design.len()];
-    for round in 0..iterations.max(1) {
-        let mut moved = false;
-        for ((r, &w), o) in design.iter().zip(&base).zip(out.iter_mut()) {
-            let above = r.z - predict(&surf, r) > above_m as f64;
-            if above != *o {
-                ne.add(basis, r, if above { -(1.0 - OUT) * w } else { (1.0 - OUT) * w });
-                *o = above;
-                moved = true;
-            }
-        }
-        if round > 0 && !moved {
-            break;
-        }
-        surf = solve_normal(ne.clone(), free, basis, frame, smooth)?;
+    Reweighting {
+        design: &design,
+        base: &base,
+        basis,
+        frame,
+        smooth,
     }
-    Some(surf)
+    .rounds(surf, above_m, iterations)
 }
 
 #[cfg(test)]
