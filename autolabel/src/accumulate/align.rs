@@ -32,12 +32,13 @@ const GROUND_BAND_M: f32 = 0.3;
 const MIN_COLUMNS: usize = 300;
 /// A plane is taken only when the kept columns lie this close to it (median absolute
 /// residual), metres: scans whose ground the poses put apart by a shift and a tilt agree
-/// to 7-10 mm about it (SemanticKITTI 00), where columns that do not measure the same
-/// ground (a sparse sensor's rings, kerbs, cars) scatter far more.
+/// to 7.5-9.7 mm about it (SemanticKITTI 00, pairs of frames 3-5, which no floor scores:
+/// `scripts/align_scatter.py`), where columns that do not measure the same ground (a
+/// sparse sensor's rings, kerbs, cars) scatter far more.
 const MAX_SCATTER_M: f32 = 0.015;
 /// ... and when it shifts no point within `OUTER_M` by more than this, metres: the poses
-/// are trusted to this; scans whose ground a confident plane puts farther apart are not
-/// accumulated ([`Alignment::Apart`]).
+/// are trusted to this (the same pairs reach 7.2-9.7 cm); scans whose ground a confident
+/// plane puts farther apart are not accumulated ([`Alignment::Apart`]).
 const MAX_SHIFT_M: f32 = 0.15;
 /// ... and only when it shifts some point within `OUTER_M` by at least this, metres: less
 /// is the estimate's own noise, not a registration error (between scans of exact poses,
