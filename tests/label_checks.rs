@@ -132,3 +132,50 @@ fn a_scan_with_no_ground_carries_warnings() {
     assert!(has(&r, "ground_share_low"), "{:?}", r.warnings);
     assert!(has(&r, "no_road"));
 }
+
+/// A simulated VLP-32C (datasheet range 200 m) on a highway (family `highway`, tuning seed
+/// 100): the share of its ground-truth ground beyond `from_m` that `p` labels ground (40 or
+/// 49), and how many such points there are.
+fn far_ground_share(p: &LabelParams, from_m: f32) -> (f64, usize) {
+    let mut sp = simulate::family::Family::by_name("highway")
+        .unwrap()
+        .params(100)
+        .unwrap();
+    sp.frames = 3;
+    sp.lidar.sensor = "vlp-32c".into();
+    let sp = sp.resolved().unwrap();
+    let scene = simulate::Scene::generate(&sp).unwrap();
+    let s = simulate::lidar::scan(&scene, 2);
+    let r = label(p, &s.cloud);
+    let ground = |l: u32| matches!(l & 0xFFFF, 40 | 44 | 48 | 49 | 60 | 72);
+    let (mut n, mut hit) = (0usize, 0usize);
+    for i in 0..s.cloud.len() {
+        if ground(s.labels[i]) && s.cloud.x[i].hypot(s.cloud.y[i]) > from_m {
+            n += 1;
+            hit += usize::from(matches!(r.labels[i], 40 | 49));
+        }
+    }
+    (hit as f64 / n.max(1) as f64, n)
+}
+
+#[test]
+fn presets_label_ground_out_to_the_sensors_range() {
+    // The VLP-32C preset labels out to 200 m; at 80 m (the zones' old end) every point
+    // beyond is unknown, which a score counts as missed ground.
+    let p = presets::vlp_32c();
+    assert_eq!(p.preprocess.max_range_m, 200.0);
+    let (share, n) = far_ground_share(&p, 85.0);
+    eprintln!(
+        "VLP-32C ground beyond 85 m labelled ground: {:.1} % of {n}",
+        100.0 * share
+    );
+    assert!(
+        n > 500,
+        "the simulated scan should hold far ground, has {n} points"
+    );
+    assert!(share > 0.8, "far ground labelled ground: {share}");
+    let mut short = p.clone();
+    short.preprocess.max_range_m = 80.0;
+    short.zones.zones.pop();
+    assert_eq!(far_ground_share(&short, 85.0).0, 0.0);
+}

@@ -4,12 +4,16 @@
 //! What changes between sensors: the mount height (typical for the dataset or vehicle), the
 //! angular spacing of the rings that hit the ground (sets the fine cells' radial size), the
 //! number of fine sectors (horizontal resolution) and the range limits. The HDL-64E values are
-//! the defaults. Ring spacings are those of the sensors' lower beams (datasheets):
-//! HDL-64E 0.42 deg (lower block 1/2, upper 1/3), HDL-32E 1.33, VLP-16 2.0, VLP-32C about 1.0
-//! below the horizon band, OS1-64 0.7 (45 deg over 64), OS1-128 0.35, RS-Helios-32 about 2.0
-//! below -10 deg, Pandar64 1.0 outside its dense band.
+//! the defaults, but for the range: every preset labels out to its sensor's datasheet range
+//! (HDL-64E and OS1 120 m, VLP-16 and HDL-32E 100 m, RS-Helios-32 150 m, VLP-32C and Pandar64
+//! 200 m) with one more coarse zone beyond the defaults' 80 m, where a simulated VLP-32C
+//! highway scan (tuning seed 100) holds 9 % of its ground returns. Ring spacings are those of
+//! the sensors' lower beams (datasheets): HDL-64E 0.42 deg (lower block 1/2, upper 1/3),
+//! HDL-32E 1.33, VLP-16 2.0, VLP-32C about 1.0 below the horizon band, OS1-64 0.7 (45 deg over
+//! 64), OS1-128 0.35, RS-Helios-32 about 2.0 below -10 deg, Pandar64 1.0 outside its dense
+//! band.
 
-use super::params::{LabelError, LabelParams};
+use super::params::{LabelError, LabelParams, Zone};
 
 /// Names of the presets, as accepted by [`preset`].
 pub const PRESET_NAMES: [&str; 8] = [
@@ -28,21 +32,42 @@ fn with(height_m: f32, ring_spacing_deg: f32, fine_sectors: u32, max_range_m: f3
     p.mount.height_m = height_m;
     p.zones.ring_spacing_deg = ring_spacing_deg;
     p.zones.fine_sectors = fine_sectors;
-    p.preprocess.max_range_m = max_range_m;
-    if let Some(z) = p.zones.zones.last_mut() {
-        z.outer_m = max_range_m;
-    }
+    reach(&mut p, max_range_m);
     p
 }
 
+/// Label out to the sensor's range, `max_range_m` (its datasheet range): beyond the
+/// default zones' 80 m, one more coarse zone of rings about 20 m deep.
+fn reach(p: &mut LabelParams, max_range_m: f32) {
+    p.preprocess.max_range_m = max_range_m;
+    let zones = &mut p.zones.zones;
+    let last = zones.last().map_or(0.0, |z| z.outer_m);
+    if max_range_m > last {
+        zones.push(Zone {
+            outer_m: max_range_m,
+            rings: ((max_range_m - last) / FAR_RING_M).ceil().max(1.0) as u32,
+            sectors: FAR_SECTORS,
+        });
+    } else if let Some(z) = zones.last_mut() {
+        z.outer_m = max_range_m;
+    }
+}
+
+/// Depth of the far zone's rings, metres.
+const FAR_RING_M: f32 = 20.0;
+/// Sectors of the far zone (as the default zones' last).
+const FAR_SECTORS: u32 = 32;
+
 /// Velodyne HDL-64E on the KITTI car (the default).
 pub fn hdl_64e() -> LabelParams {
-    LabelParams::default()
+    let mut p = LabelParams::default();
+    reach(&mut p, 120.0);
+    p
 }
 
 /// Velodyne VLP-16 (16 beams, 2 degrees apart), roof mount about 1.8 m.
 pub fn vlp_16() -> LabelParams {
-    let mut p = with(1.8, 2.0, 240, 80.0);
+    let mut p = with(1.8, 2.0, 240, 100.0);
     p.grow.max_gap_cells = 4;
     p
 }
@@ -66,36 +91,36 @@ pub const PANDAR64_BEAMS_DEG: [f64; 64] = [
 
 /// Velodyne VLP-32C, roof mount about 1.8 m; uneven beams (cells follow the beam table).
 pub fn vlp_32c() -> LabelParams {
-    let mut p = with(1.8, 1.0, 360, 80.0);
+    let mut p = with(1.8, 1.0, 360, 200.0);
     p.zones.beam_elevations_deg = VLP32C_BEAMS_DEG.iter().map(|&e| e as f32).collect();
     p
 }
 
 /// Ouster OS1-64 (64 beams over 45 degrees), roof mount about 1.8 m.
 pub fn os1_64() -> LabelParams {
-    with(1.8, 0.7, 360, 80.0)
+    with(1.8, 0.7, 360, 120.0)
 }
 
 /// Ouster OS1-128 (128 beams over 45 degrees), roof mount about 1.8 m.
 pub fn os1_128() -> LabelParams {
-    with(1.8, 0.35, 360, 80.0)
+    with(1.8, 0.35, 360, 120.0)
 }
 
 /// Robosense RS-Helios-32, roof mount about 1.8 m.
 pub fn rs_helios_32() -> LabelParams {
-    with(1.8, 2.0, 360, 80.0)
+    with(1.8, 2.0, 360, 150.0)
 }
 
 /// Hesai Pandar64, roof mount about 1.8 m; uneven beams (cells follow the beam table).
 pub fn pandar64() -> LabelParams {
-    let mut p = with(1.8, 1.0, 360, 80.0);
+    let mut p = with(1.8, 1.0, 360, 200.0);
     p.zones.beam_elevations_deg = PANDAR64_BEAMS_DEG.iter().map(|&e| e as f32).collect();
     p
 }
 
 /// Velodyne HDL-32E as on the nuScenes car (lidar 1.84 m above the ground).
 pub fn hdl_32e() -> LabelParams {
-    with(1.84, 1.33, 360, 80.0)
+    with(1.84, 1.33, 360, 100.0)
 }
 
 /// The preset of this name (see [`PRESET_NAMES`]).
