@@ -4,7 +4,7 @@
 //! - [`io`]: readers and writers for KITTI `.bin`, nuScenes `.pcd.bin`, PLY, PCD and
 //!   SemanticKITTI `.label` files.
 //! - [`accumulate`]: labels from neighbouring scans of a drive (poses, free-space test for
-//!   moving objects, k-d tree voting).
+//!   moving objects, nearest-neighbour voting).
 //! - [`classes`]: the SemanticKITTI class ids the tool reads and writes.
 
 pub mod accumulate;

@@ -22,7 +22,9 @@
 pub mod align;
 pub mod drive;
 pub mod free_space;
+pub mod lattice;
 pub mod params;
+pub mod radix;
 pub mod vote;
 pub mod window;
 

@@ -1,16 +1,15 @@
 //! The vote: every point of the scan (at least `min_range_m` from its sensor) takes the
-//! label its nearest neighbours in the accumulated, labelled cloud agree on, found with a
-//! k-d tree (kiddo), each neighbour weighed `1 - d / radius`. Both sides are grouped in cubes
-//! of side `vote_voxel_m`: the tree holds one entry per cube of the accumulated cloud (its
-//! centroid, its points' label counts), and the scan's points of one cube are voted
-//! together from their centroid.
-
-use std::num::NonZero;
-
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+//! label its nearest neighbours in the accumulated, labelled cloud agree on, each neighbour
+//! weighed `1 - d / radius`. Both sides are grouped in cubes of side `vote_voxel_m`: one
+//! entry per cube of the accumulated cloud (its centroid, its points' label counts), and the
+//! scan's points of one cube are voted together from their centroid. The `vote_neighbours`
+//! nearest entries within `vote_radius_m` are found by a sweep over the cube lattice
+//! ([`super::lattice`]; the same neighbours as a k-d tree's k-nearest-within-radius query,
+//! which `tests` check against kiddo's).
 
 use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD};
 
+use super::lattice::{Cube, Lattice};
 use super::params::AccumulateParams;
 
 /// Counts of one vote.
@@ -25,32 +24,51 @@ pub struct VoteStats {
 }
 
 /// The points of `xyz` (those `keep` accepts) grouped by the cube of side `voxel` they fall
-/// in: the point indices in group order and where each group starts (plus the end). Groups
-/// are in the lexicographic order of their cube's (x, y, z) index, points within a group in
-/// index order.
+/// in: the point indices in group order, where each group starts (plus the end) and each
+/// group's cube. Groups are in the lexicographic order of their cube's (x, y, z) index,
+/// points within a group in index order.
 pub fn voxel_groups(
     xyz: &[[f32; 3]],
     voxel: f32,
     keep: impl Fn(usize) -> bool,
-) -> (Vec<u32>, Vec<usize>) {
-    // One integer per point, `(x, y, z, index)` in 32 bits each (an i32 with its sign bit
-    // flipped orders as a u32): a plain integer sort, several times faster than sorting tuples.
-    let mut keyed: Vec<u128> = (0..xyz.len())
-        .filter(|&i| keep(i))
-        .map(|i| {
-            let c = xyz[i].map(|v| (floor_i32(v / voxel) as u32 ^ 0x8000_0000) as u128);
-            (c[0] << 96) | (c[1] << 64) | (c[2] << 32) | i as u128
+) -> (Vec<u32>, Vec<usize>, Vec<Cube>) {
+    // One integer per point, `(x, y, z, index)` in 32 bits each, the cube indices offset by
+    // their least value (so they order as unsigned and differ in few bytes): an integer
+    // radix sort, several times faster than sorting tuples.
+    let mut idx: Vec<u32> = Vec::with_capacity(xyz.len());
+    let mut cube: Vec<Cube> = Vec::with_capacity(xyz.len());
+    let mut least = [i32::MAX; 3];
+    for i in (0..xyz.len()).filter(|&i| keep(i)) {
+        let c = xyz[i].map(|v| floor_i32(v / voxel));
+        for (m, &v) in least.iter_mut().zip(&c) {
+            *m = (*m).min(v);
+        }
+        idx.push(i as u32);
+        cube.push(c);
+    }
+    let off = |v: i32, a: usize| (i64::from(v) - i64::from(least[a])) as u32 as u128;
+    let mut keyed: Vec<u128> = idx
+        .iter()
+        .zip(&cube)
+        .map(|(&i, c)| {
+            (off(c[0], 0) << 96) | (off(c[1], 1) << 64) | (off(c[2], 2) << 32) | i as u128
         })
         .collect();
-    keyed.sort_unstable();
+    super::radix::sort_upper_96(&mut keyed);
     let mut starts = Vec::new();
+    let mut cubes = Vec::new();
+    let axis = |v: u128, shift: u32, a: usize| {
+        (i64::from((v >> shift) as u32) + i64::from(least[a])) as i32
+    };
     for k in 0..keyed.len() {
         if k == 0 || keyed[k - 1] >> 32 != keyed[k] >> 32 {
             starts.push(k);
+            let v = keyed[k];
+            cubes.push([axis(v, 96, 0), axis(v, 64, 1), axis(v, 32, 2)]);
         }
     }
     starts.push(keyed.len());
-    (keyed.into_iter().map(|v| v as u32).collect(), starts)
+    (keyed.into_iter().map(|v| v as u32).collect(), starts, cubes)
 }
 
 /// `t.floor() as i32` for every `f32` (saturating, NaN to 0) without a call to libm's
@@ -105,11 +123,11 @@ pub fn vote(
     // The tree holds the labelled points that can be a neighbour of a voted point, as one
     // entry per cube: its centroid and its points' label counts.
     let reach = (p.min_range_m - p.vote_radius_m).max(0.0);
-    let (order, starts) = voxel_groups(xyz, p.vote_voxel_m, |i| {
+    let (order, starts, cubes) = voxel_groups(xyz, p.vote_voxel_m, |i| {
         slot(labels[i]).is_some() && far(i, reach)
     });
-    let mut pts = Vec::with_capacity(starts.len());
-    let mut counts: Vec<[f32; 3]> = Vec::with_capacity(starts.len());
+    let mut pts = Vec::with_capacity(cubes.len());
+    let mut counts: Vec<[f32; 3]> = Vec::with_capacity(cubes.len());
     for w in starts.windows(2) {
         let g = &order[w[0]..w[1]];
         pts.push(centroid(xyz, g));
@@ -126,24 +144,30 @@ pub fn vote(
     if pts.is_empty() {
         return (out, st);
     }
-    let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(&pts);
-    let k = NonZero::new(p.vote_neighbours).unwrap_or(NonZero::<usize>::MIN);
-    let r2 = p.vote_radius_m * p.vote_radius_m;
-    let (own_order, own_starts) =
+    let lattice = Lattice {
+        cubes: &cubes,
+        centroids: &pts,
+        reach: (p.vote_radius_m / p.vote_voxel_m).ceil() as i32,
+    };
+    let k = p.vote_neighbours.max(1);
+    let (own_order, own_starts, own_cubes) =
         voxel_groups(&xyz[..own], p.vote_voxel_m, |i| far(i, p.min_range_m));
-    for w in own_starts.windows(2) {
-        let group = &own_order[w[0]..w[1]];
-        let c = centroid(xyz, group);
+    let own_pts: Vec<[f32; 3]> = own_starts
+        .windows(2)
+        .map(|w| centroid(xyz, &own_order[w[0]..w[1]]))
+        .collect();
+    lattice.sweep(&own_cubes, &own_pts, p.vote_radius_m, k, |q, found| {
+        let group = &own_order[own_starts[q]..own_starts[q + 1]];
         let mut wt = [0.0f32; 3];
-        for nb in tree.nearest_n_within::<SquaredEuclidean>(&c, r2, k, false) {
-            let f = 1.0 - nb.distance.sqrt() / p.vote_radius_m;
-            for (a, n) in wt.iter_mut().zip(counts[nb.item as usize]) {
+        for &(d2, e) in found {
+            let f = 1.0 - d2.sqrt() / p.vote_radius_m;
+            for (a, n) in wt.iter_mut().zip(counts[e as usize]) {
                 *a += f * n;
             }
         }
         let total: f32 = wt.iter().sum();
         if total <= 0.0 {
-            continue;
+            return;
         }
         let (best, wb) = (0..3)
             .map(|s| (s, wt[s]))
@@ -163,7 +187,7 @@ pub fn vote(
             }
             out[i] = new;
         }
-    }
+    });
     (out, st)
 }
 
@@ -241,7 +265,7 @@ mod tests {
             .collect();
         xyz.push([1e7, -1e7, 0.0]);
         let v = 0.25;
-        let (order, starts) = voxel_groups(&xyz, v, |i| i % 7 != 0);
+        let (order, starts, cubes) = voxel_groups(&xyz, v, |i| i % 7 != 0);
         let mut keyed: Vec<([i32; 3], u32)> = (0..xyz.len())
             .filter(|i| i % 7 != 0)
             .map(|i| (xyz[i].map(|c| (c / v).floor() as i32), i as u32))
@@ -253,10 +277,13 @@ mod tests {
             .chain([keyed.len()])
             .collect();
         assert_eq!(starts, want);
+        let want_cubes: Vec<[i32; 3]> =
+            want[..want.len() - 1].iter().map(|&k| keyed[k].0).collect();
+        assert_eq!(cubes, want_cubes);
     }
 
     #[test]
-    fn tree_vote_matches_brute_force() {
+    fn vote_matches_brute_force() {
         // A seeded cloud of 3000 points in a 6 m x 6 m x 1 m block 20 m ahead, labels in
         // stripes with noise: every voted label equals a brute-force vote over all cubes.
         use rand::{Rng, SeedableRng};
