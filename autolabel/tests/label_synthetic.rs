@@ -210,3 +210,76 @@ fn far_unreached_smooth_ground_is_unknown() {
         "far sidewalk not 49 without the range"
     );
 }
+
+/// A VLP-16-like scan (16 beams from -15 to +15 degrees, 0.2 degrees apart in azimuth,
+/// sensor 1.8 m up) of flat ground with a wall across the road 30 m ahead (|y| < 10 m): the
+/// -3 degree beam meets the wall 0.23 m above its foot (the -5 degree beam meets the ground
+/// at 20.6 m, nothing lies between), the -1 degree beam 1.05 m higher still. Returns the
+/// cloud and, per point, whether it is on the wall.
+fn vlp16_wall() -> (PointCloud, Vec<bool>) {
+    let (h, d) = (1.8f32, 30.0f32);
+    let (mut x, mut y, mut z, mut wall) = (vec![], vec![], vec![], vec![]);
+    for b in 0..16 {
+        let el = (-15.0 + 2.0 * b as f32).to_radians();
+        for a in 0..1800 {
+            let az = (a as f32 * 0.2).to_radians();
+            let (s, c) = az.sin_cos();
+            // Along the ray: the ground (if it descends) and the wall plane x = d.
+            let t_ground = if el < 0.0 {
+                h / -el.tan()
+            } else {
+                f32::INFINITY
+            };
+            let t_wall = if c > 0.0 { d / c } else { f32::INFINITY };
+            let on_wall = t_wall < t_ground && (t_wall * s).abs() < 10.0 && t_wall < 100.0;
+            let t = if on_wall { t_wall } else { t_ground };
+            if t > 100.0 {
+                continue;
+            }
+            x.push(t * c);
+            y.push(t * s);
+            z.push(if on_wall { t * el.tan() } else { -h });
+            wall.push(on_wall);
+        }
+    }
+    (PointCloud::from_xyz(x, y, z), wall)
+}
+
+#[test]
+fn a_walls_lowest_ring_above_its_foot_is_not_ground() {
+    let (cloud, wall) = vlp16_wall();
+    let share_ground = |p: &LabelParams| {
+        let r = Labeller::new(p.clone()).unwrap().label(&cloud).unwrap();
+        let on_wall = |i: &usize| wall[*i];
+        let lowest: Vec<usize> = (0..cloud.len())
+            .filter(on_wall)
+            .filter(|&i| cloud.z[i] < -1.5)
+            .collect();
+        let ground = lowest
+            .iter()
+            .filter(|&&i| matches!(r.labels[i], 40 | 49))
+            .count();
+        let floor_ok = (0..cloud.len())
+            .filter(|&i| !wall[i] && cloud.x[i].hypot(cloud.y[i]) < 25.0)
+            .all(|i| matches!(r.labels[i], 40 | 49 | 0));
+        (
+            ground as f64 / lowest.len().max(1) as f64,
+            lowest.len(),
+            floor_ok,
+        )
+    };
+    let mut p = autolabel::label::presets::vlp_16();
+    p.mount.check = false;
+    p.mount.height_m = 1.8;
+    let (with_test, n, floor_ok) = share_ground(&p);
+    p.walls.gap_factor = 0.0;
+    let (without, _, _) = share_ground(&p);
+    eprintln!("wall's lowest ring ({n} points) labelled ground: {with_test:.2} with the test, {without:.2} without");
+    assert!(n > 150, "{n}");
+    assert!(
+        without > 0.5,
+        "the growth should reach the wall's lowest ring without the test: {without}"
+    );
+    assert!(with_test < 0.05, "{with_test}");
+    assert!(floor_ok, "ground in front of the wall labelled not ground");
+}

@@ -11,7 +11,8 @@
 //!    near the bin's plane (or the nearest inner accepted plane) are ground candidates.
 //! 3. [`ground::GroundCells`]: per fine cell the ground height, spread and intensity of the
 //!    candidates ([`roughness`]); ground = cells connected to the vehicle's ground by bounded
-//!    steps ([`region_grow`]).
+//!    steps ([`region_grow`]); the lowest points of walls that sparse rings meet above their
+//!    foot are not ground ([`walls`]).
 //! 4. [`road::RoadCells`]: road = smooth ground connected to the vehicle's own lane, bounded
 //!    by curbs, rough ground and (with intensity) other surfaces ([`curbs`]); a road surface
 //!    fitted from below ([`surface`]) bounds a second growth.
@@ -41,6 +42,7 @@ pub mod seeds;
 pub mod segmenter;
 pub mod surface;
 pub mod tune;
+pub mod walls;
 pub mod zones;
 
 pub use candidates::BinPlane;
@@ -77,6 +79,8 @@ struct Stages {
     cand: Candidates,
     ground: GroundCells,
     road: RoadCells,
+    walls: Vec<bool>,
+    wall_scratch: walls::Scratch,
 }
 
 thread_local! {
@@ -206,10 +210,16 @@ impl Labeller {
         let (inten, intensity_warning) = self.intensity(cloud);
         warnings.extend(intensity_warning);
         s.ground.compute(&s.lev, &s.cand, inten, sources, g, p);
+        let spacing = p.zones.ring_spacing_deg.to_radians();
+        let st = &s.ground;
+        let (wf, ws) = (&mut s.walls, &mut s.wall_scratch);
+        walls::wall_feet(
+            &s.lev, &s.cand, &st.stats, &st.ground, &g.fine, spacing, p, ws, wf,
+        );
         let ms_ground = ms(t2);
         let t3 = Instant::now();
         s.road.compute(&s.lev, &s.cand, &s.ground, inten, g, p);
-        let labels = points::assign(&s.lev, &s.cand, &s.ground, &s.road, g, p);
+        let labels = points::assign(&s.lev, &s.cand, &s.ground, &s.road, &s.walls, g, p);
         let counts = points::Counts::of(&labels);
         let count = |v: &[bool]| v.iter().filter(|&&b| b).count();
         let stats = LabelStats {

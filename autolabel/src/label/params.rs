@@ -482,6 +482,34 @@ impl Default for RaisedParams {
     }
 }
 
+/// The lowest points of walls seen by sparse rings (see [`super::walls`]): not ground.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WallParams {
+    /// A return within this horizontal distance counts as right above a point, metres.
+    /// Default 0.1.
+    pub radius_m: f32,
+    /// ... when it lies at least this higher, metres. Default 0.1.
+    pub min_rise_m: f32,
+    /// ... and at most this many ring gaps higher (a ring gap: the range times
+    /// `zones.ring_spacing_deg`); 0 turns the test off. Default 1.6.
+    pub gap_factor: f32,
+    /// The test applies where one ring gap is at least this, metres (HDL-64E: beyond 26 m;
+    /// VLP-16: beyond 5.4 m). Default 0.3.
+    pub min_gap_m: f32,
+}
+
+impl Default for WallParams {
+    fn default() -> Self {
+        Self {
+            radius_m: 0.1,
+            min_rise_m: 0.1,
+            gap_factor: 1.6,
+            min_gap_m: 0.3,
+        }
+    }
+}
+
 /// Roughness and intensity: what smooth road looks like.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -567,6 +595,8 @@ pub struct LabelParams {
     pub surface: SurfaceParams,
     /// Raised cells.
     pub raised: RaisedParams,
+    /// Wall feet.
+    pub walls: WallParams,
     /// Roughness and intensity.
     pub roughness: RoughnessParams,
     /// Self-checks.
@@ -823,6 +853,11 @@ impl LabelParams {
         pos("checks.max_mount_jump_m", ck.max_mount_jump_m)?;
         pos("checks.max_mount_jump_deg", ck.max_mount_jump_deg)?;
         let r = &self.roughness;
+        let w = &self.walls;
+        pos("walls.radius_m", w.radius_m)?;
+        nonneg("walls.min_rise_m", w.min_rise_m)?;
+        nonneg("walls.gap_factor", w.gap_factor)?;
+        nonneg("walls.min_gap_m", w.min_gap_m)?;
         pos("roughness.max_std_m", r.max_std_m)?;
         nonneg("road.edge_reach_m", self.road.edge_reach_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;

@@ -1,4 +1,5 @@
-//! Stage 5, per-point labels: ground near its cell's ground height; road when within
+//! Stage 5, per-point labels: ground near its cell's ground height (not a wall's lowest
+//! points, [`super::walls`]); road when within
 //! `road.point_above_m` of the road height of its cell or a road neighbour; smooth far ground
 //! the road did not reach (beyond `road.confident_range_m`) and not brighter than the road
 //! unknown, other ground otherwise.
@@ -49,6 +50,7 @@ pub fn assign(
     cand: &Candidates,
     gc: &GroundCells,
     rc: &RoadCells,
+    walls: &[bool],
     g: &Grids,
     p: &LabelParams,
 ) -> Vec<u16> {
@@ -99,9 +101,11 @@ pub fn assign(
     let points = lev
         .cell
         .iter()
-        .zip(&cand.below)
+        .zip(cand.below.iter().zip(walls))
         .zip(cand.cand.iter().zip(&lev.z));
-    for (i, (label, ((&c, &below), (&is_cand, &z)))) in labels.iter_mut().zip(points).enumerate() {
+    for (i, (label, ((&c, (&below, &wall)), (&is_cand, &z)))) in
+        labels.iter_mut().zip(points).enumerate()
+    {
         if c == u32::MAX || below {
             continue;
         }
@@ -110,7 +114,7 @@ pub fn assign(
         // the points close to the cell's ground are ground.
         // In a rough cell with nothing tall (grass, gravel) the ground band is widened by
         // the cell's own spread: its lowest point lies below the surface the rest forms.
-        let is_ground = is_cand && ground[c] && {
+        let is_ground = is_cand && !wall && ground[c] && {
             let s = &stats[c];
             let above = if s.max_all - s.min_z > p.grow.obstacle_height_m {
                 p.grow.obstacle_point_above_m
