@@ -250,6 +250,8 @@ fn a_walls_lowest_ring_above_its_foot_is_not_ground() {
     let (cloud, wall) = vlp16_wall();
     let share_ground = |p: &LabelParams| {
         let r = Labeller::new(p.clone()).unwrap().label(&cloud).unwrap();
+        // The stats count the points the test left out (none when it is off).
+        let counted = (r.stats.wall_points > 0) == (p.walls.gap_factor > 0.0);
         let on_wall = |i: &usize| wall[*i];
         let lowest: Vec<usize> = (0..cloud.len())
             .filter(on_wall)
@@ -265,7 +267,7 @@ fn a_walls_lowest_ring_above_its_foot_is_not_ground() {
         (
             ground as f64 / lowest.len().max(1) as f64,
             lowest.len(),
-            floor_ok,
+            floor_ok && counted,
         )
     };
     let mut p = autolabel::label::presets::vlp_16();
@@ -281,5 +283,8 @@ fn a_walls_lowest_ring_above_its_foot_is_not_ground() {
         "the growth should reach the wall's lowest ring without the test: {without}"
     );
     assert!(with_test < 0.05, "{with_test}");
-    assert!(floor_ok, "ground in front of the wall labelled not ground");
+    assert!(
+        floor_ok,
+        "ground in front of the wall labelled not ground, or wall_points miscounted"
+    );
 }

@@ -233,6 +233,7 @@ impl Labeller {
             ground_cells: count(&s.ground.ground),
             road_cells: count(&s.road.road),
             curb_cells: count(&s.road.curb),
+            wall_points: count(&s.walls),
             used_intensity: inten.is_some(),
             ms_preprocess,
             ms_planes,

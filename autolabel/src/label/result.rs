@@ -31,6 +31,9 @@ pub struct LabelStats {
     pub road_cells: usize,
     /// Fine cells on the road's border with a curb-sized step between road and ground.
     pub curb_cells: usize,
+    /// Points left out of the ground as a wall's lowest points ([`super::walls`]).
+    #[serde(default)]
+    pub wall_points: usize,
     /// Whether intensity was used.
     pub used_intensity: bool,
     /// Time spent levelling (including mount estimation), milliseconds.
