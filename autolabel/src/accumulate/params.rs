@@ -39,7 +39,7 @@ pub struct AccumulateParams {
     /// (the point itself among them), count. Default 8.
     pub vote_neighbours: usize,
     /// Neighbours farther than this do not vote; a neighbour at distance `d` weighs
-    /// `1 - d / radius`, metres. Default 0.5.
+    /// `1 - d / radius`, metres; at most 8 x `vote_voxel_m`. Default 0.5.
     pub vote_radius_m: f32,
     /// The scan's points are voted in groups, one per cube of this side (one query at the
     /// group's centroid), metres. Default 0.25.
@@ -74,6 +74,9 @@ impl Default for AccumulateParams {
         }
     }
 }
+
+/// Largest `vote_radius_m / vote_voxel_m`: the sweep then looks at 17 x 17 columns per query.
+const MAX_RADIUS_IN_VOXELS: f32 = 8.0;
 
 fn bad(field: &'static str, value: impl ToString, why: &'static str) -> LabelError {
     LabelError::InvalidParam {
@@ -120,6 +123,14 @@ impl AccumulateParams {
                 "must be a finite number > 0",
             ));
         }
+        // The vote's lattice sweep looks at (2 ceil(radius / voxel) + 1)^2 columns per query.
+        if self.vote_radius_m > MAX_RADIUS_IN_VOXELS * self.vote_voxel_m {
+            return Err(bad(
+                "accumulate.vote_radius_m",
+                self.vote_radius_m,
+                "must be at most 8 x accumulate.vote_voxel_m",
+            ));
+        }
         if !(1..=64).contains(&self.vote_neighbours) {
             return Err(bad(
                 "accumulate.vote_neighbours",
@@ -135,5 +146,27 @@ impl AccumulateParams {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_vote_radius_of_more_than_8_cubes_is_refused_naming_the_field() {
+        let ok = AccumulateParams {
+            vote_radius_m: 2.0,
+            vote_voxel_m: 0.25,
+            ..Default::default()
+        };
+        assert!(ok.validate().is_ok());
+        let tiny = AccumulateParams {
+            vote_voxel_m: 0.001,
+            ..Default::default()
+        };
+        let e = tiny.validate().unwrap_err().to_string();
+        assert!(e.contains("accumulate.vote_radius_m"), "{e}");
+        assert!(AccumulateParams::default().validate().is_ok());
     }
 }

@@ -32,9 +32,10 @@ pub fn voxel_groups(
     voxel: f32,
     keep: impl Fn(usize) -> bool,
 ) -> (Vec<u32>, Vec<usize>, Vec<Cube>) {
-    // One integer per point, `(x, y, z, index)` in 32 bits each, the cube indices offset by
-    // their least value (so they order as unsigned and differ in few bytes): an integer
-    // radix sort, several times faster than sorting tuples.
+    // One integer per kept point, `(x, y, z, position)` in 32 bits each (the cube indices
+    // offset by their least value, so that they order as unsigned and differ in few bytes;
+    // the position among the kept points, ascending as the index is): an integer radix
+    // sort, several times faster than sorting tuples.
     let mut idx: Vec<u32> = Vec::with_capacity(xyz.len());
     let mut cube: Vec<Cube> = Vec::with_capacity(xyz.len());
     let mut least = [i32::MAX; 3];
@@ -47,28 +48,25 @@ pub fn voxel_groups(
         cube.push(c);
     }
     let off = |v: i32, a: usize| (i64::from(v) - i64::from(least[a])) as u32 as u128;
-    let mut keyed: Vec<u128> = idx
+    let mut keyed: Vec<u128> = cube
         .iter()
-        .zip(&cube)
-        .map(|(&i, c)| {
-            (off(c[0], 0) << 96) | (off(c[1], 1) << 64) | (off(c[2], 2) << 32) | i as u128
+        .enumerate()
+        .map(|(k, c)| {
+            (off(c[0], 0) << 96) | (off(c[1], 1) << 64) | (off(c[2], 2) << 32) | k as u128
         })
         .collect();
     super::radix::sort_upper_96(&mut keyed);
     let mut starts = Vec::new();
     let mut cubes = Vec::new();
-    let axis = |v: u128, shift: u32, a: usize| {
-        (i64::from((v >> shift) as u32) + i64::from(least[a])) as i32
-    };
     for k in 0..keyed.len() {
         if k == 0 || keyed[k - 1] >> 32 != keyed[k] >> 32 {
             starts.push(k);
-            let v = keyed[k];
-            cubes.push([axis(v, 96, 0), axis(v, 64, 1), axis(v, 32, 2)]);
+            cubes.push(cube[keyed[k] as u32 as usize]);
         }
     }
     starts.push(keyed.len());
-    (keyed.into_iter().map(|v| v as u32).collect(), starts, cubes)
+    let order = keyed.iter().map(|&v| idx[v as u32 as usize]).collect();
+    (order, starts, cubes)
 }
 
 /// `t.floor() as i32` for every `f32` (saturating, NaN to 0) without a call to libm's

@@ -210,12 +210,9 @@ impl Labeller {
         let (inten, intensity_warning) = self.intensity(cloud);
         warnings.extend(intensity_warning);
         s.ground.compute(&s.lev, &s.cand, inten, sources, g, p);
-        let spacing = p.zones.ring_spacing_deg.to_radians();
         let st = &s.ground;
         let (wf, ws) = (&mut s.walls, &mut s.wall_scratch);
-        walls::wall_feet(
-            &s.lev, &s.cand, &st.stats, &st.ground, &g.fine, spacing, p, ws, wf,
-        );
+        walls::wall_feet(&s.lev, &s.cand, &st.stats, &st.ground, &g.fine, p, ws, wf);
         let ms_ground = ms(t2);
         let t3 = Instant::now();
         s.road.compute(&s.lev, &s.cand, &s.ground, inten, g, p);

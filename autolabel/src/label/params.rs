@@ -491,7 +491,8 @@ pub struct WallParams {
     pub radius_m: f32,
     /// ... when it lies at least this higher, metres. Default 0.1.
     pub min_rise_m: f32,
-    /// ... and at most this many ring gaps higher (a ring gap: the range times
+    /// ... and at most this many ring gaps higher (a ring gap: the range times the spacing of
+    /// the rings where they meet the ground there: `zones.beam_elevations_deg`, else
     /// `zones.ring_spacing_deg`); 0 turns the test off. Default 1.6.
     pub gap_factor: f32,
     /// The test applies where one ring gap is at least this, metres (HDL-64E: beyond 26 m;

@@ -3,7 +3,8 @@
 //! lowest points, and the ground growth, which follows the ring along the wall in small
 //! steps, takes them for ground. Such a point has the next ring's return right above it:
 //! within `walls.radius_m` horizontally, higher by at least `walls.min_rise_m` and by at most
-//! `walls.gap_factor` ring gaps (`range * ring spacing`). A point on the ground has nothing
+//! `walls.gap_factor` ring gaps (`range * ring spacing`, the spacing where the rings meet the
+//! ground at that range: [`FineGrid::ring_spacing_rad`]). A point on the ground has nothing
 //! there: the foliage over a sidewalk lies higher above it than one ring gap, and on flat
 //! ground two returns at one spot differ by noise. Only cells holding an obstacle are
 //! looked at, and only beyond the range where one ring gap reaches `walls.min_gap_m` (nearer,
@@ -33,7 +34,7 @@ pub struct Scratch {
 }
 
 /// Mark (`out[i]`) the points of ground cells that would be ground but are the lowest
-/// points of a wall; `spacing_rad` is the sensor's ring spacing near the ground, radians.
+/// points of a wall (the ring gaps from [`FineGrid::ring_spacing_rad`]).
 #[allow(clippy::too_many_arguments)]
 pub fn wall_feet(
     lev: &Levelled,
@@ -41,7 +42,6 @@ pub fn wall_feet(
     stats: &[CellStats],
     ground: &[bool],
     grid: &FineGrid,
-    spacing_rad: f32,
     p: &LabelParams,
     sc: &mut Scratch,
     out: &mut Vec<bool>,
@@ -49,23 +49,24 @@ pub fn wall_feet(
     let w = &p.walls;
     out.clear();
     out.resize(lev.cell.len(), false);
-    if w.gap_factor <= 0.0 || spacing_rad <= 0.0 {
+    if w.gap_factor <= 0.0 {
         return;
     }
-    let gap = |r: f32| w.gap_factor * r * spacing_rad;
-    // Nearer than `near_m` a ring gap is below min_gap_m: the cells from ring `first` on.
-    let near_m = w.min_gap_m / (w.gap_factor * spacing_rad);
+    // One ring gap at range `r` in radial cell `ri`, times `gap_factor`.
+    let gap = |ri: usize, r: f32| w.gap_factor * r * grid.ring_spacing_rad[ri];
     let ns = grid.sectors as usize;
-    let first = (0..grid.radial()).find(|&ri| grid.edges[ri + 1] >= near_m);
+    // Nearer, a ring gap is below min_gap_m: the cells from ring `first` on.
+    let first = (0..grid.radial()).find(|&ri| gap(ri, grid.edges[ri + 1]) >= w.min_gap_m);
     let Some(first) = first else {
         return;
     };
     let base = first * ns;
-    // Cells to look at: ground, holding an obstacle.
+    // Cells to look at: ground, holding an obstacle, where a ring gap reaches min_gap_m.
     sc.head.clear();
     sc.head.extend((base..grid.n_cells()).map(|c| {
-        let s = &stats[c];
-        if ground[c] && s.max_all - s.min_z > p.grow.obstacle_height_m {
+        let (s, ri) = (&stats[c], c / ns);
+        let reaches = gap(ri, grid.edges[ri + 1]) >= w.min_gap_m;
+        if reaches && ground[c] && s.max_all - s.min_z > p.grow.obstacle_height_m {
             END
         } else {
             SKIP
@@ -78,7 +79,10 @@ pub fn wall_feet(
     sc.members.clear();
     for (i, (&c, &r)) in lev.cell.iter().zip(&lev.r).enumerate() {
         let c = c as usize;
-        if r < near_m || c < base || c >= grid.n_cells() || sc.head[c - base] == SKIP {
+        if c < base || c >= grid.n_cells() || sc.head[c - base] == SKIP {
+            continue;
+        }
+        if gap(c / ns, r) < w.min_gap_m {
             continue;
         }
         sc.members.push(i as u32);
@@ -99,7 +103,8 @@ pub fn wall_feet(
             let k = i as usize;
             let rise = zj - lev.z[k];
             let (dx, dy) = (xj - lev.x[k], yj - lev.y[k]);
-            if rise >= w.min_rise_m && rise <= gap(lev.r[k]) && dx * dx + dy * dy <= r2 {
+            let top = gap(lev.cell[k] as usize / ns, lev.r[k]);
+            if rise >= w.min_rise_m && rise <= top && dx * dx + dy * dy <= r2 {
                 out[k] = true;
             }
             e = nx;

@@ -174,11 +174,29 @@ pub fn ring_spacing_at(beams: &[f32], el: f32) -> Option<f32> {
     Some(beams[k] - beams[k - 1])
 }
 
+/// The angular gap between the sensor's rings where they meet flat ground at range `r`
+/// (metres), degrees: from the beam table (`beams` sorted ascending) where there is one, else
+/// `zones.ring_spacing_deg`.
+fn ring_spacing_on_ground(p: &LabelParams, beams: &[f32], r: f32) -> f32 {
+    let h = p.mount.height_m.max(0.1);
+    ring_spacing_at(beams, -(h / r).atan().to_degrees()).unwrap_or(p.zones.ring_spacing_deg)
+}
+
+/// The beam table's elevations, ascending, degrees (empty without one).
+fn sorted_beams(p: &LabelParams) -> Vec<f32> {
+    let mut beams = p.zones.beam_elevations_deg.clone();
+    beams.sort_by(|a, b| a.total_cmp(b));
+    beams
+}
+
 /// The fine polar grid.
 #[derive(Debug, Clone)]
 pub struct FineGrid {
     /// Radial cell edges, metres (`edges.len() - 1` radial cells).
     pub edges: Vec<f32>,
+    /// Per radial cell, the gap between the sensor's rings where they meet flat ground at its
+    /// centre range, radians (see `zones.beam_elevations_deg`).
+    pub ring_spacing_rad: Vec<f32>,
     /// Azimuth sectors.
     pub sectors: u32,
     /// Range lookup: `lut[(r - r0) / lut_step]` = radial cell.
@@ -192,13 +210,11 @@ impl FineGrid {
     pub fn radial_edges(p: &LabelParams) -> Vec<f32> {
         let z = &p.zones;
         let h = p.mount.height_m.max(0.1);
-        let mut beams: Vec<f32> = z.beam_elevations_deg.clone();
-        beams.sort_by(|a, b| a.total_cmp(b));
+        let beams = sorted_beams(p);
         let mut edges = vec![p.preprocess.min_range_m];
         let mut r = p.preprocess.min_range_m;
         while r < p.preprocess.max_range_m && edges.len() <= 4097 {
-            let spacing =
-                ring_spacing_at(&beams, -(h / r).atan().to_degrees()).unwrap_or(z.ring_spacing_deg);
+            let spacing = ring_spacing_on_ground(p, &beams, r);
             let dtheta = spacing.to_radians() * z.ring_factor;
             let dr = (r * r / h * dtheta).clamp(z.min_cell_m, z.max_cell_m);
             r += dr;
@@ -210,6 +226,11 @@ impl FineGrid {
     /// The grid of validated params.
     pub fn new(p: &LabelParams) -> Self {
         let edges = Self::radial_edges(p);
+        let beams = sorted_beams(p);
+        let ring_spacing_rad = edges
+            .windows(2)
+            .map(|e| ring_spacing_on_ground(p, &beams, 0.5 * (e[0] + e[1])).to_radians())
+            .collect();
         let r0 = edges[0];
         let lut_step = 0.02f32;
         let last = *edges.last().unwrap_or(&r0);
@@ -225,6 +246,7 @@ impl FineGrid {
         }
         Self {
             edges,
+            ring_spacing_rad,
             sectors: p.zones.fine_sectors,
             lut,
             r0,
