@@ -9,6 +9,7 @@
 //! `rise_tol_m`), and, when the cloud has intensity, that are not brighter than the seed
 //! road's ground points by more than `roughness.max_intensity_sigma` robust spreads.
 
+use super::brightness::Brightness;
 use super::params::{CurbParams, LabelParams, RaisedParams, RoughnessParams};
 use super::region_grow::{centre_distance, neighbours};
 use super::roughness::CellStats;
@@ -177,14 +178,14 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
 
 /// Grow the road over the ground cells; `road[c]` is set for road cells. Returns the number
 /// of seed cells (`seeds`, from [`super::seeds::seed_cells`]). `intensity_ref` is the seed road's
-/// intensity (median, robust spread) when intensity is used.
+/// intensity ([`Brightness`]) when intensity is used.
 ///
 /// Breadth-first growth (8-neighbourhood) from the smooth ground cells of the vehicle's own
 /// lane. Each road cell carries a reference road height that follows the road down at once
 /// but up only at `max_rise` (rise over run, a road's grade or camber): a neighbour joins
 /// when it is smooth, at most `rise_tol_m` above the reference and at most `min_step_m`
 /// below it, and (with intensity) its mean intensity is within `max_intensity_sigma` robust
-/// deviations of the seed road's. A curb climbs faster than any road, so even a low one (or
+/// deviations of a road cell's mean ([`Brightness::tolerance`]) of the seed road's. A curb climbs faster than any road, so even a low one (or
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
 /// relative to it, so its grades and camber are followed at any range, and empty cells are
@@ -197,7 +198,7 @@ pub fn grow_road(
     ground: &[bool],
     seeds: &[bool],
     p: &LabelParams,
-    intensity_ref: Option<(f32, f32)>,
+    intensity_ref: Option<Brightness>,
     surface: Option<&Surface>,
     raised: Option<&[bool]>,
     road: &mut Vec<bool>,
@@ -245,10 +246,7 @@ pub fn grow_road(
         }
     }
     let n_seeds = queue.len();
-    let use_intensity = intensity_ref.is_some();
-    let (im, is) = intensity_ref.unwrap_or((0.0, f32::INFINITY));
-    let is = is.max(1e-6);
-    let mut ref_i = vec![im; n];
+    let mut ref_i = vec![intensity_ref.map_or(0.0, |b| b.median); n];
     let mut nb = [0usize; 8];
     // Empty cells (between far rings, in shadows) are crossed up to `max_gap_cells` in a
     // row, carrying the last road cell's references; `gap_seen` keeps the fewest gaps with
@@ -296,7 +294,9 @@ pub fn grow_road(
             if surface.is_some() && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
                 continue;
             }
-            if use_intensity && (st.mean_i - ref_i[a]) > r.max_intensity_sigma * is {
+            if intensity_ref.is_some_and(|br| {
+                br.brighter(ref_i[a], st.mean_i, st.n_ground, r.max_intensity_sigma)
+            }) {
                 continue;
             }
             road[b] = true;

@@ -21,6 +21,7 @@
 //! [`Segmenter`] is the interface every labelling method implements ([`Labeller`] is the
 //! default one), so a second method can be scored by the same tools.
 
+pub mod brightness;
 pub mod candidates;
 pub mod checks;
 pub mod curbs;

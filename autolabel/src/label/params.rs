@@ -519,9 +519,12 @@ pub struct RoughnessParams {
     pub max_std_m: f32,
     /// Use intensity when the cloud has it. Default true.
     pub use_intensity: bool,
-    /// A road cell's mean intensity is at most this many robust spreads (1.4826 x median
-    /// absolute deviation) above the median intensity of the seed road's ground points
-    /// (brighter only: sidewalks and terrain are brighter than asphalt in KITTI). Default 0.8.
+    /// A road cell's mean intensity is at most this many robust spreads of a road cell's mean
+    /// above the median intensity of the seed road's ground points (brighter only: sidewalks
+    /// and terrain are brighter than asphalt in KITTI). The spread of a mean of `n` points is
+    /// that of the seed cells' means (1.4826 x median absolute deviation) with the points'
+    /// own spread over sqrt(n) added in quadrature ([`super::brightness::Brightness`]).
+    /// Unitless; default 0.8.
     pub max_intensity_sigma: f32,
     /// Weight of a new road cell's intensity in the road's moving reference intensity (the
     /// road's intensity falls off with range; a brighter surface next to it is a jump).

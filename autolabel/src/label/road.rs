@@ -5,6 +5,7 @@
 //! rings crossed, nothing more than `surface.above_m` above it, and where the raised-cell
 //! test is on no cell raised above nearby smooth ground).
 
+use super::brightness::Brightness;
 use super::candidates::Candidates;
 use super::curbs;
 use super::grids::Grids;
@@ -31,8 +32,8 @@ pub struct RoadCells {
     pub road_h: Vec<f32>,
     /// The fitted road surface, when there is one.
     pub surface: Option<Surface>,
-    /// The seed road's intensity (median, robust spread) when intensity is used.
-    pub intensity_ref: Option<(f32, f32)>,
+    /// The seed road's intensity when intensity is used.
+    pub intensity_ref: Option<Brightness>,
 }
 
 impl RoadCells {
@@ -111,8 +112,14 @@ impl RoadCells {
     /// Whether ground cell `c` is brighter than the seed road by more than the road growth's
     /// intensity bound (another surface: terrain, paving); false without intensity.
     pub fn brighter_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {
-        self.intensity_ref.is_some_and(|(m, s)| {
-            gc.stats[c].mean_i - m > p.roughness.max_intensity_sigma * s.max(1e-6)
+        let st = &gc.stats[c];
+        self.intensity_ref.is_some_and(|b| {
+            b.brighter(
+                b.median,
+                st.mean_i,
+                st.n_ground,
+                p.roughness.max_intensity_sigma,
+            )
         })
     }
 
@@ -142,7 +149,7 @@ impl RoadCells {
     }
 }
 
-/// The seed road's intensity: median and robust spread of its ground points' intensities.
+/// The seed road's intensity: its ground points' intensities and its cells' means.
 fn seed_intensity(
     lev: &Levelled,
     cand: &Candidates,
@@ -150,7 +157,7 @@ fn seed_intensity(
     seeds: &[bool],
     it: &[f32],
     p: &LabelParams,
-) -> Option<(f32, f32)> {
+) -> Option<Brightness> {
     let mut v: Vec<f32> = lev
         .cell
         .iter()
@@ -164,5 +171,9 @@ fn seed_intensity(
         })
         .map(|(_, (_, &i))| i)
         .collect();
-    curbs::robust_stats(&mut v)
+    let mut cells: Vec<f32> = (0..seeds.len())
+        .filter(|&c| seeds[c] && gc.stats[c].n_ground > 0)
+        .map(|c| gc.stats[c].mean_i)
+        .collect();
+    Brightness::from_seeds(&mut v, &mut cells)
 }
