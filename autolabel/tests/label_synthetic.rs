@@ -288,3 +288,25 @@ fn a_walls_lowest_ring_above_its_foot_is_not_ground() {
         "ground in front of the wall labelled not ground, or wall_points miscounted"
     );
 }
+
+/// A valley floor: flat out to 15 m ahead and behind, then rising at 12 % (3 m up at 40 m,
+/// twice what the elevation gate allows there relative to the sensor's foot: 0.4 + 0.03 x
+/// 40 = 1.6 m). Each coarse bin's ground is expected at its inner neighbour's height, so the
+/// rise is followed ring by ring and every fitted bin passes the gates. With the expectation
+/// fixed at the sensor's foot 42 of the 132 fitted bins were `Elevated` (measured before the
+/// change). (The ground growth still loses part of the rise beyond 20 m, 89 % of the ground
+/// kept either way: a limit of the cell growth, not of the gates.)
+#[test]
+fn a_rise_beyond_the_flat_allowance_is_followed_bin_by_bin() {
+    let (mut cloud, _) = scene(7, 0.0);
+    for (x, z) in cloud.x.iter().zip(cloud.z.iter_mut()) {
+        *z += 0.12 * (x.abs() - 15.0).max(0.0);
+    }
+    let r = Labeller::new(LabelParams::default())
+        .unwrap()
+        .label(&cloud)
+        .unwrap();
+    let s = &r.stats;
+    assert!(s.bins_fitted > 100, "{s:?}");
+    assert_eq!(s.bins_ground, s.bins_fitted, "{s:?}");
+}

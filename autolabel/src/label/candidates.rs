@@ -53,12 +53,21 @@ impl Candidates {
         self.below.resize(n, false);
         let cand_above = p.grow.point_above_m + p.curbs.max_step_m;
         let mut bin_plane: Vec<Plane> = vec![Plane::horizontal(0.0); g.coarse.n_bins];
+        // The ground's height at each bin's centre: its accepted plane's, else the one
+        // expected there, which is the inner bin's (a grade is followed ring by ring).
+        let mut ground_z = vec![0f32; g.coarse.n_bins];
         let mut pts: Vec<[f32; 3]> = Vec::new();
         let (mut scratch, mut seeds) = (Vec::new(), Vec::new());
         for b in 0..g.coarse.n_bins {
             let idx = buckets.get(b);
             let (az, rc) = g.bin_centre[b];
             let inner = g.bin_inner[b];
+            let expected_z = if inner == u32::MAX {
+                0.0
+            } else {
+                ground_z[inner as usize]
+            };
+            ground_z[b] = expected_z;
             bin_plane[b] = if inner == u32::MAX {
                 Plane::horizontal(0.0)
             } else {
@@ -72,12 +81,17 @@ impl Candidates {
                 idx.iter()
                     .map(|&i| [lev.x[i as usize], lev.y[i as usize], lev.z[i as usize]]),
             );
-            let settings = settings(p, b, rc);
+            let settings = settings(p, b, rc, expected_z);
             let fit = fit_ground_plane(&pts, &settings, &mut scratch, &mut seeds);
-            let gate = gates::check(fit.as_ref(), rc, az + lev.yaw, &p.gates);
+            let gate = gates::check(fit.as_ref(), rc, az + lev.yaw, expected_z, &p.gates);
             if let Some(f) = fit {
                 if gate == Gate::Ground {
                     bin_plane[b] = f.plane;
+                    let a = az + lev.yaw;
+                    ground_z[b] = f
+                        .plane
+                        .z_at(rc * a.cos(), rc * a.sin())
+                        .unwrap_or(expected_z);
                     self.bins_ground += 1;
                 }
                 self.planes.push(BinPlane {
@@ -101,12 +115,13 @@ impl Candidates {
     }
 }
 
-/// The plane fit's settings for bin `b` centred at range `rc` (metres).
-fn settings(p: &LabelParams, b: usize, rc: f32) -> FitSettings {
+/// The plane fit's settings for bin `b` centred at range `rc` (metres), where the ground is
+/// expected at height `expected_z` (metres).
+fn settings(p: &LabelParams, b: usize, rc: f32, expected_z: f32) -> FitSettings {
     FitSettings {
         lowest_points: p.plane.lowest_points as usize,
         seed_margin_m: p.plane.seed_margin_m,
-        floor_z: -(p.plane.below_ground_m + p.gates.elevation_per_m * rc),
+        floor_z: expected_z - (p.plane.below_ground_m + p.gates.elevation_per_m * rc),
         inlier_m: p.plane.inlier_m,
         ransac_iterations: p.plane.ransac_iterations,
         pca_iterations: p.plane.pca_iterations,

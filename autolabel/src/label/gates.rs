@@ -21,8 +21,15 @@ pub enum Gate {
 }
 
 /// Apply the gates to a fit whose bin centre lies at horizontal range `centre_r` (metres) and
-/// azimuth `centre_az` (radians), in the levelled frame where the expected ground is `z = 0`.
-pub fn check(fit: Option<&BinFit>, centre_r: f32, centre_az: f32, g: &GateParams) -> Gate {
+/// azimuth `centre_az` (radians), in the levelled frame where the expected ground at the
+/// bin's centre is `z = expected_z`.
+pub fn check(
+    fit: Option<&BinFit>,
+    centre_r: f32,
+    centre_az: f32,
+    expected_z: f32,
+    g: &GateParams,
+) -> Gate {
     let Some(fit) = fit else { return Gate::TooFew };
     if fit.inliers < g.min_inliers {
         return Gate::TooFew;
@@ -34,7 +41,7 @@ pub fn check(fit: Option<&BinFit>, centre_r: f32, centre_az: f32, g: &GateParams
     let Some(z) = fit.plane.z_at(cx, cy) else {
         return Gate::Tilted;
     };
-    if z.abs() > g.max_elevation_m + g.elevation_per_m * centre_r {
+    if (z - expected_z).abs() > g.max_elevation_m + g.elevation_per_m * centre_r {
         return Gate::Elevated;
     }
     if fit.flatness_m > g.max_flatness_m {
@@ -65,30 +72,30 @@ mod tests {
     fn each_gate_fires() {
         let g = GateParams::default();
         assert_eq!(
-            check(Some(&fit([0.0, 0.0, 1.0], 0.05, 0.01)), 10.0, 0.0, &g),
+            check(Some(&fit([0.0, 0.0, 1.0], 0.05, 0.01)), 10.0, 0.0, 0.0, &g),
             Gate::Ground
         );
         // 0.7 / 1 is a 35 degree slope.
         assert_eq!(
-            check(Some(&fit([0.7, 0.0, 1.0], 0.0, 0.01)), 10.0, 0.0, &g),
+            check(Some(&fit([0.7, 0.0, 1.0], 0.0, 0.01)), 10.0, 0.0, 0.0, &g),
             Gate::Tilted
         );
         // A car roof 1.5 m up at 5 m range: limit 0.4 + 0.03 * 5 = 0.55.
         assert_eq!(
-            check(Some(&fit([0.0, 0.0, 1.0], 1.5, 0.01)), 5.0, 0.0, &g),
+            check(Some(&fit([0.0, 0.0, 1.0], 1.5, 0.01)), 5.0, 0.0, 0.0, &g),
             Gate::Elevated
         );
         assert_eq!(
-            check(Some(&fit([0.0, 0.0, 1.0], 0.0, 0.2)), 5.0, 0.0, &g),
+            check(Some(&fit([0.0, 0.0, 1.0], 0.0, 0.2)), 5.0, 0.0, 0.0, &g),
             Gate::Rough
         );
-        assert_eq!(check(None, 5.0, 0.0, &g), Gate::TooFew);
+        assert_eq!(check(None, 5.0, 0.0, 0.0, &g), Gate::TooFew);
         // A 10 degree slope is kept.
         // A 10 degree slope through the bin centre (5, 0) is kept: z = t (x - 5).
         let t = 10f32.to_radians().tan();
         let mut f = fit([-t, 0.0, 1.0], 0.0, 0.01);
         f.plane.offset = 5.0 * t * f.plane.normal[2];
         assert!(f.plane.z_at(5.0, 0.0).unwrap().abs() < 1e-5);
-        assert_eq!(check(Some(&f), 5.0, 0.0, &g), Gate::Ground);
+        assert_eq!(check(Some(&f), 5.0, 0.0, 0.0, &g), Gate::Ground);
     }
 }
