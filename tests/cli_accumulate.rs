@@ -114,6 +114,50 @@ fn accumulate_labels_every_scan_with_its_neighbours() {
     assert!(changed > 0, "the neighbours changed no label");
 }
 
+/// Where the neighbours disagree, a point keeps its own label in the accumulated labelling by
+/// default; with `on_disagreement = "unknown"` it becomes unknown. The vote is the same, so
+/// the two runs differ exactly at the disagreed points whose own label was not unknown.
+#[test]
+fn disagreed_points_keep_their_window_label_by_default() {
+    let t = tempfile::tempdir().unwrap();
+    let seq = drive(t.path());
+    let (win, unk) = (t.path().join("window"), t.path().join("unknown"));
+    let cfg = t.path().join("unknown.toml");
+    std::fs::write(&cfg, "[accumulate]\non_disagreement = \"unknown\"\n").unwrap();
+    for (out, extra) in [(&win, None), (&unk, Some(&cfg))] {
+        let mut args = vec!["label", s(&seq), "--out", s(out), "--sensor", "vlp-16"];
+        args.extend(["--accumulate", "2"]);
+        if let Some(c) = extra {
+            args.extend(["--config", s(c)]);
+        }
+        ok(&run(&args));
+    }
+    let (mut disagreed, mut differ, mut extra_unknown) = (0u64, 0u64, 0i64);
+    for f in ["000000", "000001", "000002", "000003", "000004"] {
+        let (w, u) = (stats(&win, f), stats(&unk, f));
+        let d = w["accumulate"]["vote"]["disagreed"].as_u64().unwrap();
+        assert_eq!(
+            d,
+            u["accumulate"]["vote"]["disagreed"].as_u64().unwrap(),
+            "{f}"
+        );
+        disagreed += d;
+        extra_unknown +=
+            u["stats"]["unknown"].as_i64().unwrap() - w["stats"]["unknown"].as_i64().unwrap();
+        let a = std::fs::read(win.join(format!("labels/{f}.label"))).unwrap();
+        let b = std::fs::read(unk.join(format!("labels/{f}.label"))).unwrap();
+        for (x, y) in a.chunks(4).zip(b.chunks(4)) {
+            if x != y {
+                differ += 1;
+                assert_eq!(y, [0u8; 4], "{f}: a label other than unknown differs");
+            }
+        }
+    }
+    assert!(disagreed > 0, "no point's neighbours disagreed");
+    assert!(differ > 0 && differ <= disagreed, "{differ} of {disagreed}");
+    assert_eq!(differ as i64, extra_unknown);
+}
+
 #[test]
 fn accumulate_without_poses_labels_scan_by_scan_and_says_so() {
     let t = tempfile::tempdir().unwrap();

@@ -13,7 +13,8 @@
 //!    label of its `vote_neighbours` nearest labelled points within `vote_radius_m` in the
 //!    accumulated cloud (itself among them; weight `1 - d / radius`) when the winner holds
 //!    at least `min_agreement` of the weight; otherwise, by the documented rule
-//!    [`OnDisagreement`], its single-scan label or unknown. Nearer points keep their label in
+//!    [`OnDisagreement`], its own label in the accumulated labelling (the default), its
+//!    single-scan label or unknown. Nearer points keep their label in
 //!    the accumulated labelling.
 //!
 //! [`drive::label_drive`] runs this over a whole drive, loading each scan once per chunk
@@ -124,6 +125,7 @@ impl Accumulator {
         let fallback = match p.on_disagreement {
             OnDisagreement::Single => self.labeller.label(scan)?.labels,
             OnDisagreement::Unknown => vec![crate::classes::UNKNOWN; scan.len()],
+            OnDisagreement::Window => acc.labels[..g.own].to_vec(),
         };
         let ms_label = ms(t1);
         let t2 = Instant::now();

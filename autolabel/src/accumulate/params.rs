@@ -10,8 +10,11 @@ use crate::label::LabelError;
 pub enum OnDisagreement {
     /// The label the scan alone gives it (the scan is labelled on its own too).
     Single,
-    /// Unknown (0): the trainer ignores it.
+    /// Its own label in the labelling of the accumulated cloud (the label before the vote:
+    /// no second labelling).
     #[default]
+    Window,
+    /// Unknown (0): the trainer ignores it.
     Unknown,
 }
 
@@ -47,8 +50,9 @@ pub struct AccumulateParams {
     /// Least share of the vote weight the winning label must hold; below it the point gets
     /// `on_disagreement`, share in (0.5, 1]. Default 0.6.
     pub min_agreement: f32,
-    /// The label of a point whose neighbours disagree. Default `unknown` (`single` labels
-    /// each scan a second time, alone).
+    /// The label of a point whose neighbours disagree. Default `window` (its own label in
+    /// the accumulated labelling; `single` labels each scan a second time, alone; `unknown`
+    /// leaves it out of training).
     pub on_disagreement: OnDisagreement,
     /// Shift each neighbour vertically onto the scan's ground (a plane fitted to the height
     /// differences of their lowest points per 1 m column, see [`super::align`]) before
@@ -69,7 +73,7 @@ impl Default for AccumulateParams {
             vote_radius_m: 0.5,
             vote_voxel_m: 0.25,
             min_agreement: 0.6,
-            on_disagreement: OnDisagreement::Unknown,
+            on_disagreement: OnDisagreement::Window,
             align_heights: true,
         }
     }
