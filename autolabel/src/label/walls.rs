@@ -18,17 +18,20 @@ use super::zones::FineGrid;
 
 /// `head` of a cell not looked at.
 const SKIP: u32 = u32::MAX;
-/// `head` of a looked-at cell without low points yet, and the end of a cell's list.
-const END: u32 = u32::MAX - 1;
+/// `head` of a looked-at cell.
+const LOOK: u32 = u32::MAX - 1;
 
 /// Scratch of [`wall_feet`], kept between scans.
 #[derive(Debug, Default)]
 pub struct Scratch {
-    /// Per cell from the first looked-at ring: its first entry in `low` (or [`SKIP`],
-    /// [`END`]).
+    /// Per cell from the first looked-at ring: [`SKIP`] or [`LOOK`].
     head: Vec<u32>,
-    /// The low points: the point and the cell's next entry ([`END`]: none).
-    low: Vec<(u32, u32)>,
+    /// Per cell from the first looked-at ring (and one past the last): where its run of
+    /// `low` starts.
+    starts: Vec<u32>,
+    /// The low points: (cell from the first looked-at ring, x, point), sorted by cell and
+    /// x, so that a return above is looked for only among low points within `radius_m` in x.
+    low: Vec<(u32, f32, u32)>,
     /// The points of looked-at cells.
     members: Vec<u32>,
 }
@@ -67,7 +70,7 @@ pub fn wall_feet(
         let (s, ri) = (&stats[c], c / ns);
         let reaches = gap(ri, grid.edges[ri + 1]) >= w.min_gap_m;
         if reaches && ground[c] && s.max_all - s.min_z > p.grow.obstacle_height_m {
-            END
+            LOOK
         } else {
             SKIP
         }
@@ -87,27 +90,37 @@ pub fn wall_feet(
         }
         sc.members.push(i as u32);
         if cand.cand[i] && lev.z[i] - stats[c].min_z <= band {
-            let h = &mut sc.head[c - base];
-            sc.low.push((i as u32, *h));
-            *h = (sc.low.len() - 1) as u32;
+            sc.low.push(((c - base) as u32, lev.x[i], i as u32));
         }
     }
-    // Every point of such a cell is tested as the return above each of its low points.
-    let r2 = w.radius_m * w.radius_m;
+    sc.low
+        .sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    // Each cell's run of `low` starts where the cells before it end.
+    sc.starts.clear();
+    sc.starts.resize(sc.head.len() + 1, 0);
+    for e in &sc.low {
+        sc.starts[e.0 as usize + 1] += 1;
+    }
+    for c in 0..sc.head.len() {
+        sc.starts[c + 1] += sc.starts[c];
+    }
+    // Every point of such a cell is tested as the return above each of its low points
+    // within `radius_m` in x (the run's slice, found by bisection).
+    let (rad, r2) = (w.radius_m, w.radius_m * w.radius_m);
     for &j in &sc.members {
         let j = j as usize;
         let (xj, yj, zj) = (lev.x[j], lev.y[j], lev.z[j]);
-        let mut e = sc.head[lev.cell[j] as usize - base];
-        while e < END {
-            let (i, nx) = sc.low[e as usize];
+        let c = lev.cell[j] as usize - base;
+        let run = &sc.low[sc.starts[c] as usize..sc.starts[c + 1] as usize];
+        let from = run.partition_point(|e| e.1 < xj - rad);
+        for &(_, xk, i) in run[from..].iter().take_while(|e| e.1 <= xj + rad) {
             let k = i as usize;
             let rise = zj - lev.z[k];
-            let (dx, dy) = (xj - lev.x[k], yj - lev.y[k]);
+            let (dx, dy) = (xj - xk, yj - lev.y[k]);
             let top = gap(lev.cell[k] as usize / ns, lev.r[k]);
             if rise >= w.min_rise_m && rise <= top && dx * dx + dy * dy <= r2 {
                 out[k] = true;
             }
-            e = nx;
         }
     }
 }
