@@ -122,15 +122,17 @@ impl Accumulator {
         let ms_gather = ms(t0);
         let t1 = Instant::now();
         let mut acc = self.labeller.label_sources(&g.cloud, &g.sources)?;
-        let fallback = match p.on_disagreement {
-            OnDisagreement::Single => self.labeller.label(scan)?.labels,
-            OnDisagreement::Unknown => vec![crate::classes::UNKNOWN; scan.len()],
-            OnDisagreement::Window => acc.labels[..g.own].to_vec(),
+        // The labels of points whose neighbours disagree (`window`: their own, no copy).
+        let other = match p.on_disagreement {
+            OnDisagreement::Single => Some(self.labeller.label(scan)?.labels),
+            OnDisagreement::Unknown => Some(vec![crate::classes::UNKNOWN; scan.len()]),
+            OnDisagreement::Window => None,
         };
+        let fallback = other.as_deref().unwrap_or(&acc.labels[..g.own]);
         let ms_label = ms(t1);
         let t2 = Instant::now();
         let xyz = g.cloud.xyz_vec();
-        let (labels, vote) = vote::vote(&xyz, &acc.labels, g.own, &fallback, p);
+        let (labels, vote) = vote::vote(&xyz, &acc.labels, g.own, fallback, p);
         let ms_vote = ms(t2);
         let c = Counts::of(&labels);
         acc.labels = labels;

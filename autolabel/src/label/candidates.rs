@@ -62,17 +62,14 @@ impl Candidates {
             let idx = buckets.get(b);
             let (az, rc) = g.bin_centre[b];
             let inner = g.bin_inner[b];
-            let expected_z = if inner == u32::MAX {
-                0.0
-            } else {
-                ground_z[inner as usize]
+            // Until its own plane is accepted, a bin takes its inner neighbour's plane and
+            // ground height (the sensor's foot for the innermost ring).
+            let (expected_z, inherited) = match inner {
+                u32::MAX => (0.0, Plane::horizontal(0.0)),
+                i => (ground_z[i as usize], bin_plane[i as usize]),
             };
             ground_z[b] = expected_z;
-            bin_plane[b] = if inner == u32::MAX {
-                Plane::horizontal(0.0)
-            } else {
-                bin_plane[inner as usize]
-            };
+            bin_plane[b] = inherited;
             if idx.is_empty() {
                 continue;
             }
@@ -83,11 +80,11 @@ impl Candidates {
             );
             let settings = settings(p, b, rc, expected_z);
             let fit = fit_ground_plane(&pts, &settings, &mut scratch, &mut seeds);
-            let gate = gates::check(fit.as_ref(), rc, az + lev.yaw, expected_z, &p.gates);
+            let a = az + lev.yaw;
+            let gate = gates::check(fit.as_ref(), rc, a, expected_z, &p.gates);
             if let Some(f) = fit {
                 if gate == Gate::Ground {
                     bin_plane[b] = f.plane;
-                    let a = az + lev.yaw;
                     ground_z[b] = f
                         .plane
                         .z_at(rc * a.cos(), rc * a.sin())

@@ -6,8 +6,9 @@
 //! or across rings by a curb-sized step (`curbs.min_step_m..=max_step_m`). The road is grown
 //! ([`grow_road`]) from the smooth ground cells of the vehicle's own lane ([`super::seeds::seed_cells`])
 //! over smooth cells whose height does not climb faster than a road does (`road.max_rise`,
-//! `rise_tol_m`), and, when the cloud has intensity, that are not brighter than the seed
-//! road's ground points by more than `roughness.max_intensity_sigma` robust spreads.
+//! `rise_tol_m`), and, when the cloud has intensity, whose mean intensity is not above the
+//! seed road's by more than `roughness.max_intensity_sigma` robust spreads of a road cell's
+//! mean ([`super::brightness`]).
 
 use super::brightness::Brightness;
 use super::params::{CurbParams, LabelParams, RaisedParams, RoughnessParams};
@@ -184,8 +185,9 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
 /// lane. Each road cell carries a reference road height that follows the road down at once
 /// but up only at `max_rise` (rise over run, a road's grade or camber): a neighbour joins
 /// when it is smooth, at most `rise_tol_m` above the reference and at most `min_step_m`
-/// below it, and (with intensity) its mean intensity is within `max_intensity_sigma` robust
-/// deviations of a road cell's mean ([`Brightness::tolerance`]) of the seed road's. A curb climbs faster than any road, so even a low one (or
+/// below it, and (with intensity) its mean intensity lies above the seed road's by at most
+/// `max_intensity_sigma` robust deviations of a road cell's mean ([`Brightness`]). A curb
+/// climbs faster than any road, so even a low one (or
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
 /// relative to it, so its grades and camber are followed at any range, and empty cells are

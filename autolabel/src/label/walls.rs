@@ -11,21 +11,16 @@
 //! the gap is the size of noise and kerbs).
 
 use super::candidates::Candidates;
-use super::params::LabelParams;
+use super::params::{LabelParams, WallParams};
 use super::preprocess::Levelled;
 use super::roughness::CellStats;
 use super::zones::FineGrid;
 
-/// `head` of a cell not looked at.
-const SKIP: u32 = u32::MAX;
-/// `head` of a looked-at cell.
-const LOOK: u32 = u32::MAX - 1;
-
 /// Scratch of [`wall_feet`], kept between scans.
 #[derive(Debug, Default)]
 pub struct Scratch {
-    /// Per cell from the first looked-at ring: [`SKIP`] or [`LOOK`].
-    head: Vec<u32>,
+    /// Per cell from the first looked-at ring: whether it is looked at.
+    look: Vec<bool>,
     /// Per cell from the first looked-at ring (and one past the last): where its run of
     /// `low` starts.
     starts: Vec<u32>,
@@ -65,24 +60,20 @@ pub fn wall_feet(
     };
     let base = first * ns;
     // Cells to look at: ground, holding an obstacle, where a ring gap reaches min_gap_m.
-    sc.head.clear();
-    sc.head.extend((base..grid.n_cells()).map(|c| {
+    sc.look.clear();
+    sc.look.extend((base..grid.n_cells()).map(|c| {
         let (s, ri) = (&stats[c], c / ns);
         let reaches = gap(ri, grid.edges[ri + 1]) >= w.min_gap_m;
-        if reaches && ground[c] && s.max_all - s.min_z > p.grow.obstacle_height_m {
-            LOOK
-        } else {
-            SKIP
-        }
+        reaches && ground[c] && s.max_all - s.min_z > p.grow.obstacle_height_m
     }));
     // Their points, and among them those that would be ground (within the obstacle band of
-    // the cell's ground) linked per cell.
+    // the cell's ground), sorted per cell by x.
     let band = p.grow.obstacle_point_above_m;
     sc.low.clear();
     sc.members.clear();
     for (i, (&c, &r)) in lev.cell.iter().zip(&lev.r).enumerate() {
         let c = c as usize;
-        if c < base || c >= grid.n_cells() || sc.head[c - base] == SKIP {
+        if c < base || c >= grid.n_cells() || !sc.look[c - base] {
             continue;
         }
         if gap(c / ns, r) < w.min_gap_m {
@@ -97,15 +88,28 @@ pub fn wall_feet(
         .sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     // Each cell's run of `low` starts where the cells before it end.
     sc.starts.clear();
-    sc.starts.resize(sc.head.len() + 1, 0);
+    sc.starts.resize(sc.look.len() + 1, 0);
     for e in &sc.low {
         sc.starts[e.0 as usize + 1] += 1;
     }
-    for c in 0..sc.head.len() {
+    for c in 0..sc.look.len() {
         sc.starts[c + 1] += sc.starts[c];
     }
-    // Every point of such a cell is tested as the return above each of its low points
-    // within `radius_m` in x (the run's slice, found by bisection).
+    mark_feet(lev, sc, base, &gap, ns, w, out);
+}
+
+/// Mark every low point of `sc` that has a return of its cell right above it: every point
+/// of the cell is tested against the cell's low points within `radius_m` in x (the cell's
+/// run of `low`, found by bisection). `gap(ri, r)` is the ring gap times `gap_factor`.
+fn mark_feet(
+    lev: &Levelled,
+    sc: &Scratch,
+    base: usize,
+    gap: &impl Fn(usize, f32) -> f32,
+    ns: usize,
+    w: &WallParams,
+    out: &mut [bool],
+) {
     let (rad, r2) = (w.radius_m, w.radius_m * w.radius_m);
     for &j in &sc.members {
         let j = j as usize;
