@@ -10,7 +10,8 @@
 //! | `hills`   | grades up to 8 %, grade changes over 15-30 m, radii 40-150 m | sidewalks with curbs on half of the sides, grass on the rest |
 //!
 //! Every family also draws the lidar mount: height in [`MOUNT_HEIGHT_M`], tilt up to
-//! [`MAX_TILT_DEG`] in a random direction (pitch `tilt_deg` and roll `roll_deg`). The drawn
+//! [`MAX_TILT_DEG`] in a random direction (pitch `tilt_deg` and roll `roll_deg`), and the grass
+//! sward's height in [`GRASS_HEIGHT_M`] (returns from grass scatter through it). The drawn
 //! values are ordinary parameters, so `scene.toml` records them and re-running it rebuilds the
 //! same scene without the family. The draws come from a stream of the seed of their own, so a
 //! family's scene layout is the simulator's layout for the drawn parameters and that seed.
@@ -28,6 +29,10 @@ pub const FAMILY_NAMES: [&str; 5] = ["urban", "highway", "rural", "offroad", "hi
 
 /// Range of the drawn lidar mount height above the road, metres.
 pub const MOUNT_HEIGHT_M: [f64; 2] = [1.2, 2.2];
+
+/// Range of the drawn height of the grass sward (`road.grass_height`), metres: a mown lawn
+/// to a short meadow.
+pub const GRASS_HEIGHT_M: [f64; 2] = [0.02, 0.10];
 
 /// Largest drawn lidar tilt (pitch and roll together), degrees.
 pub const MAX_TILT_DEG: f64 = 5.0;
@@ -97,6 +102,9 @@ impl Family {
             Family::Hills => hills(&mut p, rng),
         }
         draw_mount(&mut p, rng);
+        // The sward from a stream of its own: the layout and mount draws stay as they were.
+        let grass = &mut crate::route::stream(seed, 0xfa_1000 + self as u64);
+        p.road.grass_height = u(grass, GRASS_HEIGHT_M[0], GRASS_HEIGHT_M[1]);
         p.validate()?;
         Ok(p)
     }

@@ -138,6 +138,9 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
     let o = pose.translation.vector;
     let origin = [o.x, o.y, o.z];
     let seed = noise::key(scene.params.seed, 0x11da, frame as u64, 0);
+    // The world's up in the lidar frame (a grass return's rise above the soil).
+    let up = rot.transpose() * nalgebra::Vector3::z();
+    let grass_height = scene.params.road.grass_height;
     let beams: Vec<(f64, f64)> = order
         .iter()
         .map(|&b| (el[b].to_radians().cos(), el[b].to_radians().sin()))
@@ -175,9 +178,16 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
             let cosi = (hit.normal[0] * d[0] + hit.normal[1] * d[1] + hit.normal[2] * d[2]).abs();
             let i = reflectivity(hit.surface, scene) * (0.55 + 0.45 * cosi)
                 + l.intensity_noise * noise::normal(k ^ 2);
-            x.push((t * dl.x) as f32);
-            y.push((t * dl.y) as f32);
-            z.push((t * dl.z) as f32);
+            let rise = match hit.surface {
+                Surface::Ground(GroundMaterial::Grass) if grass_height > 0.0 => {
+                    grass_height * noise::uniform(k ^ 3)
+                }
+                _ => 0.0,
+            };
+            let pt = t * dl + rise * up;
+            x.push(pt.x as f32);
+            y.push(pt.y as f32);
+            z.push(pt.z as f32);
             inten.push(if l.zero_intensity {
                 0.0
             } else {

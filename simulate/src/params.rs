@@ -121,6 +121,12 @@ pub struct RoadParams {
     /// Amplitude of the height noise of the carriageway (gravel, ruts), metres. Default 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub surface_roughness: f64,
+    /// Height of the grass sward on terrain, metres: a return from grass comes from a height
+    /// drawn uniformly between the soil and the sward's top, return by return (blades, not
+    /// the soil, reflect it), so grass is rough at the scale of single returns where asphalt
+    /// is not. Default 0 (returns from the soil's smooth surface).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub grass_height: f64,
 }
 
 /// A kind of curb, drawn per block side (see [`RoadParams::curb_kinds`]).
@@ -205,6 +211,7 @@ impl Default for RoadParams {
             sidewalk_probability: 1.0,
             surface: RoadSurface::Asphalt,
             surface_roughness: 0.0,
+            grass_height: 0.0,
         }
     }
 }
@@ -525,6 +532,12 @@ impl SceneParams {
             return bad(format!(
                 "road.terrain_roughness = {} m must be in [0, 0.3]",
                 r.terrain_roughness
+            ));
+        }
+        if !(r.grass_height >= 0.0 && r.grass_height <= 0.3) {
+            return bad(format!(
+                "road.grass_height = {} m must be in [0, 0.3]",
+                r.grass_height
             ));
         }
         if r.intersection_spacing.is_nan() || r.intersection_spacing <= 50.0 {

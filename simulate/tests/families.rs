@@ -109,6 +109,39 @@ fn rural_terrain_is_flush_with_the_road_edge() {
     );
 }
 
+/// Without range noise, every return from grass lies between the soil and the sward's top
+/// (drawn uniformly: mean half the sward's height), every return from the road on it.
+#[test]
+fn grass_returns_scatter_through_the_sward_and_road_returns_do_not() {
+    let mut p = Family::by_name("rural").unwrap().params(5).unwrap();
+    p.frames = 1;
+    p.lidar.sensor = "vlp-16".into();
+    p.lidar.range_noise = Some(0.0);
+    let h = p.road.grass_height;
+    assert!((0.02..=0.10).contains(&h), "drawn sward {h} m");
+    let sc = Scene::generate(&p).unwrap();
+    let (mut rise, mut n) = (0.0, 0usize);
+    for (w, c) in world_points(&sc) {
+        let dz = w[2] - sc.ground.height(w[0], w[1]);
+        if c == classes::TERRAIN {
+            assert!(
+                (-1e-3..=h + 1e-3).contains(&dz),
+                "grass return {dz} m above the soil"
+            );
+            rise += dz;
+            n += 1;
+        } else if c == classes::ROAD {
+            assert!(dz.abs() < 1e-3, "road return {dz} m off the road");
+        }
+    }
+    assert!(n > 1000, "{n} grass returns");
+    let mean = rise / n as f64;
+    assert!(
+        (mean - h / 2.0).abs() < 0.1 * h,
+        "mean rise {mean} m, sward {h} m"
+    );
+}
+
 #[test]
 fn urban_has_sidewalks_behind_lowered_curbs() {
     let sc = scene("urban", 1);
