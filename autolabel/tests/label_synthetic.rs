@@ -310,3 +310,73 @@ fn a_rise_beyond_the_flat_allowance_is_followed_bin_by_bin() {
     assert!(s.bins_fitted > 100, "{s:?}");
     assert_eq!(s.bins_ground, s.bins_fitted, "{s:?}");
 }
+
+/// A road (|y| < 4 m, returns within +-5 mm of the plane) between grass verges flush with it
+/// (returns anywhere in an 8 cm sward centred on the same plane), x, y, z only: the verges
+/// are ground but not road, told apart by their scatter alone. `(labels, is_grass)`.
+fn road_between_flush_grass(params: LabelParams) -> (Vec<u16>, Vec<bool>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut x, mut y, mut z, mut grass) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    while x.len() < 60_000 {
+        let r: f32 = rng.gen_range(2.8..40.0);
+        let a: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
+        let (px, py) = (r * a.cos(), r * a.sin());
+        if py.abs() > 12.0 {
+            continue;
+        }
+        let g = py.abs() >= 4.0;
+        x.push(px);
+        y.push(py);
+        z.push(
+            -H + if g {
+                rng.gen_range(-0.04..0.04)
+            } else {
+                rng.gen_range(-0.005..0.005)
+            },
+        );
+        grass.push(g);
+    }
+    let cloud = PointCloud::from_xyz(x, y, z);
+    let r = Labeller::new(params).unwrap().label(&cloud).unwrap();
+    (r.labels, grass)
+}
+
+/// Shares of the grass labelled road and of the road labelled road.
+fn grass_and_road_as_road(labels: &[u16], grass: &[bool]) -> (f64, f64) {
+    let share = |want: bool| {
+        let (n, k) = labels
+            .iter()
+            .zip(grass)
+            .filter(|(_, &g)| g == want)
+            .fold((0, 0), |(n, k), (&l, _)| (n + 1, k + (l == 40) as usize));
+        k as f64 / n as f64
+    };
+    (share(true), share(false))
+}
+
+#[test]
+fn grass_flush_with_the_road_is_not_road_by_its_scatter() {
+    let (labels, grass) = road_between_flush_grass(LabelParams::default());
+    let (grass_road, road_road) = grass_and_road_as_road(&labels, &grass);
+    // (Measured: 0.127, cells that straddle the road's edge and the road lent 0.5 m beyond
+    // it; without the test 0.791.)
+    assert!(grass_road < 0.2, "grass as road {grass_road:.3}");
+    assert!(road_road > 0.95, "road as road {road_road:.3}");
+    let ground = labels
+        .iter()
+        .zip(&grass)
+        .filter(|(l, &g)| g && (**l == 40 || **l == 49))
+        .count() as f64
+        / grass.iter().filter(|&&g| g).count() as f64;
+    assert!(ground > 0.9, "grass as ground {ground:.3}");
+    // Without the smoothness test, the same verges are road: the cell spread's fixed bound
+    // (roughness.max_std_m, 3 cm) lets an 8 cm sward (2.3 cm) through.
+    let mut off = LabelParams::default();
+    off.roughness.max_std_sigma = 0.0;
+    let (labels, grass) = road_between_flush_grass(off);
+    let (grass_road, _) = grass_and_road_as_road(&labels, &grass);
+    assert!(
+        grass_road > 0.5,
+        "without the test, grass as road {grass_road:.3}"
+    );
+}

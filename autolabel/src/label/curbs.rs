@@ -14,6 +14,7 @@ use super::brightness::Brightness;
 use super::params::{CurbParams, LabelParams, RaisedParams, RoughnessParams};
 use super::region_grow::{centre_distance, neighbours};
 use super::roughness::CellStats;
+use super::smoothness::Smoothness;
 use super::surface::Surface;
 use super::zones::FineGrid;
 use std::collections::VecDeque;
@@ -177,16 +178,28 @@ pub fn robust_stats(values: &mut [f32]) -> Option<(f32, f32)> {
     Some((m, 1.4826 * *d))
 }
 
+/// What the seed road looks like, for the growth's bounds: its brightness (when intensity is
+/// used) and its cells' scatter of heights (when the smoothness test is on).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RoadRefs {
+    /// The seed road's intensity.
+    pub brightness: Option<Brightness>,
+    /// The seed road's scatter of heights within a cell.
+    pub smoothness: Option<Smoothness>,
+}
+
 /// Grow the road over the ground cells; `road[c]` is set for road cells. Returns the number
-/// of seed cells (`seeds`, from [`super::seeds::seed_cells`]). `intensity_ref` is the seed road's
-/// intensity ([`Brightness`]) when intensity is used.
+/// of seed cells (`seeds`, from [`super::seeds::seed_cells`]). `refs` holds the seed road's
+/// intensity ([`Brightness`]) when intensity is used and its scatter of heights
+/// ([`Smoothness`]) when that test is on.
 ///
 /// Breadth-first growth (8-neighbourhood) from the smooth ground cells of the vehicle's own
 /// lane. Each road cell carries a reference road height that follows the road down at once
 /// but up only at `max_rise` (rise over run, a road's grade or camber): a neighbour joins
 /// when it is smooth, at most `rise_tol_m` above the reference and at most `min_step_m`
 /// below it, and (with intensity) its mean intensity lies above the seed road's by at most
-/// `max_intensity_sigma` robust deviations of a road cell's mean ([`Brightness`]). A curb
+/// `max_intensity_sigma` robust deviations of a road cell's mean ([`Brightness`]), and its
+/// heights scatter no more than the seed road's allow ([`Smoothness`]: grass). A curb
 /// climbs faster than any road, so even a low one (or
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
@@ -200,12 +213,13 @@ pub fn grow_road(
     ground: &[bool],
     seeds: &[bool],
     p: &LabelParams,
-    intensity_ref: Option<Brightness>,
+    refs: RoadRefs,
     surface: Option<&Surface>,
     raised: Option<&[bool]>,
     road: &mut Vec<bool>,
 ) -> usize {
     let (c, r) = (&p.road, &p.roughness);
+    let intensity_ref = refs.brightness;
     let n = grid.n_cells();
     road.clear();
     road.resize(n, false);
@@ -279,7 +293,7 @@ pub fn grow_road(
             if !ground[b] {
                 continue;
             }
-            if is_rough(st, r) {
+            if is_rough(st, r) || refs.smoothness.is_some_and(|sm| sm.rougher(st, r)) {
                 continue;
             }
             let d = centre_distance(centres, a, b);
@@ -350,7 +364,16 @@ mod tests {
         ) -> Vec<bool> {
             let mut road = Vec::new();
             grow_road(
-                &self.grid, &self.cen, st, ground, seeds, p, None, surface, raised, &mut road,
+                &self.grid,
+                &self.cen,
+                st,
+                ground,
+                seeds,
+                p,
+                RoadRefs::default(),
+                surface,
+                raised,
+                &mut road,
             );
             road
         }

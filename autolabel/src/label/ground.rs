@@ -35,6 +35,8 @@ impl GroundCells {
             &lev.cell,
             &cand.cand,
             &lev.z,
+            &lev.az,
+            &lev.r,
             intensity,
             p.grow.point_above_m,
             sources,

@@ -41,6 +41,7 @@ pub mod road;
 pub mod roughness;
 pub mod seeds;
 pub mod segmenter;
+pub mod smoothness;
 pub mod surface;
 pub mod tune;
 pub mod walls;

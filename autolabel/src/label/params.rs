@@ -530,11 +530,26 @@ pub struct RoughnessParams {
     /// road's intensity falls off with range; a brighter surface next to it is a jump).
     /// 0..=1, default 0 (a fixed reference: following lets gradual transitions leak).
     pub intensity_follow: f32,
+    /// A road cell's ground heights scatter (about a plane through the cell) above the seed
+    /// road's cells' median by at most this many deviations of a road cell's scatter (the
+    /// seed cells' spread and the cell's own sampling error in quadrature,
+    /// [`super::smoothness::Smoothness`]): grass at road level scatters through its sward
+    /// where asphalt does not. Unitless; 0 turns the test off. Default 1 (on the tuning
+    /// seeds 0.5 / 1 / 2 / 3 gave pooled road F1 88.3 / 88.0 / 86.5 / 84.9; the simulator's
+    /// road cells scatter alike, real ones do not, and 1 is the tightest bound that passes
+    /// about 84 % of normally varying road cells).
+    pub max_std_sigma: f32,
+    /// The smoothness bound is never below this scatter, metres. Default 0.008 (0.003, 0.004,
+    /// 0.006 and 0.008 score within 0.1 road F1 on the tuning seeds; the largest keeps the
+    /// most of a road that scatters more than the simulator's).
+    pub min_std_m: f32,
 }
 
 impl Default for RoughnessParams {
     fn default() -> Self {
         Self {
+            max_std_sigma: 1.0,
+            min_std_m: 0.008,
             max_std_m: 0.03,
             use_intensity: true,
             max_intensity_sigma: 0.8,
@@ -865,6 +880,8 @@ impl LabelParams {
         pos("roughness.max_std_m", r.max_std_m)?;
         nonneg("road.edge_reach_m", self.road.edge_reach_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
+        nonneg("roughness.max_std_sigma", r.max_std_sigma)?;
+        nonneg("roughness.min_std_m", r.min_std_m)?;
         if !(r.intensity_follow >= 0.0 && r.intensity_follow <= 1.0) {
             return Err(bad(
                 "roughness.intensity_follow",

@@ -14,6 +14,7 @@ use super::params::LabelParams;
 use super::preprocess::Levelled;
 use super::region_grow;
 use super::seeds;
+use super::smoothness::Smoothness;
 use super::surface::{self, Surface};
 
 /// The road cells of one scan.
@@ -34,6 +35,8 @@ pub struct RoadCells {
     pub surface: Option<Surface>,
     /// The seed road's intensity when intensity is used.
     pub intensity_ref: Option<Brightness>,
+    /// The seed road's scatter of heights when the smoothness test is on.
+    pub smooth_ref: Option<Smoothness>,
 }
 
 impl RoadCells {
@@ -53,6 +56,17 @@ impl RoadCells {
         let intensity_ref =
             intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p));
         self.intensity_ref = intensity_ref;
+        let smooth_ref = (p.roughness.max_std_sigma > 0.0)
+            .then(|| {
+                let seed_cells = (0..stats.len()).filter(|&c| self.seeds[c]);
+                Smoothness::from_seeds(seed_cells.map(|c| (stats[c].res_z, stats[c].n_ground)))
+            })
+            .flatten();
+        self.smooth_ref = smooth_ref;
+        let refs = curbs::RoadRefs {
+            brightness: intensity_ref,
+            smoothness: smooth_ref,
+        };
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(
                 &g.fine,
@@ -61,7 +75,7 @@ impl RoadCells {
                 ground,
                 &self.seeds,
                 p,
-                intensity_ref,
+                refs,
                 surface,
                 raised,
                 road,
@@ -121,6 +135,13 @@ impl RoadCells {
                 p.roughness.max_intensity_sigma,
             )
         })
+    }
+
+    /// Whether ground cell `c`'s heights scatter more than the seed road's allow (grass,
+    /// soil); false when the smoothness test is off or has no reference.
+    pub fn rougher_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {
+        self.smooth_ref
+            .is_some_and(|s| s.rougher(&gc.stats[c], &p.roughness))
     }
 
     /// Road height seen from each cell: its own (road cells) or a road neighbour's.

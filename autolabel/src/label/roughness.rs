@@ -22,6 +22,12 @@ pub struct CellStats {
     pub std_z: f32,
     /// Mean intensity of those (0 without intensity).
     pub mean_i: f32,
+    /// Spread of those heights about a plane (height against azimuth and range), metres:
+    /// the road's camber and grade across a wide far cell and offsets between its rings
+    /// removed, the scatter of single returns (range noise, grass) kept. Unbiased (`n - 3`
+    /// degrees of freedom; `n - 2` about a line where the points lie on one ring); 0 for
+    /// fewer than 3 points; with several sources, a plane per source, pooled.
+    pub res_z: f32,
 }
 
 impl Default for CellStats {
@@ -35,6 +41,7 @@ impl Default for CellStats {
             mean_z: 0.0,
             std_z: 0.0,
             mean_i: 0.0,
+            res_z: 0.0,
         }
     }
 }
@@ -52,6 +59,7 @@ impl CellStats {
             mean_z: z,
             std_z,
             mean_i: 0.0,
+            res_z: std_z,
         }
     }
 }
@@ -107,8 +115,10 @@ impl SourceMeans {
 }
 
 /// Compute the statistics of every cell. `cell[i]` is the cell of point `i` (`u32::MAX` for
-/// none), `cand[i]` whether it is a ground candidate, `band` the height above the cell's lowest
-/// candidate up to which candidates count as the cell's ground (metres).
+/// none), `cand[i]` whether it is a ground candidate, `az[i]` and `r[i]` its azimuth
+/// (radians) and range (metres), `band`
+/// the height above the cell's lowest candidate up to which candidates count as the cell's
+/// ground (metres).
 ///
 /// `sources` (empty for one scan) holds where each scan's points start in a cloud gathered
 /// from several: `std_z` is then the ground's spread about each scan's own mean in the cell,
@@ -121,6 +131,8 @@ pub fn cell_stats(
     cell: &[u32],
     cand: &[bool],
     z: &[f32],
+    az: &[f32],
+    r: &[f32],
     intensity: Option<&[f32]>,
     band: f32,
     sources: &[usize],
@@ -145,6 +157,7 @@ pub fn cell_stats(
     let bounds = source_bounds(sources, cell.len());
     let mut means = (bounds.len() > 2).then(|| SourceMeans::new(n_cells));
     let mut sq = vec![0f32; n_cells];
+    let mut scatter = PlaneScatter::new(n_cells);
     for w in bounds.windows(2) {
         let range = w[0]..w[1];
         let points = cell[range.clone()].iter().zip(&cand[range.clone()]);
@@ -164,11 +177,13 @@ pub fn cell_stats(
                 if let Some(m) = means.as_mut() {
                     m.add(c as usize, d);
                 }
+                scatter.add(c as usize, az[i], r[i], d);
             }
         }
         if let Some(m) = means.as_mut() {
             m.close();
         }
+        scatter.close();
     }
     for (c, (s, q)) in out.iter_mut().zip(sq).enumerate() {
         if s.n_ground > 0 {
@@ -178,8 +193,130 @@ pub fn cell_stats(
                 Some(sm) => ((q - sm.explained[c]) / n).max(0.0).sqrt(),
                 None => (q / n - m * m).max(0.0).sqrt(),
             };
+            s.res_z = scatter.spread(c);
             s.mean_z = s.min_z + m;
             s.mean_i /= n;
+        }
+    }
+}
+
+/// A cell's sums, within one source, for the plane of height against azimuth and range
+/// (both relative to the cell's first point's, so that the sums keep their precision).
+#[derive(Debug, Clone, Copy, Default)]
+struct ArcSums {
+    k: u32,
+    u0: f32,
+    r0: f32,
+    su: f32,
+    sr: f32,
+    sd: f32,
+    suu: f32,
+    srr: f32,
+    sdd: f32,
+    sur: f32,
+    sud: f32,
+    srd: f32,
+}
+
+impl ArcSums {
+    /// Add a point at azimuth `az`, range `r` and height `d` above the cell's lowest candidate.
+    fn add(&mut self, az: f32, r: f32, d: f32) {
+        use std::f32::consts::{PI, TAU};
+        if self.k == 0 {
+            (self.u0, self.r0) = (az, r);
+        }
+        self.k += 1;
+        let mut u = az - self.u0;
+        if u > PI {
+            u -= TAU;
+        } else if u < -PI {
+            u += TAU;
+        }
+        let r = r - self.r0;
+        self.su += u;
+        self.sr += r;
+        self.sd += d;
+        self.suu += u * u;
+        self.srr += r * r;
+        self.sdd += d * d;
+        self.sur += u * r;
+        self.sud += u * d;
+        self.srd += r * d;
+    }
+
+    /// Sum of squared residuals about the least-squares plane (about a line where the points
+    /// lie on one ring or one ray) and its degrees of freedom; none for fewer than 3 points.
+    fn residual(&self) -> (f32, u32) {
+        let k = self.k;
+        if k < 3 {
+            return (0.0, 0);
+        }
+        let n = k as f32;
+        let c = |a: f32, b: f32, ab: f32| ab - a * b / n;
+        let vdd = c(self.sd, self.sd, self.sdd);
+        let (vuu, vrr, vur) = (
+            c(self.su, self.su, self.suu),
+            c(self.sr, self.sr, self.srr),
+            c(self.su, self.sr, self.sur),
+        );
+        let (vud, vrd) = (c(self.su, self.sd, self.sud), c(self.sr, self.sd, self.srd));
+        let det = vuu * vrr - vur * vur;
+        let (explained, params) = if k > 3 && det > 1e-3 * vuu * vrr && det > 0.0 {
+            let b = (vud * vrr - vrd * vur) / det;
+            let g = (vrd * vuu - vud * vur) / det;
+            (b * vud + g * vrd, 3)
+        } else {
+            let line = |v: f32, cov: f32| if v > 1e-12 { cov * cov / v } else { 0.0 };
+            (line(vuu, vud).max(line(vrr, vrd)), 2)
+        };
+        ((vdd - explained).max(0.0), k - params)
+    }
+}
+
+/// Every cell's scatter about its plane, pooled over the sources: each source's points get a
+/// plane of their own (rings of different scans lie at their own ranges and offsets), their
+/// squared residuals and degrees of freedom add up.
+struct PlaneScatter {
+    sums: Vec<ArcSums>,
+    touched: Vec<u32>,
+    ssr: Vec<f32>,
+    dof: Vec<u32>,
+}
+
+impl PlaneScatter {
+    fn new(n_cells: usize) -> Self {
+        Self {
+            sums: vec![ArcSums::default(); n_cells],
+            touched: Vec::new(),
+            ssr: vec![0.0; n_cells],
+            dof: vec![0; n_cells],
+        }
+    }
+
+    fn add(&mut self, c: usize, az: f32, r: f32, d: f32) {
+        if self.sums[c].k == 0 {
+            self.touched.push(c as u32);
+        }
+        self.sums[c].add(az, r, d);
+    }
+
+    /// The current source is done: fold its residuals in.
+    fn close(&mut self) {
+        for &c in &self.touched {
+            let c = c as usize;
+            let (ssr, dof) = self.sums[c].residual();
+            self.ssr[c] += ssr;
+            self.dof[c] += dof;
+            self.sums[c] = ArcSums::default();
+        }
+        self.touched.clear();
+    }
+
+    /// Cell `c`'s unbiased scatter, metres (0 without degrees of freedom).
+    fn spread(&self, c: usize) -> f32 {
+        match self.dof[c] {
+            0 => 0.0,
+            d => (self.ssr[c] / d as f32).sqrt(),
         }
     }
 }
@@ -199,18 +336,83 @@ mod tests {
             0.05, 0.05, 0.05, 0.05, 0.0, 0.06, 0.0, 0.06, // scan B
         ];
         let cand = vec![true; 16];
+        let az = vec![0.0; 16];
+        let rr = vec![10.0; 16];
         let mut out = Vec::new();
-        cell_stats(2, &cell, &cand, &z, None, 0.2, &[], &mut out);
+        cell_stats(2, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
         assert!((out[0].std_z - 0.025).abs() < 1e-4);
         assert!((out[1].std_z - 0.03).abs() < 1e-4);
         let mut pooled = Vec::new();
-        cell_stats(2, &cell, &cand, &z, None, 0.2, &[0, 8], &mut pooled);
+        cell_stats(
+            2,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            0.2,
+            &[0, 8],
+            &mut pooled,
+        );
         assert!(pooled[0].std_z < 1e-3, "offset rings: {}", pooled[0].std_z);
+        // The scatter about each source's own plane (here a point: one azimuth and range)
+        // pools the same way: 0 for the offset rings; for the rough cell each source's
+        // squared residuals 4 * 0.03^2 over 4 - 2 degrees of freedom, pooled
+        // sqrt(0.0072 / 4) = 0.042426 (hand-derived).
+        assert!(pooled[0].res_z < 1e-3, "offset rings: {:?}", pooled[0]);
+        assert!((pooled[1].res_z - 0.042426).abs() < 1e-4, "{:?}", pooled[1]);
         let rough = pooled[1].std_z;
         assert!((rough - 0.03).abs() < 1e-4, "rough: {rough}");
         // The other statistics are over every point.
         assert!((pooled[0].mean_z - 0.025).abs() < 1e-4);
         assert_eq!((pooled[0].n_ground, pooled[1].n_ground), (8, 8));
+    }
+
+    #[test]
+    fn scatter_about_the_arc_ignores_a_tilt_across_the_cell() {
+        use std::f32::consts::PI;
+        // Cell 0: heights rising along the arc (a cambered road across a wide cell): spread
+        // sqrt(0.0002) = 0.014142 m (population), scatter about the line 0. Cell 1: zigzag
+        // 0, 2, 0, 2 cm at azimuths 0..0.03: centred u = -1.5, -0.5, 0.5, 1.5, d = -1, 1,
+        // -1, 1 (cm); SSR = 4 - 2^2 / 5 = 3.2 cm^2 over n - 2 = 2: 1.264911 cm. Cell 2: a line
+        // across the azimuth's wrap at +-pi: scatter 0. (Hand derivations.)
+        let cell = vec![0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2];
+        let az = vec![
+            0.0,
+            0.01,
+            0.02,
+            0.03,
+            0.04,
+            0.0,
+            0.01,
+            0.02,
+            0.03,
+            PI - 0.01,
+            PI - 0.005,
+            -PI,
+            -PI + 0.005,
+        ];
+        let z = vec![
+            0.0, 0.01, 0.02, 0.03, 0.04, 0.0, 0.02, 0.0, 0.02, 0.0, 0.01, 0.02, 0.03,
+        ];
+        let cand = vec![true; 13];
+        let rr = vec![10.0; 13];
+        let mut out = Vec::new();
+        cell_stats(3, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
+        assert!((out[0].std_z - 0.014142).abs() < 1e-5, "{:?}", out[0]);
+        assert!(out[0].res_z < 1e-4, "{:?}", out[0]);
+        assert!((out[1].res_z - 0.012649).abs() < 1e-5, "{:?}", out[1]);
+        assert!(out[2].res_z < 2e-4, "{:?}", out[2]);
+        // Two rings of a cell on a grade, 1 cm apart in height at 10 and 10.3 m: a step
+        // between rings, no scatter about the plane (about the arc alone it would be 0.5 cm).
+        let cell = vec![0; 8];
+        let az = vec![0.0, 0.01, 0.02, 0.03, 0.0, 0.01, 0.02, 0.03];
+        let rr = vec![10.0, 10.0, 10.0, 10.0, 10.3, 10.3, 10.3, 10.3];
+        let z = vec![0.0, 0.0, 0.0, 0.0, 0.01, 0.01, 0.01, 0.01];
+        cell_stats(1, &cell, &[true; 8], &z, &az, &rr, None, 0.2, &[], &mut out);
+        assert!((out[0].std_z - 0.005).abs() < 1e-5, "{:?}", out[0]);
+        assert!(out[0].res_z < 1e-4, "{:?}", out[0]);
     }
 
     #[test]
@@ -227,8 +429,10 @@ mod tests {
         let cell = vec![0, 0, 0, 0, 1, 1, 1, 1, 0];
         let z = vec![0.0, 0.01, -0.01, 0.0, 0.0, 0.0, 0.12, 0.12, 1.5];
         let cand = vec![true, true, true, true, true, true, true, true, false];
+        let az = vec![0.0; 9];
+        let rr = vec![10.0; 9];
         let mut out = Vec::new();
-        cell_stats(2, &cell, &cand, &z, None, 0.2, &[], &mut out);
+        cell_stats(2, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
         assert_eq!(out[0].n_all, 5);
         assert_eq!(out[0].n_ground, 4);
         assert!((out[0].min_z + 0.01).abs() < 1e-6);

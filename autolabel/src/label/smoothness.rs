@@ -1,0 +1,110 @@
+//! The seed road's smoothness, and the test that a ground cell is rougher than the road
+//! (grass, soil: another surface) that bounds the road's growth where intensity cannot.
+//!
+//! A road cell's ground heights scatter by the sensor's range noise seen from above (and the
+//! surface's texture); returns from grass scatter through the sward, so grass at road level
+//! scatters more, range after range, while the road's scatter falls with range (grazing rays
+//! put less of the range noise into height). A cell's scatter is its heights' spread about a
+//! line along its arc ([`super::roughness::CellStats::res_z`]), so that the camber and grade
+//! across a wide far cell do not count. The reference is the seed road's own scatter (the
+//! median over its cells), so the test follows the sensor's noise instead of a fixed height.
+//! Road cells' scatters vary about it: from cell to cell (patchy asphalt, cracks; the seed
+//! cells' robust spread) and because a scatter estimated from `n` heights is itself uncertain
+//! (relative standard error about `1 / sqrt(2 (n - 3))` for normal noise about a fitted
+//! plane). A cell is judged rougher only when its scatter exceeds the road's median by
+//! `sigma` deviations of the two added in quadrature (the pattern of
+//! [`super::brightness::Brightness`]), and never below `floor_m`.
+
+use super::curbs::robust_stats;
+use super::params::RoughnessParams;
+use super::roughness::CellStats;
+
+/// The seed road's scatter of heights within a cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Smoothness {
+    /// Median scatter (`res_z`) of the seed cells' ground heights, metres.
+    pub median_m: f32,
+    /// Robust spread (1.4826 MAD) of the seed cells' scatters, metres.
+    pub cell_sd_m: f32,
+}
+
+/// Fewest seed cells for a reference (fewer: no test), as [`robust_stats`] needs.
+const MIN_SEED_CELLS: usize = 20;
+
+/// Fewest ground points in a cell whose scatter counts (the reference's cells and judged ones).
+pub const MIN_POINTS: u32 = 4;
+
+impl Smoothness {
+    /// From the seed cells' scatters (`(res_z, n_ground)`); None with fewer than 20 cells of
+    /// at least [`MIN_POINTS`] points.
+    pub fn from_seeds(cells: impl Iterator<Item = (f32, u32)>) -> Option<Self> {
+        let mut v: Vec<f32> = cells
+            .filter(|&(_, n)| n >= MIN_POINTS)
+            .map(|(s, _)| s)
+            .collect();
+        if v.len() < MIN_SEED_CELLS {
+            return None;
+        }
+        let (median_m, cell_sd_m) = robust_stats(&mut v)?;
+        Some(Self {
+            median_m,
+            cell_sd_m,
+        })
+    }
+
+    /// The largest scatter of `n` ground heights that a road cell may have, metres.
+    pub fn bound(&self, n: u32, sigma: f32, floor_m: f32) -> f32 {
+        let own = self.median_m / (2.0 * (n.max(4) - 3) as f32).sqrt();
+        let sd = (self.cell_sd_m * self.cell_sd_m + own * own).sqrt();
+        (self.median_m + sigma * sd).max(floor_m)
+    }
+
+    /// Whether a cell whose `n` ground heights scatter by `res_z` is rougher than the road.
+    /// Cells of fewer than [`MIN_POINTS`] points are never judged rougher.
+    pub fn exceeds(&self, res_z: f32, n: u32, sigma: f32, floor_m: f32) -> bool {
+        n >= MIN_POINTS && res_z > self.bound(n, sigma, floor_m)
+    }
+
+    /// Whether cell `st` is rougher than the road, with `roughness.max_std_sigma` and
+    /// `min_std_m`.
+    pub fn rougher(&self, st: &CellStats, r: &RoughnessParams) -> bool {
+        self.exceeds(st.res_z, st.n_ground, r.max_std_sigma, r.min_std_m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Hand derivation: median scatter 0.005 m, cells' spread 0.0015 m, a cell of 11 points:
+    /// its own error 0.005 / sqrt(2 * 8) = 0.00125 m, in quadrature with 0.0015: 0.0019526 m;
+    /// with sigma 2 the bound is 0.005 + 2 * 0.0019526 = 0.0089051 m.
+    #[test]
+    fn the_bound_is_the_roads_scatter_plus_sigma_deviations_of_a_cells() {
+        let s = Smoothness {
+            median_m: 0.005,
+            cell_sd_m: 0.0015,
+        };
+        assert!((s.bound(11, 2.0, 0.0) - 0.0089051).abs() < 1e-6);
+        assert!(s.exceeds(0.0090, 11, 2.0, 0.0));
+        assert!(!s.exceeds(0.0088, 11, 2.0, 0.0));
+        // Many points: the cells' spread alone, 0.005 + 2 * 0.0015 = 0.008 (to 1e-5).
+        assert!((s.bound(1_000_000, 2.0, 0.0) - 0.008).abs() < 1e-5);
+        // The floor holds for a noise-free road.
+        assert_eq!(s.bound(11, 2.0, 0.02), 0.02);
+        // Fewer than MIN_POINTS points: never judged.
+        assert!(!s.exceeds(1.0, 3, 2.0, 0.0));
+    }
+
+    /// The reference is the median and robust spread of the cells of at least MIN_POINTS
+    /// points, and needs 20: scatters 0, 1, ..., 24 mm have median 12 mm and absolute
+    /// deviations 0..12 mm (each twice but 0), median 6 mm, so spread 1.4826 * 6 mm.
+    #[test]
+    fn the_reference_is_the_median_of_the_seed_cells() {
+        let cells = (0..25).map(|k| (0.001 * k as f32, 10)).chain([(9.0, 2)]);
+        let s = Smoothness::from_seeds(cells).unwrap();
+        assert!((s.median_m - 0.012).abs() < 1e-7);
+        assert!((s.cell_sd_m - 1.4826 * 0.006).abs() < 1e-6);
+        assert!(Smoothness::from_seeds((0..19).map(|_| (0.01, 10))).is_none());
+    }
+}
