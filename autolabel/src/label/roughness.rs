@@ -201,7 +201,8 @@ pub fn cell_stats(
 }
 
 /// A cell's sums, within one source, for the plane of height against azimuth and range
-/// (both relative to the cell's first point's, so that the sums keep their precision).
+/// (both relative to the cell's first point's, so that the sums keep their precision; set by
+/// [`PlaneScatter::add`]).
 #[derive(Debug, Clone, Copy, Default)]
 struct ArcSums {
     k: u32,
@@ -219,20 +220,13 @@ struct ArcSums {
 }
 
 impl ArcSums {
-    /// Add a point at azimuth `az`, range `r` and height `d` above the cell's lowest candidate.
+    /// Add a point at azimuth `az`, range `r` and height `d` above the cell's lowest
+    /// candidate. Azimuths lie in `[0, 2 pi]` and no cell straddles 0, so the offsets need no
+    /// wrapping.
+    #[inline]
     fn add(&mut self, az: f32, r: f32, d: f32) {
-        use std::f32::consts::{PI, TAU};
-        if self.k == 0 {
-            (self.u0, self.r0) = (az, r);
-        }
         self.k += 1;
-        let mut u = az - self.u0;
-        if u > PI {
-            u -= TAU;
-        } else if u < -PI {
-            u += TAU;
-        }
-        let r = r - self.r0;
+        let (u, r) = (az - self.u0, r - self.r0);
         self.su += u;
         self.sr += r;
         self.sd += d;
@@ -293,11 +287,14 @@ impl PlaneScatter {
         }
     }
 
+    #[inline]
     fn add(&mut self, c: usize, az: f32, r: f32, d: f32) {
-        if self.sums[c].k == 0 {
+        let s = &mut self.sums[c];
+        if s.k == 0 {
             self.touched.push(c as u32);
+            (s.u0, s.r0) = (az, r);
         }
-        self.sums[c].add(az, r, d);
+        s.add(az, r, d);
     }
 
     /// The current source is done: fold its residuals in.
@@ -371,12 +368,12 @@ mod tests {
 
     #[test]
     fn scatter_about_the_arc_ignores_a_tilt_across_the_cell() {
-        use std::f32::consts::PI;
+        use std::f32::consts::TAU;
         // Cell 0: heights rising along the arc (a cambered road across a wide cell): spread
         // sqrt(0.0002) = 0.014142 m (population), scatter about the line 0. Cell 1: zigzag
         // 0, 2, 0, 2 cm at azimuths 0..0.03: centred u = -1.5, -0.5, 0.5, 1.5, d = -1, 1,
         // -1, 1 (cm); SSR = 4 - 2^2 / 5 = 3.2 cm^2 over n - 2 = 2: 1.264911 cm. Cell 2: a line
-        // across the azimuth's wrap at +-pi: scatter 0. (Hand derivations.)
+        // in the last sector, up to an azimuth of 2 pi: scatter 0. (Hand derivations.)
         let cell = vec![0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2];
         let az = vec![
             0.0,
@@ -388,10 +385,10 @@ mod tests {
             0.01,
             0.02,
             0.03,
-            PI - 0.01,
-            PI - 0.005,
-            -PI,
-            -PI + 0.005,
+            TAU - 0.015,
+            TAU - 0.01,
+            TAU - 0.005,
+            TAU,
         ];
         let z = vec![
             0.0, 0.01, 0.02, 0.03, 0.04, 0.0, 0.02, 0.0, 0.02, 0.0, 0.01, 0.02, 0.03,
