@@ -293,7 +293,11 @@ pub fn grow_road(
             if !ground[b] {
                 continue;
             }
-            if is_rough(st, r) || refs.smoothness.is_some_and(|sm| sm.rougher(st, r)) {
+            if is_rough(st, r)
+                || refs
+                    .smoothness
+                    .is_some_and(|sm| sm.rougher(stats, ground, grid, b, r))
+            {
                 continue;
             }
             let d = centre_distance(centres, a, b);

@@ -74,7 +74,7 @@ pub fn assign(
             && !curbs::is_rough(&stats[c], &p.roughness)
             && !rc.raised.as_ref().is_some_and(|r| r[c])
             && !rc.brighter_than_road(gc, c, p)
-            && !rc.rougher_than_road(gc, c, p)
+            && !rc.rougher_than_road(gc, c, g, p)
     };
     // A point of a ground cell next to the road takes the road's height (the road's edge
     // crosses cells), but only within `road.edge_reach_m` of a road cell: a large far cell

@@ -139,9 +139,15 @@ impl RoadCells {
 
     /// Whether ground cell `c`'s heights scatter more than the seed road's allow (grass,
     /// soil); false when the smoothness test is off or has no reference.
-    pub fn rougher_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {
+    pub fn rougher_than_road(
+        &self,
+        gc: &GroundCells,
+        c: usize,
+        g: &Grids,
+        p: &LabelParams,
+    ) -> bool {
         self.smooth_ref
-            .is_some_and(|s| s.rougher(&gc.stats[c], &p.roughness))
+            .is_some_and(|s| s.rougher(&gc.stats, &gc.ground, &g.fine, c, &p.roughness))
     }
 
     /// Road height seen from each cell: its own (road cells) or a road neighbour's.

@@ -28,6 +28,8 @@ pub struct CellStats {
     /// degrees of freedom; `n - 2` about a line where the points lie on one ring); 0 for
     /// fewer than 3 points; with several sources, a plane per source, pooled.
     pub res_z: f32,
+    /// Degrees of freedom behind `res_z` (its squared residuals are `res_z^2 * res_dof`).
+    pub res_dof: u32,
 }
 
 impl Default for CellStats {
@@ -42,6 +44,7 @@ impl Default for CellStats {
             std_z: 0.0,
             mean_i: 0.0,
             res_z: 0.0,
+            res_dof: 0,
         }
     }
 }
@@ -60,6 +63,7 @@ impl CellStats {
             std_z,
             mean_i: 0.0,
             res_z: std_z,
+            res_dof: n.saturating_sub(3),
         }
     }
 }
@@ -193,7 +197,7 @@ pub fn cell_stats(
                 Some(sm) => ((q - sm.explained[c]) / n).max(0.0).sqrt(),
                 None => (q / n - m * m).max(0.0).sqrt(),
             };
-            s.res_z = scatter.spread(c);
+            (s.res_z, s.res_dof) = (scatter.spread(c), scatter.dof[c]);
             s.mean_z = s.min_z + m;
             s.mean_i /= n;
         }

@@ -13,11 +13,15 @@
 //! (relative standard error about `1 / sqrt(2 (n - 3))` for normal noise about a fitted
 //! plane). A cell is judged rougher only when its scatter exceeds the road's median by
 //! `sigma` deviations of the two added in quadrature (the pattern of
-//! [`super::brightness::Brightness`]), and never below `floor_m`.
+//! [`super::brightness::Brightness`]), and never below `floor_m`. A cell of too few points
+//! to judge alone (sparse azimuth steps, far rings) is judged by its scatter pooled with its
+//! ground neighbours'.
 
 use super::curbs::robust_stats;
 use super::params::RoughnessParams;
+use super::region_grow::neighbours;
 use super::roughness::CellStats;
+use super::zones::FineGrid;
 
 /// The seed road's scatter of heights within a cell.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,10 +69,39 @@ impl Smoothness {
         n >= MIN_POINTS && res_z > self.bound(n, sigma, floor_m)
     }
 
-    /// Whether cell `st` is rougher than the road, with `roughness.max_std_sigma` and
-    /// `min_std_m`.
-    pub fn rougher(&self, st: &CellStats, r: &RoughnessParams) -> bool {
-        self.exceeds(st.res_z, st.n_ground, r.max_std_sigma, r.min_std_m)
+    /// Whether cell `c` is rougher than the road, with `roughness.max_std_sigma` and
+    /// `min_std_m`. A cell of fewer than [`MIN_POINTS`] ground points (sparse rings, far
+    /// cells) is judged by its scatter pooled with its ground neighbours' (their squared
+    /// residuals and degrees of freedom added): grass and road each cover many cells.
+    pub fn rougher(
+        &self,
+        stats: &[CellStats],
+        ground: &[bool],
+        grid: &FineGrid,
+        c: usize,
+        r: &RoughnessParams,
+    ) -> bool {
+        let st = &stats[c];
+        if st.n_ground >= MIN_POINTS {
+            return self.exceeds(st.res_z, st.n_ground, r.max_std_sigma, r.min_std_m);
+        }
+        let mut nb = [0usize; 8];
+        let k = neighbours(grid, c, &mut nb);
+        let (mut ssr, mut dof) = (0.0, 0u32);
+        for &m in std::iter::once(&c).chain(&nb[..k]) {
+            if ground[m] {
+                let s = &stats[m];
+                ssr += s.res_z * s.res_z * s.res_dof as f32;
+                dof += s.res_dof;
+            }
+        }
+        dof > 0
+            && self.exceeds(
+                (ssr / dof as f32).sqrt(),
+                dof + 3,
+                r.max_std_sigma,
+                r.min_std_m,
+            )
     }
 }
 
@@ -94,6 +127,47 @@ mod tests {
         assert_eq!(s.bound(11, 2.0, 0.02), 0.02);
         // Fewer than MIN_POINTS points: never judged.
         assert!(!s.exceeds(1.0, 3, 2.0, 0.0));
+    }
+
+    /// A cell of 2 points (no scatter of its own) next to 8 ground cells scattering 2 cm (3
+    /// degrees of freedom each): pooled 2 cm over 24 degrees of freedom, above the floor of
+    /// 8 mm that binds here (0.003 + sqrt(0.001^2 + (0.003 / sqrt(48))^2) = 0.0041 m below
+    /// it); next to 3 mm neighbours it is not rougher; neighbours that are not ground do not
+    /// count, and without them the cell is not judged.
+    #[test]
+    fn a_sparse_cell_is_judged_with_its_ground_neighbours() {
+        let grid = FineGrid::new(&super::super::params::LabelParams::default());
+        let n = grid.n_cells();
+        let c = 10 * grid.sectors as usize + 5;
+        let mut nb = [0usize; 8];
+        let k = neighbours(&grid, c, &mut nb);
+        assert_eq!(k, 8);
+        let s = Smoothness {
+            median_m: 0.003,
+            cell_sd_m: 0.001,
+        };
+        let r = RoughnessParams {
+            max_std_sigma: 1.0,
+            min_std_m: 0.008,
+            ..Default::default()
+        };
+        let mut stats = vec![CellStats::default(); n];
+        let mut ground = vec![false; n];
+        stats[c].n_ground = 2;
+        ground[c] = true;
+        for &m in &nb[..k] {
+            (stats[m].n_ground, stats[m].res_z, stats[m].res_dof) = (6, 0.02, 3);
+            ground[m] = true;
+        }
+        assert!(s.rougher(&stats, &ground, &grid, c, &r));
+        for &m in &nb[..k] {
+            stats[m].res_z = 0.003;
+        }
+        assert!(!s.rougher(&stats, &ground, &grid, c, &r));
+        for &m in &nb[..k] {
+            (stats[m].res_z, ground[m]) = (0.02, false);
+        }
+        assert!(!s.rougher(&stats, &ground, &grid, c, &r));
     }
 
     /// The reference is the median and robust spread of the cells of at least MIN_POINTS
