@@ -107,6 +107,18 @@ fn knobs(start: &LabelParams) -> Vec<Knob> {
             hi: 3.0,
         },
         Knob {
+            get: |p| p.roughness.max_std_sigma,
+            set: |p, v| p.roughness.max_std_sigma = v,
+            lo: 0.25,
+            hi: 4.0,
+        },
+        Knob {
+            get: |p| p.roughness.min_std_m,
+            set: |p, v| p.roughness.min_std_m = v,
+            lo: 0.002,
+            hi: 0.02,
+        },
+        Knob {
             get: |p| p.grow.point_above_m,
             set: |p, v| p.grow.point_above_m = v,
             lo: 0.08,
