@@ -33,10 +33,9 @@ pub struct RoadCells {
     pub road_h: Vec<f32>,
     /// The fitted road surface, when there is one.
     pub surface: Option<Surface>,
-    /// The seed road's intensity when intensity is used.
-    pub intensity_ref: Option<Brightness>,
-    /// The seed road's scatter of heights when the smoothness test is on.
-    pub smooth_ref: Option<Smoothness>,
+    /// What the seed road looks like: its intensity when intensity is used, its scatter of
+    /// heights when the smoothness test is on.
+    pub refs: curbs::RoadRefs,
 }
 
 impl RoadCells {
@@ -53,20 +52,11 @@ impl RoadCells {
     ) {
         let (stats, ground) = (&gc.stats, &gc.ground);
         self.seeds = seeds::seed_cells(&g.centres, stats, ground, p, lev.yaw);
-        let intensity_ref =
-            intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p));
-        self.intensity_ref = intensity_ref;
-        let smooth_ref = (p.roughness.max_std_sigma > 0.0)
-            .then(|| {
-                let seed_cells = (0..stats.len()).filter(|&c| self.seeds[c]);
-                Smoothness::from_seeds(seed_cells.map(|c| (stats[c].res_z, stats[c].n_ground)))
-            })
-            .flatten();
-        self.smooth_ref = smooth_ref;
         let refs = curbs::RoadRefs {
-            brightness: intensity_ref,
-            smoothness: smooth_ref,
+            brightness: intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p)),
+            smoothness: seed_smoothness(gc, &self.seeds, p),
         };
+        self.refs = refs;
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(
                 &g.fine,
@@ -127,7 +117,7 @@ impl RoadCells {
     /// intensity bound (another surface: terrain, paving); false without intensity.
     pub fn brighter_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {
         let st = &gc.stats[c];
-        self.intensity_ref.is_some_and(|b| {
+        self.refs.brightness.is_some_and(|b| {
             b.brighter(
                 b.median,
                 st.mean_i,
@@ -146,7 +136,8 @@ impl RoadCells {
         g: &Grids,
         p: &LabelParams,
     ) -> bool {
-        self.smooth_ref
+        self.refs
+            .smoothness
             .is_some_and(|s| s.rougher(&gc.stats, &gc.ground, &g.fine, c, &p.roughness))
     }
 
@@ -174,6 +165,15 @@ impl RoadCells {
             }
         }
     }
+}
+
+/// The seed road's scatter of heights (None when the smoothness test is off).
+fn seed_smoothness(gc: &GroundCells, seeds: &[bool], p: &LabelParams) -> Option<Smoothness> {
+    if p.roughness.max_std_sigma <= 0.0 {
+        return None;
+    }
+    let seed_cells = gc.stats.iter().zip(seeds).filter(|(_, &s)| s);
+    Smoothness::from_seeds(seed_cells.map(|(st, _)| (st.res_z, st.n_ground)))
 }
 
 /// The seed road's intensity: its ground points' intensities and its cells' means.

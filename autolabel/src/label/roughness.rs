@@ -120,9 +120,8 @@ impl SourceMeans {
 
 /// Compute the statistics of every cell. `cell[i]` is the cell of point `i` (`u32::MAX` for
 /// none), `cand[i]` whether it is a ground candidate, `az[i]` and `r[i]` its azimuth
-/// (radians) and range (metres), `band`
-/// the height above the cell's lowest candidate up to which candidates count as the cell's
-/// ground (metres).
+/// (radians) and range (metres), `band` the height above the cell's lowest candidate up to
+/// which candidates count as the cell's ground (metres).
 ///
 /// `sources` (empty for one scan) holds where each scan's points start in a cloud gathered
 /// from several: `std_z` is then the ground's spread about each scan's own mean in the cell,

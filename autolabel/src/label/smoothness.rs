@@ -5,8 +5,9 @@
 //! surface's texture); returns from grass scatter through the sward, so grass at road level
 //! scatters more, range after range, while the road's scatter falls with range (grazing rays
 //! put less of the range noise into height). A cell's scatter is its heights' spread about a
-//! line along its arc ([`super::roughness::CellStats::res_z`]), so that the camber and grade
-//! across a wide far cell do not count. The reference is the seed road's own scatter (the
+//! plane through the cell, height against azimuth and range
+//! ([`super::roughness::CellStats::res_z`]), so that the camber and grade across a wide far
+//! cell and the offsets between its rings do not count. The reference is the seed road's own scatter (the
 //! median over its cells), so the test follows the sensor's noise instead of a fixed height.
 //! Road cells' scatters vary about it: from cell to cell (patchy asphalt, cracks; the seed
 //! cells' robust spread) and because a scatter estimated from `n` heights is itself uncertain
@@ -32,23 +33,17 @@ pub struct Smoothness {
     pub cell_sd_m: f32,
 }
 
-/// Fewest seed cells for a reference (fewer: no test), as [`robust_stats`] needs.
-const MIN_SEED_CELLS: usize = 20;
-
 /// Fewest ground points in a cell whose scatter counts (the reference's cells and judged ones).
 pub const MIN_POINTS: u32 = 4;
 
 impl Smoothness {
-    /// From the seed cells' scatters (`(res_z, n_ground)`); None with fewer than 20 cells of
-    /// at least [`MIN_POINTS`] points.
+    /// From the seed cells' scatters (`(res_z, n_ground)`); None with fewer cells of at least
+    /// [`MIN_POINTS`] points than [`robust_stats`] needs (20).
     pub fn from_seeds(cells: impl Iterator<Item = (f32, u32)>) -> Option<Self> {
         let mut v: Vec<f32> = cells
             .filter(|&(_, n)| n >= MIN_POINTS)
             .map(|(s, _)| s)
             .collect();
-        if v.len() < MIN_SEED_CELLS {
-            return None;
-        }
         let (median_m, cell_sd_m) = robust_stats(&mut v)?;
         Some(Self {
             median_m,
