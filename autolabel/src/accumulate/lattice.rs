@@ -3,9 +3,10 @@
 //! order) and the queries (the same for another cloud, also in order) are walked together.
 //! An entry within `radius` of a query lies at most `ceil(radius / side)` cubes from the
 //! query's cube along each axis, so each query looks at a `(2 reach + 1)^2` block of
-//! columns; in each column the entries within reach in height are one contiguous run of the
-//! sorted entries, and the run's start only moves forward as the queries advance (one
-//! cursor per column offset). No tree is built, and no search descends one.
+//! columns. The entries' distinct columns are listed once, in order; for each x offset the
+//! block's columns are one contiguous run of that list and their entries one contiguous run
+//! of the entries, whose ends only move forward as the queries advance (two cursors per x
+//! offset). No tree is built, and no search descends one.
 
 /// Cube index of a point: `floor(v / side)` per axis (`floor_i32` of [`super::vote`]).
 pub type Cube = [i32; 3];
@@ -23,17 +24,63 @@ pub struct Lattice<'a> {
 /// An entry found for a query: its squared distance (m^2) and its index.
 pub type Found = (f32, u32);
 
-/// A cube as one integer, `(x, y, z)` in 32 bits each from bit 32 up (an i32 with its sign
-/// bit flipped orders as a u32): the lattice's order is the integers' order.
+/// A column `(x, y)` as one integer (an i32 with its sign bit flipped orders as a u32): the
+/// lattice's column order is the integers' order.
 #[inline]
-fn pack(c: &Cube) -> u128 {
-    let f = |v: i32| (v as u32 ^ 0x8000_0000) as u128;
-    (f(c[0]) << 96) | (f(c[1]) << 64) | (f(c[2]) << 32)
+fn column(x: i32, y: i32) -> u64 {
+    let f = |v: i32| u64::from(v as u32 ^ 0x8000_0000);
+    (f(x) << 32) | f(y)
+}
+
+/// The entries' columns: each distinct `(x, y)` in order, where its entries start (plus
+/// the end), and every entry's height index.
+struct Columns {
+    keys: Vec<u64>,
+    starts: Vec<usize>,
+    z: Vec<i32>,
+}
+
+impl Columns {
+    fn of(cubes: &[Cube]) -> Self {
+        let mut keys = Vec::new();
+        let mut starts = Vec::new();
+        for (j, c) in cubes.iter().enumerate() {
+            let key = column(c[0], c[1]);
+            if keys.last() != Some(&key) {
+                keys.push(key);
+                starts.push(j);
+            }
+        }
+        starts.push(cubes.len());
+        let z = cubes.iter().map(|c| c[2]).collect();
+        Self { keys, starts, z }
+    }
+}
+
+/// Insert `e` into `found` (ascending by distance, then index), keeping the `k` first
+/// (every one for `k = 0`).
+#[inline]
+fn keep_nearest(found: &mut Vec<Found>, k: usize, e: Found) {
+    let before = |a: &Found, b: &Found| a.0 < b.0 || (a.0 == b.0 && a.1 < b.1);
+    if k > 0 && found.len() == k {
+        if !before(&e, &found[k - 1]) {
+            return;
+        }
+        found.pop();
+    }
+    found.push(e);
+    let mut i = found.len() - 1;
+    while i > 0 && before(&e, &found[i - 1]) {
+        found[i] = found[i - 1];
+        i -= 1;
+    }
+    found[i] = e;
 }
 
 impl Lattice<'_> {
     /// For every query `q` (cubes ascending, as the entries), call `f(q, found)` with its
-    /// `k` nearest entries within `radius` (all of them when fewer), in no particular order.
+    /// `k` nearest entries within `radius` (all of them when fewer; every one for `k = 0`),
+    /// nearest first (equal distances by index).
     pub fn sweep(
         &self,
         queries: &[Cube],
@@ -42,46 +89,46 @@ impl Lattice<'_> {
         k: usize,
         mut f: impl FnMut(usize, &[Found]),
     ) {
-        let keys: Vec<u128> = self.cubes.iter().map(pack).collect();
-        let n = keys.len();
+        let cols = Columns::of(self.cubes);
+        let n = cols.keys.len();
         let r = self.reach.max(0);
-        let side = (2 * r + 1) as usize;
-        let mut cursor = vec![0usize; side * side];
+        // Per x offset, the columns (x + dx, y - r) ..= (x + dx, y + r) are one run of the
+        // column list and their entries one run of the entries: two cursors per offset, the
+        // run's first column and the one after its last, which only move forward as the
+        // queries advance.
+        let mut first = vec![0usize; (2 * r + 1) as usize];
+        let mut past = vec![0usize; (2 * r + 1) as usize];
         let r2 = radius * radius;
         let mut found: Vec<Found> = Vec::new();
         for (qi, (qc, q)) in queries.iter().zip(centroids).enumerate() {
-            let qk = pack(qc);
-            let (a, b, c) = ((qk >> 96) as u32, (qk >> 64) as u32, (qk >> 32) as u32);
-            let (z_lo, z_hi) = (c.saturating_sub(r as u32), c.saturating_add(r as u32));
+            let (y_lo, y_hi) = (qc[1].saturating_sub(r), qc[1].saturating_add(r));
+            let (z_lo, z_hi) = (qc[2].saturating_sub(r), qc[2].saturating_add(r));
             found.clear();
-            for (ci, cur) in cursor.iter_mut().enumerate() {
-                let dx = (ci / side) as i32 - r;
-                let dy = (ci % side) as i32 - r;
-                let (Some(x), Some(y)) = (a.checked_add_signed(dx), b.checked_add_signed(dy))
-                else {
+            for ((dx, a), b) in (-r..=r).zip(first.iter_mut()).zip(past.iter_mut()) {
+                let Some(x) = qc[0].checked_add(dx) else {
                     continue;
                 };
-                let column = ((x as u128) << 32) | y as u128;
-                let start = (column << 64) | ((z_lo as u128) << 32);
-                while *cur < n && keys[*cur] < start {
-                    *cur += 1;
+                let (lo, hi) = (column(x, y_lo), column(x, y_hi));
+                while *a < n && cols.keys[*a] < lo {
+                    *a += 1;
                 }
-                for (j, &key) in keys.iter().enumerate().skip(*cur) {
-                    if key >> 64 != column || (key >> 32) as u32 > z_hi {
-                        break;
+                *b = (*b).max(*a);
+                while *b < n && cols.keys[*b] <= hi {
+                    *b += 1;
+                }
+                for j in cols.starts[*a]..cols.starts[*b] {
+                    let z = cols.z[j];
+                    if z < z_lo || z > z_hi {
+                        continue;
                     }
                     let e = self.centroids[j];
                     let d2 = (q[0] - e[0]) * (q[0] - e[0])
                         + (q[1] - e[1]) * (q[1] - e[1])
                         + (q[2] - e[2]) * (q[2] - e[2]);
                     if d2 <= r2 {
-                        found.push((d2, j as u32));
+                        keep_nearest(&mut found, k, (d2, j as u32));
                     }
                 }
-            }
-            if found.len() > k && k > 0 {
-                found.select_nth_unstable_by(k - 1, |u, v| u.0.total_cmp(&v.0));
-                found.truncate(k);
             }
             f(qi, &found);
         }
@@ -136,14 +183,11 @@ mod tests {
                     .map(|(j, e)| ((0..3).map(|a| (q[a] - e[a]).powi(2)).sum(), j as u32))
                     .filter(|&(d2, _)| d2 <= radius * radius)
                     .collect();
-                want.sort_by(|a, b| a.0.total_cmp(&b.0));
+                // Nearest first, equal distances by index: the same entries in the same order
+                // (the distances computed alike, so equal to the bit).
+                want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                 want.truncate(k);
-                let mut got = found.to_vec();
-                got.sort_by(|a, b| a.0.total_cmp(&b.0));
-                assert_eq!(got.len(), want.len(), "query {qi}");
-                for (g, w) in got.iter().zip(&want) {
-                    assert!((g.0 - w.0).abs() < 1e-6, "query {qi}: {g:?} vs {w:?}");
-                }
+                assert_eq!(found, &want[..], "query {qi}");
                 seen += usize::from(!found.is_empty());
             });
             assert!(seen > 1000, "{seen} queries found neighbours");
