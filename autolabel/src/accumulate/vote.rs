@@ -81,14 +81,17 @@ fn floor_i32(t: f32) -> i32 {
     }
 }
 
-fn centroid(xyz: &[[f32; 3]], group: &[u32]) -> [f32; 3] {
+/// The mean of the points `group` (at least one), summed in the given order.
+fn centroid(xyz: &[[f32; 3]], group: impl Iterator<Item = u32>) -> [f32; 3] {
     let mut c = [0.0f32; 3];
-    for &i in group {
+    let mut n = 0usize;
+    for i in group {
+        n += 1;
         for (a, v) in c.iter_mut().zip(xyz[i as usize]) {
             *a += v;
         }
     }
-    c.map(|v| v / group.len() as f32)
+    c.map(|v| v / n as f32)
 }
 
 /// The index of a label among the three that vote (unknown does not).
@@ -103,6 +106,65 @@ fn slot(l: u16) -> Option<usize> {
 
 const LABELS: [u16; 3] = [ROAD, OTHER_GROUND, NOT_GROUND];
 
+/// The cubes of one vote, from one grouping of the cloud: the entries (the labelled points
+/// that can be a neighbour of a voted point, at least `min_range_m - vote_radius_m` from the
+/// sensor: each cube's centroid and label counts) and the queries (the scan's points at
+/// least `min_range_m` from it: each cube's centroid and points), both in cube order.
+#[derive(Default)]
+struct VoteCubes {
+    entries: Vec<Cube>,
+    entry_centroids: Vec<[f32; 3]>,
+    counts: Vec<[f32; 3]>,
+    queries: Vec<Cube>,
+    query_centroids: Vec<[f32; 3]>,
+    /// The queries' points, cube by cube: `points[starts[q]..starts[q + 1]]`.
+    points: Vec<u32>,
+    starts: Vec<usize>,
+}
+
+impl VoteCubes {
+    fn of(xyz: &[[f32; 3]], labels: &[u16], own: usize, p: &AccumulateParams) -> Self {
+        let d2: Vec<f32> = xyz
+            .iter()
+            .map(|q| q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+            .collect();
+        let far = |i: usize, r: f32| d2[i].is_finite() && d2[i] >= r * r;
+        let reach = (p.min_range_m - p.vote_radius_m).max(0.0);
+        let entry = |i: u32| slot(labels[i as usize]).is_some() && far(i as usize, reach);
+        let query = |i: u32| (i as usize) < own && far(i as usize, p.min_range_m);
+        let (order, starts, cubes) =
+            voxel_groups(xyz, p.vote_voxel_m, |i| entry(i as u32) || query(i as u32));
+        let mut v = VoteCubes {
+            starts: vec![0],
+            ..Default::default()
+        };
+        for (w, cube) in starts.windows(2).zip(&cubes) {
+            let g = &order[w[0]..w[1]];
+            if g.iter().any(|&i| entry(i)) {
+                let members = || g.iter().copied().filter(|&i| entry(i));
+                let mut c = [0.0f32; 3];
+                for i in members() {
+                    if let Some(s) = slot(labels[i as usize]) {
+                        c[s] += 1.0;
+                    }
+                }
+                v.entries.push(*cube);
+                v.entry_centroids.push(centroid(xyz, members()));
+                v.counts.push(c);
+            }
+            let first = v.points.len();
+            v.points.extend(g.iter().copied().filter(|&i| query(i)));
+            if v.points.len() > first {
+                v.queries.push(*cube);
+                v.query_centroids
+                    .push(centroid(xyz, v.points[first..].iter().copied()));
+                v.starts.push(v.points.len());
+            }
+        }
+        v
+    }
+}
+
 /// The labels of the scan's `own` points (the first of `xyz`), voted in the accumulated
 /// cloud `xyz` labelled `labels`; a point whose neighbours disagree gets `fallback[i]`, a
 /// point nearer than `min_range_m` (no neighbour scan reaches there) keeps its own label.
@@ -113,79 +175,57 @@ pub fn vote(
     fallback: &[u16],
     p: &AccumulateParams,
 ) -> (Vec<u16>, VoteStats) {
-    let far = |i: usize, r: f32| {
-        let q = xyz[i];
-        let d2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
-        d2.is_finite() && d2 >= r * r
-    };
-    // The tree holds the labelled points that can be a neighbour of a voted point, as one
-    // entry per cube: its centroid and its points' label counts.
-    let reach = (p.min_range_m - p.vote_radius_m).max(0.0);
-    let (order, starts, cubes) = voxel_groups(xyz, p.vote_voxel_m, |i| {
-        slot(labels[i]).is_some() && far(i, reach)
-    });
-    let mut pts = Vec::with_capacity(cubes.len());
-    let mut counts: Vec<[f32; 3]> = Vec::with_capacity(cubes.len());
-    for w in starts.windows(2) {
-        let g = &order[w[0]..w[1]];
-        pts.push(centroid(xyz, g));
-        let mut c = [0.0f32; 3];
-        for &i in g {
-            if let Some(s) = slot(labels[i as usize]) {
-                c[s] += 1.0;
-            }
-        }
-        counts.push(c);
-    }
+    let v = VoteCubes::of(xyz, labels, own, p);
     let mut out = labels[..own].to_vec();
     let mut st = VoteStats::default();
-    if pts.is_empty() {
+    if v.entries.is_empty() {
         return (out, st);
     }
     let lattice = Lattice {
-        cubes: &cubes,
-        centroids: &pts,
+        cubes: &v.entries,
+        centroids: &v.entry_centroids,
         reach: (p.vote_radius_m / p.vote_voxel_m).ceil() as i32,
     };
     let k = p.vote_neighbours.max(1);
-    let (own_order, own_starts, own_cubes) =
-        voxel_groups(&xyz[..own], p.vote_voxel_m, |i| far(i, p.min_range_m));
-    let own_pts: Vec<[f32; 3]> = own_starts
-        .windows(2)
-        .map(|w| centroid(xyz, &own_order[w[0]..w[1]]))
-        .collect();
-    lattice.sweep(&own_cubes, &own_pts, p.vote_radius_m, k, |q, found| {
-        let group = &own_order[own_starts[q]..own_starts[q + 1]];
-        let mut wt = [0.0f32; 3];
-        for &(d2, e) in found {
-            let f = 1.0 - d2.sqrt() / p.vote_radius_m;
-            for (a, n) in wt.iter_mut().zip(counts[e as usize]) {
-                *a += f * n;
+    lattice.sweep(
+        &v.queries,
+        &v.query_centroids,
+        p.vote_radius_m,
+        k,
+        |q, found| {
+            let group = &v.points[v.starts[q]..v.starts[q + 1]];
+            let mut wt = [0.0f32; 3];
+            for &(d2, e) in found {
+                let f = 1.0 - d2.sqrt() / p.vote_radius_m;
+                for (a, n) in wt.iter_mut().zip(v.counts[e as usize]) {
+                    *a += f * n;
+                }
             }
-        }
-        let total: f32 = wt.iter().sum();
-        if total <= 0.0 {
-            return;
-        }
-        let (best, wb) = (0..3)
-            .map(|s| (s, wt[s]))
-            .fold((0, -1.0), |a, b| if b.1 > a.1 { b } else { a });
-        let agreed = wb >= p.min_agreement * total;
-        for &i in group {
-            let i = i as usize;
-            st.voted += 1;
-            let new = if agreed {
-                LABELS[best]
-            } else {
-                st.disagreed += 1;
-                fallback[i]
-            };
-            if new != out[i] {
-                st.changed += 1;
+            let total: f32 = wt.iter().sum();
+            if total <= 0.0 {
+                return;
             }
-            out[i] = new;
-        }
-    });
+            let (best, wb) =
+                (0..3)
+                    .map(|s| (s, wt[s]))
+                    .fold((0, -1.0), |a, b| if b.1 > a.1 { b } else { a });
+            let agreed = wb >= p.min_agreement * total;
+            for &i in group {
+                let i = i as usize;
+                st.voted += 1;
+                let new = if agreed {
+                    LABELS[best]
+                } else {
+                    st.disagreed += 1;
+                    fallback[i]
+                };
+                if new != out[i] {
+                    st.changed += 1;
+                }
+                out[i] = new;
+            }
+        },
+    );
     (out, st)
 }
 
