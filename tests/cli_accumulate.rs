@@ -236,3 +236,76 @@ fn accumulate_reports_bad_and_missing_poses() {
     assert!(out.join("labels/000003.label").is_file());
     assert!(!out.join("labels/000004.label").exists());
 }
+
+/// Labels of a `.label` file, classes only.
+fn classes(path: &Path) -> Vec<u16> {
+    let b = std::fs::read(path).unwrap();
+    b.chunks(4)
+        .map(|c| (u32::from_le_bytes([c[0], c[1], c[2], c[3]]) & 0xFFFF) as u16)
+        .collect()
+}
+
+fn manifest(ds: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(ds.join("manifest.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn project_accumulate_adds_the_neighbours_ground_and_reruns_know_it() {
+    let t = tempfile::tempdir().unwrap();
+    let seq = drive(t.path());
+    let labels = seq.join("labels");
+    let project = |out: &Path, extra: &[&str]| {
+        let mut a = vec!["project", "--drive", s(&seq), "--labels", s(&labels)];
+        a.extend(["--out", s(out)]);
+        a.extend(extra);
+        run(&a)
+    };
+    let (alone, with) = (t.path().join("alone"), t.path().join("with"));
+    ok(&project(&alone, &[]));
+    let o = project(&with, &["--accumulate", "1"]);
+    assert!(ok(&o).contains("neighbouring scans:"));
+    let (m0, m1) = (manifest(&alone), manifest(&with));
+    let total = |m: &serde_json::Value, k: &str| m["totals"][k].as_u64().unwrap();
+    assert_eq!(total(&m0, "neighbour_points"), 0);
+    assert!(total(&m1, "road_points") > total(&m0, "road_points"));
+    assert_eq!(total(&m1, "neighbours_missing"), 0);
+    // Frame 0's one neighbour is frame 1: every ground point of frame 1's (ground-truth)
+    // labels comes along, nothing else.
+    let ground = [40u16, 44, 48, 49, 60, 72];
+    let want = classes(&labels.join("000001.label"))
+        .iter()
+        .filter(|c| ground.contains(c))
+        .count() as u64;
+    let s0 = m1["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["frame"] == "000000")
+        .unwrap();
+    assert_eq!(s0["counts"]["neighbour_points"].as_u64().unwrap(), want);
+    assert_eq!(s0["accumulated"].as_u64().unwrap(), 1);
+    // A rerun asking the same skips every frame; one asking otherwise redoes them.
+    assert!(ok(&project(&with, &["--accumulate", "1"])).contains("5 skipped"));
+    let again = ok(&project(&with, &[]));
+    assert!(again.contains("5 frames projected, 0 skipped"), "{again}");
+    assert_eq!(total(&manifest(&with), "neighbour_points"), 0);
+    // Without poses: a note, and each scan alone.
+    std::fs::remove_file(seq.join("poses.txt")).unwrap();
+    let bare = t.path().join("bare");
+    let o = project(&bare, &["--accumulate", "1"]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no poses.txt"), "{err}");
+    assert_eq!(total(&manifest(&bare), "neighbour_points"), 0);
+    // --accumulate without --labels is a usage error.
+    let o = run(&[
+        "project",
+        "--drive",
+        s(&seq),
+        "--out",
+        s(&bare),
+        "--accumulate",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -31,7 +31,7 @@ pub fn drive_poses(
     };
     let Some(found) = calib::Poses::find(dir) else {
         progress.note(&format!(
-            "{} has no poses.txt (with calib.txt): --accumulate needs the drive's poses; labelling scan by scan",
+            "{} has no poses.txt (with calib.txt): --accumulate needs the drive's poses; going scan by scan",
             dir.display()
         ));
         return Ok(None);

@@ -71,8 +71,15 @@ pub struct PointPixel {
 /// Per-frame statistics (point counts unless named pixels).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct FrameCounts {
-    /// Points in the scan.
+    /// Points in the scan (with the neighbours' below, when projected with them).
     pub points: usize,
+    /// Ground points of neighbouring scans projected with the scan
+    /// ([`crate::dataset::Neighbours`]); 0 for a scan alone.
+    #[serde(default)]
+    pub neighbour_points: usize,
+    /// Neighbouring scans left out (no scan, labels or pose).
+    #[serde(default)]
+    pub neighbours_missing: usize,
     /// Points with depth greater than `min_depth` (for a camera with distortion, also within
     /// the radius where its distortion polynomial is valid; see `calib::Distortion`).
     pub in_front: usize,
@@ -227,6 +234,8 @@ pub fn project_frame(
     let count = |m: &GrayImage| m.as_raw().iter().filter(|&&v| v != 0).count();
     let counts = FrameCounts {
         points: n,
+        neighbour_points: 0,
+        neighbours_missing: 0,
         in_front,
         in_image,
         occluded,

@@ -63,6 +63,7 @@ fn kitti_object_dataset_layout_counts_and_resume() {
         evocargo: true,
         val_every: 2,
         force: false,
+        neighbours: None,
     };
     let none = |_: &str, _: &FrameOutcome| {};
     let s = build_dataset(&opts, &none).unwrap();
@@ -185,6 +186,7 @@ fn kitti_road_gt_is_converted_magenta_to_255() {
         evocargo: true,
         val_every: 5,
         force: false,
+        neighbours: None,
     };
     let s = build_dataset(&opts, &|_: &str, _: &FrameOutcome| {}).unwrap();
     assert!(s.failed.is_empty(), "{:?}", s.failed);
@@ -252,6 +254,7 @@ fn every_calibrated_camera_with_an_image_folder_is_used() {
         evocargo: false,
         val_every: 5,
         force: false,
+        neighbours: None,
     };
     let s = build_dataset(&opts, &|_: &str, _: &FrameOutcome| {}).unwrap();
     assert_eq!(
@@ -318,6 +321,7 @@ fn nuscenes_sample_into_six_cameras_equals_numpy() {
         evocargo: false,
         val_every: 5,
         force: false,
+        neighbours: None,
     };
     let s = build_dataset(&opts, &|_: &str, _: &FrameOutcome| {}).unwrap();
     assert!(s.failed.is_empty(), "{:?}", s.failed);

@@ -187,7 +187,8 @@ fn self_check_warning<'a>(
 /// Projects the labelled drive into the dataset folder `out` (every `val_every`-th frame
 /// `val`; 0 = none), with the calibration `calib` recorded in the manifest. The frames named
 /// in `unlabelled` (whose labelling failed, already reported) are left out quietly: the
-/// manifest lists them as failed; any other failed frame fails the stage.
+/// manifest lists them as failed; any other failed frame fails the stage. With `neighbours`,
+/// each scan's neighbouring scans' labelled ground is projected with it.
 #[allow(clippy::too_many_arguments)]
 pub fn project_drive(
     drive: &dyn drives::Drive,
@@ -198,6 +199,7 @@ pub fn project_drive(
     val_every: usize,
     what: &str,
     unlabelled: &[String],
+    neighbours: Option<projector::dataset::Neighbours>,
 ) -> Result<DatasetSummary> {
     let opts = DatasetOptions {
         drive: drive.root().to_path_buf(),
@@ -209,6 +211,7 @@ pub fn project_drive(
         evocargo: false,
         val_every,
         force: true,
+        neighbours,
     };
     let n = drive.frames().len();
     let pb = crate::ui::progress(n as u64, what);
@@ -242,6 +245,30 @@ pub fn project_drive(
         );
     }
     Ok(summary)
+}
+
+/// What `--accumulate K` projects with each scan: its K neighbours on either side, by the
+/// drive's poses; `None` for K = 0, or with a note when the drive has no poses (each scan is
+/// then projected alone). Poses that cannot be read are an error.
+pub fn projection_neighbours(
+    drive: &dyn drives::Drive,
+    scans: usize,
+) -> Result<Option<projector::dataset::Neighbours>> {
+    /// Prints the notes of the pose lookup.
+    struct Notes;
+    impl pipeline::Progress for Notes {
+        fn start(&self, _: usize) {}
+        fn tick(&self) {}
+        fn failed(&self, _: &str, _: &pipeline::PipelineError) {}
+        fn note(&self, text: &str) {
+            eprintln!("note: {text}");
+        }
+    }
+    if scans == 0 {
+        return Ok(None);
+    }
+    let poses = pipeline::accumulate::drive_poses(drive, &Notes)?;
+    Ok(poses.map(|poses| projector::dataset::Neighbours { scans, poses }))
 }
 
 /// Opens the drive at `path` with its layout detected from its files.

@@ -21,8 +21,8 @@
 mod report;
 
 use crate::chain::{
-    compose, label_drive, open_drive, project_drive, simulate_drive, train_model, Compose,
-    LabelSummary, Source,
+    compose, label_drive, open_drive, project_drive, projection_neighbours, simulate_drive,
+    train_model, Compose, LabelSummary, Source,
 };
 
 use crate::chain::stages::{write_atomic, Stages};
@@ -62,6 +62,10 @@ pub struct Args {
     /// Print the effective config (defaults, `--quick`, `--config` applied) as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Label and project the training and lidar drives' scans with their K neighbours on
+    /// either side (overrides the config's `accumulate`).
+    #[arg(long)]
+    pub accumulate: Option<usize>,
 }
 
 /// Everything the demo is configured by (written to `DIR/config.toml`).
@@ -126,6 +130,11 @@ pub struct DemoConfig {
     /// 2D fractions of the `--sweep`: that share of the training drive's dense masks on top of
     /// the lidar drive's auto-labels (each 0..1; 1 is the mix model). Default `[0, 0.25, 0.5, 1]`.
     pub sweep_fractions: Vec<f64>,
+    /// Scans on either side that each scan of the training and lidar drives is labelled and
+    /// projected with (`label --accumulate K`, `project --accumulate K`, by the simulated
+    /// poses); the validation drive is scored on its dense masks and not affected. Default 0:
+    /// scan by scan.
+    pub accumulate: usize,
 }
 
 impl Default for DemoConfig {
@@ -154,6 +163,7 @@ impl Default for DemoConfig {
             parking_probability: None,
             negatives: trainer::data::Negatives::TopHalf,
             sweep_fractions: vec![0.0, 0.25, 0.5, 1.0],
+            accumulate: 0,
         }
     }
 }
@@ -353,6 +363,9 @@ fn effective_config(a: &Args) -> Result<DemoConfig> {
             .try_into()
             .map_err(|e| super::usage::usage(format!("{}: bad demo config: {e}", c.display())))?;
     }
+    if let Some(k) = a.accumulate {
+        cfg.accumulate = k;
+    }
     cfg.validate()?;
     Ok(cfg)
 }
@@ -396,8 +409,12 @@ pub fn run(a: Args) -> Result<()> {
         })?;
     }
     let lparams = crate::cmd::label::load_params(&cfg.sensor, None)?;
+    // The training and lidar drives' scans with their neighbours, when asked.
+    let accumulate = |w: &str| if w == "val" { 0 } else { cfg.accumulate };
     for (w, ply) in [("train", cfg.ply_frames), ("lidar", 0), ("val", 0)] {
         stage(&mut st, &format!("label-{w}"), || {
+            let mut lparams = lparams.clone();
+            lparams.accumulate.scans = accumulate(w);
             let s = label_drive(
                 open_drive(&drive(w))?.as_ref(),
                 (&cfg.sensor, &lparams),
@@ -426,8 +443,10 @@ pub fn run(a: Args) -> Result<()> {
     let pparams = projector::ProjectParams::default();
     for w in ["train", "lidar", "val"] {
         stage(&mut st, &format!("project-{w}"), || {
+            let d = open_drive(&drive(w))?;
+            let neighbours = projection_neighbours(d.as_ref(), accumulate(w))?;
             project_drive(
-                open_drive(&drive(w))?.as_ref(),
+                d.as_ref(),
                 &out.join("labels").join(w).join("labels"),
                 &drive(w).join("calib.txt"),
                 &out.join("dataset").join(w),
@@ -435,6 +454,7 @@ pub fn run(a: Args) -> Result<()> {
                 0,
                 &format!("proj {w}"),
                 &[],
+                neighbours,
             )
             .map(|_| ())
         })?;

@@ -70,6 +70,12 @@ pub struct Args {
     /// Redo frames whose outputs already exist.
     #[arg(long)]
     pub force: bool,
+    /// Project each scan with the labelled ground (road, sidewalk, terrain, ...) of its K
+    /// neighbouring scans on either side, brought into its frame by the drive's poses: denser
+    /// far road in every image (the labels of `label --accumulate K` suit best). Needs
+    /// --labels; a drive without poses is projected scan by scan, with a note.
+    #[arg(long, requires = "labels")]
+    pub accumulate: Option<usize>,
 }
 
 /// The shard part of `project`'s report (`shards/K-of-N.json`): per drive of the work list, the
@@ -119,13 +125,14 @@ fn drive_options(
     d: &DriveEntry,
     drive: &dyn drives::Drive,
     params: &ProjectParams,
-) -> DatasetOptions {
+) -> Result<DatasetOptions> {
     let calib = args.calib.clone().unwrap_or_else(|| drive.calib_path(0));
     let labels = match (&args.labels, args.drives.is_some()) {
         (Some(l), true) => Some(d.out_dir(l).join("labels")),
         (l, _) => l.clone(),
     };
-    DatasetOptions {
+    let neighbours = crate::chain::projection_neighbours(drive, args.accumulate.unwrap_or(0))?;
+    Ok(DatasetOptions {
         drive: d.path.clone(),
         labels,
         calib,
@@ -135,7 +142,8 @@ fn drive_options(
         evocargo: args.format.is_some(),
         val_every: args.val_every,
         force: args.force,
-    }
+        neighbours,
+    })
 }
 
 /// Run the subcommand.
@@ -161,7 +169,7 @@ pub fn run(args: Args) -> Result<()> {
     let (mut manifests, mut failed, mut done, mut skipped) = (vec![], vec![], 0, 0);
     let mut interrupted = 0;
     for ((d, share), drive) in work.drives.iter().zip(&shares).zip(&opened) {
-        let opts = drive_options(&args, d, drive.as_ref(), &params);
+        let opts = drive_options(&args, d, drive.as_ref(), &params)?;
         if args.shard.is_none() {
             let dirs = projector::dataset::output_dirs();
             let dirs: Vec<&str> = dirs.iter().map(String::as_str).collect();
@@ -258,6 +266,12 @@ fn report(summary: &projector::dataset::DatasetSummary, out: &Path) {
         "points: {} in image, {} occluded, {} unknown skipped, {} kept ({} road); pixels: {} road, {} points",
         t.in_image, t.occluded, t.unknown_skipped, t.kept, t.road_points, t.road_pixels, t.point_pixels
     );
+    if t.neighbour_points > 0 || t.neighbours_missing > 0 {
+        println!(
+            "neighbouring scans: {} ground points projected with their scans ({} neighbours left out: no scan, labels or pose)",
+            t.neighbour_points, t.neighbours_missing
+        );
+    }
     let sec = &summary.seconds;
     println!(
         "time summed over threads: read {:.2} s, project {:.3} s, encode+write {:.2} s",

@@ -64,6 +64,11 @@ pub struct Args {
     /// Also write the labelled scans as coloured PLY (DIR/labels/ply).
     #[arg(long)]
     pub ply: bool,
+    /// Label each scan with its K neighbouring scans on either side, by the drive's poses (as
+    /// `label --accumulate K`), and project their labelled ground with it (as `project
+    /// --accumulate K`). Default: the label config's `accumulate.scans` (0: scan by scan).
+    #[arg(long)]
+    pub accumulate: Option<usize>,
 }
 
 fn train_params(a: &Args) -> Result<TrainParams> {
@@ -102,7 +107,11 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     let calib = a.calib.clone().unwrap_or_else(|| drive.calib_path(0));
-    let lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
+    let mut lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
+    if let Some(k) = a.accumulate {
+        lparams.accumulate.scans = k;
+    }
+    let neighbours = crate::chain::projection_neighbours(drive.as_ref(), lparams.accumulate.scans)?;
     let _lock = crate::fsutil::lock_folder(&a.out)?;
     crate::ui::watch_interrupts()?;
     let mut st = Stages::load(&a.out)?;
@@ -182,6 +191,7 @@ pub fn run(a: Args) -> Result<()> {
             5,
             "project",
             &unlabelled,
+            neighbours.clone(),
         )?;
         println!(
             "projected {} samples ({} kept points, {} road)",

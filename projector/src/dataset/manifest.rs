@@ -31,6 +31,10 @@ pub struct SampleRecord {
     pub split: String,
     /// Whether the `--format evocargo` files were written for this sample.
     pub evocargo: bool,
+    /// Neighbouring scans on either side whose labelled ground was projected with the scan
+    /// (K of `project --accumulate K`; 0: the scan alone).
+    #[serde(default)]
+    pub accumulated: usize,
     /// Projection statistics.
     pub counts: FrameCounts,
     /// With a dense mask: how many of the kept road points fell on a road pixel of it (the
@@ -120,6 +124,8 @@ pub fn total(samples: &[SampleRecord]) -> FrameCounts {
     for s in samples {
         let c = &s.counts;
         t.points += c.points;
+        t.neighbour_points += c.neighbour_points;
+        t.neighbours_missing += c.neighbours_missing;
         t.in_front += c.in_front;
         t.in_image += c.in_image;
         t.occluded += c.occluded;

@@ -26,6 +26,7 @@
 pub mod drive;
 pub mod error;
 pub mod manifest;
+pub mod neighbours;
 pub mod npy;
 pub mod sanity;
 pub mod write;
@@ -39,6 +40,7 @@ use rayon::prelude::*;
 pub use drive::{CalibSource, GtKind};
 pub use error::{DatasetError, FrameError};
 pub use manifest::{FailedFrame, Manifest, SampleRecord};
+pub use neighbours::Neighbours;
 
 use crate::{project_frame, ProjectParams};
 
@@ -63,6 +65,9 @@ pub struct DatasetOptions {
     pub val_every: usize,
     /// Redo frames whose outputs exist.
     pub force: bool,
+    /// Project the labelled ground of each frame's neighbouring scans with it (needs
+    /// `labels`); `None`: each scan alone.
+    pub neighbours: Option<Neighbours>,
 }
 
 /// What happened to one frame.
@@ -354,6 +359,9 @@ impl FrameCtx<'_> {
             if (self.opts.evocargo && !r.evocargo) || r.split != self.split {
                 return None;
             }
+            if r.accumulated != self.opts.neighbours.as_ref().map_or(0, |n| n.scans) {
+                return None;
+            }
             let all_there = [&r.image, &r.road, &r.points, &r.overlay]
                 .iter()
                 .all(|p| self.opts.out.join(p).is_file());
@@ -389,6 +397,50 @@ impl FrameCtx<'_> {
         write::write_atomic(&path, bytes).map_err(self.io(&path))
     }
 
+    /// Frame `index`'s labels from `dir/<frame>.label`, checked against its `points`.
+    fn read_labels(&self, dir: &Path, index: usize, points: usize) -> Result<Vec<u32>, FrameError> {
+        let f = &self.drive.frames()[index];
+        let path = dir.join(format!("{}.label", f.name));
+        if !path.is_file() {
+            return Err(FrameError::NoLabels {
+                frame: f.name.clone(),
+                path,
+            });
+        }
+        autolabel::io::labels::read_labels_for(&path, f.scan.file(), points).map_err(|source| {
+            FrameError::Labels {
+                frame: f.name.clone(),
+                source,
+            }
+        })
+    }
+
+    /// Append the labelled ground of this frame's neighbouring scans to its `cloud` and
+    /// `labels`: `(points added, neighbours left out)`; a neighbour whose scan or labels
+    /// cannot be read (a frame that failed to label) is left out.
+    fn add_neighbours(
+        &self,
+        nb: &Neighbours,
+        dir: &Path,
+        cloud: &mut autolabel::PointCloud,
+        labels: &mut Vec<u32>,
+    ) -> (usize, usize) {
+        let (mut added, mut missing) = (0, 0);
+        for j in nb.of(self.index, self.drive.frames().len()) {
+            let other = self.drive.read_scan(j).ok();
+            let other_labels = other
+                .as_ref()
+                .and_then(|o| self.read_labels(dir, j, o.len()).ok());
+            match (other, other_labels, nb.relative(self.index, j)) {
+                (Some(o), Some(ol), Some(t)) => {
+                    added += neighbours::append_ground(cloud, labels, &o, &ol, &t)
+                }
+                _ => missing += 1,
+            }
+        }
+        (added, missing)
+    }
+
     fn run(&self) -> Result<Vec<SampleRecord>, FrameError> {
         let frame = self.frame.to_string();
         let t_read = Instant::now();
@@ -396,23 +448,17 @@ impl FrameCtx<'_> {
             .drive
             .read_scan(self.index)
             .map_err(|e| self.read_err(e))?;
-        let labels = match &self.opts.labels {
+        let mut cloud = cloud;
+        let mut labels = match &self.opts.labels {
             None => None,
-            Some(dir) => {
-                let path = dir.join(format!("{frame}.label"));
-                if !path.is_file() {
-                    return Err(FrameError::NoLabels { frame, path });
-                }
-                Some(
-                    autolabel::io::labels::read_labels_for(&path, self.scan, cloud.len()).map_err(
-                        |source| FrameError::Labels {
-                            frame: frame.clone(),
-                            source,
-                        },
-                    )?,
-                )
-            }
+            Some(dir) => Some(self.read_labels(dir, self.index, cloud.len())?),
         };
+        let mut along = (0, 0);
+        if let (Some(nb), Some(dir), Some(l)) =
+            (&self.opts.neighbours, &self.opts.labels, &mut labels)
+        {
+            along = self.add_neighbours(nb, dir, &mut cloud, l);
+        }
         let rig = self.drive.rig(self.index).map_err(|e| self.read_err(e))?;
         // Check every camera before writing anything, so a bad frame leaves no partial outputs.
         let mut prepared = Vec::with_capacity(self.cameras.len());
@@ -495,13 +541,16 @@ impl FrameCtx<'_> {
         let mut records = Vec::with_capacity(prepared.len());
         for (cam, img_path, img, gt) in prepared {
             let t_project = Instant::now();
-            let masks = project_frame(&cloud, labels.as_deref(), &cam, &self.opts.params).map_err(
-                |source| FrameError::Project {
+            let mut masks = project_frame(&cloud, labels.as_deref(), &cam, &self.opts.params)
+                .map_err(|source| FrameError::Project {
                     frame: frame.clone(),
                     camera: cam.name.clone(),
                     source,
-                },
-            )?;
+                })?;
+            (
+                masks.counts.neighbour_points,
+                masks.counts.neighbours_missing,
+            ) = along;
             Timers::add(&self.timers.project, t_project);
             let t_write = Instant::now();
             records.push(self.write_sample(&cam.name, &img_path, &img, gt.as_ref(), &masks)?);
@@ -582,6 +631,7 @@ impl FrameCtx<'_> {
             overlay: rel("overlay"),
             split: self.split.to_string(),
             evocargo: self.opts.evocargo,
+            accumulated: self.opts.neighbours.as_ref().map_or(0, |n| n.scans),
             counts: masks.counts,
             road_points_on_gt: gt.map(|g| {
                 masks

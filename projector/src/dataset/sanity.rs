@@ -102,6 +102,7 @@ mod tests {
             overlay: String::new(),
             split: "train".into(),
             evocargo: false,
+            accumulated: 0,
             counts: FrameCounts {
                 points: 120_000,
                 in_front,

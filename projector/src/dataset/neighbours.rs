@@ -1,0 +1,151 @@
+//! Neighbouring scans projected with each scan (`project --accumulate K`): the labelled ground
+//! of the K scans before and after it, brought into its frame by the drive's lidar poses, so
+//! that the image gets the far road those scans saw from nearer (a single scan's far rings lie
+//! metres apart). Only ground points come along (road, lane marking, parking, sidewalk, other
+//! ground, terrain: the static part of a scene); a car, a pedestrian or a wall seen at another
+//! time would land where the image may show something else. What the scan itself sees in front
+//! of that ground (its own vehicles, poles, walls) still hides it through the occlusion filter
+//! ([`crate::project_frame`]).
+
+use autolabel::classes::{class_of, is_ground};
+use autolabel::PointCloud;
+use nalgebra::{Isometry3, Point3};
+
+/// The neighbouring scans of every frame and the drive's poses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Neighbours {
+    /// Scans before and after each frame (K), at least 1.
+    pub scans: usize,
+    /// The lidar pose of each frame of the drive (frame 0 first), in one world frame; frames
+    /// past the end have none and are left out as neighbours.
+    pub poses: Vec<Isometry3<f64>>,
+}
+
+impl Neighbours {
+    /// The neighbours of frame `i` among the drive's `n` frames that have a pose, nearest
+    /// first (before, then after).
+    pub fn of(&self, i: usize, n: usize) -> Vec<usize> {
+        let n = n.min(self.poses.len());
+        if i >= n {
+            return Vec::new();
+        }
+        let mut out = Vec::with_capacity(2 * self.scans);
+        for d in 1..=self.scans {
+            if let Some(j) = i.checked_sub(d) {
+                out.push(j);
+            }
+            if i + d < n {
+                out.push(i + d);
+            }
+        }
+        out
+    }
+
+    /// The transform from frame `j`'s lidar into frame `i`'s.
+    pub fn relative(&self, i: usize, j: usize) -> Option<Isometry3<f64>> {
+        Some(self.poses.get(i)?.inverse() * self.poses.get(j)?)
+    }
+}
+
+/// Append to `cloud` and `labels` (a scan and its labels) the ground points of a neighbouring
+/// scan (`other`, `other_labels`), moved by `to_scan` into the scan's frame; the cloud's
+/// optional fields are dropped (the projection reads positions only). Returns the points added.
+pub fn append_ground(
+    cloud: &mut PointCloud,
+    labels: &mut Vec<u32>,
+    other: &PointCloud,
+    other_labels: &[u32],
+    to_scan: &Isometry3<f64>,
+) -> usize {
+    (cloud.intensity, cloud.ring, cloud.time) = (None, None, None);
+    let before = labels.len();
+    for (i, &l) in other_labels.iter().enumerate().take(other.len()) {
+        if !is_ground(class_of(l)) {
+            continue;
+        }
+        let p = to_scan * Point3::new(other.x[i] as f64, other.y[i] as f64, other.z[i] as f64);
+        cloud.x.push(p.x as f32);
+        cloud.y.push(p.y as f32);
+        cloud.z.push(p.z as f32);
+        labels.push(l);
+    }
+    labels.len() - before
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use autolabel::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    fn cloud(pts: &[[f32; 3]]) -> PointCloud {
+        PointCloud {
+            x: pts.iter().map(|p| p[0]).collect(),
+            y: pts.iter().map(|p| p[1]).collect(),
+            z: pts.iter().map(|p| p[2]).collect(),
+            intensity: Some(vec![0.5; pts.len()]),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn neighbours_stop_at_the_drive_and_its_poses() {
+        let nb = Neighbours {
+            scans: 2,
+            poses: vec![Isometry3::identity(); 5],
+        };
+        assert_eq!(nb.of(0, 5), vec![1, 2]);
+        assert_eq!(nb.of(2, 5), vec![1, 3, 0, 4]);
+        assert_eq!(nb.of(4, 5), vec![3, 2]);
+        // Seven frames, poses for five: frames 5 and 6 neither have nor are neighbours.
+        assert_eq!(nb.of(4, 7), vec![3, 2]);
+        assert!(nb.of(5, 7).is_empty());
+    }
+
+    #[test]
+    fn ground_of_a_neighbour_lands_where_the_poses_put_it() {
+        // The scan's vehicle at the origin of the world; the neighbour 10 m ahead (x), turned
+        // 90 degrees left. A point 5 m ahead of the neighbour (its x) lies 5 m to the left of
+        // it in the world (world y), so at (10, 5) in the scan's frame; heights unchanged.
+        let poses = vec![
+            Isometry3::identity(),
+            Isometry3::from_parts(
+                Translation3::new(10.0, 0.0, 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
+            ),
+        ];
+        let nb = Neighbours { scans: 1, poses };
+        let to_scan = nb.relative(0, 1).unwrap();
+        let mut scan = cloud(&[[3.0, 0.0, -1.7]]);
+        let mut labels = vec![ROAD as u32];
+        let other = cloud(&[
+            [5.0, 0.0, -1.7],
+            [6.0, 1.0, -0.5],
+            [7.0, 0.0, -1.6],
+            [8.0, 0.0, -1.7],
+        ]);
+        // Road with an instance id in the high bits, a car, other ground, unknown.
+        let other_labels = [
+            (7 << 16) | ROAD as u32,
+            NOT_GROUND as u32,
+            OTHER_GROUND as u32,
+            UNKNOWN as u32,
+        ];
+        let added = append_ground(&mut scan, &mut labels, &other, &other_labels, &to_scan);
+        assert_eq!(added, 2);
+        assert_eq!(
+            labels,
+            vec![ROAD as u32, (7 << 16) | ROAD as u32, OTHER_GROUND as u32]
+        );
+        let got: Vec<[f32; 3]> = (0..scan.len())
+            .map(|i| [scan.x[i], scan.y[i], scan.z[i]])
+            .collect();
+        let want = [[3.0, 0.0, -1.7], [10.0, 5.0, -1.7], [10.0, 7.0, -1.6]];
+        for (g, w) in got.iter().zip(&want) {
+            for a in 0..3 {
+                assert!((g[a] - w[a]).abs() < 1e-5, "{got:?}");
+            }
+        }
+        assert!(scan.is_consistent() && scan.intensity.is_none());
+    }
+}
