@@ -262,15 +262,16 @@ fn project_accumulate_adds_the_neighbours_ground_and_reruns_know_it() {
     };
     let (alone, with) = (t.path().join("alone"), t.path().join("with"));
     ok(&project(&alone, &[]));
-    let o = project(&with, &["--accumulate", "1"]);
+    let exact = ["--accumulate", "1", "--accumulate-min-range", "0"];
+    let o = project(&with, &exact);
     assert!(ok(&o).contains("neighbouring scans:"));
     let (m0, m1) = (manifest(&alone), manifest(&with));
     let total = |m: &serde_json::Value, k: &str| m["totals"][k].as_u64().unwrap();
     assert_eq!(total(&m0, "neighbour_points"), 0);
     assert!(total(&m1, "road_points") > total(&m0, "road_points"));
     assert_eq!(total(&m1, "neighbours_missing"), 0);
-    // Frame 0's one neighbour is frame 1: every ground point of frame 1's (ground-truth)
-    // labels comes along, nothing else.
+    // Frame 0's one neighbour is frame 1: from 0 m on, every ground point of frame 1's
+    // (ground-truth) labels comes along, nothing else.
     let ground = [40u16, 44, 48, 49, 60, 72];
     let want = classes(&labels.join("000001.label"))
         .iter()
@@ -284,8 +285,16 @@ fn project_accumulate_adds_the_neighbours_ground_and_reruns_know_it() {
         .unwrap();
     assert_eq!(s0["counts"]["neighbour_points"].as_u64().unwrap(), want);
     assert_eq!(s0["accumulated"].as_u64().unwrap(), 1);
-    // A rerun asking the same skips every frame; one asking otherwise redoes them.
-    assert!(ok(&project(&with, &["--accumulate", "1"])).contains("5 skipped"));
+    // A rerun asking the same skips every frame; one asking otherwise redoes them: from the
+    // default 15 m on, fewer neighbour points (but some: the drive runs on), then none.
+    assert!(ok(&project(&with, &exact)).contains("5 skipped"));
+    let far = ok(&project(&with, &["--accumulate", "1"]));
+    assert!(far.contains("5 frames projected, 0 skipped"), "{far}");
+    let n_far = total(&manifest(&with), "neighbour_points");
+    assert!(
+        n_far > 0 && n_far < total(&m1, "neighbour_points"),
+        "{n_far}"
+    );
     let again = ok(&project(&with, &[]));
     assert!(again.contains("5 frames projected, 0 skipped"), "{again}");
     assert_eq!(total(&manifest(&with), "neighbour_points"), 0);

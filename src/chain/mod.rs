@@ -248,11 +248,13 @@ pub fn project_drive(
 }
 
 /// What `--accumulate K` projects with each scan: its K neighbours on either side, by the
-/// drive's poses; `None` for K = 0, or with a note when the drive has no poses (each scan is
-/// then projected alone). Poses that cannot be read are an error.
+/// drive's poses, their points from `min_range_m` on; `None` for K = 0, or with a note when
+/// the drive has no poses (each scan is then projected alone). Poses that cannot be read are
+/// an error.
 pub fn projection_neighbours(
     drive: &dyn drives::Drive,
     scans: usize,
+    min_range_m: f32,
 ) -> Result<Option<projector::dataset::Neighbours>> {
     /// Prints the notes of the pose lookup.
     struct Notes;
@@ -268,7 +270,11 @@ pub fn projection_neighbours(
         return Ok(None);
     }
     let poses = pipeline::accumulate::drive_poses(drive, &Notes)?;
-    Ok(poses.map(|poses| projector::dataset::Neighbours { scans, poses }))
+    Ok(poses.map(|poses| projector::dataset::Neighbours {
+        scans,
+        poses,
+        min_range_m,
+    }))
 }
 
 /// Opens the drive at `path` with its layout detected from its files.

@@ -444,7 +444,8 @@ pub fn run(a: Args) -> Result<()> {
     for w in ["train", "lidar", "val"] {
         stage(&mut st, &format!("project-{w}"), || {
             let d = open_drive(&drive(w))?;
-            let neighbours = projection_neighbours(d.as_ref(), accumulate(w))?;
+            let min_range = lparams.accumulate.min_range_m;
+            let neighbours = projection_neighbours(d.as_ref(), accumulate(w), min_range)?;
             project_drive(
                 d.as_ref(),
                 &out.join("labels").join(w).join("labels"),
@@ -634,6 +635,13 @@ pub fn run(a: Args) -> Result<()> {
             "\nAuto-labels on the training scans against the simulator's classes: road precision {:.2}%, \
              recall {:.2}%, IoU {:.2}%.\n",
             r.precision, r.recall, r.iou
+        );
+    }
+    if cfg.accumulate > 0 {
+        md += &format!(
+            "\nThe training and lidar drives' scans were labelled and projected with their {} \
+             neighbouring scans on either side (`--accumulate {}`, by the simulated poses).\n",
+            cfg.accumulate, cfg.accumulate
         );
     }
     if a.sweep {

@@ -76,6 +76,10 @@ pub struct Args {
     /// --labels; a drive without poses is projected scan by scan, with a note.
     #[arg(long, requires = "labels")]
     pub accumulate: Option<usize>,
+    /// With --accumulate: neighbours' points nearer than this to the scan's sensor are left
+    /// out (the scan alone is dense there), metres; default the labeller's 15.
+    #[arg(long, requires = "accumulate")]
+    pub accumulate_min_range: Option<f32>,
 }
 
 /// The shard part of `project`'s report (`shards/K-of-N.json`): per drive of the work list, the
@@ -131,7 +135,16 @@ fn drive_options(
         (Some(l), true) => Some(d.out_dir(l).join("labels")),
         (l, _) => l.clone(),
     };
-    let neighbours = crate::chain::projection_neighbours(drive, args.accumulate.unwrap_or(0))?;
+    let min_range = args
+        .accumulate_min_range
+        .unwrap_or(autolabel::accumulate::AccumulateParams::default().min_range_m);
+    if !(min_range.is_finite() && min_range >= 0.0) {
+        return Err(super::usage::usage(format!(
+            "--accumulate-min-range {min_range}: must be a finite number of metres >= 0"
+        )));
+    }
+    let neighbours =
+        crate::chain::projection_neighbours(drive, args.accumulate.unwrap_or(0), min_range)?;
     Ok(DatasetOptions {
         drive: d.path.clone(),
         labels,

@@ -111,7 +111,9 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(k) = a.accumulate {
         lparams.accumulate.scans = k;
     }
-    let neighbours = crate::chain::projection_neighbours(drive.as_ref(), lparams.accumulate.scans)?;
+    let acc = &lparams.accumulate;
+    let neighbours =
+        crate::chain::projection_neighbours(drive.as_ref(), acc.scans, acc.min_range_m)?;
     let _lock = crate::fsutil::lock_folder(&a.out)?;
     crate::ui::watch_interrupts()?;
     let mut st = Stages::load(&a.out)?;

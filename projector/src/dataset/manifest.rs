@@ -35,6 +35,10 @@ pub struct SampleRecord {
     /// (K of `project --accumulate K`; 0: the scan alone).
     #[serde(default)]
     pub accumulated: usize,
+    /// With `accumulated`: the range from the scan's sensor from which on the neighbours'
+    /// points came along, metres ([`super::Neighbours::min_range_m`]).
+    #[serde(default)]
+    pub accumulated_from_m: f32,
     /// Projection statistics.
     pub counts: FrameCounts,
     /// With a dense mask: how many of the kept road points fell on a road pixel of it (the

@@ -359,7 +359,7 @@ impl FrameCtx<'_> {
             if (self.opts.evocargo && !r.evocargo) || r.split != self.split {
                 return None;
             }
-            if r.accumulated != self.opts.neighbours.as_ref().map_or(0, |n| n.scans) {
+            if (r.accumulated, r.accumulated_from_m) != self.accumulation() {
                 return None;
             }
             let all_there = [&r.image, &r.road, &r.points, &r.overlay]
@@ -395,6 +395,15 @@ impl FrameCtx<'_> {
     fn write(&self, rel: &str, bytes: &[u8]) -> Result<(), FrameError> {
         let path = self.opts.out.join(rel);
         write::write_atomic(&path, bytes).map_err(self.io(&path))
+    }
+
+    /// The neighbouring scans on either side projected with each scan and the range they
+    /// start at (`(0, 0.0)`: none).
+    fn accumulation(&self) -> (usize, f32) {
+        self.opts
+            .neighbours
+            .as_ref()
+            .map_or((0, 0.0), |n| (n.scans, n.min_range_m))
     }
 
     /// Frame `index`'s labels from `dir/<frame>.label`, checked against its `points`.
@@ -433,7 +442,7 @@ impl FrameCtx<'_> {
                 .and_then(|o| self.read_labels(dir, j, o.len()).ok());
             match (other, other_labels, nb.relative(self.index, j)) {
                 (Some(o), Some(ol), Some(t)) => {
-                    added += neighbours::append_ground(cloud, labels, &o, &ol, &t)
+                    added += neighbours::append_ground(cloud, labels, (&o, &ol), &t, nb.min_range_m)
                 }
                 _ => missing += 1,
             }
@@ -631,7 +640,8 @@ impl FrameCtx<'_> {
             overlay: rel("overlay"),
             split: self.split.to_string(),
             evocargo: self.opts.evocargo,
-            accumulated: self.opts.neighbours.as_ref().map_or(0, |n| n.scans),
+            accumulated: self.accumulation().0,
+            accumulated_from_m: self.accumulation().1,
             counts: masks.counts,
             road_points_on_gt: gt.map(|g| {
                 masks

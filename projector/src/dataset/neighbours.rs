@@ -1,7 +1,9 @@
 //! Neighbouring scans projected with each scan (`project --accumulate K`): the labelled ground
 //! of the K scans before and after it, brought into its frame by the drive's lidar poses, so
 //! that the image gets the far road those scans saw from nearer (a single scan's far rings lie
-//! metres apart). Only ground points come along (road, lane marking, parking, sidewalk, other
+//! metres apart). Near the scan's sensor, where the scan alone is dense, the neighbours add
+//! nothing but their own labelling's errors: only their points at least `min_range_m` from
+//! it come along (as in the labelling of `label --accumulate`). Only ground points come along (road, lane marking, parking, sidewalk, other
 //! ground, terrain: the static part of a scene); a car, a pedestrian or a wall seen at another
 //! time would land where the image may show something else. What the scan itself sees in front
 //! of that ground (its own vehicles, poles, walls) still hides it through the occlusion filter
@@ -19,6 +21,9 @@ pub struct Neighbours {
     /// The lidar pose of each frame of the drive (frame 0 first), in one world frame; frames
     /// past the end have none and are left out as neighbours.
     pub poses: Vec<Isometry3<f64>>,
+    /// Neighbours' points nearer than this to the scan's sensor are left out (the scan alone
+    /// is dense there), metres; the labeller's `accumulate.min_range_m` (default 15).
+    pub min_range_m: f32,
 }
 
 impl Neighbours {
@@ -48,15 +53,17 @@ impl Neighbours {
 }
 
 /// Append to `cloud` and `labels` (a scan and its labels) the ground points of a neighbouring
-/// scan (`other`, `other_labels`), moved by `to_scan` into the scan's frame; the cloud's
-/// optional fields are dropped (the projection reads positions only). Returns the points added.
+/// scan (`other`, `other_labels`), moved by `to_scan` into the scan's frame, those at least
+/// `min_range_m` from its sensor; the cloud's optional fields are dropped (the projection
+/// reads positions only). Returns the points added.
 pub fn append_ground(
     cloud: &mut PointCloud,
     labels: &mut Vec<u32>,
-    other: &PointCloud,
-    other_labels: &[u32],
+    (other, other_labels): (&PointCloud, &[u32]),
     to_scan: &Isometry3<f64>,
+    min_range_m: f32,
 ) -> usize {
+    let min_r2 = f64::from(min_range_m) * f64::from(min_range_m);
     (cloud.intensity, cloud.ring, cloud.time) = (None, None, None);
     let before = labels.len();
     for (i, &l) in other_labels.iter().enumerate().take(other.len()) {
@@ -64,6 +71,9 @@ pub fn append_ground(
             continue;
         }
         let p = to_scan * Point3::new(other.x[i] as f64, other.y[i] as f64, other.z[i] as f64);
+        if !(p.coords.norm_squared() >= min_r2) {
+            continue;
+        }
         cloud.x.push(p.x as f32);
         cloud.y.push(p.y as f32);
         cloud.z.push(p.z as f32);
@@ -93,6 +103,7 @@ mod tests {
         let nb = Neighbours {
             scans: 2,
             poses: vec![Isometry3::identity(); 5],
+            min_range_m: 15.0,
         };
         assert_eq!(nb.of(0, 5), vec![1, 2]);
         assert_eq!(nb.of(2, 5), vec![1, 3, 0, 4]);
@@ -114,7 +125,11 @@ mod tests {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
             ),
         ];
-        let nb = Neighbours { scans: 1, poses };
+        let nb = Neighbours {
+            scans: 1,
+            poses,
+            min_range_m: 9.0,
+        };
         let to_scan = nb.relative(0, 1).unwrap();
         let mut scan = cloud(&[[3.0, 0.0, -1.7]]);
         let mut labels = vec![ROAD as u32];
@@ -123,15 +138,25 @@ mod tests {
             [6.0, 1.0, -0.5],
             [7.0, 0.0, -1.6],
             [8.0, 0.0, -1.7],
+            [0.0, 9.0, -1.7],
         ]);
-        // Road with an instance id in the high bits, a car, other ground, unknown.
+        // Road with an instance id in the high bits, a car, other ground, unknown; and road
+        // beside the neighbour that lands at (1, 0), 2.0 m from the scan's sensor: nearer than
+        // min_range_m (9 m; the first point lands 11.3 m away), left out.
         let other_labels = [
             (7 << 16) | ROAD as u32,
             NOT_GROUND as u32,
             OTHER_GROUND as u32,
             UNKNOWN as u32,
+            ROAD as u32,
         ];
-        let added = append_ground(&mut scan, &mut labels, &other, &other_labels, &to_scan);
+        let added = append_ground(
+            &mut scan,
+            &mut labels,
+            (&other, &other_labels),
+            &to_scan,
+            nb.min_range_m,
+        );
         assert_eq!(added, 2);
         assert_eq!(
             labels,

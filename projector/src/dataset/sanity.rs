@@ -103,6 +103,7 @@ mod tests {
             split: "train".into(),
             evocargo: false,
             accumulated: 0,
+            accumulated_from_m: 0.0,
             counts: FrameCounts {
                 points: 120_000,
                 in_front,
