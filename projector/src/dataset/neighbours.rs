@@ -71,7 +71,8 @@ pub fn append_ground(
             continue;
         }
         let p = to_scan * Point3::new(other.x[i] as f64, other.y[i] as f64, other.z[i] as f64);
-        if !(p.coords.norm_squared() >= min_r2) {
+        let d2 = p.coords.norm_squared();
+        if d2 < min_r2 || !d2.is_finite() {
             continue;
         }
         cloud.x.push(p.x as f32);
