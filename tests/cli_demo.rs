@@ -18,6 +18,14 @@ fn roadlabel(args: &[&str]) -> std::process::Output {
     o
 }
 
+/// `roadlabel ARGS`, whatever its exit status.
+fn roadlabel_status(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_roadlabel"))
+        .args(args)
+        .output()
+        .expect("running roadlabel")
+}
+
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).expect("reading json")).expect("json")
 }
@@ -266,6 +274,15 @@ fn run_labels_projects_and_trains_a_simulated_drive_and_resumes() {
     assert!(err.contains("project: done before, skipped"), "{err}");
     assert!(!err.contains("train: done before"), "{err}");
     assert!(out.join("train/last.safetensors").is_file());
+
+    // A rerun asking for other labelling (here, with neighbouring scans) is refused: the
+    // recorded stages would hand it the old labels.
+    let mut other = args.to_vec();
+    other.extend(["--accumulate", "1"]);
+    let o = roadlabel_status(&other);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("labelled with other settings"), "{err}");
 }
 
 #[test]

@@ -94,6 +94,40 @@ fn train_params(a: &Args) -> Result<TrainParams> {
     Ok(p)
 }
 
+/// The labelling a run folder holds (`DIR/label_settings.toml`: the preset and the effective
+/// label params, `accumulate` with them, which the projection follows too). A rerun that asks
+/// for another is refused: its recorded stages would otherwise hand it the old labels.
+#[derive(serde::Serialize, serde::Deserialize, PartialEq)]
+struct LabelSettings {
+    sensor: String,
+    label: autolabel::label::LabelParams,
+}
+
+fn check_label_settings(
+    out: &std::path::Path,
+    sensor: &str,
+    p: &autolabel::label::LabelParams,
+) -> Result<()> {
+    let now = LabelSettings {
+        sensor: sensor.to_string(),
+        label: p.clone(),
+    };
+    let path = out.join("label_settings.toml");
+    if path.is_file() {
+        let old = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        if toml::from_str::<LabelSettings>(&old).ok().as_ref() != Some(&now) {
+            return Err(super::usage::usage(format!(
+                "{} holds a run labelled with other settings (--sensor, --label-config or --accumulate; see {}): use another --out, or delete the folder",
+                out.display(),
+                path.display()
+            )));
+        }
+        return Ok(());
+    }
+    write_atomic(&path, toml::to_string(&now)?.as_bytes())
+}
+
 /// Run the subcommand.
 pub fn run(a: Args) -> Result<()> {
     let t0 = Instant::now();
@@ -115,6 +149,7 @@ pub fn run(a: Args) -> Result<()> {
     let neighbours =
         crate::chain::projection_neighbours(drive.as_ref(), acc.scans, acc.min_range_m)?;
     let _lock = crate::fsutil::lock_folder(&a.out)?;
+    check_label_settings(&a.out, &a.sensor, &lparams)?;
     crate::ui::watch_interrupts()?;
     let mut st = Stages::load(&a.out)?;
     // A stage is recorded done only when every earlier stage of this run was complete: after a
