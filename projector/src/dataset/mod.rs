@@ -220,40 +220,41 @@ pub fn build_frames_from(
         }
     }
     let timers = Timers::default();
-    let outcomes: Vec<(String, FrameOutcome)> = drive
-        .frames()
-        .par_iter()
-        .enumerate()
-        .filter(|(i, _)| frames.as_ref().is_none_or(|r| r.contains(i)))
-        .map(|(i, f)| {
-            let frame = &f.name;
-            let split = if opts.val_every > 0 && i % opts.val_every == opts.val_every - 1 {
-                "val"
-            } else {
-                "train"
-            };
-            let ctx = FrameCtx {
-                opts,
-                drive,
-                index: i,
-                cameras: &cameras,
-                frame,
-                scan: f.scan.file(),
-                split,
-                timers: &timers,
-            };
-            let outcome = match ctx.resume() {
-                Some(records) => FrameOutcome::Skipped(records),
-                None if durable::interrupt::requested() => FrameOutcome::Interrupted,
-                None => match ctx.run() {
-                    Ok(records) => FrameOutcome::Done(records),
-                    Err(e) => FrameOutcome::Failed(e),
-                },
-            };
-            on_frame(frame, &outcome);
-            (frame.clone(), outcome)
-        })
+    let todo: Vec<usize> = (0..drive.frames().len())
+        .filter(|i| frames.as_ref().is_none_or(|r| r.contains(i)))
         .collect();
+    // With neighbours, frames go in runs whose neighbours' ground is read once per run.
+    let run = match opts.neighbours {
+        Some(_) => NEIGHBOUR_RUN,
+        None => todo.len().max(1),
+    };
+    let mut outcomes: Vec<(String, FrameOutcome)> = Vec::with_capacity(todo.len());
+    for chunk in todo.chunks(run) {
+        let ctxs: Vec<FrameCtx> = chunk
+            .iter()
+            .map(|&i| FrameCtx::new(opts, drive, i, &cameras, &timers))
+            .collect();
+        let resumed: Vec<Option<Vec<SampleRecord>>> = ctxs.par_iter().map(|c| c.resume()).collect();
+        let to_run = ctxs.iter().zip(&resumed).filter(|(_, r)| r.is_none());
+        let ground = neighbour_ground(opts, drive, to_run.map(|(c, _)| c.index), &timers);
+        let chunk_outcomes: Vec<(String, FrameOutcome)> = ctxs
+            .par_iter()
+            .zip(resumed)
+            .map(|(ctx, resumed)| {
+                let outcome = match resumed {
+                    Some(records) => FrameOutcome::Skipped(records),
+                    None if durable::interrupt::requested() => FrameOutcome::Interrupted,
+                    None => match ctx.run(&ground) {
+                        Ok(records) => FrameOutcome::Done(records),
+                        Err(e) => FrameOutcome::Failed(e),
+                    },
+                };
+                on_frame(ctx.frame, &outcome);
+                (ctx.frame.to_string(), outcome)
+            })
+            .collect();
+        outcomes.extend(chunk_outcomes);
+    }
 
     let (mut done, mut skipped, mut interrupted) = (0, 0, 0);
     let (mut samples, mut failed, mut failed_records) = (vec![], vec![], vec![]);
@@ -326,6 +327,64 @@ fn choose_cameras(
     Ok(found)
 }
 
+/// Frames projected together when each takes its neighbours' ground along: the neighbours of
+/// a run are read once for all of its frames.
+const NEIGHBOUR_RUN: usize = 32;
+
+/// Frame `index`'s labels from `dir/<frame>.label`, checked against its `points`.
+fn frame_labels(
+    drive: &dyn drives::Drive,
+    dir: &Path,
+    index: usize,
+    points: usize,
+) -> Result<Vec<u32>, FrameError> {
+    let f = &drive.frames()[index];
+    let path = dir.join(format!("{}.label", f.name));
+    if !path.is_file() {
+        return Err(FrameError::NoLabels {
+            frame: f.name.clone(),
+            path,
+        });
+    }
+    autolabel::io::labels::read_labels_for(&path, f.scan.file(), points).map_err(|source| {
+        FrameError::Labels {
+            frame: f.name.clone(),
+            source,
+        }
+    })
+}
+
+/// The labelled ground of every neighbour of the frames `run` (none without
+/// `opts.neighbours`), each scan and label file read once; one that cannot be read is `None`
+/// (a frame that failed to label: its neighbours go without it and count it missing). The
+/// reading counts in `timers.read`.
+fn neighbour_ground(
+    opts: &DatasetOptions,
+    drive: &dyn drives::Drive,
+    run: impl Iterator<Item = usize>,
+    timers: &Timers,
+) -> neighbours::GroundCache {
+    let (Some(nb), Some(dir)) = (&opts.neighbours, &opts.labels) else {
+        return Default::default();
+    };
+    let n = drive.frames().len();
+    let need: std::collections::BTreeSet<usize> = run.flat_map(|i| nb.of(i, n)).collect();
+    need.into_par_iter()
+        .map(|j| {
+            let t = Instant::now();
+            let scan = drive.read_scan(j).ok();
+            let labels = scan
+                .as_ref()
+                .and_then(|s| frame_labels(drive, dir, j, s.len()).ok());
+            let ground = scan
+                .zip(labels)
+                .map(|(s, l)| neighbours::Ground::of(&s, &l));
+            Timers::add(&timers.read, t);
+            (j, ground)
+        })
+        .collect()
+}
+
 /// Everything one frame needs.
 struct FrameCtx<'a> {
     opts: &'a DatasetOptions,
@@ -338,7 +397,32 @@ struct FrameCtx<'a> {
     timers: &'a Timers,
 }
 
-impl FrameCtx<'_> {
+impl<'a> FrameCtx<'a> {
+    fn new(
+        opts: &'a DatasetOptions,
+        drive: &'a dyn drives::Drive,
+        index: usize,
+        cameras: &'a [String],
+        timers: &'a Timers,
+    ) -> Self {
+        let f = &drive.frames()[index];
+        let v = opts.val_every;
+        Self {
+            opts,
+            drive,
+            index,
+            cameras,
+            frame: &f.name,
+            scan: f.scan.file(),
+            split: if v > 0 && index % v == v - 1 {
+                "val"
+            } else {
+                "train"
+            },
+            timers,
+        }
+    }
+
     fn meta_path(&self, camera: &str) -> PathBuf {
         self.opts
             .out
@@ -406,43 +490,21 @@ impl FrameCtx<'_> {
             .map_or((0, 0.0), |n| (n.scans, n.min_range_m))
     }
 
-    /// Frame `index`'s labels from `dir/<frame>.label`, checked against its `points`.
-    fn read_labels(&self, dir: &Path, index: usize, points: usize) -> Result<Vec<u32>, FrameError> {
-        let f = &self.drive.frames()[index];
-        let path = dir.join(format!("{}.label", f.name));
-        if !path.is_file() {
-            return Err(FrameError::NoLabels {
-                frame: f.name.clone(),
-                path,
-            });
-        }
-        autolabel::io::labels::read_labels_for(&path, f.scan.file(), points).map_err(|source| {
-            FrameError::Labels {
-                frame: f.name.clone(),
-                source,
-            }
-        })
-    }
-
-    /// Append the labelled ground of this frame's neighbouring scans to its `cloud` and
-    /// `labels`: `(points added, neighbours left out)`; a neighbour whose scan or labels
-    /// cannot be read (a frame that failed to label) is left out.
+    /// Append the labelled ground of this frame's neighbouring scans (read into `ground`) to
+    /// its `cloud` and `labels`: `(points added, neighbours left out)`; a neighbour whose
+    /// scan or labels could not be read (a frame that failed to label) is left out.
     fn add_neighbours(
         &self,
         nb: &Neighbours,
-        dir: &Path,
+        ground: &neighbours::GroundCache,
         cloud: &mut autolabel::PointCloud,
         labels: &mut Vec<u32>,
     ) -> (usize, usize) {
         let (mut added, mut missing) = (0, 0);
         for j in nb.of(self.index, self.drive.frames().len()) {
-            let other = self.drive.read_scan(j).ok();
-            let other_labels = other
-                .as_ref()
-                .and_then(|o| self.read_labels(dir, j, o.len()).ok());
-            match (other, other_labels, nb.relative(self.index, j)) {
-                (Some(o), Some(ol), Some(t)) => {
-                    added += neighbours::append_ground(cloud, labels, (&o, &ol), &t, nb.min_range_m)
+            match (ground.get(&j), nb.relative(self.index, j)) {
+                (Some(Some(g)), Some(t)) => {
+                    added += neighbours::append_ground(cloud, labels, g, &t, nb.min_range_m)
                 }
                 _ => missing += 1,
             }
@@ -450,7 +512,9 @@ impl FrameCtx<'_> {
         (added, missing)
     }
 
-    fn run(&self) -> Result<Vec<SampleRecord>, FrameError> {
+    /// Project the frame (with `ground`, its neighbours' ground, when asked for) and write
+    /// its samples.
+    fn run(&self, ground: &neighbours::GroundCache) -> Result<Vec<SampleRecord>, FrameError> {
         let frame = self.frame.to_string();
         let t_read = Instant::now();
         let cloud = self
@@ -460,13 +524,11 @@ impl FrameCtx<'_> {
         let mut cloud = cloud;
         let mut labels = match &self.opts.labels {
             None => None,
-            Some(dir) => Some(self.read_labels(dir, self.index, cloud.len())?),
+            Some(dir) => Some(frame_labels(self.drive, dir, self.index, cloud.len())?),
         };
         let mut along = (0, 0);
-        if let (Some(nb), Some(dir), Some(l)) =
-            (&self.opts.neighbours, &self.opts.labels, &mut labels)
-        {
-            along = self.add_neighbours(nb, dir, &mut cloud, l);
+        if let (Some(nb), Some(l)) = (&self.opts.neighbours, &mut labels) {
+            along = self.add_neighbours(nb, ground, &mut cloud, l);
         }
         let rig = self.drive.rig(self.index).map_err(|e| self.read_err(e))?;
         // Check every camera before writing anything, so a bad frame leaves no partial outputs.

@@ -12,6 +12,7 @@
 use autolabel::classes::{class_of, is_ground};
 use autolabel::PointCloud;
 use nalgebra::{Isometry3, Point3};
+use std::collections::HashMap;
 
 /// The neighbouring scans of every frame and the drive's poses.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,25 +53,50 @@ impl Neighbours {
     }
 }
 
-/// Append to `cloud` and `labels` (a scan and its labels) the ground points of a neighbouring
-/// scan (`other`, `other_labels`), moved by `to_scan` into the scan's frame, those at least
-/// `min_range_m` from its sensor; the cloud's optional fields are dropped (the projection
-/// reads positions only). Returns the points added.
+/// A scan's labelled ground as its neighbours take it along: the positions (its own frame)
+/// and labels of its ground-class points.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Ground {
+    /// Positions, metres.
+    pub xyz: Vec<[f32; 3]>,
+    /// SemanticKITTI labels (instance ids kept).
+    pub labels: Vec<u32>,
+}
+
+impl Ground {
+    /// The ground-class points of `cloud` labelled `labels`.
+    pub fn of(cloud: &PointCloud, labels: &[u32]) -> Self {
+        let mut g = Self::default();
+        for (i, &l) in labels.iter().enumerate().take(cloud.len()) {
+            if is_ground(class_of(l)) {
+                g.xyz.push(cloud.xyz(i));
+                g.labels.push(l);
+            }
+        }
+        g
+    }
+}
+
+/// The ground of the scans that a run of frames takes along, each read once (`None`: its
+/// scan or labels could not be read), by frame index.
+pub type GroundCache = HashMap<usize, Option<Ground>>;
+
+/// Append to `cloud` and `labels` (a scan and its labels) a neighbouring scan's `ground`,
+/// moved by `to_scan` into the scan's frame, the points at least `min_range_m` from its
+/// sensor; the cloud's optional fields are dropped (the projection reads positions only).
+/// Returns the points added.
 pub fn append_ground(
     cloud: &mut PointCloud,
     labels: &mut Vec<u32>,
-    (other, other_labels): (&PointCloud, &[u32]),
+    ground: &Ground,
     to_scan: &Isometry3<f64>,
     min_range_m: f32,
 ) -> usize {
     let min_r2 = f64::from(min_range_m) * f64::from(min_range_m);
     (cloud.intensity, cloud.ring, cloud.time) = (None, None, None);
     let before = labels.len();
-    for (i, &l) in other_labels.iter().enumerate().take(other.len()) {
-        if !is_ground(class_of(l)) {
-            continue;
-        }
-        let p = to_scan * Point3::new(other.x[i] as f64, other.y[i] as f64, other.z[i] as f64);
+    for (q, &l) in ground.xyz.iter().zip(&ground.labels) {
+        let p = to_scan * Point3::new(q[0] as f64, q[1] as f64, q[2] as f64);
         let d2 = p.coords.norm_squared();
         if d2 < min_r2 || !d2.is_finite() {
             continue;
@@ -151,13 +177,13 @@ mod tests {
             UNKNOWN as u32,
             ROAD as u32,
         ];
-        let added = append_ground(
-            &mut scan,
-            &mut labels,
-            (&other, &other_labels),
-            &to_scan,
-            nb.min_range_m,
+        let ground = Ground::of(&other, &other_labels);
+        assert_eq!(
+            ground.labels.len(),
+            3,
+            "road, other ground and road: {ground:?}"
         );
+        let added = append_ground(&mut scan, &mut labels, &ground, &to_scan, nb.min_range_m);
         assert_eq!(added, 2);
         assert_eq!(
             labels,
