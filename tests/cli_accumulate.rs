@@ -298,6 +298,29 @@ fn project_accumulate_adds_the_neighbours_ground_and_reruns_know_it() {
     let again = ok(&project(&with, &[]));
     assert!(again.contains("5 frames projected, 0 skipped"), "{again}");
     assert_eq!(total(&manifest(&with), "neighbour_points"), 0);
+    // Poses for frames 0-2 only: the frames past them, and their neighbours, go without and
+    // say so (frame 3: no pose, both neighbours missing; frame 2: neighbour 3 missing).
+    let poses = std::fs::read_to_string(seq.join("poses.txt")).unwrap();
+    let three: String = poses.lines().take(3).map(|l| format!("{l}\n")).collect();
+    std::fs::write(seq.join("poses.txt"), three).unwrap();
+    let short = t.path().join("short");
+    let o = project(&short, &["--accumulate", "1"]);
+    assert!(ok(&o).contains("neighbours left out"));
+    let m = manifest(&short);
+    let missing = |frame: &str| {
+        m["samples"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["frame"] == frame)
+            .unwrap()["counts"]["neighbours_missing"]
+            .as_u64()
+            .unwrap()
+    };
+    assert_eq!(
+        (missing("000001"), missing("000002"), missing("000003")),
+        (0, 1, 2)
+    );
     // Without poses: a note, and each scan alone.
     std::fs::remove_file(seq.join("poses.txt")).unwrap();
     let bare = t.path().join("bare");

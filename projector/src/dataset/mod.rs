@@ -368,7 +368,11 @@ fn neighbour_ground(
         return Default::default();
     };
     let n = drive.frames().len();
-    let need: std::collections::BTreeSet<usize> = run.flat_map(|i| nb.of(i, n)).collect();
+    // Neighbours without a pose are not read: they are counted missing.
+    let need: std::collections::BTreeSet<usize> = run
+        .flat_map(|i| nb.of(i, n))
+        .filter(|&j| j < nb.poses.len())
+        .collect();
     need.into_par_iter()
         .map(|j| {
             let t = Instant::now();

@@ -28,13 +28,10 @@ pub struct Neighbours {
 }
 
 impl Neighbours {
-    /// The neighbours of frame `i` among the drive's `n` frames that have a pose, nearest
-    /// first (before, then after).
+    /// The neighbours of frame `i` among the drive's `n` frames, nearest first (before, then
+    /// after), whether or not they have a pose: one without (or a frame `i` without) has no
+    /// [`Neighbours::relative`] transform and is counted missing, not passed over.
     pub fn of(&self, i: usize, n: usize) -> Vec<usize> {
-        let n = n.min(self.poses.len());
-        if i >= n {
-            return Vec::new();
-        }
         let mut out = Vec::with_capacity(2 * self.scans);
         for d in 1..=self.scans {
             if let Some(j) = i.checked_sub(d) {
@@ -47,7 +44,7 @@ impl Neighbours {
         out
     }
 
-    /// The transform from frame `j`'s lidar into frame `i`'s.
+    /// The transform from frame `j`'s lidar into frame `i`'s; `None` when either has no pose.
     pub fn relative(&self, i: usize, j: usize) -> Option<Isometry3<f64>> {
         Some(self.poses.get(i)?.inverse() * self.poses.get(j)?)
     }
@@ -135,9 +132,11 @@ mod tests {
         assert_eq!(nb.of(0, 5), vec![1, 2]);
         assert_eq!(nb.of(2, 5), vec![1, 3, 0, 4]);
         assert_eq!(nb.of(4, 5), vec![3, 2]);
-        // Seven frames, poses for five: frames 5 and 6 neither have nor are neighbours.
-        assert_eq!(nb.of(4, 7), vec![3, 2]);
-        assert!(nb.of(5, 7).is_empty());
+        // Seven frames, poses for five: frames 5 and 6 are neighbours without a transform
+        // (counted missing), and a frame past the poses has none to any neighbour.
+        assert_eq!(nb.of(4, 7), vec![3, 5, 2, 6]);
+        assert!(nb.relative(4, 3).is_some());
+        assert!(nb.relative(4, 5).is_none() && nb.relative(5, 4).is_none());
     }
 
     #[test]
