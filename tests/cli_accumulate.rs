@@ -116,20 +116,20 @@ fn accumulate_labels_every_scan_with_its_neighbours() {
 
 /// Where the neighbours disagree, a point keeps its own label in the accumulated labelling by
 /// default; with `on_disagreement = "unknown"` it becomes unknown. The vote is the same, so
-/// the two runs differ exactly at the disagreed points whose own label was not unknown.
+/// the two runs differ exactly at the disagreed points whose own label was not unknown (the
+/// temporal vote, which would relabel unknown points, is off in both).
 #[test]
 fn disagreed_points_keep_their_window_label_by_default() {
     let t = tempfile::tempdir().unwrap();
     let seq = drive(t.path());
     let (win, unk) = (t.path().join("window"), t.path().join("unknown"));
-    let cfg = t.path().join("unknown.toml");
-    std::fs::write(&cfg, "[accumulate]\non_disagreement = \"unknown\"\n").unwrap();
-    for (out, extra) in [(&win, None), (&unk, Some(&cfg))] {
+    let (cfg_w, cfg_u) = (t.path().join("window.toml"), t.path().join("unknown.toml"));
+    let off = "[accumulate]\ntemporal_voxel_m = 0.0\n";
+    std::fs::write(&cfg_w, off).unwrap();
+    std::fs::write(&cfg_u, format!("{off}on_disagreement = \"unknown\"\n")).unwrap();
+    for (out, cfg) in [(&win, &cfg_w), (&unk, &cfg_u)] {
         let mut args = vec!["label", s(&seq), "--out", s(out), "--sensor", "vlp-16"];
-        args.extend(["--accumulate", "2"]);
-        if let Some(c) = extra {
-            args.extend(["--config", s(c)]);
-        }
+        args.extend(["--accumulate", "2", "--config", s(cfg)]);
         ok(&run(&args));
     }
     let (mut disagreed, mut differ, mut extra_unknown) = (0u64, 0u64, 0i64);
@@ -156,6 +156,59 @@ fn disagreed_points_keep_their_window_label_by_default() {
     assert!(disagreed > 0, "no point's neighbours disagreed");
     assert!(differ > 0 && differ <= disagreed, "{differ} of {disagreed}");
     assert_eq!(differ as i64, extra_unknown);
+}
+
+/// The temporal vote: the labels with it differ from those without it exactly at the points
+/// it counts (ground points changed, unknown points labelled), no not-ground point changes,
+/// and labelling the drive in shards gives the same labels as one run (the frames at a
+/// shard's edge are voted by the same neighbours' labels).
+#[test]
+fn the_temporal_vote_changes_what_it_counts_and_shards_agree_with_one_run() {
+    let t = tempfile::tempdir().unwrap();
+    let seq = drive(t.path());
+    let (on, off) = (t.path().join("on"), t.path().join("off"));
+    let cfg = t.path().join("off.toml");
+    std::fs::write(&cfg, "[accumulate]\ntemporal_voxel_m = 0.0\n").unwrap();
+    let base = ["label", s(&seq), "--sensor", "vlp-16", "--accumulate", "2"];
+    ok(&run(&[&base[..], &["--out", s(&on)]].concat()));
+    ok(&run(
+        &[&base[..], &["--out", s(&off), "--config", s(&cfg)]].concat()
+    ));
+    let frames = ["000000", "000001", "000002", "000003", "000004"];
+    let (mut counted, mut differ) = (0u64, 0u64);
+    for (i, f) in frames.iter().copied().enumerate() {
+        // The frame and up to 2 on either side of it, of 5.
+        let window = 1 + i.min(2) + (4 - i).min(2);
+        let st = &stats(&on, f)["accumulate"]["temporal"];
+        assert_eq!(st["scans"].as_u64().unwrap(), window as u64, "{f}");
+        counted += st["changed"].as_u64().unwrap() + st["unknown_labelled"].as_u64().unwrap();
+        assert_eq!(stats(&off, f)["accumulate"]["temporal"]["scans"], 0);
+        let (a, b) = (
+            classes(&on.join(format!("labels/{f}.label"))),
+            classes(&off.join(format!("labels/{f}.label"))),
+        );
+        for (x, y) in a.iter().zip(&b) {
+            if x != y {
+                differ += 1;
+                assert_ne!(*y, 99, "{f}: a not-ground point changed");
+            }
+        }
+    }
+    assert!(differ > 0, "the temporal vote changed no label");
+    assert_eq!(differ, counted);
+    let sharded = t.path().join("sharded");
+    for k in ["0/2", "1/2"] {
+        ok(&run(
+            &[&base[..], &["--out", s(&sharded), "--shard", k]].concat()
+        ));
+    }
+    for f in frames {
+        let (a, b) = (
+            on.join(format!("labels/{f}.label")),
+            sharded.join(format!("labels/{f}.label")),
+        );
+        assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), "{f}");
+    }
 }
 
 #[test]

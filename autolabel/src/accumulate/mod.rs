@@ -26,11 +26,13 @@ pub mod free_space;
 pub mod lattice;
 pub mod params;
 pub mod radix;
+pub mod temporal;
 pub mod vote;
 pub mod window;
 
 pub use drive::{label_drive, AccumulateError};
 pub use params::{AccumulateParams, OnDisagreement};
+pub use temporal::TemporalStats;
 pub use vote::VoteStats;
 pub use window::Neighbour;
 
@@ -63,12 +65,18 @@ pub struct AccumulateStats {
     pub neighbours_apart: usize,
     /// The vote's counts.
     pub vote: VoteStats,
+    /// The temporal vote's counts (zeros when it is off).
+    #[serde(default)]
+    pub temporal: TemporalStats,
     /// Time spent on the range image and gathering, milliseconds.
     pub ms_gather: f64,
     /// Time spent labelling (the accumulated cloud, and the scan alone), milliseconds.
     pub ms_label: f64,
     /// Time spent voting (tree and queries), milliseconds.
     pub ms_vote: f64,
+    /// Time spent on the temporal vote (splatting the scan and voting it), milliseconds.
+    #[serde(default)]
+    pub ms_temporal: f64,
 }
 
 /// One accumulated scan: the scan's labels (one per point of the scan) with the labelling's
@@ -89,6 +97,15 @@ pub struct Accumulator {
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Give `result` the scan's `labels` (one per point) and count them in its stats.
+fn set_labels(result: &mut LabelResult, labels: Vec<u16>) {
+    let c = Counts::of(&labels);
+    result.stats.points = labels.len();
+    (result.stats.road, result.stats.other_ground) = (c.road, c.other_ground);
+    (result.stats.not_ground, result.stats.unknown) = (c.not_ground, c.unknown);
+    result.labels = labels;
 }
 
 impl Accumulator {
@@ -134,11 +151,7 @@ impl Accumulator {
         let xyz = g.cloud.xyz_vec();
         let (labels, vote) = vote::vote(&xyz, &acc.labels, g.own, fallback, p);
         let ms_vote = ms(t2);
-        let c = Counts::of(&labels);
-        acc.labels = labels;
-        acc.stats.points = scan.len();
-        (acc.stats.road, acc.stats.other_ground) = (c.road, c.other_ground);
-        (acc.stats.not_ground, acc.stats.unknown) = (c.not_ground, c.unknown);
+        set_labels(&mut acc, labels);
         acc.stats.ms_total = ms(t0);
         acc.warnings.extend(
             g.apart_m
@@ -158,6 +171,7 @@ impl Accumulator {
                 ms_gather,
                 ms_label,
                 ms_vote,
+                ..Default::default()
             },
         })
     }

@@ -59,6 +59,14 @@ pub struct AccumulateParams {
     /// labelling.
     /// Default true.
     pub align_heights: bool,
+    /// Lattice spacing of the temporal vote ([`super::temporal`]): every scan's labels are
+    /// voted once more by the labels of the scans of its window, in the drive's frame, so that
+    /// a place keeps its label from one scan to the next; metres, 0 turns it off.
+    /// Default 0.3.
+    pub temporal_voxel_m: f32,
+    /// Least summed weight of the temporal vote (in scans) at an unknown point for it to take
+    /// the vote's label. Default 0.5.
+    pub temporal_min_weight: f32,
 }
 
 impl Default for AccumulateParams {
@@ -75,6 +83,8 @@ impl Default for AccumulateParams {
             min_agreement: 0.6,
             on_disagreement: OnDisagreement::Window,
             align_heights: true,
+            temporal_voxel_m: 0.3,
+            temporal_min_weight: 0.5,
         }
     }
 }
@@ -105,6 +115,14 @@ impl AccumulateParams {
         };
         finite_nonneg("accumulate.min_range_m", self.min_range_m)?;
         finite_nonneg("accumulate.free_space_margin_m", self.free_space_margin_m)?;
+        finite_nonneg("accumulate.temporal_min_weight", self.temporal_min_weight)?;
+        if !(self.temporal_voxel_m == 0.0 || (0.05..=5.0).contains(&self.temporal_voxel_m)) {
+            return Err(bad(
+                "accumulate.temporal_voxel_m",
+                self.temporal_voxel_m,
+                "must be 0 (off) or within [0.05, 5] metres",
+            ));
+        }
         for (f, v) in [
             ("accumulate.azimuth_bin_deg", self.azimuth_bin_deg),
             ("accumulate.elevation_bin_deg", self.elevation_bin_deg),

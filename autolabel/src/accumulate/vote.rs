@@ -95,7 +95,7 @@ fn centroid(xyz: &[[f32; 3]], group: impl Iterator<Item = u32>) -> [f32; 3] {
 }
 
 /// The index of a label among the three that vote (unknown does not).
-fn slot(l: u16) -> Option<usize> {
+pub(super) fn slot(l: u16) -> Option<usize> {
     match l {
         ROAD => Some(0),
         OTHER_GROUND => Some(1),
@@ -104,7 +104,7 @@ fn slot(l: u16) -> Option<usize> {
     }
 }
 
-const LABELS: [u16; 3] = [ROAD, OTHER_GROUND, NOT_GROUND];
+pub(super) const LABELS: [u16; 3] = [ROAD, OTHER_GROUND, NOT_GROUND];
 
 /// The cubes of one vote, from one grouping of the cloud: the entries (the labelled points
 /// that can be a neighbour of a voted point, at least `min_range_m - vote_radius_m` from the

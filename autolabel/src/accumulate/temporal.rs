@@ -1,0 +1,371 @@
+//! The temporal vote: labels that agree over time. After every scan of a window has been
+//! labelled with its neighbours ([`super::Accumulator::label_window`]), each scan's points
+//! are voted once more by the labels of the scans around it (itself and the K before and
+//! after), in the drive's frame, so that a place keeps its label from one scan to the next.
+//!
+//! Each scan *splats* its labels (road, other ground, not ground) onto a lattice of
+//! spacing `temporal_voxel_m` in the drive's frame: a point adds its trilinear weights to the
+//! 8 lattice nodes around it, and a node's weights are scaled so that one scan weighs at most
+//! 1 there (each scan one voter, however densely it saw the place). A point's vote is the
+//! trilinear interpolation, at its position, of the nodes' weights summed over the window.
+//! The rule:
+//! - a point labelled not ground keeps its label;
+//! - a point in a lattice column (`temporal_voxel_m` square in the drive's x, y) in which
+//!   something stands in its own scan (a not-ground point, or points of any label whose
+//!   heights span more than one lattice spacing: within the labeller's `min_range_m` every
+//!   point is unknown) keeps its label: where a vehicle stands in this scan, other scans saw
+//!   the road there, and their vote would turn the vehicle's lowest points to road;
+//! - any other ground point takes whichever of road and other ground has more weight, its
+//!   own label on a tie;
+//! - an unknown point (nearer than the labeller's `preprocess.min_range_m`, or left out by
+//!   it) takes the label with the most weight when the weights around it sum to at least
+//!   `temporal_min_weight` (other scans saw the place from farther away).
+
+use nalgebra::{Isometry3, Point3};
+
+use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
+use crate::PointCloud;
+
+use super::radix::sort_upper_96;
+use super::vote::{slot, LABELS};
+
+/// Bits per axis of a packed lattice node (nodes within 2^20 spacings of the drive's origin,
+/// 314 km at 0.3 m; farther ones are clamped onto that range).
+const AXIS_BITS: u32 = 21;
+const AXIS_HALF: i64 = 1 << (AXIS_BITS - 1);
+
+/// Counts of one temporal vote.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TemporalStats {
+    /// Scans that voted (the scan itself among them).
+    pub scans: usize,
+    /// Ground and unknown points that kept their label because something stands in their
+    /// column in the scan.
+    pub held: usize,
+    /// Ground points whose label the vote changed.
+    pub changed: usize,
+    /// Unknown points the vote gave a label.
+    pub unknown_labelled: usize,
+}
+
+fn pack(n: [i64; 3]) -> u64 {
+    let axis = |v: i64| (v.clamp(-AXIS_HALF, AXIS_HALF - 1) + AXIS_HALF) as u64;
+    (axis(n[0]) << (2 * AXIS_BITS)) | (axis(n[1]) << AXIS_BITS) | axis(n[2])
+}
+
+/// A point of `scan` in the drive's frame, in lattice units.
+fn lattice_position(scan: &PointCloud, pose: &Isometry3<f64>, i: usize, voxel: f64) -> [f64; 3] {
+    let [x, y, z] = scan.xyz(i).map(f64::from);
+    let w = pose * Point3::new(x, y, z);
+    [w.x / voxel, w.y / voxel, w.z / voxel]
+}
+
+/// The 8 lattice nodes around a position (in lattice units) and their trilinear weights;
+/// corner `c` is offset by bit 2 (x), bit 1 (y) and bit 0 (z) of `c`.
+fn corners(u: [f64; 3]) -> ([u64; 8], [f32; 8]) {
+    let base = u.map(|v| v.floor());
+    let frac = [0, 1, 2].map(|a| (u[a] - base[a]) as f32);
+    let b = base.map(|v| v as i64);
+    let (mut keys, mut weights) = ([0u64; 8], [0f32; 8]);
+    for c in 0..8 {
+        let d = [(c >> 2) & 1, (c >> 1) & 1, c & 1];
+        keys[c] = pack([0, 1, 2].map(|a| b[a] + d[a] as i64));
+        weights[c] = (0..3)
+            .map(|a| if d[a] == 1 { frac[a] } else { 1.0 - frac[a] })
+            .product();
+    }
+    (keys, weights)
+}
+
+/// One scan's labels on the lattice: the nodes around its points (sorted) with the scan's
+/// weight for road, other ground and not ground at each (summing to at most 1), and, when
+/// asked for, each point's 8 nodes (indices into `nodes`, corner order of [`corners`]).
+#[derive(Debug, Clone, Default)]
+pub struct Splat {
+    nodes: Vec<u64>,
+    weights: Vec<[f32; 3]>,
+    corners: Vec<u32>,
+}
+
+impl Splat {
+    /// Splat `labels` (one per point of `scan`, whose pose in the drive's frame is `pose`) on
+    /// the lattice of spacing `voxel` metres; `keep_corners` keeps each point's nodes (for
+    /// the scan's own vote).
+    pub fn new(
+        scan: &PointCloud,
+        pose: &Isometry3<f64>,
+        labels: &[u16],
+        voxel: f32,
+        keep_corners: bool,
+    ) -> Self {
+        let n = scan.len();
+        let mut keyed: Vec<u128> = Vec::with_capacity(8 * n);
+        let mut w: Vec<f32> = Vec::with_capacity(8 * n);
+        for i in 0..n {
+            let (k, cw) = corners(lattice_position(scan, pose, i, f64::from(voxel)));
+            for c in 0..8 {
+                keyed.push((u128::from(k[c]) << 64) | (8 * i + c) as u128);
+                w.push(cw[c]);
+            }
+        }
+        sort_upper_96(&mut keyed);
+        let mut s = Splat {
+            corners: if keep_corners {
+                vec![0; 8 * n]
+            } else {
+                Vec::new()
+            },
+            ..Default::default()
+        };
+        for &e in &keyed {
+            let key = (e >> 64) as u64;
+            if s.nodes.last() != Some(&key) {
+                s.nodes.push(key);
+                s.weights.push([0.0; 3]);
+            }
+            let (entry, node) = (e as u32 as usize, s.nodes.len() - 1);
+            if let Some(k) = slot(labels[entry / 8]) {
+                s.weights[node][k] += w[entry];
+            }
+            if keep_corners {
+                s.corners[entry] = node as u32;
+            }
+        }
+        for v in &mut s.weights {
+            let sum: f32 = v.iter().sum();
+            if sum > 1.0 {
+                v.iter_mut().for_each(|x| *x /= sum);
+            }
+        }
+        s
+    }
+
+    /// Drop the points' nodes (once the scan's own vote is done).
+    pub fn drop_corners(&mut self) {
+        self.corners = Vec::new();
+    }
+
+    /// The weights of `others` added to this splat's own, at this splat's nodes (a merge of
+    /// the sorted node lists).
+    fn summed(&self, others: &[&Splat]) -> Vec<[f32; 3]> {
+        let mut total = self.weights.clone();
+        for o in others {
+            let mut j = 0;
+            for (i, &key) in self.nodes.iter().enumerate() {
+                while j < o.nodes.len() && o.nodes[j] < key {
+                    j += 1;
+                }
+                if j < o.nodes.len() && o.nodes[j] == key {
+                    for (t, w) in total[i].iter_mut().zip(o.weights[j]) {
+                        *t += w;
+                    }
+                }
+            }
+        }
+        total
+    }
+}
+
+/// The lattice columns (x, y) in which something stands in the scan: a not-ground point,
+/// or points (of any label, unknown too) whose heights span more than one lattice spacing;
+/// sorted.
+fn held_columns(scan: &PointCloud, pose: &Isometry3<f64>, labels: &[u16], voxel: f64) -> Vec<u64> {
+    let mut pts: Vec<(u64, f64, bool)> = (0..scan.len())
+        .map(|i| {
+            let u = lattice_position(scan, pose, i, voxel);
+            (column(u), u[2], labels[i] == NOT_GROUND)
+        })
+        .collect();
+    pts.sort_unstable_by_key(|p| p.0);
+    let mut held = Vec::new();
+    for col in pts.chunk_by(|a, b| a.0 == b.0) {
+        let (lo, hi) = col.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+            (lo.min(p.1), hi.max(p.1))
+        });
+        if hi - lo > 1.0 || col.iter().any(|p| p.2) {
+            held.push(col[0].0);
+        }
+    }
+    held
+}
+
+fn column(u: [f64; 3]) -> u64 {
+    pack([u[0].floor() as i64, u[1].floor() as i64, 0])
+}
+
+/// What the vote of `v` (road, other ground, not ground weights) gives a point labelled
+/// `own`, `held` when something stands in its column in its scan; `None`: its own.
+fn decide(own: u16, v: [f32; 3], held: bool, min_weight: f32) -> Option<u16> {
+    match own {
+        ROAD | OTHER_GROUND if !held => {
+            let (r, g) = (v[0], v[1]);
+            let win = if r >= g { ROAD } else { OTHER_GROUND };
+            let own_w = if own == ROAD { r } else { g };
+            (win != own && v[slot(win)?] > own_w).then_some(win)
+        }
+        UNKNOWN if !held && v.iter().sum::<f32>() >= min_weight => {
+            let best = (0..3).fold(0, |b, k| if v[k] > v[b] { k } else { b });
+            Some(LABELS[best])
+        }
+        _ => None,
+    }
+}
+
+/// The temporal vote on a scan: `labels` (the scan's labels in its window's labelling),
+/// `own` its splat (with corners), `others` the splats of the scans around it; `voxel` and
+/// `min_weight` are `temporal_voxel_m` and `temporal_min_weight`. The rule is in the module
+/// docs.
+pub fn vote(
+    scan: &PointCloud,
+    pose: &Isometry3<f64>,
+    labels: &[u16],
+    own: &Splat,
+    others: &[&Splat],
+    voxel: f32,
+    min_weight: f32,
+) -> (Vec<u16>, TemporalStats) {
+    let voxel = f64::from(voxel);
+    let total = own.summed(others);
+    let held_cols = held_columns(scan, pose, labels, voxel);
+    let mut out = labels.to_vec();
+    let mut st = TemporalStats {
+        scans: 1 + others.len(),
+        ..Default::default()
+    };
+    for (i, l) in out.iter_mut().enumerate() {
+        if *l == NOT_GROUND || slot(*l).is_none() && *l != UNKNOWN {
+            continue;
+        }
+        let u = lattice_position(scan, pose, i, voxel);
+        let held = held_cols.binary_search(&column(u)).is_ok();
+        st.held += usize::from(held);
+        let (_, cw) = corners(u);
+        let mut v = [0f32; 3];
+        for c in 0..8 {
+            let t = total[own.corners[8 * i + c] as usize];
+            (0..3).for_each(|k| v[k] += cw[c] * t[k]);
+        }
+        if let Some(new) = decide(*l, v, held, min_weight) {
+            if *l == UNKNOWN {
+                st.unknown_labelled += 1;
+            } else {
+                st.changed += 1;
+            }
+            *l = new;
+        }
+    }
+    (out, st)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cloud(pts: &[[f32; 3]]) -> PointCloud {
+        let mut c = PointCloud::default();
+        for p in pts {
+            c.x.push(p[0]);
+            c.y.push(p[1]);
+            c.z.push(p[2]);
+        }
+        c
+    }
+
+    #[test]
+    fn corner_weights_are_trilinear_and_sum_to_one() {
+        // Hand derivation: at (0.25, 0.5, 0.75) of a unit cube, the corner (1, 0, 1) weighs
+        // 0.25 * 0.5 * 0.75 = 0.09375 and (0, 1, 0) weighs 0.75 * 0.5 * 0.25 = 0.09375;
+        // (0, 0, 0) weighs 0.75 * 0.5 * 0.25 too, (1, 1, 1) 0.25 * 0.5 * 0.75.
+        let (k, w) = corners([3.25, -1.5, 0.75]);
+        assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        assert!((w[0b101] - 0.09375).abs() < 1e-6, "{w:?}");
+        assert!((w[0b010] - 0.09375).abs() < 1e-6, "{w:?}");
+        assert_eq!(k[0], pack([3, -2, 0]));
+        assert_eq!(k[0b111], pack([4, -1, 1]));
+    }
+
+    #[test]
+    fn one_scan_weighs_at_most_one_at_a_node() {
+        // 50 road points at one place (1.1, 1.2, 0.1) on a 0.5 m lattice: lattice position
+        // (2.2, 2.4, 0.2); each of the 8 nodes gets 50 x its trilinear weight, scaled down
+        // to 1 where that exceeds 1; one point alone keeps its trilinear weights.
+        let id = Isometry3::identity();
+        let many = Splat::new(&cloud(&[[1.1, 1.2, 0.1]; 50]), &id, &[ROAD; 50], 0.5, false);
+        assert_eq!(many.nodes.len(), 8);
+        for w in &many.weights {
+            assert!(w[0] <= 1.0 + 1e-6 && w[1] == 0.0 && w[2] == 0.0, "{w:?}");
+        }
+        // Fractions (0.2, 0.4, 0.2): the node (3, 3, 1) weighs 0.2 * 0.4 * 0.2 = 0.016, times
+        // 50 = 0.8; the next least, 0.2 * 0.6 * 0.2 = 0.024, times 50 is over 1: all others 1.
+        for (k, w) in many.nodes.iter().zip(&many.weights) {
+            let want = if *k == pack([3, 3, 1]) { 0.8 } else { 1.0 };
+            assert!((w[0] - want).abs() < 1e-5, "{w:?}");
+        }
+        let one = Splat::new(&cloud(&[[1.1, 1.2, 0.1]]), &id, &[ROAD], 0.5, false);
+        let sum: f32 = one.weights.iter().map(|w| w[0]).sum();
+        assert!((sum - 1.0).abs() < 1e-5);
+        // The node (2, 2, 0) weighs 0.8 * 0.6 * 0.8 = 0.384.
+        let i = one.nodes.binary_search(&pack([2, 2, 0])).unwrap();
+        assert!(
+            (one.weights[i][0] - 0.384).abs() < 1e-5,
+            "{:?}",
+            one.weights[i]
+        );
+    }
+
+    #[test]
+    fn a_scan_outvoted_by_its_neighbours_takes_their_label_unless_held() {
+        // A 2 x 2 m patch of ground at z = 0 on a 0.1 m grid, labelled other ground in the
+        // scan and road in two neighbours: the scan's points become road; where a
+        // not-ground point of the scan stands over the patch, its column keeps other ground;
+        // the scan's unknown points take road.
+        let mut pts = Vec::new();
+        for a in 0..20 {
+            for b in 0..20 {
+                pts.push([a as f32 * 0.1 + 0.05, b as f32 * 0.1 + 0.05, 0.0]);
+            }
+        }
+        let n = pts.len();
+        let mut own_labels = vec![OTHER_GROUND; n];
+        own_labels[0] = UNKNOWN;
+        pts.push([1.01, 1.01, 0.5]);
+        own_labels.push(NOT_GROUND);
+        let scan = cloud(&pts);
+        let flat = cloud(&pts[..n]);
+        let id = Isometry3::identity();
+        let own = Splat::new(&scan, &id, &own_labels, 0.3, true);
+        let nb = Splat::new(&flat, &id, &vec![ROAD; n], 0.3, false);
+        let (out, st) = vote(&scan, &id, &own_labels, &own, &[&nb, &nb], 0.3, 0.5);
+        assert_eq!(out[n], NOT_GROUND);
+        assert_eq!(out[0], ROAD);
+        // The not-ground point's column is x, y in [0.9, 1.2): points 0.95, 1.05, 1.15
+        // (grid steps 9 .. 11) keep other ground.
+        for (i, &l) in out.iter().enumerate().take(n).skip(1) {
+            let held = (9..12).contains(&(i / 20)) && (9..12).contains(&(i % 20));
+            assert_eq!(l, if held { OTHER_GROUND } else { ROAD }, "point {i}");
+        }
+        assert_eq!((st.scans, st.held, st.unknown_labelled), (3, 9, 1));
+        assert_eq!(st.changed, n - 1 - 9);
+    }
+
+    #[test]
+    fn a_tie_keeps_the_own_label_and_sparse_unknowns_stay_unknown() {
+        assert_eq!(decide(ROAD, [0.5, 0.5, 0.0], false, 0.5), None);
+        assert_eq!(
+            decide(ROAD, [0.4, 0.6, 0.0], false, 0.5),
+            Some(OTHER_GROUND)
+        );
+        assert_eq!(decide(ROAD, [0.0, 2.0, 0.0], true, 0.5), None);
+        // Not ground is no choice for a ground point.
+        assert_eq!(
+            decide(OTHER_GROUND, [0.1, 0.0, 3.0], false, 0.5),
+            Some(ROAD)
+        );
+        assert_eq!(decide(UNKNOWN, [0.1, 0.1, 0.1], false, 0.5), None);
+        assert_eq!(
+            decide(UNKNOWN, [0.1, 0.1, 0.4], false, 0.5),
+            Some(NOT_GROUND)
+        );
+        assert_eq!(decide(NOT_GROUND, [3.0, 0.0, 0.0], false, 0.5), None);
+    }
+}
