@@ -141,9 +141,7 @@ impl Drive<'_> {
         mut a: Accumulated,
         splats: &HashMap<usize, Splatted>,
     ) -> Accumulated {
-        let (Some(Some((own, ms_splat))), Some(Ok(scan)), Some(pose)) =
-            (splats.get(&f), self.scans.get(&f), self.poses.get(f))
-        else {
+        let Some(Some((own, ms_splat))) = splats.get(&f) else {
             return a;
         };
         let t = Instant::now();
@@ -152,15 +150,7 @@ impl Drive<'_> {
             .filter(|&j| j != f)
             .filter_map(|j| splats.get(&j)?.as_ref().map(|(s, _)| s))
             .collect();
-        let (labels, st) = temporal::vote(
-            scan,
-            pose,
-            &a.result.labels,
-            own,
-            &others,
-            p.temporal_voxel_m,
-            p.temporal_min_weight,
-        );
+        let (labels, st) = temporal::vote(&a.result.labels, own, &others, p.temporal_min_weight);
         set_labels(&mut a.result, labels);
         a.stats.temporal = st;
         a.stats.ms_temporal = ms_splat + ms(t);

@@ -60,89 +60,187 @@ fn lattice_position(scan: &PointCloud, pose: &Isometry3<f64>, i: usize, voxel: f
     [w.x / voxel, w.y / voxel, w.z / voxel]
 }
 
-/// The 8 lattice nodes around a position (in lattice units) and their trilinear weights;
-/// corner `c` is offset by bit 2 (x), bit 1 (y) and bit 0 (z) of `c`.
-fn corners(u: [f64; 3]) -> ([u64; 8], [f32; 8]) {
-    let base = u.map(|v| v.floor());
-    let frac = [0, 1, 2].map(|a| (u[a] - base[a]) as f32);
-    let b = base.map(|v| v as i64);
-    let (mut keys, mut weights) = ([0u64; 8], [0f32; 8]);
-    for c in 0..8 {
+/// The packed offset of corner `c` of a lattice cube: bit 2 of `c` steps x, bit 1 y, bit 0 z.
+fn corner_offset(c: usize) -> u64 {
+    (((c >> 2) & 1) as u64) << (2 * AXIS_BITS)
+        | (((c >> 1) & 1) as u64) << AXIS_BITS
+        | (c & 1) as u64
+}
+
+/// The trilinear weights of the 8 corners (order of [`corner_offset`]) of a point at `frac`
+/// within its cube.
+fn trilinear(frac: [f32; 3]) -> [f32; 8] {
+    std::array::from_fn(|c| {
         let d = [(c >> 2) & 1, (c >> 1) & 1, c & 1];
-        keys[c] = pack([0, 1, 2].map(|a| b[a] + d[a] as i64));
-        weights[c] = (0..3)
+        (0..3)
             .map(|a| if d[a] == 1 { frac[a] } else { 1.0 - frac[a] })
-            .product();
+            .product()
+    })
+}
+
+/// `a` (sorted, unique) united with `a + shift`, sorted and unique.
+fn union_shifted(a: &[u64], shift: u64) -> Vec<u64> {
+    let mut out = Vec::with_capacity(2 * a.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < a.len() {
+        let x = a.get(i).copied().unwrap_or(u64::MAX);
+        let y = a.get(j).map_or(u64::MAX, |v| v + shift);
+        let m = x.min(y);
+        i += usize::from(x == m);
+        j += usize::from(y == m);
+        out.push(m);
     }
-    (keys, weights)
+    out
+}
+
+/// What the scan's own vote needs: each point's cube (index into `cubes`) and position in
+/// it, each cube's 8 nodes (indices into the splat's nodes) and whether something stands in
+/// its column.
+#[derive(Debug, Clone, Default)]
+struct Own {
+    cube_of: Vec<u32>,
+    frac: Vec<[f32; 3]>,
+    corners: Vec<[u32; 8]>,
+    held: Vec<bool>,
 }
 
 /// One scan's labels on the lattice: the nodes around its points (sorted) with the scan's
 /// weight for road, other ground and not ground at each (summing to at most 1), and, when
-/// asked for, each point's 8 nodes (indices into `nodes`, corner order of [`corners`]).
+/// asked for, what the scan's own vote needs.
 #[derive(Debug, Clone, Default)]
 pub struct Splat {
     nodes: Vec<u64>,
     weights: Vec<[f32; 3]>,
-    corners: Vec<u32>,
+    own: Option<Own>,
+}
+
+/// A scan's points grouped by lattice cube (sorted by packed key: x, then y, then z).
+struct Cubes {
+    keys: Vec<u64>,
+    /// Per cube, the label weights its points give each of its 8 corners.
+    corner_weights: Vec<[[f32; 3]; 8]>,
+    /// Per cube, its points' least and greatest height (lattice units) and whether one of
+    /// them is not ground.
+    z_span: Vec<(f64, f64, bool)>,
+    cube_of: Vec<u32>,
+    frac: Vec<[f32; 3]>,
+}
+
+impl Cubes {
+    fn of(scan: &PointCloud, pose: &Isometry3<f64>, labels: &[u16], voxel: f64) -> Self {
+        let n = scan.len();
+        let mut frac = Vec::with_capacity(n);
+        let mut z = Vec::with_capacity(n);
+        let mut keyed: Vec<u128> = Vec::with_capacity(n);
+        for i in 0..n {
+            let u = lattice_position(scan, pose, i, voxel);
+            let b = u.map(f64::floor);
+            frac.push([0, 1, 2].map(|a| (u[a] - b[a]) as f32));
+            z.push(u[2]);
+            let key = pack(b.map(|v| v as i64));
+            keyed.push((u128::from(key) << 64) | i as u128);
+        }
+        sort_upper_96(&mut keyed);
+        let mut c = Cubes {
+            keys: Vec::new(),
+            corner_weights: Vec::new(),
+            z_span: Vec::new(),
+            cube_of: vec![0; n],
+            frac,
+        };
+        for &e in &keyed {
+            let (key, i) = ((e >> 64) as u64, e as u32 as usize);
+            if c.keys.last() != Some(&key) {
+                c.keys.push(key);
+                c.corner_weights.push([[0.0; 3]; 8]);
+                c.z_span.push((f64::MAX, f64::MIN, false));
+            }
+            let k = c.keys.len() - 1;
+            c.cube_of[i] = k as u32;
+            if let Some(s) = slot(labels[i]) {
+                for (cw, w) in c.corner_weights[k].iter_mut().zip(trilinear(c.frac[i])) {
+                    cw[s] += w;
+                }
+            }
+            let zs = &mut c.z_span[k];
+            *zs = (
+                zs.0.min(z[i]),
+                zs.1.max(z[i]),
+                zs.2 || labels[i] == NOT_GROUND,
+            );
+        }
+        c
+    }
+
+    /// Whether something stands in each cube's column: a not-ground point, or heights that
+    /// span more than one lattice spacing (cubes of a column are adjacent in key order).
+    fn held(&self) -> Vec<bool> {
+        let column = |k: u64| k >> AXIS_BITS;
+        let mut held = vec![false; self.keys.len()];
+        let mut start = 0;
+        while start < self.keys.len() {
+            let col = column(self.keys[start]);
+            let end = (start..self.keys.len())
+                .find(|&k| column(self.keys[k]) != col)
+                .unwrap_or(self.keys.len());
+            let span = &self.z_span[start..end];
+            let lo = span.iter().map(|s| s.0).fold(f64::MAX, f64::min);
+            let hi = span.iter().map(|s| s.1).fold(f64::MIN, f64::max);
+            let h = hi - lo > 1.0 || span.iter().any(|s| s.2);
+            held[start..end].iter_mut().for_each(|x| *x = h);
+            start = end;
+        }
+        held
+    }
 }
 
 impl Splat {
     /// Splat `labels` (one per point of `scan`, whose pose in the drive's frame is `pose`) on
-    /// the lattice of spacing `voxel` metres; `keep_corners` keeps each point's nodes (for
-    /// the scan's own vote).
+    /// the lattice of spacing `voxel` metres; `own` keeps what the scan's own vote needs.
     pub fn new(
         scan: &PointCloud,
         pose: &Isometry3<f64>,
         labels: &[u16],
         voxel: f32,
-        keep_corners: bool,
+        own: bool,
     ) -> Self {
-        let n = scan.len();
-        let mut keyed: Vec<u128> = Vec::with_capacity(8 * n);
-        let mut w: Vec<f32> = Vec::with_capacity(8 * n);
-        for i in 0..n {
-            let (k, cw) = corners(lattice_position(scan, pose, i, f64::from(voxel)));
-            for c in 0..8 {
-                keyed.push((u128::from(k[c]) << 64) | (8 * i + c) as u128);
-                w.push(cw[c]);
+        let c = Cubes::of(scan, pose, labels, f64::from(voxel));
+        // The nodes: every cube's 8 corners, as three unions of shifted copies.
+        let mut nodes = union_shifted(&c.keys, corner_offset(1));
+        nodes = union_shifted(&nodes, corner_offset(2));
+        nodes = union_shifted(&nodes, corner_offset(4));
+        let mut corners = vec![[0u32; 8]; c.keys.len()];
+        let mut weights = vec![[0f32; 3]; nodes.len()];
+        for o in 0..8 {
+            let mut j = 0;
+            for (k, &key) in c.keys.iter().enumerate() {
+                let want = key + corner_offset(o);
+                while nodes[j] < want {
+                    j += 1;
+                }
+                corners[k][o] = j as u32;
+                for (w, cw) in weights[j].iter_mut().zip(c.corner_weights[k][o]) {
+                    *w += cw;
+                }
             }
         }
-        sort_upper_96(&mut keyed);
-        let mut s = Splat {
-            corners: if keep_corners {
-                vec![0; 8 * n]
-            } else {
-                Vec::new()
-            },
-            ..Default::default()
-        };
-        for &e in &keyed {
-            let key = (e >> 64) as u64;
-            if s.nodes.last() != Some(&key) {
-                s.nodes.push(key);
-                s.weights.push([0.0; 3]);
-            }
-            let (entry, node) = (e as u32 as usize, s.nodes.len() - 1);
-            if let Some(k) = slot(labels[entry / 8]) {
-                s.weights[node][k] += w[entry];
-            }
-            if keep_corners {
-                s.corners[entry] = node as u32;
-            }
-        }
-        for v in &mut s.weights {
+        for v in &mut weights {
             let sum: f32 = v.iter().sum();
             if sum > 1.0 {
                 v.iter_mut().for_each(|x| *x /= sum);
             }
         }
-        s
-    }
-
-    /// Drop the points' nodes (once the scan's own vote is done).
-    pub fn drop_corners(&mut self) {
-        self.corners = Vec::new();
+        let own = own.then(|| Own {
+            held: c.held(),
+            cube_of: c.cube_of,
+            frac: c.frac,
+            corners,
+        });
+        Splat {
+            nodes,
+            weights,
+            own,
+        }
     }
 
     /// The weights of `others` added to this splat's own, at this splat's nodes (a merge of
@@ -166,33 +264,6 @@ impl Splat {
     }
 }
 
-/// The lattice columns (x, y) in which something stands in the scan: a not-ground point,
-/// or points (of any label, unknown too) whose heights span more than one lattice spacing;
-/// sorted.
-fn held_columns(scan: &PointCloud, pose: &Isometry3<f64>, labels: &[u16], voxel: f64) -> Vec<u64> {
-    let mut pts: Vec<(u64, f64, bool)> = (0..scan.len())
-        .map(|i| {
-            let u = lattice_position(scan, pose, i, voxel);
-            (column(u), u[2], labels[i] == NOT_GROUND)
-        })
-        .collect();
-    pts.sort_unstable_by_key(|p| p.0);
-    let mut held = Vec::new();
-    for col in pts.chunk_by(|a, b| a.0 == b.0) {
-        let (lo, hi) = col.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
-            (lo.min(p.1), hi.max(p.1))
-        });
-        if hi - lo > 1.0 || col.iter().any(|p| p.2) {
-            held.push(col[0].0);
-        }
-    }
-    held
-}
-
-fn column(u: [f64; 3]) -> u64 {
-    pack([u[0].floor() as i64, u[1].floor() as i64, 0])
-}
-
 /// What the vote of `v` (road, other ground, not ground weights) gives a point labelled
 /// `own`, `held` when something stands in its column in its scan; `None`: its own.
 fn decide(own: u16, v: [f32; 3], held: bool, min_weight: f32) -> Option<u16> {
@@ -211,39 +282,36 @@ fn decide(own: u16, v: [f32; 3], held: bool, min_weight: f32) -> Option<u16> {
     }
 }
 
-/// The temporal vote on a scan: `labels` (the scan's labels in its window's labelling),
-/// `own` its splat (with corners), `others` the splats of the scans around it; `voxel` and
-/// `min_weight` are `temporal_voxel_m` and `temporal_min_weight`. The rule is in the module
-/// docs.
+/// The temporal vote on a scan: `labels` (the scan's labels in its window's labelling, the
+/// ones `own` was splatted from), `own` its splat (made with `own = true`; a splat without
+/// gives the labels unchanged), `others` the splats of the scans around it; `min_weight` is
+/// `temporal_min_weight`. The rule is in the module docs.
 pub fn vote(
-    scan: &PointCloud,
-    pose: &Isometry3<f64>,
     labels: &[u16],
     own: &Splat,
     others: &[&Splat],
-    voxel: f32,
     min_weight: f32,
 ) -> (Vec<u16>, TemporalStats) {
-    let voxel = f64::from(voxel);
-    let total = own.summed(others);
-    let held_cols = held_columns(scan, pose, labels, voxel);
     let mut out = labels.to_vec();
     let mut st = TemporalStats {
         scans: 1 + others.len(),
         ..Default::default()
     };
+    let Some(o) = &own.own else {
+        return (out, st);
+    };
+    let total = own.summed(others);
     for (i, l) in out.iter_mut().enumerate() {
         if *l == NOT_GROUND || slot(*l).is_none() && *l != UNKNOWN {
             continue;
         }
-        let u = lattice_position(scan, pose, i, voxel);
-        let held = held_cols.binary_search(&column(u)).is_ok();
+        let cube = o.cube_of[i] as usize;
+        let held = o.held[cube];
         st.held += usize::from(held);
-        let (_, cw) = corners(u);
         let mut v = [0f32; 3];
-        for c in 0..8 {
-            let t = total[own.corners[8 * i + c] as usize];
-            (0..3).for_each(|k| v[k] += cw[c] * t[k]);
+        for (&node, w) in o.corners[cube].iter().zip(trilinear(o.frac[i])) {
+            let t = total[node as usize];
+            (0..3).for_each(|k| v[k] += w * t[k]);
         }
         if let Some(new) = decide(*l, v, held, min_weight) {
             if *l == UNKNOWN {
@@ -275,13 +343,14 @@ mod tests {
     fn corner_weights_are_trilinear_and_sum_to_one() {
         // Hand derivation: at (0.25, 0.5, 0.75) of a unit cube, the corner (1, 0, 1) weighs
         // 0.25 * 0.5 * 0.75 = 0.09375 and (0, 1, 0) weighs 0.75 * 0.5 * 0.25 = 0.09375;
-        // (0, 0, 0) weighs 0.75 * 0.5 * 0.25 too, (1, 1, 1) 0.25 * 0.5 * 0.75.
-        let (k, w) = corners([3.25, -1.5, 0.75]);
+        // (0, 0, 0) 0.75 * 0.5 * 0.25 too.
+        let w = trilinear([0.25, 0.5, 0.75]);
         assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
         assert!((w[0b101] - 0.09375).abs() < 1e-6, "{w:?}");
         assert!((w[0b010] - 0.09375).abs() < 1e-6, "{w:?}");
-        assert_eq!(k[0], pack([3, -2, 0]));
-        assert_eq!(k[0b111], pack([4, -1, 1]));
+        assert!((w[0] - 0.09375).abs() < 1e-6, "{w:?}");
+        assert_eq!(pack([3, -2, 0]) + corner_offset(0b111), pack([4, -1, 1]));
+        assert_eq!(union_shifted(&[1, 3, 10], 2), vec![1, 3, 5, 10, 12]);
     }
 
     #[test]
@@ -335,7 +404,7 @@ mod tests {
         let id = Isometry3::identity();
         let own = Splat::new(&scan, &id, &own_labels, 0.3, true);
         let nb = Splat::new(&flat, &id, &vec![ROAD; n], 0.3, false);
-        let (out, st) = vote(&scan, &id, &own_labels, &own, &[&nb, &nb], 0.3, 0.5);
+        let (out, st) = vote(&own_labels, &own, &[&nb, &nb], 0.5);
         assert_eq!(out[n], NOT_GROUND);
         assert_eq!(out[0], ROAD);
         // The not-ground point's column is x, y in [0.9, 1.2): points 0.95, 1.05, 1.15
