@@ -10,11 +10,13 @@
 //! trilinear interpolation, at its position, of the nodes' weights summed over the window.
 //! The rule:
 //! - a point labelled not ground keeps its label;
-//! - a point in a lattice column (`temporal_voxel_m` square in the drive's x, y) in which
-//!   something stands in its own scan (a not-ground point, or points of any label whose
-//!   heights span more than one lattice spacing: within the labeller's `min_range_m` every
-//!   point is unknown) keeps its label: where a vehicle stands in this scan, other scans saw
-//!   the road there, and their vote would turn the vehicle's lowest points to road;
+//! - in a lattice column (`temporal_voxel_m` square in the drive's x, y) in which something
+//!   stands in the scan (a not-ground point, or points of any label whose heights span more
+//!   than one lattice spacing: within the labeller's `min_range_m` every point is unknown),
+//!   no point becomes road: where a vehicle stands in this scan, other scans saw the road
+//!   there, and their vote would turn the vehicle's lowest points to road. A road point
+//!   there takes whichever of other ground and not ground outweighs road (the lowest points
+//!   of a parked car, labelled not ground in the scans around); others keep their label;
 //! - any other ground point takes whichever of road and other ground has more weight, its
 //!   own label on a tie;
 //! - an unknown point (nearer than the labeller's `preprocess.min_range_m`, or left out by
@@ -39,8 +41,8 @@ const AXIS_HALF: i64 = 1 << (AXIS_BITS - 1);
 pub struct TemporalStats {
     /// Scans that voted (the scan itself among them).
     pub scans: usize,
-    /// Ground and unknown points that kept their label because something stands in their
-    /// column in the scan.
+    /// Ground and unknown points in a column where something stands in the scan (none of
+    /// them becomes road).
     pub held: usize,
     /// Ground points whose label the vote changed.
     pub changed: usize,
@@ -265,19 +267,19 @@ impl Splat {
 }
 
 /// What the vote of `v` (road, other ground, not ground weights) gives a point labelled
-/// `own`, `held` when something stands in its column in its scan; `None`: its own.
+/// `own`, `held` when something stands in its column in its scan (no point becomes road
+/// there); `None`: its own.
 fn decide(own: u16, v: [f32; 3], held: bool, min_weight: f32) -> Option<u16> {
+    let best = (0..3).fold(0, |b, k| if v[k] > v[b] { k } else { b });
     match own {
+        ROAD if held => (best != 0 && v[best] > v[0]).then_some(LABELS[best]),
         ROAD | OTHER_GROUND if !held => {
             let (r, g) = (v[0], v[1]);
             let win = if r >= g { ROAD } else { OTHER_GROUND };
             let own_w = if own == ROAD { r } else { g };
             (win != own && v[slot(win)?] > own_w).then_some(win)
         }
-        UNKNOWN if !held && v.iter().sum::<f32>() >= min_weight => {
-            let best = (0..3).fold(0, |b, k| if v[k] > v[b] { k } else { b });
-            Some(LABELS[best])
-        }
+        UNKNOWN if !held && v.iter().sum::<f32>() >= min_weight => Some(LABELS[best]),
         _ => None,
     }
 }
@@ -424,7 +426,10 @@ mod tests {
             decide(ROAD, [0.4, 0.6, 0.0], false, 0.5),
             Some(OTHER_GROUND)
         );
-        assert_eq!(decide(ROAD, [0.0, 2.0, 0.0], true, 0.5), None);
+        // Held: road may only give way (to not ground too), other ground and unknown stay.
+        assert_eq!(decide(ROAD, [0.5, 0.2, 0.6], true, 0.5), Some(NOT_GROUND));
+        assert_eq!(decide(ROAD, [0.7, 0.2, 0.6], true, 0.5), None);
+        assert_eq!(decide(OTHER_GROUND, [2.0, 0.0, 0.0], true, 0.5), None);
         // Not ground is no choice for a ground point.
         assert_eq!(
             decide(OTHER_GROUND, [0.1, 0.0, 3.0], false, 0.5),
