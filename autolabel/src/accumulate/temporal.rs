@@ -62,6 +62,18 @@ fn lattice_position(scan: &PointCloud, pose: &Isometry3<f64>, i: usize, voxel: f
     [w.x / voxel, w.y / voxel, w.z / voxel]
 }
 
+/// `t.floor() as i64` (saturating, NaN to 0) without a call to libm's `floor` (baseline
+/// x86-64 has no rounding instruction).
+#[inline]
+fn floor_i64(t: f64) -> i64 {
+    let i = t as i64;
+    if (i as f64) > t {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
+}
+
 /// The packed offset of corner `c` of a lattice cube: bit 2 of `c` steps x, bit 1 y, bit 0 z.
 fn corner_offset(c: usize) -> u64 {
     (((c >> 2) & 1) as u64) << (2 * AXIS_BITS)
@@ -133,15 +145,27 @@ impl Cubes {
         let n = scan.len();
         let mut frac = Vec::with_capacity(n);
         let mut z = Vec::with_capacity(n);
-        let mut keyed: Vec<u128> = Vec::with_capacity(n);
+        let mut cube: Vec<[i64; 3]> = Vec::with_capacity(n);
         for i in 0..n {
             let u = lattice_position(scan, pose, i, voxel);
-            let b = u.map(f64::floor);
-            frac.push([0, 1, 2].map(|a| (u[a] - b[a]) as f32));
+            let b = u.map(floor_i64);
+            frac.push([0, 1, 2].map(|a| (u[a] - b[a] as f64) as f32));
             z.push(u[2]);
-            let key = pack(b.map(|v| v as i64));
-            keyed.push((u128::from(key) << 64) | i as u128);
+            cube.push(b.map(|v| v.clamp(-AXIS_HALF, AXIS_HALF - 1)));
         }
+        // Sorted by a key local to the scan (the cube offset from the scan's least cube per
+        // axis, in one integer: the same x, y, z order as the packed key, in fewer bytes for
+        // the radix sort to pass over).
+        let lo = [0, 1, 2].map(|a| cube.iter().map(|c| c[a]).min().unwrap_or(0));
+        let hi = [0, 1, 2].map(|a| cube.iter().map(|c| c[a]).max().unwrap_or(0));
+        let ext = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u64);
+        let local = |c: &[i64; 3]| {
+            let d = [0, 1, 2].map(|a| (c[a] - lo[a]) as u64);
+            (d[0] * ext[1] + d[1]) * ext[2] + d[2]
+        };
+        let mut keyed: Vec<u128> = (0..n)
+            .map(|i| (u128::from(local(&cube[i])) << 32) | i as u128)
+            .collect();
         sort_upper_96(&mut keyed);
         let mut c = Cubes {
             keys: Vec::new(),
@@ -151,7 +175,8 @@ impl Cubes {
             frac,
         };
         for &e in &keyed {
-            let (key, i) = ((e >> 64) as u64, e as u32 as usize);
+            let i = e as u32 as usize;
+            let key = pack(cube[i]);
             if c.keys.last() != Some(&key) {
                 c.keys.push(key);
                 c.corner_weights.push([[0.0; 3]; 8]);
