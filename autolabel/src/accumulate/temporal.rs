@@ -238,6 +238,9 @@ impl Splat {
         nodes = union_shifted(&nodes, corner_offset(4));
         let mut corners = vec![[0u32; 8]; c.keys.len()];
         let mut weights = vec![[0f32; 3]; nodes.len()];
+        // One forward walk over the nodes per corner (the cubes' corners `o` ascend with the
+        // cubes): `o` indexes each cube's corners and weights alike.
+        #[allow(clippy::needless_range_loop)]
         for o in 0..8 {
             let mut j = 0;
             for (k, &key) in c.keys.iter().enumerate() {
