@@ -18,7 +18,9 @@
 //!    the accumulated labelling.
 //!
 //! [`drive::label_drive`] runs this over a whole drive, loading each scan once per chunk
-//! of frames and labelling the chunk's frames in parallel.
+//! of frames and labelling the chunk's frames in parallel; then (`temporal_voxel_m > 0`)
+//! each frame's labels are voted once more by the labels of the frames of its window in the
+//! drive's frame ([`temporal`]), so that a place keeps its label from one scan to the next.
 
 pub mod align;
 pub mod drive;
