@@ -211,6 +211,48 @@ fn the_temporal_vote_changes_what_it_counts_and_shards_agree_with_one_run() {
     }
 }
 
+/// A drive longer than one chunk of frames (32): the frames labelled for the first chunk's
+/// vote are carried into the second; labelling it in one run gives the labels that two
+/// shards (each one chunk, labelling their edges' neighbours afresh) give.
+#[test]
+fn frames_carried_across_chunks_label_as_shards_do() {
+    let t = tempfile::tempdir().unwrap();
+    ok(&run(&[
+        "simulate",
+        "--out",
+        s(t.path()),
+        "--family",
+        "highway",
+        "--seed",
+        "101",
+        "--sensor",
+        "vlp-16",
+        "--frames",
+        "36",
+        "--image",
+        "64x24",
+        "--moving-cars",
+        "8",
+    ]));
+    let seq = t.path().join("sequences/00");
+    let (one, sharded) = (t.path().join("one"), t.path().join("sharded"));
+    let base = ["label", s(&seq), "--sensor", "vlp-16", "--accumulate", "2"];
+    ok(&run(&[&base[..], &["--out", s(&one)]].concat()));
+    for k in ["0/2", "1/2"] {
+        ok(&run(
+            &[&base[..], &["--out", s(&sharded), "--shard", k]].concat()
+        ));
+    }
+    for f in 0..36 {
+        let name = format!("labels/{f:06}.label");
+        let (a, b) = (
+            std::fs::read(one.join(&name)).unwrap(),
+            std::fs::read(sharded.join(&name)).unwrap(),
+        );
+        assert_eq!(a, b, "{name}");
+    }
+}
+
 #[test]
 fn accumulate_without_poses_labels_scan_by_scan_and_says_so() {
     let t = tempfile::tempdir().unwrap();

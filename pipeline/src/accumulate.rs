@@ -3,14 +3,11 @@
 
 use crate::error::PipelineError;
 use crate::label::{write_frame, Progress};
-use autolabel::accumulate::{label_drive, Accumulator};
+use autolabel::accumulate::{label_drive, AccumulateError, Accumulated, Accumulator};
 use autolabel::label::Labeller;
 use nalgebra::Isometry3;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
-
-/// Frames handed to the accumulator at a time; an interrupt is honoured between batches.
-const BATCH: usize = 32;
 
 /// The lidar pose of each frame of the drive (frame 0 first) or `None`, with a note, when the
 /// drive has none: the layout's own poses (KITTI-360, KITTI raw), else a KITTI sequence's
@@ -82,36 +79,33 @@ impl Batch<'_> {
         let available: Vec<usize> = (0..drive.frames().len()).collect();
         let done = std::sync::Mutex::new(Vec::new());
         let load = |i: usize| drive.read_scan(i).map_err(|e| e.to_string());
-        for (b, batch) in todo.chunks(BATCH).enumerate() {
-            if durable::interrupt::requested() {
-                not_started.fetch_add(todo.len() - b * BATCH, Ordering::Relaxed);
-                break;
+        let stop = durable::interrupt::requested;
+        let sink = |i: usize, r: Result<Accumulated, AccumulateError>| {
+            let frame = &drive.frames()[i];
+            let ply = i < self.ply;
+            let written = r
+                .map_err(|source| PipelineError::Accumulate {
+                    scan: frame.scan.to_string(),
+                    source,
+                })
+                .and_then(|a| {
+                    let cloud = if ply {
+                        drive.read_scan(i)?
+                    } else {
+                        Default::default()
+                    };
+                    let extra = serde_json::to_value(&a.stats).ok();
+                    write_frame(frame, out, ply, &cloud, &a.result, extra)?;
+                    Ok(a.result.stats.ms_total)
+                });
+            tick();
+            match written {
+                Ok(ms) => done.lock().map(|mut d| d.push(ms)).unwrap_or(()),
+                Err(e) => report(i, e),
             }
-            label_drive(&acc, batch, &available, self.poses, load, |i, r| {
-                let frame = &drive.frames()[i];
-                let ply = i < self.ply;
-                let written = r
-                    .map_err(|source| PipelineError::Accumulate {
-                        scan: frame.scan.to_string(),
-                        source,
-                    })
-                    .and_then(|a| {
-                        let cloud = if ply {
-                            drive.read_scan(i)?
-                        } else {
-                            Default::default()
-                        };
-                        let extra = serde_json::to_value(&a.stats).ok();
-                        write_frame(frame, out, ply, &cloud, &a.result, extra)?;
-                        Ok(a.result.stats.ms_total)
-                    });
-                tick();
-                match written {
-                    Ok(ms) => done.lock().map(|mut d| d.push(ms)).unwrap_or(()),
-                    Err(e) => report(i, e),
-                }
-            });
-        }
+        };
+        let skipped = label_drive(&acc, todo, &available, self.poses, load, sink, stop);
+        not_started.fetch_add(skipped, Ordering::Relaxed);
         done.into_inner().unwrap_or_default()
     }
 }

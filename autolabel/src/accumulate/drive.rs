@@ -1,5 +1,6 @@
 //! A whole drive, accumulated: frames in chunks, each scan of a chunk (and of the K frames
-//! around it) loaded once, the chunk's frames labelled in parallel (rayon).
+//! around it) loaded once, the chunk's frames labelled in parallel (rayon), then voted by
+//! the frames of their windows (the temporal vote).
 
 use std::collections::HashMap;
 use std::time::Instant;
@@ -49,63 +50,136 @@ pub enum AccumulateError {
 /// (both sorted), `poses[f]` being the lidar pose of frame `f`; `load(f)` reads frame `f`'s
 /// scan and `sink(f, result)` receives each frame's result (from worker threads, in no set
 /// order). A neighbour that cannot be read or has no pose is left out of its centres'
-/// windows and counted in their `neighbours_missing`. With the temporal vote on, the K
-/// frames either side of a chunk are labelled with their windows too (their votes count),
-/// and the scans 2K either side are read.
-pub fn label_drive<L, S>(
+/// windows and counted in their `neighbours_missing`. `stop()` is asked before each chunk;
+/// the frames of `todo` not started because it said so are returned.
+///
+/// With the temporal vote on, each frame's window is labelled once: the K frames after a
+/// chunk (labelled for its vote) and the chunk's last K (voting in the next chunk) are carried
+/// over to the next chunk, and frames within K of `todo` that are not in it are labelled for
+/// their votes.
+pub fn label_drive<L, S, P>(
     acc: &Accumulator,
     todo: &[usize],
     available: &[usize],
     poses: &[Isometry3<f64>],
     load: L,
     sink: S,
-) where
+    stop: P,
+) -> usize
+where
     L: Fn(usize) -> Result<PointCloud, String> + Sync,
     S: Fn(usize, Result<Accumulated, AccumulateError>) + Sync,
+    P: Fn() -> bool,
 {
     let p = acc.params();
     let k = p.scans;
     let temporal = k > 0 && p.temporal_voxel_m > 0.0;
-    let reach = if temporal { 2 * k } else { k };
-    for chunk in todo.chunks(CHUNK) {
-        let within = |r: usize, f: &usize| {
-            (chunk[0].saturating_sub(r)..=chunk[chunk.len() - 1] + r).contains(f)
-        };
-        let needed: Vec<usize> = available
-            .iter()
-            .copied()
-            .filter(|f| within(reach, f))
-            .collect();
-        let scans: HashMap<usize, Result<PointCloud, String>> =
-            needed.par_iter().map(|&f| (f, load(f))).collect();
-        let d = Drive {
-            acc,
-            needed: &needed,
-            scans: &scans,
-            poses,
+    let mut carried: HashMap<usize, Labelled> = HashMap::new();
+    for (c, chunk) in todo.chunks(CHUNK).enumerate() {
+        if stop() {
+            return todo.len() - c * CHUNK;
+        }
+        let (first, last) = (chunk[0], chunk[chunk.len() - 1]);
+        let around = |lo: usize, hi: usize, r: usize| -> Vec<usize> {
+            let range = lo.saturating_sub(r)..=hi + r;
+            available
+                .iter()
+                .copied()
+                .filter(|f| range.contains(f))
+                .collect()
         };
         if !temporal {
+            let needed = around(first, last, k);
+            let scans = load_all(&needed, &load);
+            let d = Drive {
+                acc,
+                needed: &needed,
+                scans: &scans,
+                poses,
+            };
             chunk.par_iter().for_each(|&f| sink(f, d.label_frame(f)));
             continue;
         }
-        let windows: Vec<usize> = needed.iter().copied().filter(|f| within(k, f)).collect();
-        let (mut results, splats): (HashMap<_, _>, HashMap<_, _>) = windows
-            .par_iter()
-            .map(|&f| d.label_and_splat(f, chunk.binary_search(&f).is_ok()))
-            .map(|(f, r, s)| ((f, r), (f, s)))
-            .unzip();
+        carried.retain(|&f, _| f + k >= first);
+        let fresh: Vec<usize> = around(first, last, k)
+            .into_iter()
+            .filter(|f| !carried.contains_key(f))
+            .collect();
+        if let (Some(&lo), Some(&hi)) = (fresh.first(), fresh.last()) {
+            let needed = around(lo, hi, k);
+            let scans = load_all(&needed, &load);
+            let d = Drive {
+                acc,
+                needed: &needed,
+                scans: &scans,
+                poses,
+            };
+            let labelled: Vec<_> = fresh
+                .par_iter()
+                .map(|&f| d.label_and_splat(f, todo.binary_search(&f).is_ok()))
+                .collect();
+            carried.extend(labelled);
+        }
         let own: Vec<_> = chunk
             .iter()
-            .filter_map(|f| Some((*f, results.remove(f)?)))
+            .map(|&f| {
+                let r = carried.get_mut(&f).and_then(|l| l.result.take());
+                (f, r.unwrap_or_else(|| Err(no_scan(f))))
+            })
             .collect();
-        own.into_par_iter()
-            .for_each(|(f, r)| sink(f, r.map(|a| d.temporal_frame(f, a, &splats))));
+        own.into_par_iter().for_each(|(f, r)| {
+            sink(f, r.map(|a| temporal_frame(acc, f, a, &carried)));
+        });
+    }
+    0
+}
+
+fn no_scan(frame: usize) -> AccumulateError {
+    AccumulateError::Load {
+        frame,
+        message: "no scan for this frame".into(),
     }
 }
 
-/// A frame's splat on the temporal lattice (none when its labelling failed) and the time it
-/// took, milliseconds.
-type Splatted = Option<(Splat, f64)>;
+fn load_all<L>(frames: &[usize], load: &L) -> HashMap<usize, Result<PointCloud, String>>
+where
+    L: Fn(usize) -> Result<PointCloud, String> + Sync,
+{
+    frames.par_iter().map(|&f| (f, load(f))).collect()
+}
+
+/// A frame labelled with its window (the result kept only for a frame of `todo`, until it is
+/// voted) and its splat on the temporal lattice (none when the labelling failed) with the
+/// time the splat took, milliseconds.
+struct Labelled {
+    result: Option<Result<Accumulated, AccumulateError>>,
+    splat: Option<(Splat, f64)>,
+}
+
+/// Frame `f`'s labels `a` voted by the splats of its window's frames in `labelled`.
+fn temporal_frame(
+    acc: &Accumulator,
+    f: usize,
+    mut a: Accumulated,
+    labelled: &HashMap<usize, Labelled>,
+) -> Accumulated {
+    let splat = |j: usize| labelled.get(&j).and_then(|l| l.splat.as_ref());
+    let Some((own, ms_splat)) = splat(f) else {
+        return a;
+    };
+    let t = Instant::now();
+    let p = acc.params();
+    let others: Vec<&Splat> = (f.saturating_sub(p.scans)..=f + p.scans)
+        .filter(|&j| j != f)
+        .filter_map(|j| splat(j).map(|(s, _)| s))
+        .collect();
+    let (labels, st) = temporal::vote(&a.result.labels, own, &others, p.temporal_min_weight);
+    set_labels(&mut a.result, labels);
+    a.stats.temporal = st;
+    a.stats.ms_temporal = ms_splat + ms(t);
+    a.result.stats.ms_total += a.stats.ms_temporal;
+    a
+}
 
 /// The scans of a chunk (and around it) with the drive's poses.
 struct Drive<'a> {
@@ -116,46 +190,21 @@ struct Drive<'a> {
 }
 
 impl Drive<'_> {
-    /// Frame `f` labelled with its window and splatted (`corners`: for its own vote).
-    fn label_and_splat(
-        &self,
-        f: usize,
-        corners: bool,
-    ) -> (usize, Result<Accumulated, AccumulateError>, Splatted) {
+    /// Frame `f` labelled with its window and splatted (`own`: for its own vote, and then
+    /// its result is kept).
+    fn label_and_splat(&self, f: usize, own: bool) -> (usize, Labelled) {
         let result = self.label_frame(f);
         let t = Instant::now();
         let splat = match (&result, self.scans.get(&f), self.poses.get(f)) {
             (Ok(a), Some(Ok(scan)), Some(pose)) => {
                 let v = self.acc.params().temporal_voxel_m;
-                Some(Splat::new(scan, pose, &a.result.labels, v, corners))
+                Some(Splat::new(scan, pose, &a.result.labels, v, own))
             }
             _ => None,
         };
-        (f, result, splat.map(|s| (s, ms(t))))
-    }
-
-    /// Frame `f`'s labels `a` voted by the splats of its window's frames.
-    fn temporal_frame(
-        &self,
-        f: usize,
-        mut a: Accumulated,
-        splats: &HashMap<usize, Splatted>,
-    ) -> Accumulated {
-        let Some(Some((own, ms_splat))) = splats.get(&f) else {
-            return a;
-        };
-        let t = Instant::now();
-        let p = self.acc.params();
-        let others: Vec<&Splat> = (f.saturating_sub(p.scans)..=f + p.scans)
-            .filter(|&j| j != f)
-            .filter_map(|j| splats.get(&j)?.as_ref().map(|(s, _)| s))
-            .collect();
-        let (labels, st) = temporal::vote(&a.result.labels, own, &others, p.temporal_min_weight);
-        set_labels(&mut a.result, labels);
-        a.stats.temporal = st;
-        a.stats.ms_temporal = ms_splat + ms(t);
-        a.result.stats.ms_total += a.stats.ms_temporal;
-        a
+        let splat = splat.map(|s| (s, ms(t)));
+        let result = own.then_some(result);
+        (f, Labelled { result, splat })
     }
 
     fn label_frame(&self, f: usize) -> Result<Accumulated, AccumulateError> {
@@ -169,12 +218,7 @@ impl Drive<'_> {
                     message: m.clone(),
                 })
             }
-            None => {
-                return Err(AccumulateError::Load {
-                    frame: f,
-                    message: "no scan for this frame".into(),
-                })
-            }
+            None => return Err(no_scan(f)),
         };
         let pose_f = poses.get(f).ok_or(AccumulateError::NoPose {
             frame: f,
