@@ -283,6 +283,22 @@ fn run_labels_projects_and_trains_a_simulated_drive_and_resumes() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("labelled with other settings"), "{err}");
+
+    // Settings written by a roadlabel that lacked a key of today's (read back, it would take
+    // today's default) are other settings too.
+    let settings = out.join("label_settings.toml");
+    let text = std::fs::read_to_string(&settings).expect("settings");
+    assert!(text.contains("temporal_min_weight"), "{text}");
+    let older: String = text
+        .lines()
+        .filter(|l| !l.starts_with("temporal_"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&settings, older).expect("rewrite settings");
+    let o = roadlabel_status(&args);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("whose settings had other keys"), "{err}");
 }
 
 #[test]

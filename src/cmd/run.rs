@@ -97,7 +97,7 @@ fn train_params(a: &Args) -> Result<TrainParams> {
 /// The labelling a run folder holds (`DIR/label_settings.toml`: the preset and the effective
 /// label params, `accumulate` with them, which the projection follows too). A rerun that asks
 /// for another is refused: its recorded stages would otherwise hand it the old labels.
-#[derive(serde::Serialize, serde::Deserialize, PartialEq)]
+#[derive(serde::Serialize)]
 struct LabelSettings {
     sensor: String,
     label: autolabel::label::LabelParams,
@@ -113,19 +113,22 @@ fn check_label_settings(
         label: p.clone(),
     };
     let path = out.join("label_settings.toml");
+    let text = toml::to_string(&now)?;
     if path.is_file() {
         let old = std::fs::read_to_string(&path)
             .with_context(|| format!("reading {}", path.display()))?;
-        if toml::from_str::<LabelSettings>(&old).ok().as_ref() != Some(&now) {
+        // Compared as written, so that settings of a roadlabel without some of today's keys
+        // (read back, they would take today's defaults) do not pass for today's.
+        if old != text {
             return Err(super::usage::usage(format!(
-                "{} holds a run labelled with other settings (--sensor, --label-config or --accumulate; see {}): use another --out, or delete the folder",
+                "{} holds a run labelled with other settings (--sensor, --label-config or --accumulate, or by a roadlabel whose settings had other keys; see {}): use another --out, or delete the folder",
                 out.display(),
                 path.display()
             )));
         }
         return Ok(());
     }
-    write_atomic(&path, toml::to_string(&now)?.as_bytes())
+    write_atomic(&path, text.as_bytes())
 }
 
 /// Run the subcommand.
