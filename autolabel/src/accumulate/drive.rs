@@ -89,14 +89,7 @@ where
                 .collect()
         };
         if !temporal {
-            let needed = around(first, last, k);
-            let scans = load_all(&needed, &load);
-            let d = Drive {
-                acc,
-                needed: &needed,
-                scans: &scans,
-                poses,
-            };
+            let d = Drive::load(acc, around(first, last, k), &load, poses);
             chunk.par_iter().for_each(|&f| sink(f, d.label_frame(f)));
             continue;
         }
@@ -106,14 +99,7 @@ where
             .filter(|f| !carried.contains_key(f))
             .collect();
         if let (Some(&lo), Some(&hi)) = (fresh.first(), fresh.last()) {
-            let needed = around(lo, hi, k);
-            let scans = load_all(&needed, &load);
-            let d = Drive {
-                acc,
-                needed: &needed,
-                scans: &scans,
-                poses,
-            };
+            let d = Drive::load(acc, around(lo, hi, k), &load, poses);
             let labelled: Vec<_> = fresh
                 .par_iter()
                 .map(|&f| d.label_and_splat(f, todo.binary_search(&f).is_ok()))
@@ -139,13 +125,6 @@ fn no_scan(frame: usize) -> AccumulateError {
         frame,
         message: "no scan for this frame".into(),
     }
-}
-
-fn load_all<L>(frames: &[usize], load: &L) -> HashMap<usize, Result<PointCloud, String>>
-where
-    L: Fn(usize) -> Result<PointCloud, String> + Sync,
-{
-    frames.par_iter().map(|&f| (f, load(f))).collect()
 }
 
 /// A frame labelled with its window (the result kept only for a frame of `todo`, until it is
@@ -184,12 +163,31 @@ fn temporal_frame(
 /// The scans of a chunk (and around it) with the drive's poses.
 struct Drive<'a> {
     acc: &'a Accumulator,
-    needed: &'a [usize],
-    scans: &'a HashMap<usize, Result<PointCloud, String>>,
+    needed: Vec<usize>,
+    scans: HashMap<usize, Result<PointCloud, String>>,
     poses: &'a [Isometry3<f64>],
 }
 
-impl Drive<'_> {
+impl<'a> Drive<'a> {
+    /// The scans of the frames `needed` read by `load`, in parallel.
+    fn load<L>(
+        acc: &'a Accumulator,
+        needed: Vec<usize>,
+        load: &L,
+        poses: &'a [Isometry3<f64>],
+    ) -> Self
+    where
+        L: Fn(usize) -> Result<PointCloud, String> + Sync,
+    {
+        let scans = needed.par_iter().map(|&f| (f, load(f))).collect();
+        Self {
+            acc,
+            needed,
+            scans,
+            poses,
+        }
+    }
+
     /// Frame `f` labelled with its window and splatted (`own`: for its own vote, and then
     /// its result is kept).
     fn label_and_splat(&self, f: usize, own: bool) -> (usize, Labelled) {
@@ -208,7 +206,7 @@ impl Drive<'_> {
     }
 
     fn label_frame(&self, f: usize) -> Result<Accumulated, AccumulateError> {
-        let (acc, needed, scans, poses) = (self.acc, self.needed, self.scans, self.poses);
+        let (acc, needed, scans, poses) = (self.acc, &self.needed, &self.scans, self.poses);
         let k = acc.params().scans;
         let centre = match scans.get(&f) {
             Some(Ok(c)) => c,

@@ -8,7 +8,7 @@
 //! of the entries, whose ends only move forward as the queries advance (two cursors per x
 //! offset). No tree is built, and no search descends one.
 
-/// Cube index of a point: `floor(v / side)` per axis (`floor_i32` of [`super::vote`]).
+/// Cube index of a point: `floor(v / side)` per axis ([`super::floor::floor_i32`]).
 pub type Cube = [i32; 3];
 
 /// Entries sorted by cube (lexicographic), with their centroids.

@@ -24,6 +24,7 @@
 
 pub mod align;
 pub mod drive;
+pub mod floor;
 pub mod free_space;
 pub mod lattice;
 pub mod params;

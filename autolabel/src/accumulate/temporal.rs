@@ -28,6 +28,7 @@ use nalgebra::{Isometry3, Point3};
 use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
 use crate::PointCloud;
 
+use super::floor::floor_i64;
 use super::radix::sort_upper_96;
 use super::vote::{slot, LABELS};
 
@@ -60,18 +61,6 @@ fn lattice_position(scan: &PointCloud, pose: &Isometry3<f64>, i: usize, voxel: f
     let [x, y, z] = scan.xyz(i).map(f64::from);
     let w = pose * Point3::new(x, y, z);
     [w.x / voxel, w.y / voxel, w.z / voxel]
-}
-
-/// `t.floor() as i64` (saturating, NaN to 0) without a call to libm's `floor` (baseline
-/// x86-64 has no rounding instruction).
-#[inline]
-fn floor_i64(t: f64) -> i64 {
-    let i = t as i64;
-    if (i as f64) > t {
-        i.saturating_sub(1)
-    } else {
-        i
-    }
 }
 
 /// The packed offset of corner `c` of a lattice cube: bit 2 of `c` steps x, bit 1 y, bit 0 z.

@@ -9,6 +9,7 @@
 
 use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD};
 
+use super::floor::floor_i32;
 use super::lattice::{Cube, Lattice};
 use super::params::AccumulateParams;
 
@@ -67,18 +68,6 @@ pub fn voxel_groups(
     starts.push(keyed.len());
     let order = keyed.iter().map(|&v| idx[v as u32 as usize]).collect();
     (order, starts, cubes)
-}
-
-/// `t.floor() as i32` for every `f32` (saturating, NaN to 0) without a call to libm's
-/// `floorf` (baseline x86-64 has no rounding instruction).
-#[inline]
-fn floor_i32(t: f32) -> i32 {
-    let i = t as i32;
-    if (i as f32) > t {
-        i.saturating_sub(1)
-    } else {
-        i
-    }
 }
 
 /// The mean of the points `group` (at least one), summed in the given order.
@@ -256,34 +245,6 @@ mod tests {
             }
         }
         c.map(|v| v / g.len() as f32)
-    }
-
-    #[test]
-    fn floor_i32_is_floor() {
-        let vals = [
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            1.0,
-            -1.0,
-            2.999,
-            -2.999,
-            1e9,
-            -1e9,
-            3e9,
-            -3e9,
-            f32::MAX,
-            f32::MIN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-            1e-40,
-            -1e-40,
-        ];
-        for v in vals {
-            assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
-        }
     }
 
     #[test]
