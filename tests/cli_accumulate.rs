@@ -253,6 +253,29 @@ fn frames_carried_across_chunks_label_as_shards_do() {
     }
 }
 
+/// `--accumulate` beyond its range is a usage error (exit 2) naming the parameter, for
+/// `label`, `run` and `demo` alike, before anything is written: `run` records no labelling
+/// settings that a corrected rerun would then be refused by.
+#[test]
+fn accumulate_out_of_range_is_refused_before_anything_is_written() {
+    let t = tempfile::tempdir().unwrap();
+    let seq = drive(t.path());
+    for cmd in ["label", "run", "demo"] {
+        let out = t.path().join(cmd);
+        let mut args = vec![cmd];
+        if cmd != "demo" {
+            args.push(s(&seq));
+        }
+        args.extend(["--out", s(&out), "--accumulate", "51"]);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(2), "{cmd}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("accumulate.scans"), "{cmd}: {err}");
+        assert!(!out.join("label_settings.toml").exists(), "{cmd}");
+        assert!(!out.join("sim").exists() && !out.join("labels").exists(), "{cmd}");
+    }
+}
+
 #[test]
 fn accumulate_without_poses_labels_scan_by_scan_and_says_so() {
     let t = tempfile::tempdir().unwrap();

@@ -206,6 +206,11 @@ impl DemoConfig {
                 "demo config: epochs, batch and repeats must be at least 1",
             ));
         }
+        let accumulate = autolabel::accumulate::AccumulateParams {
+            scans: self.accumulate,
+            ..Default::default()
+        };
+        accumulate.validate()?;
         if let Some(f) = self
             .sweep_fractions
             .iter()
@@ -414,7 +419,7 @@ pub fn run(a: Args) -> Result<()> {
     for (w, ply) in [("train", cfg.ply_frames), ("lidar", 0), ("val", 0)] {
         stage(&mut st, &format!("label-{w}"), || {
             let mut lparams = lparams.clone();
-            lparams.accumulate.scans = accumulate(w);
+            crate::cmd::label::set_accumulate(&mut lparams, accumulate(w))?;
             let s = label_drive(
                 open_drive(&drive(w))?.as_ref(),
                 (&cfg.sensor, &lparams),

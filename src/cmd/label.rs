@@ -126,6 +126,14 @@ pub struct LabelShard {
     pub read: super::drive_args::ReadFlags,
 }
 
+/// `params` labelling each scan with its `k` neighbouring scans on either side (`--accumulate
+/// K`), checked: a K out of range is a usage error (exit 2) before anything is written.
+pub fn set_accumulate(params: &mut autolabel::label::LabelParams, k: usize) -> Result<()> {
+    params.accumulate.scans = k;
+    params.validate()?;
+    Ok(())
+}
+
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let mut params = load_params(&args.sensor, args.config.as_deref())?;
@@ -138,8 +146,7 @@ pub fn run(args: Args) -> Result<()> {
                 "--repeat times scan-by-scan labelling; it cannot be combined with --accumulate",
             ));
         }
-        params.accumulate.scans = k;
-        params.validate()?;
+        set_accumulate(&mut params, k)?;
     }
     if args.print_config {
         print!("{}", params.to_toml_string());

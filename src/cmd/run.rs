@@ -146,7 +146,7 @@ pub fn run(a: Args) -> Result<()> {
     let calib = a.calib.clone().unwrap_or_else(|| drive.calib_path(0));
     let mut lparams = crate::cmd::label::load_params(&a.sensor, a.label_config.as_deref())?;
     if let Some(k) = a.accumulate {
-        lparams.accumulate.scans = k;
+        crate::cmd::label::set_accumulate(&mut lparams, k)?;
     }
     let acc = &lparams.accumulate;
     let neighbours =
