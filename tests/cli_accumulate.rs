@@ -272,7 +272,10 @@ fn accumulate_out_of_range_is_refused_before_anything_is_written() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("accumulate.scans"), "{cmd}: {err}");
         assert!(!out.join("label_settings.toml").exists(), "{cmd}");
-        assert!(!out.join("sim").exists() && !out.join("labels").exists(), "{cmd}");
+        assert!(
+            !out.join("sim").exists() && !out.join("labels").exists(),
+            "{cmd}"
+        );
     }
 }
 

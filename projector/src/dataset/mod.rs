@@ -521,11 +521,10 @@ impl<'a> FrameCtx<'a> {
     fn run(&self, ground: &neighbours::GroundCache) -> Result<Vec<SampleRecord>, FrameError> {
         let frame = self.frame.to_string();
         let t_read = Instant::now();
-        let cloud = self
+        let mut cloud = self
             .drive
             .read_scan(self.index)
             .map_err(|e| self.read_err(e))?;
-        let mut cloud = cloud;
         let mut labels = match &self.opts.labels {
             None => None,
             Some(dir) => Some(frame_labels(self.drive, dir, self.index, cloud.len())?),
@@ -693,6 +692,7 @@ impl<'a> FrameCtx<'a> {
                 self.write(&p, &write::png_gray(&b).map_err(self.io(Path::new(&p)))?)?;
             }
         }
+        let (accumulated, accumulated_from_m) = self.accumulation();
         let record = SampleRecord {
             frame: self.frame.to_string(),
             camera: camera.to_string(),
@@ -706,8 +706,8 @@ impl<'a> FrameCtx<'a> {
             overlay: rel("overlay"),
             split: self.split.to_string(),
             evocargo: self.opts.evocargo,
-            accumulated: self.accumulation().0,
-            accumulated_from_m: self.accumulation().1,
+            accumulated,
+            accumulated_from_m,
             counts: masks.counts,
             road_points_on_gt: gt.map(|g| {
                 masks
