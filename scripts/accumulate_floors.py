@@ -24,7 +24,8 @@ Counts are pooled over the frames and seeds of a sensor (and over everything for
 With --kitti SEQ (a SemanticKITTI sequence folder with velodyne/, labels/, poses.txt and
 calib.txt), the frames with labels are scored the same way (every scan of the folder is
 labelled, so frames with labels have neighbours on both sides where the folder has them).
-Seed sets (docs/protocol.md): tuning = 100-104 (choose parameters here), test = 200-204.
+Seed sets (docs/protocol.md): tuning = 100-104 (choose parameters here), test = 200-204,
+holdout = 300-304 (for a change whose development looked at the test seeds: run once).
 """
 import argparse, json, os, subprocess, sys
 
@@ -33,7 +34,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_ground import ROAD, ROAD_SKIP, conf, prf  # noqa: E402
 
-SEEDS = {"tuning": [100, 101, 102, 103, 104], "test": [200, 201, 202, 203, 204]}
+SEEDS = {"tuning": [100, 101, 102, 103, 104], "test": [200, 201, 202, 203, 204],
+         "holdout": [300, 301, 302, 303, 304]}
 VOXEL_M = 0.2
 FAR_M = 30.0
 
