@@ -431,7 +431,7 @@ mod tests {
             }
         }
         // Grown with the test, the road does not cross the ramp onto the sidewalk.
-        let seeds = seed_cells(cen, &st, &ground, p, 0.0);
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
         let road = f.grow(&st, &ground, &seeds, p, None, Some(&raised));
         for (c, &[x, y]) in cen.iter().enumerate() {
             if y > 5.2 {
@@ -464,7 +464,7 @@ mod tests {
             .zip(cen)
             .map(|(s, &[_, y])| s.n_all > 0 && y.abs() < 4.0)
             .collect();
-        let seeds = seed_cells(cen, &st, &ground, p, 0.0);
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
         let first = f.grow(&st, &ground, &seeds, p, None, None);
         let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None, 0.0).unwrap();
         let far = |road: &[bool]| {
@@ -507,7 +507,7 @@ mod tests {
             .map(|&[_, y]| CellStats::level(if y > 4.0 { 0.12 } else { 0.0 }, 10, 0.01))
             .collect();
         let ground = vec![true; grid.n_cells()];
-        let seeds = seed_cells(cen, &st, &ground, p, 0.0);
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
         let road = f.grow(&st, &ground, &seeds, p, None, None);
         for (c, &[x, y]) in cen.iter().enumerate() {
             if y > 4.0 {

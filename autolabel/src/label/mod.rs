@@ -234,6 +234,7 @@ impl Labeller {
             curb_cells: count(&s.road.curb),
             wall_points: count(&s.walls),
             used_intensity: inten.is_some(),
+            seed_scatter_m: s.road.refs.smoothness.map(|m| m.median_m),
             ms_preprocess,
             ms_planes,
             ms_ground,
@@ -252,6 +253,7 @@ impl Labeller {
             z: s.lev.z.clone(),
             cells: s.ground.stats.clone(),
             ground: s.ground.ground.clone(),
+            seeds: s.road.seeds.clone(),
             road: s.road.road.clone(),
             curb: s.road.curb.clone(),
         });

@@ -354,6 +354,12 @@ pub struct RoadParams {
     pub min_seed_points: u32,
     /// ... and within this lateral offset of the vehicle's axis (its own lane), metres. Default 2.
     pub seed_lateral_m: f32,
+    /// ... and connected, without a climb no road makes, to the seed strip's cells within
+    /// this lateral offset of the vehicle's axis: the ground the vehicle stands on (a car is
+    /// 1.6-2.0 m wide, so its wheels lie within about 1 m of its axis), never a sidewalk
+    /// beyond a curb ([`super::seeds`]). Metres; default 1 (from the vehicle's width, not
+    /// tuned); `seed_lateral_m` or more: the whole strip.
+    pub seed_core_m: f32,
     /// Road points lie at most this above the neighbouring road height, metres. Default 0.03.
     pub point_above_m: f32,
     /// Fastest rise of the road followed while growing it, rise over run (grades, camber).
@@ -386,6 +392,7 @@ impl Default for RoadParams {
             seed_max_range_m: 15.0,
             min_seed_points: 100,
             seed_lateral_m: 2.0,
+            seed_core_m: 1.0,
             point_above_m: 0.03,
             max_rise: 0.03,
             rise_tol_m: 0.015,
@@ -828,6 +835,7 @@ impl LabelParams {
             rd.seed_range_m,
         )?;
         pos("road.seed_lateral_m", rd.seed_lateral_m)?;
+        nonneg("road.seed_core_m", rd.seed_core_m)?;
         pos("road.point_above_m", rd.point_above_m)?;
         nonneg("road.max_rise", rd.max_rise)?;
         pos("road.rise_tol_m", rd.rise_tol_m)?;

@@ -36,6 +36,10 @@ pub struct LabelStats {
     pub wall_points: usize,
     /// Whether intensity was used.
     pub used_intensity: bool,
+    /// Median scatter of the seed road's heights within a cell (about a plane through the
+    /// cell), metres; None without a smoothness reference.
+    #[serde(default)]
+    pub seed_scatter_m: Option<f32>,
     /// Time spent levelling (including mount estimation), milliseconds.
     pub ms_preprocess: f64,
     /// Time spent on plane fits and gates, milliseconds.
@@ -76,6 +80,8 @@ pub struct Inspection {
     pub cells: Vec<CellStats>,
     /// Cells grown as ground.
     pub ground: Vec<bool>,
+    /// Seed cells of the road.
+    pub seeds: Vec<bool>,
     /// Cells grown as road.
     pub road: Vec<bool>,
     /// Cells next to a curb-sized step.
@@ -90,6 +96,7 @@ impl Inspection {
             z: Vec::new(),
             cells: Vec::new(),
             ground: Vec::new(),
+            seeds: Vec::new(),
             road: Vec::new(),
             curb: Vec::new(),
         }

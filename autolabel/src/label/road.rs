@@ -51,7 +51,7 @@ impl RoadCells {
         p: &LabelParams,
     ) {
         let (stats, ground) = (&gc.stats, &gc.ground);
-        self.seeds = seeds::seed_cells(&g.centres, stats, ground, p, lev.yaw);
+        self.seeds = seeds::seed_cells(&g.fine, &g.centres, stats, ground, p, lev.yaw);
         let refs = curbs::RoadRefs {
             brightness: intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p)),
             smoothness: seed_smoothness(gc, &self.seeds, p),

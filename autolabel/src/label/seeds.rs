@@ -1,6 +1,12 @@
 //! The seed cells of the road: smooth ground of the vehicle's own lane (within
 //! `road.seed_range_m` ahead/behind and `road.seed_lateral_m` sideways, vehicle frame;
-//! farther ahead and behind while the strip holds fewer than `road.min_seed_points`).
+//! farther ahead and behind while the strip holds fewer than `road.min_seed_points`) that is
+//! connected to the ground under the vehicle's own footprint (`road.seed_core_m` sideways)
+//! without a climb that no road makes: a strip 2 m to each side reaches over the curb of a
+//! narrow lane, and a sidewalk or verge taken as seed was road however well the growth
+//! stopped at curbs (on the simulated tuning seeds, 100-104, with `seed_lateral_m = 2` and
+//! no core, 13.1 % of the sidewalk points were labelled road, most within 6 m of the car; a
+//! strip of 1 m alone cut that to 2.7 % but left a sparse sensor's strip a single ring).
 //!
 //! Tried and left out (simulated tuning seeds 100-102, 3-8 cm kerbs): a plane fitted to the
 //! strip's core with the cells more than 2 cm off it dropped (real HDL-64E lanes are crowned
@@ -10,11 +16,16 @@
 
 use super::curbs::is_rough;
 use super::params::LabelParams;
+use super::region_grow::{centre_distance, neighbours};
 use super::roughness::CellStats;
+use super::smoothness::Smoothness;
+use super::zones::FineGrid;
+use std::collections::VecDeque;
 
 /// The seed cells. `grid_yaw` (radians) is the azimuth of the grid's origin in the vehicle
 /// frame.
 pub fn seed_cells(
+    grid: &FineGrid,
     centres: &[[f32; 2]],
     stats: &[CellStats],
     ground: &[bool],
@@ -38,6 +49,10 @@ pub fn seed_cells(
             })
             .collect()
     };
+    let core = |strip: Vec<bool>| {
+        let in_core = |cell: usize| vehicle(cell).1.abs() <= c.seed_core_m;
+        connected_to_core(grid, centres, stats, ground, strip, in_core, p)
+    };
     // Farther (by half the range each time, up to `seed_max_range_m`) while the strip holds
     // fewer than `min_seed_points` ground points: a sparse sensor's first ring may meet the
     // road beyond the near range.
@@ -49,8 +64,146 @@ pub fn seed_cells(
             .map(|cell| stats[cell].n_ground)
             .sum();
         if points >= c.min_seed_points || range_m >= c.seed_max_range_m {
-            return seeds;
+            return core(seeds);
         }
         range_m = (range_m * 1.5).min(c.seed_max_range_m);
+    }
+}
+
+/// The cells of `strip` reached from its cells that `in_core` accepts, breadth first over
+/// neighbouring strip cells, by the road growth's bound on heights: each reached cell
+/// carries a reference height that follows the ground down at once (by at most
+/// `curbs.min_step_m` a step) but up only at `road.max_rise`, and a neighbour joins when it
+/// lies at most `road.rise_tol_m` above it (plus the rise over the cells' distance) and its
+/// heights scatter no more than the core's allow ([`Smoothness`], when that test is on: a
+/// grass verge flush with the lane). The strip's cells are taken along each ring from the
+/// core's: no empty cell is crossed.
+/// All of `strip` when `road.seed_core_m` is at least `road.seed_lateral_m`.
+fn connected_to_core(
+    grid: &FineGrid,
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    ground: &[bool],
+    strip: Vec<bool>,
+    in_core: impl Fn(usize) -> bool,
+    p: &LabelParams,
+) -> Vec<bool> {
+    let c = &p.road;
+    if c.seed_core_m >= c.seed_lateral_m {
+        return strip;
+    }
+    let smooth = (p.roughness.max_std_sigma > 0.0)
+        .then(|| {
+            let core = (0..strip.len()).filter(|&cell| strip[cell] && in_core(cell));
+            Smoothness::from_seeds(core.map(|cell| (stats[cell].res_z, stats[cell].n_ground)))
+        })
+        .flatten();
+    let rough = |b: usize| {
+        smooth.is_some_and(|sm| sm.rougher(stats, ground, grid, b, &p.roughness))
+    };
+    let mut seeds = vec![false; strip.len()];
+    let mut ref_h = vec![0f32; strip.len()];
+    let mut queue = VecDeque::new();
+    for cell in (0..strip.len()).filter(|&cell| strip[cell] && in_core(cell)) {
+        seeds[cell] = true;
+        ref_h[cell] = stats[cell].mean_z;
+        queue.push_back(cell);
+    }
+    let mut nb = [0usize; 8];
+    while let Some(a) = queue.pop_front() {
+        let k = neighbours(grid, a, &mut nb);
+        for &b in &nb[..k] {
+            if seeds[b] || !strip[b] || rough(b) {
+                continue;
+            }
+            let rise = c.max_rise * centre_distance(centres, a, b);
+            let dh = stats[b].mean_z - ref_h[a];
+            if dh > c.rise_tol_m + rise || -dh > p.curbs.min_step_m + rise {
+                continue;
+            }
+            seeds[b] = true;
+            ref_h[b] = if dh < 0.0 {
+                stats[b].mean_z
+            } else {
+                ref_h[a] + dh.min(rise)
+            };
+            queue.push_back(b);
+        }
+    }
+    seeds
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A lane for |y| < 1.4 m with a 2 % cross slope falling to the right (y < 0), a
+    /// sidewalk behind a curb of `curb_m` on the right (y < -1.4 m) and, on the left
+    /// (y > 1.4 m), a grass verge flush with the lane whose heights scatter by `verge_sd_m`
+    /// (the lane's by 3 mm). Every cell holds 10 ground points. Returns the seeds and the
+    /// cells' centres.
+    fn seeds_of(p: &LabelParams, curb_m: f32, verge_sd_m: f32) -> (Vec<bool>, Vec<[f32; 2]>) {
+        let grid = FineGrid::new(p);
+        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect();
+        let st: Vec<CellStats> = cen
+            .iter()
+            .map(|&[_, y]| {
+                let lane = 0.02 * y;
+                if y < -1.4 {
+                    CellStats::level(0.02 * -1.4 + curb_m, 10, 0.003)
+                } else if y > 1.4 {
+                    CellStats::level(0.02 * 1.4, 10, verge_sd_m)
+                } else {
+                    CellStats::level(lane, 10, 0.003)
+                }
+            })
+            .collect();
+        let ground = vec![true; st.len()];
+        (seed_cells(&grid, &cen, &st, &ground, p, 0.0), cen)
+    }
+
+    /// Seeds on the sidewalk (y < -1.4 m), on the verge (y > 1.4 m) and in the lane.
+    fn count(seeds: &[bool], cen: &[[f32; 2]]) -> (usize, usize, usize) {
+        let n = |f: &dyn Fn(f32) -> bool| {
+            (0..seeds.len())
+                .filter(|&c| seeds[c] && f(cen[c][1]))
+                .count()
+        };
+        (n(&|y| y < -1.4), n(&|y| y > 1.4), n(&|y| y.abs() <= 1.4))
+    }
+
+    #[test]
+    fn seeds_stop_at_a_curb_and_at_a_rougher_verge_within_the_strip() {
+        // Hand-built: the strip (|y| <= 2 m) reaches 0.6 m over the curb and onto the verge;
+        // the core (|y| <= 1 m) is lane only. A curb of 4 cm (a low one) rises more than
+        // `rise_tol_m` (1.5 cm) plus 3 % of a cell's width; the verge's 2 cm scatter is
+        // above the lane's 3 mm by far more than the smoothness bound allows.
+        let p = LabelParams::default();
+        assert!(p.road.seed_lateral_m > 1.4 && p.road.seed_core_m < 1.4);
+        let (seeds, cen) = seeds_of(&p, 0.04, 0.02);
+        let (sidewalk, verge, lane) = count(&seeds, &cen);
+        assert_eq!((sidewalk, verge), (0, 0), "seeds beyond the lane");
+        // Every lane cell of the strip is a seed (connected along its ring to the core).
+        let mut whole = p.clone();
+        whole.road.seed_core_m = whole.road.seed_lateral_m;
+        let (all, cen_all) = seeds_of(&whole, 0.04, 0.02);
+        let (sw_all, verge_all, lane_all) = count(&all, &cen_all);
+        assert_eq!(lane, lane_all);
+        assert!(lane > 100);
+        // Without the core (the whole strip as seeds), the sidewalk and verge are seeds.
+        assert!(sw_all > 0 && verge_all > 0, "{sw_all} {verge_all}");
+    }
+
+    #[test]
+    fn a_cross_slope_and_a_smooth_verge_flush_with_the_lane_are_followed() {
+        // No curb and a verge as smooth as the lane: nothing stops the seeds, so the strip's
+        // cells beyond 1.4 m are seeds as they were before the core.
+        let p = LabelParams::default();
+        let (seeds, cen) = seeds_of(&p, 0.0, 0.003);
+        let (sidewalk, verge, lane) = count(&seeds, &cen);
+        assert!(sidewalk > 0 && verge > 0 && lane > 100, "{sidewalk} {verge} {lane}");
     }
 }
