@@ -256,6 +256,7 @@ impl Labeller {
             seeds: s.road.seeds.clone(),
             road: s.road.road.clone(),
             curb: s.road.curb.clone(),
+            surface: s.road.surface.clone(),
         });
         let planes = std::mem::take(&mut s.cand.planes);
         STAGES.with(|c| *c.borrow_mut() = s);

@@ -86,6 +86,8 @@ pub struct Inspection {
     pub road: Vec<bool>,
     /// Cells next to a curb-sized step.
     pub curb: Vec<bool>,
+    /// The fitted road surface, when there is one.
+    pub surface: Option<super::surface::Surface>,
 }
 
 impl Inspection {
@@ -99,6 +101,7 @@ impl Inspection {
             seeds: Vec::new(),
             road: Vec::new(),
             curb: Vec::new(),
+            surface: None,
         }
     }
 }

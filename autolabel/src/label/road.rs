@@ -51,6 +51,19 @@ impl RoadCells {
         p: &LabelParams,
     ) {
         let (stats, ground) = (&gc.stats, &gc.ground);
+        // The road's growth and surface take each cell where its ground was seen
+        // (`CellStats::ground_xy`): on a sparse sensor's metres-long cells the centre
+        // lies up to a metre from the ring that crossed the cell, which on a 2 % cross slope
+        // or a crown is 2 cm of height, more than the second growth's tolerance (simulated
+        // tuning seeds: pooled road F1 90.7 -> 91.1, highway 97.4 -> 98.4). The seed strip
+        // and the curbs keep the centres (with ground positions there too, a tilted copy of
+        // a SemanticKITTI scan agreed with the original on only 97.9 % of its labels).
+        let at: Vec<[f32; 2]> = stats
+            .iter()
+            .zip(&g.centres)
+            .map(|(st, &c)| st.ground_xy(c))
+            .collect();
+        let centres = &at[..];
         self.seeds = seeds::seed_cells(&g.fine, &g.centres, stats, ground, p, lev.yaw);
         let refs = curbs::RoadRefs {
             brightness: intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p)),
@@ -60,7 +73,7 @@ impl RoadCells {
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(
                 &g.fine,
-                &g.centres,
+                centres,
                 stats,
                 ground,
                 &self.seeds,
@@ -82,7 +95,7 @@ impl RoadCells {
         self.surface = (p.surface.above_m > 0.0)
             .then(|| {
                 surface::fit(
-                    &g.centres,
+                    centres,
                     stats,
                     &road,
                     &self.seeds,

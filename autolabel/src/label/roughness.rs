@@ -22,6 +22,9 @@ pub struct CellStats {
     pub std_z: f32,
     /// Mean intensity of those (0 without intensity).
     pub mean_i: f32,
+    /// Mean horizontal range of those, metres (0: none): where in a large far cell its
+    /// ground was seen ([`Self::ground_xy`]).
+    pub mean_r: f32,
     /// Spread of those heights about a plane (height against azimuth and range), metres:
     /// the road's camber and grade across a wide far cell and offsets between its rings
     /// removed, the scatter of single returns (range noise, grass) kept. Unbiased (`n - 3`
@@ -43,8 +46,26 @@ impl Default for CellStats {
             mean_z: 0.0,
             std_z: 0.0,
             mean_i: 0.0,
+            mean_r: 0.0,
             res_z: 0.0,
             res_dof: 0,
+        }
+    }
+}
+
+impl CellStats {
+    /// Where the cell's ground lies (grid frame, metres): its centre `centre` moved along
+    /// its azimuth to the mean range of its ground points; the centre itself without ground
+    /// points. A sparse sensor's cells are metres long radially and one ring crosses each
+    /// somewhere, so on a slope the cell's mean height belongs there, not at the centre.
+    #[inline]
+    pub fn ground_xy(&self, centre: [f32; 2]) -> [f32; 2] {
+        let rc = (centre[0] * centre[0] + centre[1] * centre[1]).sqrt();
+        if self.mean_r > 0.0 && rc > 0.0 {
+            let k = self.mean_r / rc;
+            [centre[0] * k, centre[1] * k]
+        } else {
+            centre
         }
     }
 }
@@ -62,6 +83,7 @@ impl CellStats {
             mean_z: z,
             std_z,
             mean_i: 0.0,
+            mean_r: 0.0,
             res_z: std_z,
             res_dof: n.saturating_sub(3),
         }
@@ -173,6 +195,7 @@ pub fn cell_stats(
             if d <= band {
                 s.n_ground += 1;
                 s.mean_z += d;
+                s.mean_r += r[i];
                 sq[c as usize] += d * d;
                 if let Some(it) = intensity {
                     s.mean_i += it[i];
@@ -199,6 +222,7 @@ pub fn cell_stats(
             (s.res_z, s.res_dof) = (scatter.spread(c), scatter.dof[c]);
             s.mean_z = s.min_z + m;
             s.mean_i /= n;
+            s.mean_r /= n;
         }
     }
 }
@@ -442,5 +466,26 @@ mod tests {
         assert!((out[0].max_all - 1.5).abs() < 1e-6);
         // Half 0, half 0.12: std 0.06.
         assert!((out[1].std_z - 0.06).abs() < 1e-4);
+    }
+
+    #[test]
+    fn a_cells_ground_lies_at_its_ground_points_mean_range() {
+        // Cell 0 with ground points at 20.0, 20.4 and 21.2 m (mean 20.533) and a point 1 m
+        // above them at 23 m (not in the band, not counted); cell 1 with no ground point.
+        let cell = vec![0, 0, 0, 0, 1];
+        let z = vec![0.0, 0.01, 0.0, 1.0, 0.5];
+        let cand = vec![true, true, true, true, false];
+        let az = vec![0.0; 5];
+        let rr = vec![20.0, 20.4, 21.2, 23.0, 30.0];
+        let mut out = Vec::new();
+        cell_stats(2, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
+        assert!((out[0].mean_r - 20.533_333).abs() < 1e-4, "{:?}", out[0]);
+        assert_eq!(out[1].mean_r, 0.0);
+        // A centre at 22 m on the azimuth of (3, 4) moves along it to 20.533 m: (3, 4) *
+        // 20.533 / 5; without ground the centre stays.
+        let centre = [3.0 * 22.0 / 5.0, 4.0 * 22.0 / 5.0];
+        let [x, y] = out[0].ground_xy(centre);
+        assert!((x - 3.0 * 20.533_333 / 5.0).abs() < 1e-4 && (y - 4.0 * 20.533_333 / 5.0).abs() < 1e-4);
+        assert_eq!(out[1].ground_xy(centre), centre);
     }
 }
