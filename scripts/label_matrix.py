@@ -32,7 +32,8 @@ from bench_ground import prf as bench_prf  # noqa: E402
 
 FAMILIES = ["urban", "highway", "rural", "offroad", "hills"]
 SENSORS = ["hdl-64e", "vlp-16", "vlp-32c", "os1-64"]
-SEEDS = {"tuning": [100, 101, 102, 103, 104], "test": [200, 201, 202, 203, 204]}
+SEEDS = {"tuning": [100, 101, 102, 103, 104], "test": [200, 201, 202, 203, 204],
+         "holdout": [300, 301, 302, 303, 304]}
 SIDEWALK = 48
 # Ground-truth classes whose points labelled road (40) are counted, to show where false road
 # comes from: parking, sidewalk, other ground (the offroad track), terrain, anything else.

@@ -6,7 +6,8 @@
 # pooled lines. See scripts/label_matrix.py for the scoring rules.
 #
 # Usage: scripts/label_matrix.sh [OUT.json]      (from anywhere; OUT.json default label_matrix.json)
-#   SEEDS=test (default) or tuning   the seed set (test 200-204, tuning 100-104)
+#   SEEDS=test (default), tuning or holdout   the seed set (test 200-204, tuning 100-104,
+#                                    holdout 300-304: docs/protocol.md says when)
 #   QUICK=1                          first seed of the set, 2 frames (about a minute on 2 cores)
 #   FRAMES=4                         frames per seed
 #   BIN=path/to/roadlabel            the binary (default: cargo build --release, then target/release)
