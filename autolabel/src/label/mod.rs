@@ -9,6 +9,7 @@
 //! 2. [`candidates::Candidates`]: per coarse bin a robust plane ([`plane`]: lowest-point
 //!    seeds, RANSAC, PCA) gated on uprightness, elevation and flatness ([`gates`]); points
 //!    near the bin's plane (or the nearest inner accepted plane) are ground candidates.
+//!    With intensity, the channel is levelled beam by beam ([`beams`]).
 //! 3. [`ground::GroundCells`]: per fine cell the ground height, spread and intensity of the
 //!    candidates ([`roughness`]); ground = cells connected to the vehicle's ground by bounded
 //!    steps ([`region_grow`]); the lowest points of walls that sparse rings meet above their
@@ -21,6 +22,7 @@
 //! [`Segmenter`] is the interface every labelling method implements ([`Labeller`] is the
 //! default one), so a second method can be scored by the same tools.
 
+pub mod beams;
 pub mod brightness;
 pub mod candidates;
 pub mod checks;
@@ -83,6 +85,7 @@ struct Stages {
     road: RoadCells,
     walls: Vec<bool>,
     wall_scratch: walls::Scratch,
+    beams: beams::Levelling,
 }
 
 thread_local! {
@@ -211,6 +214,15 @@ impl Labeller {
         let t2 = Instant::now();
         let (inten, intensity_warning) = self.intensity(cloud);
         warnings.extend(intensity_warning);
+        // Levelled beam by beam (a single scan only: the points of an accumulated window
+        // were seen from other sensor positions, so their elevations name no beam).
+        let inten = match inten {
+            Some(it) if p.beams.level_intensity && sources.len() <= 1 => {
+                s.beams.compute(cloud, it, &s.lev, &s.cand, &p.beams);
+                Some(&s.beams.intensity[..])
+            }
+            other => other,
+        };
         s.ground.compute(&s.lev, &s.cand, inten, sources, g, p);
         let st = &s.ground;
         let (wf, ws) = (&mut s.walls, &mut s.wall_scratch);

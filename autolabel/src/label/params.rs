@@ -518,6 +518,40 @@ impl Default for WallParams {
     }
 }
 
+/// The intensity channel levelled beam by beam before the intensity cues use it (see
+/// [`super::beams`]): lasers that read darker or brighter than their neighbours, and the
+/// fall-off with range, are taken out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BeamParams {
+    /// Level the intensity beam by beam. Default true.
+    pub level_intensity: bool,
+    /// Width of the elevation slices (sensor frame) that stand for beams, degrees; well
+    /// below the beams' spacing so that no slice holds two beams. Default 0.1.
+    pub slice_deg: f32,
+    /// A slice is compared with the nearest slices with ground candidates at least this far
+    /// below and above it in elevation (other beams), degrees. Default 0.25 (beams 0.42
+    /// degrees apart on an HDL-64E).
+    pub neighbour_deg: f32,
+    /// Azimuth sectors in which slices are compared. Default 90.
+    pub sectors: u32,
+    /// Fewest sectors in which both slices saw ground candidates for their difference to
+    /// count (and for a slice to be levelled on its own). Default 12.
+    pub min_pairs: u32,
+}
+
+impl Default for BeamParams {
+    fn default() -> Self {
+        Self {
+            level_intensity: true,
+            slice_deg: 0.1,
+            neighbour_deg: 0.25,
+            sectors: 90,
+            min_pairs: 12,
+        }
+    }
+}
+
 /// Roughness and intensity: what smooth road looks like.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -625,6 +659,8 @@ pub struct LabelParams {
     pub walls: WallParams,
     /// Roughness and intensity.
     pub roughness: RoughnessParams,
+    /// The intensity levelled beam by beam.
+    pub beams: BeamParams,
     /// Self-checks.
     pub checks: CheckParams,
     /// Labels from neighbouring scans (`label --accumulate K`; off by default).
@@ -886,6 +922,12 @@ impl LabelParams {
         nonneg("walls.gap_factor", w.gap_factor)?;
         nonneg("walls.min_gap_m", w.min_gap_m)?;
         pos("roughness.max_std_m", r.max_std_m)?;
+        let b = &self.beams;
+        pos("beams.slice_deg", b.slice_deg)?;
+        pos("beams.neighbour_deg", b.neighbour_deg)?;
+        if b.sectors == 0 || b.sectors > 3600 {
+            return Err(bad("beams.sectors", b.sectors, "must be within 1..=3600"));
+        }
         nonneg("road.edge_reach_m", self.road.edge_reach_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
         nonneg("roughness.max_std_sigma", r.max_std_sigma)?;

@@ -485,7 +485,9 @@ mod tests {
         // 20.533 / 5; without ground the centre stays.
         let centre = [3.0 * 22.0 / 5.0, 4.0 * 22.0 / 5.0];
         let [x, y] = out[0].ground_xy(centre);
-        assert!((x - 3.0 * 20.533_333 / 5.0).abs() < 1e-4 && (y - 4.0 * 20.533_333 / 5.0).abs() < 1e-4);
+        assert!(
+            (x - 3.0 * 20.533_333 / 5.0).abs() < 1e-4 && (y - 4.0 * 20.533_333 / 5.0).abs() < 1e-4
+        );
         assert_eq!(out[1].ground_xy(centre), centre);
     }
 }

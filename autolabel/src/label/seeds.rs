@@ -128,9 +128,8 @@ fn connected_to_core(
             Smoothness::from_seeds(core.map(|cell| (stats[cell].res_z, stats[cell].n_ground)))
         })
         .flatten();
-    let rough = |b: usize| {
-        smooth.is_some_and(|sm| sm.rougher(stats, ground, grid, b, &p.roughness))
-    };
+    let rough =
+        |b: usize| smooth.is_some_and(|sm| sm.rougher(stats, ground, grid, b, &p.roughness));
     let mut seeds = vec![false; strip.len()];
     let mut ref_h = vec![0f32; strip.len()];
     let mut queue = VecDeque::new();
@@ -234,7 +233,10 @@ mod tests {
         let p = LabelParams::default();
         let (seeds, cen) = seeds_of(&p, 0.0, 0.003);
         let (sidewalk, verge, lane) = count(&seeds, &cen);
-        assert!(sidewalk > 0 && verge > 0 && lane > 100, "{sidewalk} {verge} {lane}");
+        assert!(
+            sidewalk > 0 && verge > 0 && lane > 100,
+            "{sidewalk} {verge} {lane}"
+        );
     }
 
     #[test]
@@ -272,8 +274,13 @@ mod tests {
             })
             .collect::<Vec<_>>();
         assert!(!behind_lane.is_empty());
-        assert!(behind_lane.iter().all(|&c| seeds[c]), "lane behind not seeded");
-        let sidewalk = (0..seeds.len()).filter(|&c| seeds[c] && cen[c][1] < -1.6).count();
+        assert!(
+            behind_lane.iter().all(|&c| seeds[c]),
+            "lane behind not seeded"
+        );
+        let sidewalk = (0..seeds.len())
+            .filter(|&c| seeds[c] && cen[c][1] < -1.6)
+            .count();
         assert_eq!(sidewalk, 0);
     }
 }

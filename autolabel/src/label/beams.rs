@@ -1,0 +1,266 @@
+//! The intensity channel levelled beam by beam: a multi-beam sensor's lasers do not read
+//! alike (on KITTI object frame 000004 one HDL-64E beam returns 0.00 across the lane where
+//! its neighbours return 0.2-0.3, and a real sensor's returns fall off with range), so a ring
+//! that reads darker or brighter than the seed road crosses the whole road and bounds its
+//! growth there as a brighter verge would.
+//!
+//! Each point's beam is known by its elevation in the sensor's own frame (`z / hypot(x, y)`:
+//! a beam is a cone there, whatever the mount's tilt), in slices of `beams.slice_deg`. Two
+//! neighbouring slices meet the ground at nearly the same range, so at one azimuth they
+//! mostly see the same surface. Neighbouring slices with ground candidates in enough
+//! sectors form one beam; a beam's offset is the median, over the azimuth sectors where it
+//! and its neighbouring beams saw ground candidates, of its mean intensity less theirs (a
+//! surface border crosses few sectors), and it is taken off every point of the beam. Chained
+//! offsets (each beam against the one below) drifted: on KITTI object frame 000004 by +0.3
+//! over 30 beams, a border's few sectors biasing each step's median the same way.
+
+use super::candidates::Candidates;
+use super::params::BeamParams;
+use super::preprocess::Levelled;
+use crate::PointCloud;
+
+/// Reusable buffers of the levelling.
+#[derive(Debug, Clone, Default)]
+pub struct Levelling {
+    /// The levelled intensity of each point.
+    pub intensity: Vec<f32>,
+    /// The offset taken off each slice (lowest slice first), for inspection.
+    pub offsets: Vec<f32>,
+    slice: Vec<u32>,
+    sum: Vec<f32>,
+    count: Vec<u32>,
+    diffs: Vec<f32>,
+}
+
+/// Slices beyond this many are not levelled (a slice width far below the beams' spacing).
+const MAX_SLICES: usize = 4096;
+
+impl Levelling {
+    /// Level `intensity` (the scan's channel, one value per point of `cloud`) using the
+    /// ground candidates `cand` of the levelled scan `lev`.
+    pub fn compute(
+        &mut self,
+        cloud: &PointCloud,
+        intensity: &[f32],
+        lev: &Levelled,
+        cand: &Candidates,
+        p: &BeamParams,
+    ) {
+        self.intensity.clear();
+        self.intensity.extend_from_slice(intensity);
+        self.offsets.clear();
+        let Some(n_slices) = self.slices(cloud, lev, cand, p) else {
+            return;
+        };
+        let sectors = p.sectors as usize;
+        self.sum.clear();
+        self.sum.resize(n_slices * sectors, 0.0);
+        self.count.clear();
+        self.count.resize(n_slices * sectors, 0);
+        for i in 0..cloud.len() {
+            let s = self.slice[i];
+            if s == u32::MAX || !cand.cand[i] || lev.cell[i] == u32::MAX {
+                continue;
+            }
+            let a = (lev.az[i] / std::f32::consts::TAU * sectors as f32) as usize;
+            let k = s as usize * sectors + a.min(sectors - 1);
+            self.sum[k] += intensity[i];
+            self.count[k] += 1;
+        }
+        let reach = (p.neighbour_deg / p.slice_deg).round().max(1.0) as usize;
+        self.chain(n_slices, sectors, p.min_pairs as usize, reach);
+        for (v, &s) in self.intensity.iter_mut().zip(&self.slice) {
+            if s != u32::MAX {
+                *v -= self.offsets[s as usize];
+            }
+        }
+    }
+
+    /// Each point's slice (`u32::MAX`: none) and the number of slices; None when the
+    /// candidates span no elevations or too many slices.
+    fn slices(
+        &mut self,
+        cloud: &PointCloud,
+        lev: &Levelled,
+        cand: &Candidates,
+        p: &BeamParams,
+    ) -> Option<usize> {
+        let w = p.slice_deg.to_radians().tan();
+        let t = |i: usize| {
+            let r = cloud.x[i].hypot(cloud.y[i]);
+            cloud.z[i] / r
+        };
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for i in (0..cloud.len()).filter(|&i| cand.cand[i] && lev.cell[i] != u32::MAX) {
+            let v = t(i);
+            if v.is_finite() {
+                (lo, hi) = (lo.min(v), hi.max(v));
+            }
+        }
+        if !(hi >= lo) || w <= 0.0 {
+            return None;
+        }
+        let n = ((hi - lo) / w) as usize + 1;
+        if n > MAX_SLICES {
+            return None;
+        }
+        self.slice.clear();
+        self.slice.extend((0..cloud.len()).map(|i| {
+            let v = (t(i) - lo) / w;
+            if v >= 0.0 && v < n as f32 {
+                v as u32
+            } else {
+                u32::MAX
+            }
+        }));
+        Some(n)
+    }
+
+    /// The offsets: each slice whose candidates fill at least `min_pairs` sectors gets the
+    /// median, over the sectors where it and a neighbour saw candidates, of its mean less the
+    /// mean of its neighbours' there (the nearest such slices at least `reach` slices below
+    /// and above: other beams; the slices in between may be the same beam); 0 with fewer
+    /// such sectors. Against neighbours on both sides a smooth fall-off with range is no
+    /// offset, and no offset is chained from another. Known limits: a beam next to an odd one
+    /// moves by half the odd one's offset, and beams that alternate swap their levels;
+    /// solving for offsets that level every beam against its levelled neighbours (ten
+    /// Gauss-Seidel sweeps) did worse on real scans (docs/protocol.md).
+    fn chain(&mut self, n_slices: usize, sectors: usize, min_pairs: usize, reach: usize) {
+        let min_pairs = min_pairs.max(1);
+        self.offsets.clear();
+        self.offsets.resize(n_slices, 0.0);
+        let filled: Vec<bool> = (0..n_slices)
+            .map(|s| {
+                let row = &self.count[s * sectors..(s + 1) * sectors];
+                row.iter().filter(|&&c| c > 0).count() >= min_pairs
+            })
+            .collect();
+        let (sum, count) = (&self.sum, &self.count);
+        let mean = |s: usize, a: usize| {
+            let k = s * sectors + a;
+            (count[k] > 0).then(|| sum[k] / count[k] as f32)
+        };
+        let down = |s: usize| {
+            (0..=s.checked_sub(reach)?)
+                .rev()
+                .take(8 * reach)
+                .find(|&q| filled[q])
+        };
+        let up = |s: usize| (s + reach..n_slices).take(8 * reach).find(|&q| filled[q]);
+        let slices: Vec<(usize, [Option<usize>; 2])> = (0..n_slices)
+            .filter(|&s| filled[s])
+            .map(|s| (s, [down(s), up(s)]))
+            .collect();
+        for &(s, nbrs) in &slices {
+            self.diffs.clear();
+            for a in 0..sectors {
+                let Some(own) = mean(s, a) else { continue };
+                let (mut t, mut k) = (0.0f32, 0);
+                for m in nbrs.iter().flatten().filter_map(|&q| mean(q, a)) {
+                    t += m;
+                    k += 1;
+                }
+                if k > 0 {
+                    self.diffs.push(own - t / k as f32);
+                }
+            }
+            if self.diffs.len() >= min_pairs {
+                self.offsets[s] = median(&mut self.diffs);
+            }
+        }
+    }
+}
+
+/// The median of `v` (not empty; reordered).
+fn median(v: &mut [f32]) -> f32 {
+    let m = v.len() / 2;
+    let (_, x, _) = v.select_nth_unstable_by(m, f32::total_cmp);
+    *x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::label::grids::Grids;
+    use crate::label::mount::Mount;
+    use crate::label::presets;
+
+    /// Flat ground seen by 53 beams 0.42 degrees apart (-24 to -2.2 degrees) from 1.73 m up,
+    /// 720 returns each, intensity `f(beam, range)`; the levelled intensity of each beam
+    /// (mean over its points).
+    fn levelled(f: impl Fn(usize, f32) -> f32) -> Vec<f32> {
+        let p = presets::preset("hdl-64e").unwrap();
+        let (mut x, mut y, mut z, mut it, mut beam) = (vec![], vec![], vec![], vec![], vec![]);
+        for b in 0..53 {
+            let el = (-24.0f32 + 0.42 * b as f32).to_radians();
+            let r = 1.73 / -el.tan();
+            for k in 0..720 {
+                let a = (k as f32 + 0.5) * std::f32::consts::TAU / 720.0;
+                x.push(r * a.cos());
+                y.push(r * a.sin());
+                z.push(-1.73);
+                it.push(f(b, r));
+                beam.push(b);
+            }
+        }
+        let cloud = PointCloud::from_xyz(x, y, z);
+        let g = Grids::new(&p);
+        let mut lev = Levelled::default();
+        lev.compute(&cloud, &p.preprocess, &Mount::given(&p.mount), &g);
+        let mut cand = Candidates::default();
+        cand.compute(&lev, &g, &p);
+        let mut l = Levelling::default();
+        l.compute(&cloud, &it, &lev, &cand, &p.beams);
+        let mut sum = vec![(0.0f32, 0u32); 53];
+        for (i, &b) in beam.iter().enumerate() {
+            sum[b].0 += l.intensity[i];
+            sum[b].1 += 1;
+        }
+        sum.iter().map(|&(s, n)| s / n as f32).collect()
+    }
+
+    /// A beam that reads 0.2 darker and one 0.25 brighter than the rest (0.2) are levelled
+    /// to their neighbours; the beams next to them move by half their offset (hand
+    /// derivation: 0.2 - (0.2 + 0.0) / 2 = +0.1 next to the dark one, 0.2 - (0.2 + 0.45) / 2
+    /// = -0.125 next to the bright one), the others keep their reading.
+    #[test]
+    fn a_dark_and_a_bright_beam_are_levelled_to_their_neighbours() {
+        let m = levelled(|b, _| match b {
+            10 => 0.0,
+            15 => 0.45,
+            _ => 0.2,
+        });
+        for (b, v) in m.iter().enumerate() {
+            let want = match b {
+                9 | 11 => 0.2 - 0.1,
+                14 | 16 => 0.2 + 0.125,
+                _ => 0.2,
+            };
+            assert!((v - want).abs() < 1e-4, "beam {b}: {v}, want {want}");
+        }
+        // Without levelling the beams differ (the test can fail).
+        let raw = [0.0f32, 0.45];
+        assert!(raw.iter().all(|r| (r - 0.2).abs() > 0.1));
+    }
+
+    /// A fall-off of 0.005 per metre of range is smooth from beam to beam: within 30 m no
+    /// beam is moved by more than 0.005 (the second difference of the range between beams,
+    /// hand-derived: under 1 m there).
+    #[test]
+    fn a_smooth_fall_off_with_range_is_no_offset() {
+        let f = |r: f32| 0.4 - 0.005 * r;
+        let m = levelled(|_, r| f(r));
+        for b in 0..53 {
+            let el = (-24.0f32 + 0.42 * b as f32).to_radians();
+            let r = 1.73 / -el.tan();
+            if r < 30.0 {
+                assert!(
+                    (m[b] - f(r)).abs() < 0.005,
+                    "beam {b} at {r} m: {} vs {}",
+                    m[b],
+                    f(r)
+                );
+            }
+        }
+    }
+}
