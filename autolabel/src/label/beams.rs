@@ -57,15 +57,14 @@ impl Levelling {
         self.sum.resize(n_slices * sectors, 0.0);
         self.count.clear();
         self.count.resize(n_slices * sectors, 0);
-        for i in 0..cloud.len() {
-            let s = self.slice[i];
-            if s == u32::MAX || !cand.cand[i] || lev.cell[i] == u32::MAX {
-                continue;
+        let per_rad = sectors as f32 / std::f32::consts::TAU;
+        for ((&s, &az), &v) in self.slice.iter().zip(&lev.az).zip(intensity) {
+            if s != u32::MAX {
+                let a = ((az * per_rad) as usize).min(sectors - 1);
+                let k = s as usize * sectors + a;
+                self.sum[k] += v;
+                self.count[k] += 1;
             }
-            let a = (lev.az[i] / std::f32::consts::TAU * sectors as f32) as usize;
-            let k = s as usize * sectors + a.min(sectors - 1);
-            self.sum[k] += intensity[i];
-            self.count[k] += 1;
         }
         let reach = (p.neighbour_deg / p.slice_deg).round().max(1.0) as usize;
         self.chain(n_slices, sectors, p.min_pairs as usize, reach);
@@ -76,7 +75,8 @@ impl Levelling {
         }
     }
 
-    /// Each point's slice (`u32::MAX`: none) and the number of slices; None when the
+    /// Each ground candidate's slice (`u32::MAX`: none, and every other point: only the
+    /// candidates' intensities reach the cues) and the number of slices; None when the
     /// candidates span no elevations or too many slices.
     fn slices(
         &mut self,
@@ -86,16 +86,21 @@ impl Levelling {
         p: &BeamParams,
     ) -> Option<usize> {
         let w = p.slice_deg.to_radians().tan();
-        let t = |i: usize| {
-            let r = cloud.x[i].hypot(cloud.y[i]);
-            cloud.z[i] / r
-        };
+        // Elevation tangent of each candidate (NaN: none), kept in `sum` for the moment.
+        let t = &mut self.sum;
+        t.clear();
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-        for i in (0..cloud.len()).filter(|&i| cand.cand[i] && lev.cell[i] != u32::MAX) {
-            let v = t(i);
+        let pts = cloud.x.iter().zip(&cloud.y).zip(&cloud.z);
+        for (((&x, &y), &z), (&c, &cell)) in pts.zip(cand.cand.iter().zip(&lev.cell)) {
+            let v = if c && cell != u32::MAX {
+                z / (x * x + y * y).sqrt()
+            } else {
+                f32::NAN
+            };
             if v.is_finite() {
                 (lo, hi) = (lo.min(v), hi.max(v));
             }
+            t.push(v);
         }
         if !(hi >= lo) || w <= 0.0 {
             return None;
@@ -105,8 +110,8 @@ impl Levelling {
             return None;
         }
         self.slice.clear();
-        self.slice.extend((0..cloud.len()).map(|i| {
-            let v = (t(i) - lo) / w;
+        self.slice.extend(t.iter().map(|&v| {
+            let v = (v - lo) / w;
             if v >= 0.0 && v < n as f32 {
                 v as u32
             } else {
