@@ -107,6 +107,11 @@ fn tilted_scan_gets_the_same_labels_with_mount_estimation() {
     let Some(fr) = frames() else { return };
     let mut p = LabelParams::default();
     p.mount.estimate = true;
+    // A rotated copy of a scan is not what a tilted sensor records: its beams are no longer
+    // cones about the copy's z axis, so the beam levelling's elevation slices (sensor frame)
+    // would mix beams (98.6 % agreement with it on); a real tilted sensor's beams stay cones
+    // in its own frame. This test is about the mount, so the levelling is off.
+    p.beams.level_intensity = false;
     let lab = Labeller::new(p).unwrap();
     for (c, gt) in &fr {
         let a = lab.label(c).unwrap();
