@@ -11,7 +11,8 @@
 //!
 //! Every family also draws the lidar mount: height in [`MOUNT_HEIGHT_M`], tilt up to
 //! [`MAX_TILT_DEG`] in a random direction (pitch `tilt_deg` and roll `roll_deg`), and the grass
-//! sward's height in [`GRASS_HEIGHT_M`] (returns from grass scatter through it). The drawn
+//! sward's height in [`GRASS_HEIGHT_M`] (returns from grass scatter through it) and the spread of
+//! the beams' gains in [`BEAM_GAIN_SD`] (real lasers do not read alike). The drawn
 //! values are ordinary parameters, so `scene.toml` records them and re-running it rebuilds the
 //! same scene without the family. The draws come from a stream of the seed of their own, so a
 //! family's scene layout is the simulator's layout for the drawn parameters and that seed.
@@ -33,6 +34,10 @@ pub const MOUNT_HEIGHT_M: [f64; 2] = [1.2, 2.2];
 /// Range of the drawn height of the grass sward (`road.grass_height`), metres: a mown lawn
 /// to a short meadow.
 pub const GRASS_HEIGHT_M: [f64; 2] = [0.02, 0.10];
+
+/// Range of the drawn spread of the beams' gains (`lidar.beam_gain_sd`; KITTI's HDL-64E:
+/// 0.19 between neighbouring beams, `docs/protocol.md`).
+pub const BEAM_GAIN_SD: [f64; 2] = [0.1, 0.3];
 
 /// Largest drawn lidar tilt (pitch and roll together), degrees.
 pub const MAX_TILT_DEG: f64 = 5.0;
@@ -105,6 +110,9 @@ impl Family {
         // The sward from a stream of its own: the layout and mount draws stay as they were.
         let grass = &mut crate::route::stream(seed, 0xfa_1000 + self as u64);
         p.road.grass_height = u(grass, GRASS_HEIGHT_M[0], GRASS_HEIGHT_M[1]);
+        // The beams' gains from a stream of their own too.
+        let beams = &mut crate::route::stream(seed, 0xbea_1000 + self as u64);
+        p.lidar.beam_gain_sd = u(beams, BEAM_GAIN_SD[0], BEAM_GAIN_SD[1]);
         p.validate()?;
         Ok(p)
     }

@@ -339,6 +339,13 @@ pub struct LidarParams {
     pub dropout_far: f64,
     /// Intensity noise, one standard deviation (intensity in 0..1). Default 0.03.
     pub intensity_noise: f64,
+    /// Spread of the beams' gains: each beam's intensities are scaled by `max(0, 1 + g)`,
+    /// `g` normal with this standard deviation, drawn per beam from the scene's seed (real
+    /// lasers do not read alike: on KITTI's HDL-64E neighbouring beams' readings of the same
+    /// ground differ by a ratio of spread 0.19, one beam reading 0.00 where its neighbours
+    /// read 0.2-0.3). Default 0 (all beams alike).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub beam_gain_sd: f64,
 }
 
 impl Default for LidarParams {
@@ -357,6 +364,7 @@ impl Default for LidarParams {
             dropout: 0.01,
             dropout_far: 0.25,
             intensity_noise: 0.03,
+            beam_gain_sd: 0.0,
         }
     }
 }
@@ -579,9 +587,13 @@ impl SceneParams {
             ));
         }
         let prob = |v: f64| (0.0..=1.0).contains(&v);
-        if !(prob(l.dropout) && prob(l.dropout_far) && l.intensity_noise >= 0.0) {
+        if !(prob(l.dropout)
+            && prob(l.dropout_far)
+            && l.intensity_noise >= 0.0
+            && l.beam_gain_sd >= 0.0)
+        {
             return bad(
-                "lidar.dropout, dropout_far must be in [0, 1], intensity_noise >= 0".into(),
+                "lidar.dropout, dropout_far must be in [0, 1], intensity_noise and beam_gain_sd >= 0".into(),
             );
         }
         if !(l.mount_height > 0.3

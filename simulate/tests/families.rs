@@ -257,3 +257,55 @@ fn urban_driveways_lower_the_curb_to_nearly_flush() {
     }
     assert!(measured > 3, "{measured} driveways measured");
 }
+
+/// The beams' gains: with `beam_gain_sd` 0 every ring reads the road alike (up to the noise),
+/// with it on the rings' road readings spread by about the drawn spread (each beam's gain
+/// `max(0, 1 + sd * N(0, 1))`), the same in every frame, and the geometry is unchanged.
+#[test]
+fn beam_gains_spread_the_rings_readings_and_keep_the_geometry() {
+    let ring_road_means = |sd: f64, frame: usize| {
+        let mut p = Family::Highway.params(7).unwrap();
+        p.frames = 2;
+        p.lidar.sensor = "vlp-16".into();
+        p.lidar.beam_gain_sd = sd;
+        let s = lidar::scan(&Scene::generate(&p).unwrap(), frame);
+        let (it, ring) = (s.cloud.intensity.unwrap(), s.cloud.ring.unwrap());
+        let mut sum = [(0.0f64, 0usize); 16];
+        for ((&i, &r), &l) in it.iter().zip(&ring).zip(&s.labels) {
+            if l & 0xFFFF == 40 {
+                sum[r as usize].0 += i as f64;
+                sum[r as usize].1 += 1;
+            }
+        }
+        let m: Vec<f64> = sum
+            .iter()
+            .filter(|s| s.1 > 50)
+            .map(|s| s.0 / s.1 as f64)
+            .collect();
+        (m, s.cloud.x)
+    };
+    // Each ring's gain as seen: its road reading over the same ring's without gains (the
+    // incidence angle's trend from ring to ring divided out).
+    let ratios = |g: &[f64], f: &[f64]| g.iter().zip(f).map(|(a, b)| a / b).collect::<Vec<_>>();
+    let spread = |m: &[f64]| {
+        let mean = m.iter().sum::<f64>() / m.len() as f64;
+        (m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m.len() as f64).sqrt()
+    };
+    let (flat, xa) = ring_road_means(0.0, 0);
+    let (gained, xb) = ring_road_means(0.3, 0);
+    let (flat1, _) = ring_road_means(0.0, 1);
+    let (gained1, _) = ring_road_means(0.3, 1);
+    assert!(
+        flat.len() >= 6 && flat.len() == gained.len(),
+        "{flat:?} {gained:?}"
+    );
+    let (r0, r1) = (ratios(&gained, &flat), ratios(&gained1, &flat1));
+    // Drawn with spread 0.3, the eight rings' gains spread by 0.13 here; none without.
+    assert!(spread(&r0) > 0.08, "gains seen: {r0:?}");
+    assert!(spread(&ratios(&flat, &flat)) < 1e-12);
+    // The same gains in the next frame.
+    for (a, b) in r0.iter().zip(&r1) {
+        assert!((a - b).abs() < 0.05, "{r0:?} vs {r1:?}");
+    }
+    assert_eq!(xa, xb);
+}

@@ -26,7 +26,8 @@ pub struct Levelling {
     pub intensity: Vec<f32>,
     /// The offset taken off each slice (lowest slice first), for inspection.
     pub offsets: Vec<f32>,
-    slice: Vec<u32>,
+    /// Each ground candidate's index and slice.
+    slice: Vec<(u32, u32)>,
     sum: Vec<f32>,
     count: Vec<u32>,
     diffs: Vec<f32>,
@@ -58,26 +59,23 @@ impl Levelling {
         self.count.clear();
         self.count.resize(n_slices * sectors, 0);
         let per_rad = sectors as f32 / std::f32::consts::TAU;
-        for ((&s, &az), &v) in self.slice.iter().zip(&lev.az).zip(intensity) {
-            if s != u32::MAX {
-                let a = ((az * per_rad) as usize).min(sectors - 1);
-                let k = s as usize * sectors + a;
-                self.sum[k] += v;
-                self.count[k] += 1;
-            }
+        for &(i, s) in &self.slice {
+            let a = ((lev.az[i as usize] * per_rad) as usize).min(sectors - 1);
+            let k = s as usize * sectors + a;
+            self.sum[k] += intensity[i as usize];
+            self.count[k] += 1;
         }
         let reach = (p.neighbour_deg / p.slice_deg).round().max(1.0) as usize;
-        self.chain(n_slices, sectors, p.min_pairs as usize, reach);
-        for (v, &s) in self.intensity.iter_mut().zip(&self.slice) {
-            if s != u32::MAX {
-                *v -= self.offsets[s as usize];
-            }
+        let side = p.neighbours.max(1) as usize;
+        self.chain(n_slices, sectors, p.min_pairs as usize, reach, side);
+        for &(i, s) in &self.slice {
+            self.intensity[i as usize] -= self.offsets[s as usize];
         }
     }
 
-    /// Each ground candidate's slice (`u32::MAX`: none, and every other point: only the
-    /// candidates' intensities reach the cues) and the number of slices; None when the
-    /// candidates span no elevations or too many slices.
+    /// Each ground candidate with its slice (only the candidates' intensities reach the
+    /// cues) and the number of slices; None when the candidates span no elevations or too
+    /// many slices.
     fn slices(
         &mut self,
         cloud: &PointCloud,
@@ -86,21 +84,19 @@ impl Levelling {
         p: &BeamParams,
     ) -> Option<usize> {
         let w = p.slice_deg.to_radians().tan();
-        // Elevation tangent of each candidate (NaN: none), kept in `sum` for the moment.
-        let t = &mut self.sum;
-        t.clear();
+        // Each candidate's elevation tangent (its bits in the pair's second half for now).
+        self.slice.clear();
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
         let pts = cloud.x.iter().zip(&cloud.y).zip(&cloud.z);
-        for (((&x, &y), &z), (&c, &cell)) in pts.zip(cand.cand.iter().zip(&lev.cell)) {
-            let v = if c && cell != u32::MAX {
-                z / (x * x + y * y).sqrt()
-            } else {
-                f32::NAN
-            };
-            if v.is_finite() {
-                (lo, hi) = (lo.min(v), hi.max(v));
+        let flags = cand.cand.iter().zip(&lev.cell);
+        for (i, (((&x, &y), &z), (&c, &cell))) in pts.zip(flags).enumerate() {
+            if c && cell != u32::MAX {
+                let v = z / (x * x + y * y).sqrt();
+                if v.is_finite() {
+                    (lo, hi) = (lo.min(v), hi.max(v));
+                    self.slice.push((i as u32, v.to_bits()));
+                }
             }
-            t.push(v);
         }
         if !(hi >= lo) || w <= 0.0 {
             return None;
@@ -109,15 +105,11 @@ impl Levelling {
         if n > MAX_SLICES {
             return None;
         }
-        self.slice.clear();
-        self.slice.extend(t.iter().map(|&v| {
-            let v = (v - lo) / w;
-            if v >= 0.0 && v < n as f32 {
-                v as u32
-            } else {
-                u32::MAX
-            }
-        }));
+        let inv = 1.0 / w;
+        for e in &mut self.slice {
+            let v = (f32::from_bits(e.1) - lo) * inv;
+            e.1 = (v as u32).min(n as u32 - 1);
+        }
         Some(n)
     }
 
@@ -130,7 +122,14 @@ impl Levelling {
     /// moves by half the odd one's offset, and beams that alternate swap their levels;
     /// solving for offsets that level every beam against its levelled neighbours (ten
     /// Gauss-Seidel sweeps) did worse on real scans (docs/protocol.md).
-    fn chain(&mut self, n_slices: usize, sectors: usize, min_pairs: usize, reach: usize) {
+    fn chain(
+        &mut self,
+        n_slices: usize,
+        sectors: usize,
+        min_pairs: usize,
+        reach: usize,
+        side: usize,
+    ) {
         let min_pairs = min_pairs.max(1);
         self.offsets.clear();
         self.offsets.resize(n_slices, 0.0);
@@ -152,25 +151,33 @@ impl Levelling {
                 .find(|&q| filled[q])
         };
         let up = |s: usize| (s + reach..n_slices).take(8 * reach).find(|&q| filled[q]);
-        let slices: Vec<(usize, [Option<usize>; 2])> = (0..n_slices)
+        // Each slice's neighbours: `side` beams below and `side` above, each at least `reach`
+        // slices from the last.
+        fn walk(s: usize, side: usize, step: &dyn Fn(usize) -> Option<usize>) -> Vec<usize> {
+            std::iter::successors(step(s), |&q| step(q))
+                .take(side)
+                .collect()
+        }
+        let slices: Vec<(usize, Vec<usize>)> = (0..n_slices)
             .filter(|&s| filled[s])
-            .map(|s| (s, [down(s), up(s)]))
+            .map(|s| (s, [walk(s, side, &down), walk(s, side, &up)].concat()))
             .collect();
-        for &(s, nbrs) in &slices {
+        let mut v: Vec<f32> = Vec::with_capacity(2 * side);
+        for (s, nbrs) in &slices {
             self.diffs.clear();
             for a in 0..sectors {
-                let Some(own) = mean(s, a) else { continue };
-                let (mut t, mut k) = (0.0f32, 0);
-                for m in nbrs.iter().flatten().filter_map(|&q| mean(q, a)) {
-                    t += m;
-                    k += 1;
+                let Some(own) = mean(*s, a) else { continue };
+                v.clear();
+                v.extend(nbrs.iter().filter_map(|&q| mean(q, a)));
+                if v.is_empty() {
+                    continue;
                 }
-                if k > 0 {
-                    self.diffs.push(own - t / k as f32);
-                }
+                v.sort_unstable_by(f32::total_cmp);
+                let k = v.len();
+                self.diffs.push(own - 0.5 * (v[(k - 1) / 2] + v[k / 2]));
             }
             if self.diffs.len() >= min_pairs {
-                self.offsets[s] = median(&mut self.diffs);
+                self.offsets[*s] = median(&mut self.diffs);
             }
         }
     }

@@ -533,6 +533,8 @@ pub struct BeamParams {
     /// below and above it in elevation (other beams), degrees. Default 0.25 (beams 0.42
     /// degrees apart on an HDL-64E).
     pub neighbour_deg: f32,
+    /// Neighbouring beams compared on each side (their median). Default 1.
+    pub neighbours: u32,
     /// Azimuth sectors in which slices are compared. Default 90.
     pub sectors: u32,
     /// Fewest sectors in which both slices saw ground candidates for their difference to
@@ -546,6 +548,7 @@ impl Default for BeamParams {
             level_intensity: true,
             slice_deg: 0.1,
             neighbour_deg: 0.25,
+            neighbours: 1,
             sectors: 90,
             min_pairs: 12,
         }
