@@ -67,7 +67,16 @@ impl Levelling {
         }
         let reach = (p.neighbour_deg / p.slice_deg).round().max(1.0) as usize;
         let side = p.neighbours.max(1) as usize;
-        self.chain(n_slices, sectors, p.min_pairs as usize, reach, side);
+        let limit = (p.max_neighbour_deg / p.slice_deg).round() as usize;
+        self.chain(
+            n_slices,
+            sectors,
+            p.min_pairs as usize,
+            reach,
+            side,
+            limit,
+            p.passes as usize,
+        );
         for &(i, s) in &self.slice {
             self.intensity[i as usize] -= self.offsets[s as usize];
         }
@@ -122,6 +131,7 @@ impl Levelling {
     /// moves by half the odd one's offset, and beams that alternate swap their levels;
     /// solving for offsets that level every beam against its levelled neighbours (ten
     /// Gauss-Seidel sweeps) did worse on real scans (docs/protocol.md).
+    #[allow(clippy::too_many_arguments)]
     fn chain(
         &mut self,
         n_slices: usize,
@@ -129,6 +139,8 @@ impl Levelling {
         min_pairs: usize,
         reach: usize,
         side: usize,
+        limit: usize,
+        passes: usize,
     ) {
         let min_pairs = min_pairs.max(1);
         self.offsets.clear();
@@ -147,10 +159,14 @@ impl Levelling {
         let down = |s: usize| {
             (0..=s.checked_sub(reach)?)
                 .rev()
-                .take(8 * reach)
+                .take(limit + 1 - reach.min(limit + 1))
                 .find(|&q| filled[q])
         };
-        let up = |s: usize| (s + reach..n_slices).take(8 * reach).find(|&q| filled[q]);
+        let up = |s: usize| {
+            (s + reach..n_slices)
+                .take(limit + 1 - reach.min(limit + 1))
+                .find(|&q| filled[q])
+        };
         // Each slice's neighbours: `side` beams below and `side` above, each at least `reach`
         // slices from the last.
         fn walk(s: usize, side: usize, step: &dyn Fn(usize) -> Option<usize>) -> Vec<usize> {
@@ -163,21 +179,25 @@ impl Levelling {
             .map(|s| (s, [walk(s, side, &down), walk(s, side, &up)].concat()))
             .collect();
         let mut v: Vec<f32> = Vec::with_capacity(2 * side);
-        for (s, nbrs) in &slices {
-            self.diffs.clear();
-            for a in 0..sectors {
-                let Some(own) = mean(*s, a) else { continue };
-                v.clear();
-                v.extend(nbrs.iter().filter_map(|&q| mean(q, a)));
-                if v.is_empty() {
-                    continue;
+        let mut prev = vec![0f32; n_slices];
+        for _ in 0..passes.max(1) {
+            prev.copy_from_slice(&self.offsets);
+            for (s, nbrs) in &slices {
+                self.diffs.clear();
+                for a in 0..sectors {
+                    let Some(own) = mean(*s, a) else { continue };
+                    v.clear();
+                    v.extend(nbrs.iter().filter_map(|&q| mean(q, a).map(|m| m - prev[q])));
+                    if v.is_empty() {
+                        continue;
+                    }
+                    v.sort_unstable_by(f32::total_cmp);
+                    let k = v.len();
+                    self.diffs.push(own - 0.5 * (v[(k - 1) / 2] + v[k / 2]));
                 }
-                v.sort_unstable_by(f32::total_cmp);
-                let k = v.len();
-                self.diffs.push(own - 0.5 * (v[(k - 1) / 2] + v[k / 2]));
-            }
-            if self.diffs.len() >= min_pairs {
-                self.offsets[*s] = median(&mut self.diffs);
+                if self.diffs.len() >= min_pairs {
+                    self.offsets[*s] = median(&mut self.diffs);
+                }
             }
         }
     }
@@ -201,10 +221,15 @@ mod tests {
     /// 720 returns each, intensity `f(beam, range)`; the levelled intensity of each beam
     /// (mean over its points).
     fn levelled(f: impl Fn(usize, f32) -> f32) -> Vec<f32> {
+        levelled_beams(53, 0.42, f)
+    }
+
+    /// As [`levelled`], with `n` beams `spacing` degrees apart from -24 degrees up.
+    fn levelled_beams(n: usize, spacing: f32, f: impl Fn(usize, f32) -> f32) -> Vec<f32> {
         let p = presets::preset("hdl-64e").unwrap();
         let (mut x, mut y, mut z, mut it, mut beam) = (vec![], vec![], vec![], vec![], vec![]);
-        for b in 0..53 {
-            let el = (-24.0f32 + 0.42 * b as f32).to_radians();
+        for b in 0..n {
+            let el = (-24.0f32 + spacing * b as f32).to_radians();
             let r = 1.73 / -el.tan();
             for k in 0..720 {
                 let a = (k as f32 + 0.5) * std::f32::consts::TAU / 720.0;
@@ -223,7 +248,7 @@ mod tests {
         cand.compute(&lev, &g, &p);
         let mut l = Levelling::default();
         l.compute(&cloud, &it, &lev, &cand, &p.beams);
-        let mut sum = vec![(0.0f32, 0u32); 53];
+        let mut sum = vec![(0.0f32, 0u32); n];
         for (i, &b) in beam.iter().enumerate() {
             sum[b].0 += l.intensity[i];
             sum[b].1 += 1;
@@ -274,5 +299,19 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Beams 2 degrees apart (a VLP-16's) are farther apart than `beams.max_neighbour_deg`:
+    /// no beam has a neighbour, and a dark one keeps its reading.
+    #[test]
+    fn beams_farther_apart_than_the_bound_are_not_levelled() {
+        let f = |b: usize, _: f32| if b == 4 { 0.0 } else { 0.2 };
+        let m = levelled_beams(10, 2.0, f);
+        for (b, v) in m.iter().enumerate() {
+            assert!((v - f(b, 0.0)).abs() < 1e-4, "beam {b}: {v}");
+        }
+        // 0.9 degrees apart they are levelled (the same beam reaches its neighbours' 0.2).
+        let m = levelled_beams(20, 0.9, f);
+        assert!((m[4] - 0.2).abs() < 1e-4, "{m:?}");
     }
 }

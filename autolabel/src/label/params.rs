@@ -535,6 +535,14 @@ pub struct BeamParams {
     pub neighbour_deg: f32,
     /// Neighbouring beams compared on each side (their median). Default 1.
     pub neighbours: u32,
+    /// A neighbour lies at most this far in elevation, degrees: farther beams meet the ground
+    /// too far apart to see the same surface (a VLP-16's beams, 2 degrees apart, meet flat
+    /// ground 1.2 m apart at 8 m and 4 m apart at 15 m from 1.73 m up; an HDL-64E's 0.42
+    /// degrees, 0.25 m and 0.8 m), so a VLP-16 is not levelled. Default 1.0.
+    pub max_neighbour_deg: f32,
+    /// Passes: each after the first compares a beam with its neighbours levelled by the
+    /// last pass's offsets. Default 1.
+    pub passes: u32,
     /// Azimuth sectors in which slices are compared. Default 90.
     pub sectors: u32,
     /// Fewest sectors in which both slices saw ground candidates for their difference to
@@ -549,6 +557,8 @@ impl Default for BeamParams {
             slice_deg: 0.1,
             neighbour_deg: 0.25,
             neighbours: 1,
+            max_neighbour_deg: 1.0,
+            passes: 1,
             sectors: 90,
             min_pairs: 12,
         }
@@ -928,6 +938,7 @@ impl LabelParams {
         let b = &self.beams;
         pos("beams.slice_deg", b.slice_deg)?;
         pos("beams.neighbour_deg", b.neighbour_deg)?;
+        pos("beams.max_neighbour_deg", b.max_neighbour_deg)?;
         if b.sectors == 0 || b.sectors > 3600 {
             return Err(bad("beams.sectors", b.sectors, "must be within 1..=3600"));
         }
