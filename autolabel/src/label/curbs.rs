@@ -317,6 +317,22 @@ pub fn grow_road(
             if intensity_ref.is_some_and(|br| {
                 br.brighter(ref_i[a], st.mean_i, st.n_ground, r.max_intensity_sigma)
             }) {
+                // A ring brighter across the lane (a beam's gain) is crossed radially, as an
+                // empty cell is; a border beside the road is met from the side.
+                // Only ahead and behind (within 30 degrees of the axis), where the rings
+                // run across the road; beside the vehicle they run along it, as borders do.
+                let radial = b % grid.sectors as usize == e % grid.sectors as usize;
+                let [x, y] = centres[b];
+                let across = y.abs() <= x.abs() * 0.577;
+                if c.cross_bright_rings
+                    && radial
+                    && across
+                    && gaps < max_gap
+                    && gaps + 1 < gap_seen[b]
+                {
+                    gap_seen[b] = gaps + 1;
+                    queue.push_back((b as u32, a as u32, gaps + 1));
+                }
                 continue;
             }
             road[b] = true;
@@ -478,6 +494,69 @@ mod tests {
         no_gaps.road.max_gap_cells = 0;
         road = f.grow(&st, &ground, &seeds, &no_gaps, Some(&sf), None);
         assert_eq!(far(&road), 0);
+    }
+
+    /// A flat road (|y| < 4 m, intensity 0.2) with a flush verge beside it (4 < y < 6 m,
+    /// 0.5) and one ring at 15 m that reads 0.5 all round (a beam's gain): the second growth
+    /// crosses the ring ahead and reaches the road beyond it, and never enters the verge;
+    /// with `road.cross_bright_rings` off the ring stops it.
+    #[test]
+    fn a_bright_ring_across_the_road_is_crossed_and_a_bright_verge_is_not() {
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
+        let ns = grid.sectors as usize;
+        let st: Vec<CellStats> = cen
+            .iter()
+            .enumerate()
+            .map(|(c, &[_, y])| {
+                let mut s = CellStats::level(0.0, 10, 0.005);
+                let r = grid.centre_range(c / ns);
+                let ring = (15.0..15.0 + grid.cell_size(c / ns)).contains(&r);
+                s.mean_i = if ring || y > 4.0 { 0.5 } else { 0.2 };
+                s
+            })
+            .collect();
+        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
+        let refs = RoadRefs {
+            brightness: Some(Brightness {
+                median: 0.2,
+                point_sd: 0.02,
+                cell_sd: Some(0.01),
+            }),
+            smoothness: None,
+        };
+        let grow = |p: &LabelParams, sf: Option<&Surface>| {
+            let mut road = Vec::new();
+            grow_road(
+                grid, cen, &st, &ground, &seeds, p, refs, sf, None, &mut road,
+            );
+            road
+        };
+        let first = grow(p, None);
+        let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None, 0.0).unwrap();
+        let beyond = |road: &[bool]| {
+            (0..grid.n_cells())
+                .filter(|&c| road[c] && cen[c][0] > 17.0 && cen[c][1].abs() < 2.0)
+                .count()
+        };
+        let verge = |road: &[bool]| {
+            (0..grid.n_cells())
+                .filter(|&c| road[c] && cen[c][1] > 4.0)
+                .count()
+        };
+        let road = grow(p, Some(&sf));
+        assert!(
+            beyond(&road) > 20,
+            "road beyond the ring: {}",
+            beyond(&road)
+        );
+        assert_eq!(verge(&road), 0);
+        let mut off = p.clone();
+        off.road.cross_bright_rings = false;
+        let road = grow(&off, Some(&sf));
+        assert_eq!(beyond(&road), 0);
+        assert_eq!(verge(&road), 0);
     }
 
     #[test]

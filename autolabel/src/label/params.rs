@@ -369,6 +369,11 @@ pub struct RoadParams {
     pub rise_tol_m: f32,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
+    /// The second growth crosses a cell that is only too bright, entered from the next ring
+    /// in the same sector (radially), like an empty cell: one beam's ring that reads
+    /// brighter across the whole lane is a beam's gain, not a surface border (a border runs
+    /// along the road and is met from the side). The crossed cell is not road. Default true.
+    pub cross_bright_rings: bool,
     /// Points of a ground cell next to a road cell take the road's height (and can be road)
     /// only within this horizontal distance of the road cell, metres; 0: the whole cell. The
     /// road's edge crosses cells, but a large far cell (several metres on a sparse sensor) is
@@ -397,6 +402,7 @@ impl Default for RoadParams {
             max_rise: 0.03,
             rise_tol_m: 0.015,
             max_gap_cells: 3,
+            cross_bright_rings: true,
             edge_reach_m: 0.5,
             confident_range_m: 50.0,
             unknown_beyond_m: 20.0,
