@@ -4,15 +4,17 @@
 //! that reads darker or brighter than the seed road crosses the whole road and bounds its
 //! growth there as a brighter verge would.
 //!
-//! Each point's beam is known by its elevation in the sensor's own frame (`z / hypot(x, y)`:
-//! a beam is a cone there, whatever the mount's tilt), in slices of `beams.slice_deg`. Two
-//! neighbouring slices meet the ground at nearly the same range, so at one azimuth they
-//! mostly see the same surface. Neighbouring slices with ground candidates in enough
-//! sectors form one beam; a beam's offset is the median, over the azimuth sectors where it
-//! and its neighbouring beams saw ground candidates, of its mean intensity less theirs (a
-//! surface border crosses few sectors), and it is taken off every point of the beam. Chained
-//! offsets (each beam against the one below) drifted: on KITTI object frame 000004 by +0.3
-//! over 30 beams, a border's few sectors biasing each step's median the same way.
+//! Each ground candidate's beam is known by its elevation in the sensor's own frame
+//! (`z / hypot(x, y)`: a beam is a cone there, whatever the mount's tilt), in slices of
+//! `beams.slice_deg`. Neighbouring beams meet the ground at nearly the same range, so at one
+//! azimuth they mostly see the same surface. A slice with candidates in enough azimuth
+//! sectors is compared with the nearest such slices at least `neighbour_deg` and at most
+//! `max_neighbour_deg` below and above it (other beams): its offset is the median, over the
+//! sectors, of its mean intensity less its neighbours' (a surface border crosses few
+//! sectors), taken off every candidate of the slice. Tried and left out (docs/protocol.md):
+//! offsets chained beam to beam (they drifted by +0.3 over 30 beams on KITTI object frame
+//! 000004, a border's few sectors biasing each step's median the same way), slices merged
+//! into runs, offsets solved against levelled neighbours.
 
 use super::candidates::Candidates;
 use super::params::BeamParams;
@@ -68,7 +70,7 @@ impl Levelling {
         let reach = (p.neighbour_deg / p.slice_deg).round().max(1.0) as usize;
         let side = p.neighbours.max(1) as usize;
         let limit = (p.max_neighbour_deg / p.slice_deg).round() as usize;
-        self.chain(
+        self.offsets_from_neighbours(
             n_slices,
             sectors,
             p.min_pairs as usize,
@@ -124,15 +126,15 @@ impl Levelling {
 
     /// The offsets: each slice whose candidates fill at least `min_pairs` sectors gets the
     /// median, over the sectors where it and a neighbour saw candidates, of its mean less the
-    /// mean of its neighbours' there (the nearest such slices at least `reach` slices below
-    /// and above: other beams; the slices in between may be the same beam); 0 with fewer
-    /// such sectors. Against neighbours on both sides a smooth fall-off with range is no
-    /// offset, and no offset is chained from another. Known limits: a beam next to an odd one
-    /// moves by half the odd one's offset, and beams that alternate swap their levels;
-    /// solving for offsets that level every beam against its levelled neighbours (ten
-    /// Gauss-Seidel sweeps) did worse on real scans (docs/protocol.md).
+    /// median of its neighbours' means there: the `side` nearest such slices below and above,
+    /// each at least `reach` and at most `limit` slices from the last (other beams; the
+    /// slices in between may be the same beam); 0 with fewer such sectors. Pass two and on
+    /// compare with the neighbours levelled by the last pass. Against neighbours on both
+    /// sides a smooth fall-off with range is no offset, and no offset is chained from
+    /// another. Known limits: a beam next to an odd one moves by half the odd one's offset,
+    /// and beams that alternate swap their levels (docs/protocol.md).
     #[allow(clippy::too_many_arguments)]
-    fn chain(
+    fn offsets_from_neighbours(
         &mut self,
         n_slices: usize,
         sectors: usize,
