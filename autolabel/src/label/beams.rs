@@ -68,17 +68,8 @@ impl Levelling {
             self.count[k] += 1;
         }
         let reach = (p.neighbour_deg / p.slice_deg).round().max(1.0) as usize;
-        let side = p.neighbours.max(1) as usize;
         let limit = (p.max_neighbour_deg / p.slice_deg).round() as usize;
-        self.offsets_from_neighbours(
-            n_slices,
-            sectors,
-            p.min_pairs as usize,
-            reach,
-            side,
-            limit,
-            p.passes as usize,
-        );
+        self.offsets_from_neighbours(n_slices, sectors, p.min_pairs as usize, reach, limit);
         for &(i, s) in &self.slice {
             self.intensity[i as usize] -= self.offsets[s as usize];
         }
@@ -109,7 +100,7 @@ impl Levelling {
                 }
             }
         }
-        if !(hi >= lo) || w <= 0.0 {
+        if hi < lo || w <= 0.0 {
             return None;
         }
         let n = ((hi - lo) / w) as usize + 1;
@@ -126,80 +117,52 @@ impl Levelling {
 
     /// The offsets: each slice whose candidates fill at least `min_pairs` sectors gets the
     /// median, over the sectors where it and a neighbour saw candidates, of its mean less the
-    /// median of its neighbours' means there: the `side` nearest such slices below and above,
-    /// each at least `reach` and at most `limit` slices from the last (other beams; the
-    /// slices in between may be the same beam); 0 with fewer such sectors. Pass two and on
-    /// compare with the neighbours levelled by the last pass. Against neighbours on both
-    /// sides a smooth fall-off with range is no offset, and no offset is chained from
-    /// another. Known limits: a beam next to an odd one moves by half the odd one's offset,
-    /// and beams that alternate swap their levels (docs/protocol.md).
-    #[allow(clippy::too_many_arguments)]
+    /// mean of its neighbours' there: the nearest such slices from `reach` to `limit` slices
+    /// below and above (other beams; the slices in between may be the same beam); 0 with
+    /// fewer such sectors. Against neighbours on both sides a smooth fall-off with range is
+    /// no offset, and no offset is chained from another. Known limits: a beam next to an odd
+    /// one moves by half the odd one's offset, and beams that alternate swap their levels
+    /// (docs/protocol.md, with the medians of more neighbours and later passes tried).
     fn offsets_from_neighbours(
         &mut self,
         n_slices: usize,
         sectors: usize,
         min_pairs: usize,
         reach: usize,
-        side: usize,
         limit: usize,
-        passes: usize,
     ) {
         let min_pairs = min_pairs.max(1);
         self.offsets.clear();
         self.offsets.resize(n_slices, 0.0);
-        let filled: Vec<bool> = (0..n_slices)
-            .map(|s| {
-                let row = &self.count[s * sectors..(s + 1) * sectors];
-                row.iter().filter(|&&c| c > 0).count() >= min_pairs
-            })
-            .collect();
         let (sum, count) = (&self.sum, &self.count);
+        let row = |s: usize| s * sectors..(s + 1) * sectors;
+        let filled: Vec<bool> = (0..n_slices)
+            .map(|s| count[row(s)].iter().filter(|&&c| c > 0).count() >= min_pairs)
+            .collect();
         let mean = |s: usize, a: usize| {
             let k = s * sectors + a;
             (count[k] > 0).then(|| sum[k] / count[k] as f32)
         };
-        let down = |s: usize| {
-            (0..=s.checked_sub(reach)?)
-                .rev()
-                .take(limit + 1 - reach.min(limit + 1))
-                .find(|&q| filled[q])
-        };
-        let up = |s: usize| {
-            (s + reach..n_slices)
-                .take(limit + 1 - reach.min(limit + 1))
-                .find(|&q| filled[q])
-        };
-        // Each slice's neighbours: `side` beams below and `side` above, each at least `reach`
-        // slices from the last.
-        fn walk(s: usize, side: usize, step: &dyn Fn(usize) -> Option<usize>) -> Vec<usize> {
-            std::iter::successors(step(s), |&q| step(q))
-                .take(side)
-                .collect()
-        }
-        let slices: Vec<(usize, Vec<usize>)> = (0..n_slices)
-            .filter(|&s| filled[s])
-            .map(|s| (s, [walk(s, side, &down), walk(s, side, &up)].concat()))
-            .collect();
-        let mut v: Vec<f32> = Vec::with_capacity(2 * side);
-        let mut prev = vec![0f32; n_slices];
-        for _ in 0..passes.max(1) {
-            prev.copy_from_slice(&self.offsets);
-            for (s, nbrs) in &slices {
-                self.diffs.clear();
-                for a in 0..sectors {
-                    let Some(own) = mean(*s, a) else { continue };
-                    v.clear();
-                    v.extend(nbrs.iter().filter_map(|&q| mean(q, a).map(|m| m - prev[q])));
-                    if v.is_empty() {
-                        continue;
-                    }
-                    v.sort_unstable_by(f32::total_cmp);
-                    let k = v.len();
-                    self.diffs.push(own - 0.5 * (v[(k - 1) / 2] + v[k / 2]));
-                }
-                if self.diffs.len() >= min_pairs {
-                    self.offsets[*s] = median(&mut self.diffs);
-                }
+        for s in (0..n_slices).filter(|&s| filled[s]) {
+            let below = s
+                .checked_sub(reach)
+                .and_then(|hi| (s.saturating_sub(limit)..=hi).rev().find(|&q| filled[q]));
+            let above = (s + reach..=(s + limit).min(n_slices - 1)).find(|&q| filled[q]);
+            self.diffs.clear();
+            for a in 0..sectors {
+                let Some(own) = mean(s, a) else { continue };
+                let around = match (
+                    below.and_then(|q| mean(q, a)),
+                    above.and_then(|q| mean(q, a)),
+                ) {
+                    (Some(x), Some(y)) => 0.5 * (x + y),
+                    (Some(x), None) | (None, Some(x)) => x,
+                    (None, None) => continue,
+                };
+                self.diffs.push(own - around);
+            }
+            if self.diffs.len() >= min_pairs {
+                self.offsets[s] = median(&mut self.diffs);
             }
         }
     }

@@ -284,10 +284,7 @@ pub fn grow_road(
             }
             let st = &stats[b];
             if st.n_all == 0 {
-                if gaps < max_gap && gaps + 1 < gap_seen[b] {
-                    gap_seen[b] = gaps + 1;
-                    queue.push_back((b as u32, a as u32, gaps + 1));
-                }
+                cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue);
                 continue;
             }
             if !ground[b] {
@@ -317,21 +314,8 @@ pub fn grow_road(
             if intensity_ref.is_some_and(|br| {
                 br.brighter(ref_i[a], st.mean_i, st.n_ground, r.max_intensity_sigma)
             }) {
-                // A ring brighter across the lane (a beam's gain) is crossed radially, as an
-                // empty cell is; a border beside the road is met from the side.
-                // Only ahead and behind (within 30 degrees of the axis), where the rings
-                // run across the road; beside the vehicle they run along it, as borders do.
-                let radial = b % grid.sectors as usize == e % grid.sectors as usize;
-                let [x, y] = centres[b];
-                let across = y.abs() <= x.abs() * 0.577;
-                if c.cross_bright_rings
-                    && radial
-                    && across
-                    && gaps < max_gap
-                    && gaps + 1 < gap_seen[b]
-                {
-                    gap_seen[b] = gaps + 1;
-                    queue.push_back((b as u32, a as u32, gaps + 1));
+                if c.cross_bright_rings && ring_across_road(grid, centres, e, b) {
+                    cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue);
                 }
                 continue;
             }
@@ -346,6 +330,36 @@ pub fn grow_road(
         }
     }
     n_seeds
+}
+
+/// Enter cell `b` without making it road, carrying road cell `a`'s references (the growth's
+/// crossing of empty cells and bright rings), when it is reached by fewer than `max_gap`
+/// crossed cells in a row and by fewer than any earlier path (`gap_seen`).
+fn cross(
+    b: usize,
+    a: usize,
+    gaps: u8,
+    max_gap: u8,
+    gap_seen: &mut [u8],
+    queue: &mut VecDeque<(u32, u32, u8)>,
+) {
+    if gaps < max_gap && gaps + 1 < gap_seen[b] {
+        gap_seen[b] = gaps + 1;
+        queue.push_back((b as u32, a as u32, gaps + 1));
+    }
+}
+
+/// tan(30 degrees): the cone about the vehicle's axis in which rings run across the road.
+const ACROSS_TAN: f32 = 0.577_35;
+
+/// Whether the step from cell `e` to cell `b` crosses a ring where rings run across the road:
+/// radially (the same sector, the next ring) and within 30 degrees of the axis, ahead or
+/// behind. Beside the vehicle rings run along the road, as the borders of its verges do, so
+/// a brighter ring met there is a border (`road.cross_bright_rings`).
+fn ring_across_road(grid: &FineGrid, centres: &[[f32; 2]], e: usize, b: usize) -> bool {
+    let ns = grid.sectors as usize;
+    let [x, y] = centres[b];
+    b % ns == e % ns && y.abs() <= x.abs() * ACROSS_TAN
 }
 
 #[cfg(test)]
@@ -382,20 +396,47 @@ mod tests {
             surface: Option<&Surface>,
             raised: Option<&[bool]>,
         ) -> Vec<bool> {
+            let refs = RoadRefs::default();
+            self.grow_with(st, ground, seeds, p, refs, surface, raised)
+        }
+
+        /// [`grow_road`] with the seed road's references `refs`.
+        #[allow(clippy::too_many_arguments)]
+        fn grow_with(
+            &self,
+            st: &[CellStats],
+            ground: &[bool],
+            seeds: &[bool],
+            p: &LabelParams,
+            refs: RoadRefs,
+            surface: Option<&Surface>,
+            raised: Option<&[bool]>,
+        ) -> Vec<bool> {
             let mut road = Vec::new();
-            grow_road(
-                &self.grid,
-                &self.cen,
-                st,
-                ground,
-                seeds,
-                p,
-                RoadRefs::default(),
-                surface,
-                raised,
-                &mut road,
-            );
+            let (g, c) = (&self.grid, &self.cen);
+            grow_road(g, c, st, ground, seeds, p, refs, surface, raised, &mut road);
             road
+        }
+
+        /// The road surface fitted to the first growth from `seeds` (no surface, no raised
+        /// cells).
+        fn first_surface(
+            &self,
+            st: &[CellStats],
+            ground: &[bool],
+            seeds: &[bool],
+            p: &LabelParams,
+            refs: RoadRefs,
+        ) -> Surface {
+            let first = self.grow_with(st, ground, seeds, p, refs, None, None);
+            super::super::surface::fit(&self.cen, st, &first, seeds, 0.07, 6, None, 0.0).unwrap()
+        }
+
+        /// Road cells whose centre `keep` accepts.
+        fn count(&self, road: &[bool], keep: impl Fn([f32; 2]) -> bool) -> usize {
+            (0..self.grid.n_cells())
+                .filter(|&c| road[c] && keep(self.cen[c]))
+                .count()
         }
     }
 
@@ -481,13 +522,8 @@ mod tests {
             .map(|(s, &[_, y])| s.n_all > 0 && y.abs() < 4.0)
             .collect();
         let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
-        let first = f.grow(&st, &ground, &seeds, p, None, None);
-        let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None, 0.0).unwrap();
-        let far = |road: &[bool]| {
-            (0..grid.n_cells())
-                .filter(|&c| road[c] && cen[c][0] > 30.0 && cen[c][1].abs() < 2.0)
-                .count()
-        };
+        let sf = f.first_surface(&st, &ground, &seeds, p, RoadRefs::default());
+        let far = |road: &[bool]| f.count(road, |[x, y]| x > 30.0 && y.abs() < 2.0);
         let mut road = f.grow(&st, &ground, &seeds, p, Some(&sf), None);
         assert!(far(&road) > 20, "far road cells {}", far(&road));
         let mut no_gaps = p.clone();
@@ -526,26 +562,13 @@ mod tests {
             }),
             smoothness: None,
         };
-        let grow = |p: &LabelParams, sf: Option<&Surface>| {
-            let mut road = Vec::new();
-            grow_road(
-                grid, cen, &st, &ground, &seeds, p, refs, sf, None, &mut road,
-            );
-            road
+        let grow = |p: &LabelParams, sf: &Surface| {
+            f.grow_with(&st, &ground, &seeds, p, refs, Some(sf), None)
         };
-        let first = grow(p, None);
-        let sf = super::super::surface::fit(cen, &st, &first, &seeds, 0.07, 6, None, 0.0).unwrap();
-        let beyond = |road: &[bool]| {
-            (0..grid.n_cells())
-                .filter(|&c| road[c] && cen[c][0] > 17.0 && cen[c][1].abs() < 2.0)
-                .count()
-        };
-        let verge = |road: &[bool]| {
-            (0..grid.n_cells())
-                .filter(|&c| road[c] && cen[c][1] > 4.0)
-                .count()
-        };
-        let road = grow(p, Some(&sf));
+        let sf = f.first_surface(&st, &ground, &seeds, p, refs);
+        let beyond = |road: &[bool]| f.count(road, |[x, y]| x > 17.0 && y.abs() < 2.0);
+        let verge = |road: &[bool]| f.count(road, |[_, y]| y > 4.0);
+        let road = grow(p, &sf);
         assert!(
             beyond(&road) > 20,
             "road beyond the ring: {}",
@@ -554,9 +577,42 @@ mod tests {
         assert_eq!(verge(&road), 0);
         let mut off = p.clone();
         off.road.cross_bright_rings = false;
-        let road = grow(&off, Some(&sf));
+        let road = grow(&off, &sf);
         assert_eq!(beyond(&road), 0);
         assert_eq!(verge(&road), 0);
+    }
+
+    /// Rings are crossed only radially and within 30 degrees of the axis: ahead and behind
+    /// yes, beside the vehicle (where rings run along the road) and along a ring no.
+    #[test]
+    fn bright_rings_are_crossed_only_across_the_road() {
+        let f = Fixture::new();
+        let (grid, cen) = (&f.grid, &f.cen);
+        let at = |x: f32, y: f32| {
+            let r = (x * x + y * y).sqrt();
+            grid.cell(r, y.atan2(x).rem_euclid(std::f32::consts::TAU)) as usize
+        };
+        let ns = grid.sectors as usize;
+        for (x, y, want) in [
+            (15.0, 0.5, true),
+            (-15.0, -2.0, true),
+            (12.0, 6.0, true),   // 26.6 degrees off the axis
+            (10.0, 6.5, false),  // 33 degrees
+            (0.5, 6.0, false),   // beside the vehicle
+            (-1.0, -8.0, false), // beside, behind
+        ] {
+            let e = at(x, y);
+            assert_eq!(
+                ring_across_road(grid, cen, e, e + ns),
+                want,
+                "({x}, {y}) radially"
+            );
+            let along = e - e % ns + (e + 1) % ns;
+            assert!(
+                !ring_across_road(grid, cen, e, along),
+                "({x}, {y}) along the ring"
+            );
+        }
     }
 
     #[test]

@@ -370,9 +370,11 @@ pub struct RoadParams {
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
     /// The second growth crosses a cell that is only too bright, entered from the next ring
-    /// in the same sector (radially), like an empty cell: one beam's ring that reads
-    /// brighter across the whole lane is a beam's gain, not a surface border (a border runs
-    /// along the road and is met from the side). The crossed cell is not road. Default true.
+    /// in the same sector (radially) within 30 degrees of the axis, like an empty cell: one
+    /// beam's ring that reads brighter across the whole lane is a beam's gain, not a surface
+    /// border (a border runs along the road and is met from the side; without the cone the
+    /// SemanticKITTI check's road precision fell 96.2 -> 89.8). The crossed cell is not
+    /// road. Default true.
     pub cross_bright_rings: bool,
     /// Points of a ground cell next to a road cell take the road's height (and can be road)
     /// only within this horizontal distance of the road cell, metres; 0: the whole cell. The
@@ -532,23 +534,18 @@ impl Default for WallParams {
 pub struct BeamParams {
     /// Level the intensity beam by beam. Default true.
     pub level_intensity: bool,
-    /// Width of the elevation slices (sensor frame) that stand for beams, degrees; well
-    /// below the beams' spacing so that no slice holds two beams. Default 0.1.
+    /// Width of the elevation slices (sensor frame) that stand for beams, degrees, 0.05-2;
+    /// well below the beams' spacing so that no slice holds two beams. Default 0.1.
     pub slice_deg: f32,
     /// A slice is compared with the nearest slices with ground candidates at least this far
     /// below and above it in elevation (other beams), degrees. Default 0.25 (beams 0.42
     /// degrees apart on an HDL-64E).
     pub neighbour_deg: f32,
-    /// Neighbouring beams compared on each side (their median). Default 1.
-    pub neighbours: u32,
     /// A neighbour lies at most this far in elevation, degrees: farther beams meet the ground
     /// too far apart to see the same surface (a VLP-16's beams, 2 degrees apart, meet flat
     /// ground 1.2 m apart at 8 m and 4 m apart at 15 m from 1.73 m up; an HDL-64E's 0.42
     /// degrees, 0.25 m and 0.8 m), so a VLP-16 is not levelled. Default 1.0.
     pub max_neighbour_deg: f32,
-    /// Passes: each after the first compares a beam with its neighbours levelled by the
-    /// last pass's offsets. Default 1.
-    pub passes: u32,
     /// Azimuth sectors in which slices are compared. Default 90.
     pub sectors: u32,
     /// Fewest sectors in which both slices saw ground candidates for their difference to
@@ -562,9 +559,7 @@ impl Default for BeamParams {
             level_intensity: true,
             slice_deg: 0.1,
             neighbour_deg: 0.25,
-            neighbours: 1,
             max_neighbour_deg: 1.0,
-            passes: 1,
             sectors: 90,
             min_pairs: 12,
         }
@@ -942,7 +937,15 @@ impl LabelParams {
         nonneg("walls.min_gap_m", w.min_gap_m)?;
         pos("roughness.max_std_m", r.max_std_m)?;
         let b = &self.beams;
-        pos("beams.slice_deg", b.slice_deg)?;
+        // Slices at least 0.05 degrees wide: the levelling's slice count stays within its
+        // bound (`beams::MAX_SLICES`) for any ground a scan can hold.
+        if !(b.slice_deg >= 0.05 && b.slice_deg <= 2.0) {
+            return Err(bad(
+                "beams.slice_deg",
+                b.slice_deg,
+                "must be within [0.05, 2]",
+            ));
+        }
         pos("beams.neighbour_deg", b.neighbour_deg)?;
         pos("beams.max_neighbour_deg", b.max_neighbour_deg)?;
         if b.sectors == 0 || b.sectors > 3600 {
