@@ -387,3 +387,56 @@ fn print_config_round_trips_and_threads_are_set() {
     let written = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert_eq!(written, text);
 }
+
+/// Two scans whose sensors sit 0.3 m apart in height (the fixture scan, and a copy of it 0.3
+/// m lower: a sensor 0.3 m higher): in a drive (one `calib.txt`) the mount estimate jumping
+/// between them is a warning; in a folder of separate captures (KITTI object: a calibration
+/// file per frame) it is not, and the other checks still run.
+#[test]
+fn a_mount_jump_is_warned_between_scans_of_a_drive_only() {
+    let scan = std::fs::read(fixture().join("velodyne/000000.bin")).unwrap();
+    let mut lower = scan.clone();
+    for p in lower.chunks_exact_mut(16) {
+        let z = f32::from_le_bytes(p[8..12].try_into().unwrap()) - 0.3;
+        p[8..12].copy_from_slice(&z.to_le_bytes());
+    }
+    // KITTI object training/calib/000000.txt, rounded (the labeller reads no camera).
+    let calib = "P0: 707.0493 0 604.0814 0 0 707.0493 180.5066 0 0 0 1 0\n\
+                 P1: 707.0493 0 604.0814 -379.7842 0 707.0493 180.5066 0 0 0 1 0\n\
+                 P2: 707.0493 0 604.0814 45.75831 0 707.0493 180.5066 -0.3454157 0 0 1 0.004981016\n\
+                 P3: 707.0493 0 604.0814 -334.1081 0 707.0493 180.5066 2.33066 0 0 1 0.003201153\n\
+                 R0_rect: 0.9999128 0.01009263 -0.008511932 -0.01012729 0.9999406 -0.004037671 0.008541 0.004123522 0.9999551\n\
+                 Tr_velo_to_cam: 0.006927964 -0.9999722 -0.002757829 -0.02457729 -0.001162982 0.002749836 -0.9999955 -0.06127237 0.9999753 0.006931141 -0.001143899 -0.3321029\n\
+                 Tr_imu_to_velo: 0.9999976 0.0007553071 -0.002035826 -0.8086759 -0.0007854027 0.9998898 -0.01482298 0.3195559 0.002024406 0.01482454 0.9998881 -0.7997231\n";
+    let tmp = tempfile::tempdir().unwrap();
+    let mut warned = Vec::new();
+    for per_frame in [false, true] {
+        let d = tmp.path().join(if per_frame { "object" } else { "drive" });
+        std::fs::create_dir_all(d.join("velodyne")).unwrap();
+        std::fs::write(d.join("velodyne/000000.bin"), &scan).unwrap();
+        std::fs::write(d.join("velodyne/000001.bin"), &lower).unwrap();
+        if per_frame {
+            std::fs::create_dir_all(d.join("calib")).unwrap();
+            for f in ["000000", "000001"] {
+                std::fs::write(d.join(format!("calib/{f}.txt")), calib).unwrap();
+            }
+        } else {
+            std::fs::write(d.join("calib.txt"), calib).unwrap();
+        }
+        let out = tmp
+            .path()
+            .join(if per_frame { "out_object" } else { "out_drive" });
+        ok(&run(&["label", s(&d), "--out", s(&out)]));
+        let v = json(&out.join("summary.json"));
+        eprintln!(
+            "per-frame calibration {per_frame}: warnings {}",
+            v["warnings"]
+        );
+        warned.push(v["warnings"]["mount_jump"].as_u64().unwrap_or(0));
+    }
+    assert_eq!(
+        warned,
+        vec![1, 0],
+        "mount_jump in a drive, then in separate captures"
+    );
+}

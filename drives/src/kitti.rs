@@ -237,6 +237,10 @@ impl Drive for KittiDrive {
         }
     }
 
+    fn frames_in_sequence(&self) -> bool {
+        !matches!(self.calib, Some(CalibSource::PerFrame { .. }))
+    }
+
     fn calib_path(&self, frame: usize) -> PathBuf {
         match (&self.calib, self.frames.get(frame)) {
             (Some(c), Some(f)) => c.path_for(&f.name),

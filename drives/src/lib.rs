@@ -88,6 +88,12 @@ pub trait Drive: Send + Sync {
     fn images_by_stamp(&self) -> bool {
         false
     }
+    /// Whether consecutive frames are consecutive scans of one drive, so that checks between
+    /// them (the mount estimate jumping) mean something. False where each frame is a capture
+    /// of its own (KITTI object / road: a calibration file per frame).
+    fn frames_in_sequence(&self) -> bool {
+        true
+    }
 }
 
 /// Open the drive at `path` (a folder or a file), in the layout asked for or the one detected.

@@ -21,6 +21,9 @@ pub struct Summary<'a> {
     pub wall_s: f64,
     /// Worker threads.
     pub threads: usize,
+    /// Whether consecutive frames are consecutive scans ([`drives::Drive::frames_in_sequence`]):
+    /// only then is a jump of the mount estimate between them a warning.
+    pub sequence: bool,
 }
 
 /// Writes `out/summary.json` (the totals and warnings over every labelled frame of the
@@ -35,7 +38,7 @@ pub fn write_summary(
     ms.sort_by(|a, b| a.total_cmp(b));
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
     let failures: Vec<&str> = run.failed.iter().map(|f| f.0.as_str()).collect();
-    let folder = FolderSummary::read(out, s.frames, checks)?;
+    let folder = FolderSummary::read(out, s.frames, s.sequence, checks)?;
     let summary = json!({
         "input": s.input,
         "sensor": s.sensor,
@@ -113,7 +116,12 @@ struct FolderSummary {
 }
 
 impl FolderSummary {
-    fn read(out: &Path, frames: &[String], checks: &CheckParams) -> Result<Self, PipelineError> {
+    fn read(
+        out: &Path,
+        frames: &[String],
+        sequence: bool,
+        checks: &CheckParams,
+    ) -> Result<Self, PipelineError> {
         let mut f = FolderSummary {
             frames: 0,
             counts: [0; 5],
@@ -142,7 +150,7 @@ impl FolderSummary {
             let mut w: Vec<serde_json::Value> =
                 v["warnings"].as_array().cloned().unwrap_or_default();
             let est: Option<Mount> = serde_json::from_value(v["mount_estimate"].clone()).ok();
-            if let (Some(a), Some(b)) = (&prev, &est) {
+            if let (true, Some(a), Some(b)) = (sequence, &prev, &est) {
                 if let Some(j) = checks::mount_jump(a, b, checks) {
                     w.extend(serde_json::to_value(j).ok());
                 }

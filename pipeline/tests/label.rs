@@ -112,6 +112,7 @@ fn reruns_skip_fresh_frames_redo_changed_ones_and_bad_frames_are_reported() {
         frames: &names,
         wall_s: 0.0,
         threads: 1,
+        sequence: true,
     };
     let line = write_summary(&out, &s, &run, &other.params().checks)
         .unwrap()

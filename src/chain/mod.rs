@@ -78,6 +78,7 @@ pub fn label_drive(
         frames: &names,
         wall_s: t.elapsed().as_secs_f64(),
         threads: rayon::current_num_threads(),
+        sequence: drive.frames_in_sequence(),
     };
     let written = pipeline::write_summary(out, &s, &run, &params.checks)?;
     if run.not_started > 0 {

@@ -211,6 +211,7 @@ pub fn run(args: Args) -> Result<()> {
                 frames: names,
                 wall_s: t.elapsed().as_secs_f64(),
                 threads: rayon::current_num_threads(),
+                sequence: drive.frames_in_sequence(),
             };
             println!(
                 "{}",

@@ -188,6 +188,7 @@ fn merge_label(out: &Path, c: &Checked) -> Result<usize> {
             frames: &names,
             wall_s,
             threads,
+            sequence: drive.frames_in_sequence(),
         };
         println!("{}", write_summary(&dir, &s, &run, &params.checks)?.line);
     }
