@@ -42,7 +42,12 @@ pub enum LabelError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PreprocessParams {
-    /// Smallest horizontal range kept, metres (sensor frame, `hypot(x, y)`). Default 2.7.
+    /// Smallest horizontal range kept, metres (sensor frame, `hypot(x, y)`). Default 2.7. The
+    /// zones and cells are laid out from `zones.inner_m` whatever this is, so a sensor
+    /// mounted low (1.2-1.5 m up, its lowest beam meeting the ground at 2.5-3.2 m) can keep
+    /// nearer ground by lowering it alone. At 1 m on KITTI object frame 000003 the car's own
+    /// returns beside the ego box entered the first cells and 17 % of the road was lost
+    /// (`docs/protocol.md`), so the default stays.
     pub min_range_m: f32,
     /// Largest horizontal range kept, metres. Default 80.
     pub max_range_m: f32,
@@ -127,7 +132,7 @@ impl Default for MountParams {
 #[serde(deny_unknown_fields)]
 pub struct Zone {
     /// Outer horizontal range of the zone, metres (the inner is the previous zone's outer,
-    /// or `preprocess.min_range_m` for the first).
+    /// or `zones.inner_m` for the first).
     pub outer_m: f32,
     /// Number of radial rings of the zone.
     pub rings: u32,
@@ -160,6 +165,19 @@ pub struct ZoneParams {
     pub min_cell_m: f32,
     /// Largest radial size of a fine cell, metres. Default 4.
     pub max_cell_m: f32,
+    /// Where the coarse zones and the fine cells are laid out from, metres: the first
+    /// zone's rings and every fine cell's edge are measured from here (or from
+    /// `preprocess.min_range_m` where that is farther), so that the range cut does not move
+    /// them. Points nearer (down to the range cut) join the first zone's first ring, and the
+    /// fine grid goes on inward in cells of `min_cell_m`. Default 2.7 (Patchwork++'s zones).
+    pub inner_m: f32,
+}
+
+impl ZoneParams {
+    /// The radius the zones and cells are laid out from (see `inner_m`), metres.
+    pub fn anchor_m(&self, min_range_m: f32) -> f32 {
+        self.inner_m.max(min_range_m)
+    }
 }
 
 impl Default for ZoneParams {
@@ -193,6 +211,7 @@ impl Default for ZoneParams {
             ring_factor: 1.2,
             min_cell_m: 0.2,
             max_cell_m: 4.0,
+            inner_m: 2.7,
         }
     }
 }
@@ -768,13 +787,14 @@ impl LabelParams {
         if z.zones.is_empty() {
             return Err(bad("zones.zones", "[]", "needs at least one zone"));
         }
-        let mut inner = p.min_range_m;
+        pos("zones.inner_m", z.inner_m)?;
+        let mut inner = z.anchor_m(p.min_range_m);
         for zone in &z.zones {
             if !(zone.outer_m.is_finite() && zone.outer_m > inner) {
                 return Err(bad(
                     "zones.zones.outer_m",
                     zone.outer_m,
-                    "must increase, starting above min_range_m",
+                    "must increase, starting above zones.inner_m and min_range_m",
                 ));
             }
             if zone.rings == 0 || zone.sectors == 0 || zone.rings > 64 || zone.sectors > 1024 {

@@ -109,7 +109,7 @@ impl CoarseZones {
         let mut rings = Vec::new();
         let mut sectors = Vec::new();
         let mut offset = Vec::new();
-        let mut r = p.preprocess.min_range_m;
+        let mut r = p.zones.anchor_m(p.preprocess.min_range_m);
         let mut n = 0u32;
         for z in &p.zones.zones {
             inner.push(r);
@@ -136,7 +136,8 @@ impl CoarseZones {
     pub fn bin(&self, r: f32, az: f32) -> u32 {
         for k in 0..self.inner.len() {
             if r < self.outer[k] {
-                if r < self.inner[k] {
+                // Nearer than the first zone's inner radius: its first ring.
+                if r < self.inner[k] && k > 0 {
                     return u32::MAX;
                 }
                 let ring = (((r - self.inner[k]) / (self.outer[k] - self.inner[k]))
@@ -211,8 +212,18 @@ impl FineGrid {
         let z = &p.zones;
         let h = p.mount.height_m.max(0.1);
         let beams = sorted_beams(p);
-        let mut edges = vec![p.preprocess.min_range_m];
-        let mut r = p.preprocess.min_range_m;
+        // Inward from the anchor to the range cut in the smallest cells, then outward.
+        let (cut, anchor) = (
+            p.preprocess.min_range_m,
+            z.anchor_m(p.preprocess.min_range_m),
+        );
+        let inward = ((anchor - cut) / z.min_cell_m).ceil() as usize;
+        let mut edges: Vec<f32> = (1..=inward.min(4096))
+            .rev()
+            .map(|k| (anchor - k as f32 * z.min_cell_m).max(cut))
+            .collect();
+        edges.push(anchor);
+        let mut r = anchor;
         while r < p.preprocess.max_range_m && edges.len() <= 4097 {
             let spacing = ring_spacing_on_ground(p, &beams, r);
             let dtheta = spacing.to_radians() * z.ring_factor;
@@ -353,8 +364,42 @@ mod tests {
         );
         let z = CoarseZones::new(&p);
         assert_eq!(z.n_bins, 16 * 2 + 32 * 4 + 54 * 4 + 32 * 4);
-        assert_eq!(z.bin(1.0, 0.0), u32::MAX);
+        // Nearer than the zones' inner radius: the first ring (the range cut is the
+        // preprocessing's); beyond the last zone: none.
+        assert_eq!(z.bin(1.0, 0.0), 0);
         assert_eq!(z.bin(2.8, 0.0), 0);
+        assert_eq!(z.bin(130.0, 0.0), u32::MAX);
         assert!((z.centre_range(0) - (2.7 + (12.3625 - 2.7) / 4.0)).abs() < 1e-4);
+    }
+
+    /// A range cut below `zones.inner_m` moves no cell edge and no bin beyond it: the fine
+    /// grid goes on inward from 2.7 m in 0.2 m cells to the cut (1.1 m: 2.5, 2.3, ... 1.3,
+    /// and a last 0.2 m cell from 1.1), and points between the cut and 2.7 m fall in the
+    /// first zone's first ring.
+    #[test]
+    fn a_nearer_range_cut_keeps_the_cells_and_zones_beyond_the_anchor() {
+        let base = LabelParams::default();
+        let mut near = LabelParams::default();
+        near.preprocess.min_range_m = 1.1;
+        let (a, b) = (FineGrid::radial_edges(&base), FineGrid::radial_edges(&near));
+        let k = b.len() - a.len();
+        assert_eq!(k, 8, "{:?}", &b[..10]);
+        assert_eq!(&b[k..], &a[..]);
+        for (i, e) in b[..k].iter().enumerate() {
+            let want = 1.1 + 0.2 * i as f32;
+            assert!((e - want).abs() < 1e-4, "edge {i}: {e} vs {want}");
+        }
+        let (za, zb) = (CoarseZones::new(&base), CoarseZones::new(&near));
+        for r in [2.7f32, 5.0, 12.0, 30.0, 79.0] {
+            for az in [0.1f32, 2.0, 5.0] {
+                assert_eq!(za.bin(r, az), zb.bin(r, az), "{r} {az}");
+            }
+        }
+        assert_eq!(zb.bin(1.5, 0.1), zb.bin(2.8, 0.1));
+        // A cut beyond the anchor lays everything out from the cut, as before.
+        let mut far = LabelParams::default();
+        far.preprocess.min_range_m = 3.0;
+        assert_eq!(FineGrid::radial_edges(&far)[0], 3.0);
+        assert_eq!(CoarseZones::new(&far).inner[0], 3.0);
     }
 }
