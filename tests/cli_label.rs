@@ -433,6 +433,11 @@ fn a_mount_jump_is_warned_between_scans_of_a_drive_only() {
             v["warnings"]
         );
         warned.push(v["warnings"]["mount_jump"].as_u64().unwrap_or(0));
+        // The per-scan checks run in both: the lower copy's estimate is 0.3 m off the preset.
+        assert!(
+            v["warnings"]["mount_disagrees"].as_u64().unwrap_or(0) >= 1,
+            "{v}"
+        );
     }
     assert_eq!(
         warned,

@@ -132,7 +132,7 @@ impl Default for MountParams {
 #[serde(deny_unknown_fields)]
 pub struct Zone {
     /// Outer horizontal range of the zone, metres (the inner is the previous zone's outer,
-    /// or `zones.inner_m` for the first).
+    /// or for the first `zones.inner_m`, or `preprocess.min_range_m` where that is farther).
     pub outer_m: f32,
     /// Number of radial rings of the zone.
     pub rings: u32,
