@@ -153,6 +153,14 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
             (1.0 + l.beam_gain_sd * noise::normal(k)).max(0.0)
         })
         .collect();
+    // ... and its offset, from a stream of its own.
+    let offsets: Vec<f64> = order
+        .iter()
+        .map(|&b| {
+            let k = noise::key(scene.params.seed, 0x0ff5_e7, b as u64, 0);
+            l.beam_offset_sd * noise::normal(k)
+        })
+        .collect();
     let cap = steps * beams.len();
     let (mut x, mut y, mut z) = (
         Vec::with_capacity(cap),
@@ -185,6 +193,7 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
             let t = hit.t + sigma * noise::normal(k ^ 1);
             let cosi = (hit.normal[0] * d[0] + hit.normal[1] * d[1] + hit.normal[2] * d[2]).abs();
             let i = reflectivity(hit.surface, scene) * (0.55 + 0.45 * cosi) * gains[r]
+                + offsets[r]
                 + l.intensity_noise * noise::normal(k ^ 2);
             let rise = match hit.surface {
                 Surface::Ground(GroundMaterial::Grass) if grass_height > 0.0 => {

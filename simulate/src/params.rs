@@ -346,6 +346,14 @@ pub struct LidarParams {
     /// read 0.2-0.3). Default 0 (all beams alike).
     #[serde(skip_serializing_if = "is_zero")]
     pub beam_gain_sd: f64,
+    /// Spread of the beams' offsets: each beam's intensities are shifted by `o`, normal with
+    /// this standard deviation, drawn per beam from the scene's seed, before the clip to
+    /// [0, 1], so that a beam with a negative offset reads a dark surface as 0 (real lasers
+    /// do: on KITTI object testing frame 000003, 17 of the 45 HDL-64E lasers that cross the
+    /// lane read its dark asphalt as exactly 0.00, the others 0.03-0.25; about 0.15 fits that
+    /// and SemanticKITTI frame 000000, `docs/protocol.md`). Default 0 (no offsets).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub beam_offset_sd: f64,
 }
 
 impl Default for LidarParams {
@@ -365,6 +373,7 @@ impl Default for LidarParams {
             dropout_far: 0.25,
             intensity_noise: 0.03,
             beam_gain_sd: 0.0,
+            beam_offset_sd: 0.0,
         }
     }
 }
@@ -590,10 +599,11 @@ impl SceneParams {
         if !(prob(l.dropout)
             && prob(l.dropout_far)
             && l.intensity_noise >= 0.0
-            && l.beam_gain_sd >= 0.0)
+            && l.beam_gain_sd >= 0.0
+            && l.beam_offset_sd >= 0.0)
         {
             return bad(
-                "lidar.dropout, dropout_far must be in [0, 1], intensity_noise and beam_gain_sd >= 0".into(),
+                "lidar.dropout, dropout_far must be in [0, 1], intensity_noise, beam_gain_sd and beam_offset_sd >= 0".into(),
             );
         }
         if !(l.mount_height > 0.3

@@ -309,3 +309,43 @@ fn beam_gains_spread_the_rings_readings_and_keep_the_geometry() {
     }
     assert_eq!(xa, xb);
 }
+
+/// The beams' offsets: with `beam_offset_sd` each beam's readings are shifted by its own
+/// offset before the clip to [0, 1], so that beams with a negative offset read the road
+/// (reflectivity 0.2, about 0.11-0.2 here) as exactly 0, as real lasers read dark asphalt; the
+/// geometry is unchanged, and without offsets no beam reads the road as 0.
+#[test]
+fn beam_offsets_clip_some_rings_road_readings_to_zero() {
+    let rings = |sd: f64| {
+        let mut p = Family::Highway.params(7).unwrap();
+        p.frames = 1;
+        p.lidar.sensor = "hdl-64e".into();
+        p.lidar.beam_gain_sd = 0.0;
+        p.lidar.beam_offset_sd = sd;
+        let s = lidar::scan(&Scene::generate(&p).unwrap(), 0);
+        let (it, ring) = (s.cloud.intensity.unwrap(), s.cloud.ring.unwrap());
+        let mut n = [(0usize, 0usize); 64];
+        for ((&i, &r), &l) in it.iter().zip(&ring).zip(&s.labels) {
+            if l & 0xFFFF == 40 {
+                n[r as usize].0 += 1;
+                n[r as usize].1 += (i == 0.0) as usize;
+            }
+        }
+        // Rings with road returns, and those reading more than half of them as 0.
+        let seen: Vec<_> = n.iter().filter(|c| c.0 > 50).collect();
+        let dark = seen.iter().filter(|c| 2 * c.1 > c.0).count();
+        (seen.len(), dark, s.cloud.x)
+    };
+    let (seen, dark, xa) = rings(0.0);
+    assert!(seen > 30, "{seen} rings see the road");
+    assert_eq!(dark, 0);
+    let (seen_b, dark_b, xb) = rings(0.15);
+    assert_eq!(seen_b, seen);
+    // A normal offset below about -0.2 (beyond 1.3 deviations of 0.15) darkens a ring: about
+    // a tenth of them; at least two and at most half here.
+    assert!(
+        (2..=seen / 2).contains(&dark_b),
+        "{dark_b} of {seen} rings read the road as 0"
+    );
+    assert_eq!(xa, xb);
+}
