@@ -157,7 +157,7 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
     let offsets: Vec<f64> = order
         .iter()
         .map(|&b| {
-            let k = noise::key(scene.params.seed, 0x0ff5_e7, b as u64, 0);
+            let k = noise::key(scene.params.seed, 0x000f_f5e7, b as u64, 0);
             l.beam_offset_sd * noise::normal(k)
         })
         .collect();
