@@ -11,7 +11,10 @@
 //! sectors is compared with the nearest such slices at least `neighbour_deg` and at most
 //! `max_neighbour_deg` below and above it (other beams): its offset is the median, over the
 //! sectors, of its mean intensity less its neighbours' (a surface border crosses few
-//! sectors), taken off every candidate of the slice. Tried and left out (docs/protocol.md):
+//! sectors), taken off every candidate of the slice. A slice with no such neighbour (a
+//! VLP-16's beams, 2 degrees apart; a VLP-32C's lowest) is levelled on the vehicle's lane
+//! instead, which every beam that meets the ground crosses ahead and behind
+//! ([`Levelling::anchor_alone_on_lane`]). Tried and left out (docs/protocol.md):
 //! offsets chained beam to beam (they drifted by +0.3 over 30 beams on KITTI object frame
 //! 000004, a border's few sectors biasing each step's median the same way), slices merged
 //! into runs, offsets solved against levelled neighbours.
@@ -33,6 +36,10 @@ pub struct Levelling {
     sum: Vec<f32>,
     count: Vec<u32>,
     diffs: Vec<f32>,
+    /// Slices with candidates in enough sectors but no neighbouring beam within reach.
+    alone: Vec<bool>,
+    /// The lane strip's candidates: slice and intensity levelled so far.
+    lane: Vec<(u32, f32)>,
 }
 
 /// Slices beyond this many are not levelled (a slice width far below the beams' spacing).
@@ -70,6 +77,9 @@ impl Levelling {
         let reach = (p.neighbour_deg / p.slice_deg).round().max(1.0) as usize;
         let limit = (p.max_neighbour_deg / p.slice_deg).round() as usize;
         self.offsets_from_neighbours(n_slices, sectors, p.min_pairs as usize, reach, limit);
+        if p.lane_half_m > 0.0 && self.alone.iter().any(|&a| a) {
+            self.anchor_alone_on_lane(lev, intensity, p);
+        }
         for &(i, s) in &self.slice {
             self.intensity[i as usize] -= self.offsets[s as usize];
         }
@@ -134,6 +144,8 @@ impl Levelling {
         let min_pairs = min_pairs.max(1);
         self.offsets.clear();
         self.offsets.resize(n_slices, 0.0);
+        self.alone.clear();
+        self.alone.resize(n_slices, false);
         let (sum, count) = (&self.sum, &self.count);
         let row = |s: usize| s * sectors..(s + 1) * sectors;
         let filled: Vec<bool> = (0..n_slices)
@@ -148,6 +160,10 @@ impl Levelling {
                 .checked_sub(reach)
                 .and_then(|hi| (s.saturating_sub(limit)..=hi).rev().find(|&q| filled[q]));
             let above = (s + reach..=(s + limit).min(n_slices - 1)).find(|&q| filled[q]);
+            if below.is_none() && above.is_none() {
+                self.alone[s] = true;
+                continue;
+            }
             self.diffs.clear();
             for a in 0..sectors {
                 let Some(own) = mean(s, a) else { continue };
@@ -163,6 +179,43 @@ impl Levelling {
             }
             if self.diffs.len() >= min_pairs {
                 self.offsets[s] = median(&mut self.diffs);
+            }
+        }
+    }
+}
+
+impl Levelling {
+    /// The beams no neighbour can level (none within `max_neighbour_deg`: a VLP-16's, 2
+    /// degrees apart, and a VLP-32C's lowest) are anchored on the vehicle's lane instead:
+    /// every beam that meets the ground crosses the lane strip ahead and behind
+    /// (`|y| <= lane_half_m` within `lane_max_range_m`), which is road on any drive, so such a
+    /// slice with `lane_min_points` candidates there gets the median of their intensities
+    /// less the median of all lane candidates (levelled so far) as its offset. Beams with
+    /// neighbours are not touched (an HDL-64E's: where a laser's elevation in the sensor frame
+    /// varies by more than a slice, a slice's lane points belong to other lasers; docs/protocol.md).
+    fn anchor_alone_on_lane(&mut self, lev: &Levelled, intensity: &[f32], p: &BeamParams) {
+        self.lane.clear();
+        let r2 = p.lane_max_range_m * p.lane_max_range_m;
+        for &(i, s) in &self.slice {
+            let (x, y) = (lev.x[i as usize], lev.y[i as usize]);
+            if y.abs() <= p.lane_half_m && x * x + y * y <= r2 {
+                self.lane
+                    .push((s, intensity[i as usize] - self.offsets[s as usize]));
+            }
+        }
+        let min = (p.lane_min_points as usize).max(1);
+        if self.lane.len() < min {
+            return;
+        }
+        self.diffs.clear();
+        self.diffs.extend(self.lane.iter().map(|e| e.1));
+        let level = median(&mut self.diffs);
+        self.lane
+            .sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        for run in self.lane.chunk_by(|a, b| a.0 == b.0) {
+            let s = run[0].0 as usize;
+            if self.alone[s] && run.len() >= min {
+                self.offsets[s] += run[run.len() / 2].1 - level;
             }
         }
     }
@@ -186,12 +239,20 @@ mod tests {
     /// 720 returns each, intensity `f(beam, range)`; the levelled intensity of each beam
     /// (mean over its points).
     fn levelled(f: impl Fn(usize, f32) -> f32) -> Vec<f32> {
-        levelled_beams(53, 0.42, f)
+        levelled_beams(53, 0.42, f, true)
     }
 
     /// As [`levelled`], with `n` beams `spacing` degrees apart from -24 degrees up.
-    fn levelled_beams(n: usize, spacing: f32, f: impl Fn(usize, f32) -> f32) -> Vec<f32> {
-        let p = presets::preset("hdl-64e").unwrap();
+    fn levelled_beams(
+        n: usize,
+        spacing: f32,
+        f: impl Fn(usize, f32) -> f32,
+        lane: bool,
+    ) -> Vec<f32> {
+        let mut p = presets::preset("hdl-64e").unwrap();
+        if !lane {
+            p.beams.lane_half_m = 0.0;
+        }
         let (mut x, mut y, mut z, mut it, mut beam) = (vec![], vec![], vec![], vec![], vec![]);
         for b in 0..n {
             let el = (-24.0f32 + spacing * b as f32).to_radians();
@@ -267,16 +328,25 @@ mod tests {
     }
 
     /// Beams 2 degrees apart (a VLP-16's) are farther apart than `beams.max_neighbour_deg`:
-    /// no beam has a neighbour, and a dark one keeps its reading.
+    /// no beam has a neighbour, and without the lane anchor a dark one keeps its reading;
+    /// with it (the default) the dark beam, which crosses the lane strip 6 m ahead and
+    /// behind, is levelled there (hand derivation: the lane's median reading is the other
+    /// beams' 0.2, the dark beam's 0.0, so its offset is -0.2 and it reads 0.2), the others
+    /// keep theirs.
     #[test]
-    fn beams_farther_apart_than_the_bound_are_not_levelled() {
+    fn beams_farther_apart_than_the_bound_are_levelled_on_the_lane_only() {
         let f = |b: usize, _: f32| if b == 4 { 0.0 } else { 0.2 };
-        let m = levelled_beams(10, 2.0, f);
+        let m = levelled_beams(10, 2.0, f, false);
         for (b, v) in m.iter().enumerate() {
             assert!((v - f(b, 0.0)).abs() < 1e-4, "beam {b}: {v}");
         }
-        // 0.9 degrees apart they are levelled (the same beam reaches its neighbours' 0.2).
-        let m = levelled_beams(20, 0.9, f);
+        let m = levelled_beams(10, 2.0, f, true);
+        for (b, v) in m.iter().enumerate() {
+            assert!((v - 0.2).abs() < 1e-4, "beam {b}: {v}");
+        }
+        // 0.9 degrees apart they are levelled by their neighbours (the same beam reaches its
+        // neighbours' 0.2).
+        let m = levelled_beams(20, 0.9, f, false);
         assert!((m[4] - 0.2).abs() < 1e-4, "{m:?}");
     }
 }

@@ -563,13 +563,23 @@ pub struct BeamParams {
     /// A neighbour lies at most this far in elevation, degrees: farther beams meet the ground
     /// too far apart to see the same surface (a VLP-16's beams, 2 degrees apart, meet flat
     /// ground 1.2 m apart at 8 m and 4 m apart at 15 m from 1.73 m up; an HDL-64E's 0.42
-    /// degrees, 0.25 m and 0.8 m), so a VLP-16 is not levelled. Default 1.0.
+    /// degrees, 0.25 m and 0.8 m), so a VLP-16's beams have no neighbour: they are levelled
+    /// on the vehicle's lane instead (`lane_half_m`). Default 1.0.
     pub max_neighbour_deg: f32,
     /// Azimuth sectors in which slices are compared. Default 90.
     pub sectors: u32,
     /// Fewest sectors in which both slices saw ground candidates for their difference to
     /// count (and for a slice to be levelled on its own). Default 12.
     pub min_pairs: u32,
+    /// Half-width of the vehicle's lane strip (`|y|` in the levelled frame, ahead and behind)
+    /// on which the beams that have no neighbour within `max_neighbour_deg` are levelled
+    /// instead, metres; 0: they are not levelled. Default 1.5 (half a lane).
+    pub lane_half_m: f32,
+    /// The lane strip ends this far from the sensor, metres (farther, a curve takes it off
+    /// the road). Default 20.
+    pub lane_max_range_m: f32,
+    /// Fewest candidates of a beam in the lane strip for it to be levelled there. Default 20.
+    pub lane_min_points: u32,
 }
 
 impl Default for BeamParams {
@@ -581,6 +591,9 @@ impl Default for BeamParams {
             max_neighbour_deg: 1.0,
             sectors: 90,
             min_pairs: 12,
+            lane_half_m: 1.5,
+            lane_max_range_m: 20.0,
+            lane_min_points: 20,
         }
     }
 }
@@ -968,6 +981,8 @@ impl LabelParams {
         }
         pos("beams.neighbour_deg", b.neighbour_deg)?;
         pos("beams.max_neighbour_deg", b.max_neighbour_deg)?;
+        nonneg("beams.lane_half_m", b.lane_half_m)?;
+        pos("beams.lane_max_range_m", b.lane_max_range_m)?;
         if b.sectors == 0 || b.sectors > 3600 {
             return Err(bad("beams.sectors", b.sectors, "must be within 1..=3600"));
         }
