@@ -141,7 +141,9 @@ impl Accumulator {
         let g = window::gather(scan, neighbours, &image, p);
         let ms_gather = ms(t0);
         let t1 = Instant::now();
-        let mut acc = self.labeller.label_sources(&g.cloud, &g.sources)?;
+        let mut acc = self
+            .labeller
+            .label_sources(&g.cloud, &g.sources, Some(&g.elevation))?;
         // The labels of points whose neighbours disagree (`window`: their own, no copy).
         let other = match p.on_disagreement {
             OnDisagreement::Single => Some(self.labeller.label(scan)?.labels),

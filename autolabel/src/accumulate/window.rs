@@ -19,6 +19,9 @@ pub struct Gathered {
     /// Where each scan's points start in `cloud` (the scan's own at 0, then each neighbour
     /// brought in), ascending: the labeller measures a cell's roughness within each scan.
     pub sources: Vec<usize>,
+    /// Each point's elevation tangent (`z / hypot(x, y)`) in the sensor frame of the scan it
+    /// came from: its beam, for the levelling of the intensity.
+    pub elevation: Vec<f32>,
     /// Neighbour points left out as moving (in space the scan saw to be free).
     pub moving: usize,
     /// The plane `[a, b, c]` (`a + b x + c y`, metres) each neighbour was shifted down by
@@ -58,6 +61,8 @@ pub fn gather(
     });
     let mut qs: Vec<[f32; 3]> = Vec::new();
     let mut sources = vec![0];
+    let tangent = |[x, y, z]: [f32; 3]| z / (x * x + y * y).sqrt();
+    let mut elevation: Vec<f32> = (0..scan.len()).map(|i| tangent(scan.xyz(i))).collect();
     for (nb, iso) in neighbours {
         let m: Matrix4<f32> = iso.to_homogeneous().cast::<f32>();
         // Each point transformed once, for the alignment's columns and for the cloud.
@@ -100,6 +105,7 @@ pub fn gather(
             cloud.x.push(q[0]);
             cloud.y.push(q[1]);
             cloud.z.push(q[2]);
+            elevation.push(tangent(nb.xyz(i)));
             if let (Some(v), Some(src)) = (inten.as_mut(), nb.intensity.as_ref()) {
                 v.push(src[i]);
             }
@@ -110,6 +116,7 @@ pub fn gather(
         cloud,
         own: scan.len(),
         sources,
+        elevation,
         moving,
         shift_planes,
         apart_m,

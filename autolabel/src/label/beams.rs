@@ -47,7 +47,10 @@ const MAX_SLICES: usize = 4096;
 
 impl Levelling {
     /// Level `intensity` (the scan's channel, one value per point of `cloud`) using the
-    /// ground candidates `cand` of the levelled scan `lev`.
+    /// ground candidates `cand` of the levelled scan `lev`. `elevation`, where given, is each
+    /// point's elevation tangent in the sensor frame of the scan it came from (a window
+    /// gathered from several scans of one sensor: their beams are the same); else it is
+    /// taken from `cloud`.
     pub fn compute(
         &mut self,
         cloud: &PointCloud,
@@ -55,11 +58,12 @@ impl Levelling {
         lev: &Levelled,
         cand: &Candidates,
         p: &BeamParams,
+        elevation: Option<&[f32]>,
     ) {
         self.intensity.clear();
         self.intensity.extend_from_slice(intensity);
         self.offsets.clear();
-        let Some(n_slices) = self.slices(cloud, lev, cand, p) else {
+        let Some(n_slices) = self.slices(cloud, lev, cand, p, elevation) else {
             return;
         };
         let sectors = p.sectors as usize;
@@ -94,6 +98,7 @@ impl Levelling {
         lev: &Levelled,
         cand: &Candidates,
         p: &BeamParams,
+        elevation: Option<&[f32]>,
     ) -> Option<usize> {
         let w = p.slice_deg.to_radians().tan();
         // Each candidate's elevation tangent (its bits in the pair's second half for now).
@@ -103,7 +108,7 @@ impl Levelling {
         let flags = cand.cand.iter().zip(&lev.cell);
         for (i, (((&x, &y), &z), (&c, &cell))) in pts.zip(flags).enumerate() {
             if c && cell != u32::MAX {
-                let v = z / (x * x + y * y).sqrt();
+                let v = elevation.map_or_else(|| z / (x * x + y * y).sqrt(), |e| e[i]);
                 if v.is_finite() {
                     (lo, hi) = (lo.min(v), hi.max(v));
                     self.slice.push((i as u32, v.to_bits()));
@@ -273,7 +278,7 @@ mod tests {
         let mut cand = Candidates::default();
         cand.compute(&lev, &g, &p);
         let mut l = Levelling::default();
-        l.compute(&cloud, &it, &lev, &cand, &p.beams);
+        l.compute(&cloud, &it, &lev, &cand, &p.beams, None);
         let mut sum = vec![(0.0f32, 0u32); n];
         for (i, &b) in beam.iter().enumerate() {
             sum[b].0 += l.intensity[i];

@@ -116,26 +116,30 @@ impl Labeller {
 
     /// Label one scan.
     pub fn label(&self, cloud: &PointCloud) -> Result<LabelResult, LabelError> {
-        self.run(cloud, false, &[]).map(|(r, _)| r)
+        self.run(cloud, false, &[], None).map(|(r, _)| r)
     }
 
     /// Label a cloud gathered from several scans, `sources` holding where each scan's
     /// points start (ascending, the first 0; see [`crate::accumulate`]). A cell's roughness
     /// is then its ground's spread within each scan, pooled: the rings of different scans
     /// in one cell lie at different ranges (on a grade or camber, a few centimetres apart),
-    /// which is no roughness of the surface. With fewer than two sources, as [`Self::label`].
+    /// which is no roughness of the surface. `elevation`, where given, is each point's
+    /// elevation tangent in its own scan's sensor frame (the scans of one sensor share their
+    /// beams): the intensity is then levelled beam by beam over the whole cloud; without it a
+    /// gathered cloud is not levelled. With fewer than two sources, as [`Self::label`].
     pub fn label_sources(
         &self,
         cloud: &PointCloud,
         sources: &[usize],
+        elevation: Option<&[f32]>,
     ) -> Result<LabelResult, LabelError> {
-        self.run(cloud, false, sources).map(|(r, _)| r)
+        self.run(cloud, false, sources, elevation).map(|(r, _)| r)
     }
 
     /// Label one scan and return the fine grid's intermediate state too (for inspection
     /// and tests).
     pub fn inspect(&self, cloud: &PointCloud) -> Result<(LabelResult, Inspection), LabelError> {
-        self.run(cloud, true, &[])
+        self.run(cloud, true, &[], None)
             .map(|(r, i)| (r, i.unwrap_or_else(Inspection::empty)))
     }
 
@@ -192,6 +196,7 @@ impl Labeller {
         cloud: &PointCloud,
         inspect: bool,
         sources: &[usize],
+        elevation: Option<&[f32]>,
     ) -> Result<(LabelResult, Option<Inspection>), LabelError> {
         if !cloud.is_consistent() {
             return Err(LabelError::BadCloud(format!(
@@ -214,11 +219,13 @@ impl Labeller {
         let t2 = Instant::now();
         let (inten, intensity_warning) = self.intensity(cloud);
         warnings.extend(intensity_warning);
-        // Levelled beam by beam (a single scan only: the points of an accumulated window
-        // were seen from other sensor positions, so their elevations name no beam).
+        // Levelled beam by beam (in an accumulated window only by each point's elevation in
+        // its own scan's frame: the window's coordinates name no beam).
+        let elevation = elevation.filter(|e| e.len() == cloud.len());
         let inten = match inten {
-            Some(it) if p.beams.level_intensity && sources.len() <= 1 => {
-                s.beams.compute(cloud, it, &s.lev, &s.cand, &p.beams);
+            Some(it) if p.beams.level_intensity && (sources.len() <= 1 || elevation.is_some()) => {
+                s.beams
+                    .compute(cloud, it, &s.lev, &s.cand, &p.beams, elevation);
                 Some(&s.beams.intensity[..])
             }
             other => other,
