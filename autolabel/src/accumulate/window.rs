@@ -147,6 +147,16 @@ mod tests {
         assert_eq!(g.cloud.len(), 2);
         assert!((g.cloud.x[1] - 12.0).abs() < 1e-5 && g.cloud.z[1] == -1.7);
         assert!(g.cloud.intensity.is_none());
+        // Each point keeps its elevation in its own scan's frame (its beam): the
+        // neighbour's point was seen at 10 m (-1.7 / 10), not at the 12 m it lies at in the
+        // scan's frame (-1.7 / 12).
+        assert_eq!(g.elevation.len(), 2);
+        assert!((g.elevation[0] - (-1.7 / 30.0)).abs() < 1e-6);
+        assert!(
+            (g.elevation[1] - (-1.7 / 10.0)).abs() < 1e-6,
+            "{:?}",
+            g.elevation
+        );
     }
 
     #[test]

@@ -247,12 +247,30 @@ mod tests {
         levelled_beams(53, 0.42, f, true)
     }
 
+    /// As [`levelled`], the scan seen from 6 m further back (every point 6 m further along
+    /// x, as a neighbour's points lie in a window's frame) and levelled by `elevation` of
+    /// each point in its own scan's frame when `own` (else by the cloud's).
+    fn levelled_moved(f: impl Fn(usize, f32) -> f32, own: bool) -> Vec<f32> {
+        levelled_with(53, 0.42, f, true, 6.0, own)
+    }
+
     /// As [`levelled`], with `n` beams `spacing` degrees apart from -24 degrees up.
     fn levelled_beams(
         n: usize,
         spacing: f32,
         f: impl Fn(usize, f32) -> f32,
         lane: bool,
+    ) -> Vec<f32> {
+        levelled_with(n, spacing, f, lane, 0.0, false)
+    }
+
+    fn levelled_with(
+        n: usize,
+        spacing: f32,
+        f: impl Fn(usize, f32) -> f32,
+        lane: bool,
+        shift_x: f32,
+        own: bool,
     ) -> Vec<f32> {
         let mut p = presets::preset("hdl-64e").unwrap();
         if !lane {
@@ -271,6 +289,13 @@ mod tests {
                 beam.push(b);
             }
         }
+        let elevation: Vec<f32> = x
+            .iter()
+            .zip(&y)
+            .zip(&z)
+            .map(|((&x, &y), &z)| z / x.hypot(y))
+            .collect();
+        let x = x.iter().map(|v| v + shift_x).collect();
         let cloud = PointCloud::from_xyz(x, y, z);
         let g = Grids::new(&p);
         let mut lev = Levelled::default();
@@ -278,7 +303,14 @@ mod tests {
         let mut cand = Candidates::default();
         cand.compute(&lev, &g, &p);
         let mut l = Levelling::default();
-        l.compute(&cloud, &it, &lev, &cand, &p.beams, None);
+        l.compute(
+            &cloud,
+            &it,
+            &lev,
+            &cand,
+            &p.beams,
+            own.then_some(&elevation[..]),
+        );
         let mut sum = vec![(0.0f32, 0u32); n];
         for (i, &b) in beam.iter().enumerate() {
             sum[b].0 += l.intensity[i];
@@ -309,6 +341,20 @@ mod tests {
         // Without levelling the beams differ (the test can fail).
         let raw = [0.0f32, 0.45];
         assert!(raw.iter().all(|r| (r - 0.2).abs() > 0.1));
+    }
+
+    /// Points seen from elsewhere (a neighbour's in a window) are levelled by their beams
+    /// when each point's elevation in its own scan's frame is given: the dark beam reads
+    /// about its neighbours' 0.2 again (0.17 here, they 0.11: the first test's levelling,
+    /// within the candidates and sectors the moved cloud has); by the window's own
+    /// elevations its points are spread over other slices and it keeps its 0.0.
+    #[test]
+    fn a_moved_scan_is_levelled_by_its_own_elevations() {
+        let f = |b: usize, _: f32| if b == 10 { 0.0 } else { 0.2 };
+        let own = levelled_moved(f, true);
+        let window = levelled_moved(f, false);
+        assert!((own[10] - 0.2).abs() < 0.04, "{:?}", &own[8..13]);
+        assert!(window[10] < 0.15, "{:?}", &window[8..13]);
     }
 
     /// A fall-off of 0.005 per metre of range is smooth from beam to beam: within 30 m no
