@@ -187,9 +187,7 @@ impl Levelling {
             }
         }
     }
-}
 
-impl Levelling {
     /// The beams no neighbour can level (none within `max_neighbour_deg`: a VLP-16's, 2
     /// degrees apart, and a VLP-32C's lowest) are anchored on the vehicle's lane instead:
     /// every beam that meets the ground crosses the lane strip ahead and behind

@@ -218,51 +218,27 @@ pub fn grow_road(
     raised: Option<&[bool]>,
     road: &mut Vec<bool>,
 ) -> usize {
-    let (c, r) = (&p.road, &p.roughness);
-    let intensity_ref = refs.brightness;
     let n = grid.n_cells();
     road.clear();
     road.resize(n, false);
+    let cells = Cells {
+        grid,
+        centres,
+        stats,
+        ground,
+    };
+    let bounds = Bounds::new(cells, p, refs, surface, raised);
     let mut ref_h = vec![0f32; n];
     let mut queue = VecDeque::new();
-    // Heights are followed relative to the road surface when there is one (its grades and
-    // camber are then not climbs, at any range), else as they are.
-    // (the surface's height evaluated once per ground cell).
-    let sh: Vec<f32> = match surface {
-        Some(sf) => (0..n)
-            .map(|c| {
-                if ground[c] {
-                    let [x, y] = centres[c];
-                    sf.height(x, y)
-                } else {
-                    0.0
-                }
-            })
-            .collect(),
-        None => Vec::new(),
-    };
-    // Relative to the fitted surface the road does not climb (its grades and camber are the
-    // surface's): the rise followed there is the surface's own error, and none at all where
-    // no intensity bounds the road (a low kerb's step, spread over two cells, is otherwise
-    // climbed as a grade).
-    let max_rise = match (surface, intensity_ref.is_some()) {
-        (None, _) => c.max_rise,
-        (Some(_), true) => p.surface.max_rise,
-        (Some(_), false) => p.surface.max_rise_without_intensity,
-    };
-    let level = |c: usize| match surface {
-        Some(_) => stats[c].mean_z - sh[c],
-        None => stats[c].mean_z,
-    };
     for cell in 0..n {
         if seeds[cell] {
             road[cell] = true;
-            ref_h[cell] = level(cell);
+            ref_h[cell] = bounds.level(cell);
             queue.push_back((cell as u32, cell as u32, 0u8));
         }
     }
     let n_seeds = queue.len();
-    let mut ref_i = vec![intensity_ref.map_or(0.0, |b| b.median); n];
+    let mut ref_i = vec![refs.brightness.map_or(0.0, |b| b.median); n];
     let mut nb = [0usize; 8];
     // Empty cells (between far rings, in shadows) are crossed up to `max_gap_cells` in a
     // row, carrying the last road cell's references; `gap_seen` keeps the fewest gaps with
@@ -270,7 +246,7 @@ pub fn grow_road(
     // Only the second growth (with a surface) crosses gaps: the first one only feeds the
     // surface fit, which the near road determines.
     let max_gap = if surface.is_some() {
-        c.max_gap_cells.min(254) as u8
+        p.road.max_gap_cells.min(254) as u8
     } else {
         0
     };
@@ -282,54 +258,172 @@ pub fn grow_road(
             if road[b] {
                 continue;
             }
-            let st = &stats[b];
-            if st.n_all == 0 {
-                cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue);
-                continue;
-            }
-            if !ground[b] {
-                continue;
-            }
-            if is_rough(st, r)
-                || refs
-                    .smoothness
-                    .is_some_and(|sm| sm.rougher(stats, ground, grid, b, r))
-            {
-                continue;
-            }
-            let d = centre_distance(centres, a, b);
-            let h_b = level(b);
-            let dh = h_b - ref_h[a];
-            if dh > c.rise_tol_m + max_rise * d.min(SLOPE_RUN_M)
-                || -dh > p.curbs.min_step_m + max_rise * d.min(SLOPE_RUN_M)
-            {
-                continue;
-            }
-            if raised.is_some_and(|r| r[b]) {
-                continue;
-            }
-            if surface.is_some() && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
-                continue;
-            }
-            if intensity_ref.is_some_and(|br| {
-                br.brighter(ref_i[a], st.mean_i, st.n_ground, r.max_intensity_sigma)
-            }) {
-                if c.cross_bright_rings && ring_across_road(grid, centres, e, b) {
-                    cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue);
+            match bounds.step(e, a, b, ref_h[a], ref_i[a]) {
+                Step::Stop => {}
+                Step::Cross => cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue),
+                Step::Road { h_b, dh, d } => {
+                    road[b] = true;
+                    let follow = p.roughness.intensity_follow;
+                    ref_i[b] = ref_i[a] + follow * (stats[b].mean_i - ref_i[a]);
+                    ref_h[b] = if dh < 0.0 {
+                        h_b
+                    } else {
+                        ref_h[a] + dh.min(bounds.max_rise * d)
+                    };
+                    queue.push_back((b as u32, b as u32, 0));
                 }
-                continue;
             }
-            road[b] = true;
-            ref_i[b] = ref_i[a] + r.intensity_follow * (st.mean_i - ref_i[a]);
-            ref_h[b] = if dh < 0.0 {
-                h_b
-            } else {
-                ref_h[a] + dh.min(max_rise * d)
-            };
-            queue.push_back((b as u32, b as u32, 0));
         }
     }
     n_seeds
+}
+
+/// What the road growth does with a neighbour of a road cell.
+enum Step {
+    /// Not road, not crossed.
+    Stop,
+    /// Crossed without becoming road (an empty cell, a bright ring across the road).
+    Cross,
+    /// Road: its height relative to the surface `h_b`, its rise over the reference `dh`
+    /// and its distance from the road cell `d`, metres.
+    Road { h_b: f32, dh: f32, d: f32 },
+}
+
+/// The cells a growth runs over: the grid, where each cell's ground was seen, its
+/// statistics and whether it is ground.
+#[derive(Clone, Copy)]
+struct Cells<'a> {
+    grid: &'a FineGrid,
+    centres: &'a [[f32; 2]],
+    stats: &'a [CellStats],
+    ground: &'a [bool],
+}
+
+/// The bounds of the road growth: curbs, roughness, scatter, brightness, raised cells and the
+/// surface, with heights followed relative to the surface when there is one.
+struct Bounds<'a> {
+    cells: Cells<'a>,
+    p: &'a LabelParams,
+    refs: RoadRefs,
+    surface: bool,
+    raised: Option<&'a [bool]>,
+    /// The surface's height at each ground cell (empty without a surface).
+    sh: Vec<f32>,
+    /// Fastest rise followed, rise over run.
+    max_rise: f32,
+}
+
+impl<'a> Bounds<'a> {
+    fn new(
+        cells: Cells<'a>,
+        p: &'a LabelParams,
+        refs: RoadRefs,
+        surface: Option<&Surface>,
+        raised: Option<&'a [bool]>,
+    ) -> Self {
+        let Cells {
+            grid,
+            centres,
+            ground,
+            ..
+        } = cells;
+        // Heights are followed relative to the road surface when there is one (its grades
+        // and camber are then not climbs, at any range), evaluated once per ground cell.
+        let sh: Vec<f32> = match surface {
+            Some(sf) => (0..grid.n_cells())
+                .map(|c| {
+                    if ground[c] {
+                        let [x, y] = centres[c];
+                        sf.height(x, y)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        // Relative to the fitted surface the road does not climb (its grades and camber are
+        // the surface's): the rise followed there is the surface's own error, and none at
+        // all where no intensity bounds the road (a low kerb's step, spread over two cells,
+        // is otherwise climbed as a grade).
+        let max_rise = match (surface, refs.brightness.is_some()) {
+            (None, _) => p.road.max_rise,
+            (Some(_), true) => p.surface.max_rise,
+            (Some(_), false) => p.surface.max_rise_without_intensity,
+        };
+        Self {
+            cells,
+            p,
+            refs,
+            surface: surface.is_some(),
+            raised,
+            sh,
+            max_rise,
+        }
+    }
+
+    /// Cell `c`'s ground height, relative to the surface when there is one, metres.
+    fn level(&self, c: usize) -> f32 {
+        let z = self.cells.stats[c].mean_z;
+        if self.surface {
+            z - self.sh[c]
+        } else {
+            z
+        }
+    }
+
+    /// Neighbour `b` of road cell `e`, whose references (height `ref_h`, intensity
+    /// `ref_i`) come from road cell `a`.
+    fn step(&self, e: usize, a: usize, b: usize, ref_h: f32, ref_i: f32) -> Step {
+        let (p, c, r) = (self.p, &self.p.road, &self.p.roughness);
+        let Cells {
+            grid,
+            centres,
+            stats,
+            ground,
+        } = self.cells;
+        let st = &stats[b];
+        if st.n_all == 0 {
+            return Step::Cross;
+        }
+        if !ground[b] {
+            return Step::Stop;
+        }
+        if is_rough(st, r)
+            || self
+                .refs
+                .smoothness
+                .is_some_and(|sm| sm.rougher(stats, ground, grid, b, r))
+        {
+            return Step::Stop;
+        }
+        let d = centre_distance(centres, a, b);
+        let h_b = self.level(b);
+        let dh = h_b - ref_h;
+        let max_rise = self.max_rise;
+        if dh > c.rise_tol_m + max_rise * d.min(SLOPE_RUN_M)
+            || -dh > p.curbs.min_step_m + max_rise * d.min(SLOPE_RUN_M)
+        {
+            return Step::Stop;
+        }
+        if self.raised.is_some_and(|r| r[b]) {
+            return Step::Stop;
+        }
+        if self.surface && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
+            return Step::Stop;
+        }
+        let brighter = self
+            .refs
+            .brightness
+            .is_some_and(|br| br.brighter(ref_i, st.mean_i, st.n_ground, r.max_intensity_sigma));
+        if brighter {
+            if c.cross_bright_rings && ring_across_road(grid, centres, e, b) {
+                return Step::Cross;
+            }
+            return Step::Stop;
+        }
+        Step::Road { h_b, dh, d }
+    }
 }
 
 /// Enter cell `b` without making it road, carrying road cell `a`'s references (the growth's
@@ -384,6 +478,17 @@ mod tests {
                 .map(|(x, y)| [x, y])
                 .collect();
             Self { p, grid, cen }
+        }
+
+        /// Each cell's statistics from its centre range, its radial size and its centre.
+        fn stats(&self, f: impl Fn(f32, f32, [f32; 2]) -> CellStats) -> Vec<CellStats> {
+            let ns = self.grid.sectors as usize;
+            let g = &self.grid;
+            self.cen
+                .iter()
+                .enumerate()
+                .map(|(c, &xy)| f(g.centre_range(c / ns), g.cell_size(c / ns), xy))
+                .collect()
         }
 
         /// [`grow_road`] without intensity, with the default roughness params.
@@ -505,17 +610,10 @@ mod tests {
         // and gap crossing, the growth reaches the far rings; with no gaps allowed, it stops.
         let f = Fixture::new();
         let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
-        let ns = grid.sectors as usize;
-        let st: Vec<CellStats> = cen
-            .iter()
-            .enumerate()
-            .map(|(c, &[x, _])| {
-                let r = grid.centre_range(c / ns);
-                let seen = r < 20.0 || (r % 9.0) < grid.cell_size(c / ns);
-                let z = 0.04 * x;
-                CellStats::level(z, if seen { 10 } else { 0 }, 0.005)
-            })
-            .collect();
+        let st = f.stats(|r, size, [x, _]| {
+            let seen = r < 20.0 || (r % 9.0) < size;
+            CellStats::level(0.04 * x, if seen { 10 } else { 0 }, 0.005)
+        });
         let ground: Vec<bool> = st
             .iter()
             .zip(cen)
@@ -540,18 +638,12 @@ mod tests {
     fn a_bright_ring_across_the_road_is_crossed_and_a_bright_verge_is_not() {
         let f = Fixture::new();
         let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
-        let ns = grid.sectors as usize;
-        let st: Vec<CellStats> = cen
-            .iter()
-            .enumerate()
-            .map(|(c, &[_, y])| {
-                let mut s = CellStats::level(0.0, 10, 0.005);
-                let r = grid.centre_range(c / ns);
-                let ring = (15.0..15.0 + grid.cell_size(c / ns)).contains(&r);
-                s.mean_i = if ring || y > 4.0 { 0.5 } else { 0.2 };
-                s
-            })
-            .collect();
+        let st = f.stats(|r, size, [_, y]| {
+            let mut s = CellStats::level(0.0, 10, 0.005);
+            let ring = (15.0..15.0 + size).contains(&r);
+            s.mean_i = if ring || y > 4.0 { 0.5 } else { 0.2 };
+            s
+        });
         let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
         let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
         let refs = RoadRefs {

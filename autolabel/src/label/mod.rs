@@ -198,14 +198,7 @@ impl Labeller {
         sources: &[usize],
         elevation: Option<&[f32]>,
     ) -> Result<(LabelResult, Option<Inspection>), LabelError> {
-        if !cloud.is_consistent() {
-            return Err(LabelError::BadCloud(format!(
-                "fields of different lengths (x has {} values, y {}, z {})",
-                cloud.x.len(),
-                cloud.y.len(),
-                cloud.z.len()
-            )));
-        }
+        check_input(cloud, elevation)?;
         let (p, g) = (&self.params, &self.grids);
         let mut s = STAGES.with(|s| std::mem::take(&mut *s.borrow_mut()));
         let t0 = Instant::now();
@@ -221,7 +214,6 @@ impl Labeller {
         warnings.extend(intensity_warning);
         // Levelled beam by beam (in an accumulated window only by each point's elevation in
         // its own scan's frame: the window's coordinates name no beam).
-        let elevation = elevation.filter(|e| e.len() == cloud.len());
         let inten = match inten {
             Some(it) if p.beams.level_intensity && (sources.len() <= 1 || elevation.is_some()) => {
                 s.beams
@@ -293,7 +285,51 @@ impl Labeller {
     }
 }
 
+/// A cloud whose fields differ in length, or elevations given for another number of points,
+/// is refused.
+fn check_input(cloud: &PointCloud, elevation: Option<&[f32]>) -> Result<(), LabelError> {
+    if !cloud.is_consistent() {
+        return Err(LabelError::BadCloud(format!(
+            "fields of different lengths (x has {} values, y {}, z {})",
+            cloud.x.len(),
+            cloud.y.len(),
+            cloud.z.len()
+        )));
+    }
+    if let Some(e) = elevation.filter(|e| e.len() != cloud.len()) {
+        return Err(LabelError::BadCloud(format!(
+            "{} elevations for {} points",
+            e.len(),
+            cloud.len()
+        )));
+    }
+    Ok(())
+}
+
 /// Label one scan with these params (validates them; for many scans build a [`Labeller`]).
 pub fn label_cloud(cloud: &PointCloud, params: &LabelParams) -> Result<LabelResult, LabelError> {
     Labeller::new(params.clone())?.label(cloud)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A window's elevations for another number of points than its cloud's are refused,
+    /// not dropped (the window would go unlevelled without a word); as many are taken.
+    #[test]
+    fn elevations_for_another_cloud_are_refused() {
+        let cloud = PointCloud::from_xyz(vec![10.0, 12.0], vec![0.0, 1.0], vec![-1.7, -1.7]);
+        let lab = Labeller::new(presets::hdl_64e()).unwrap();
+        let err = lab
+            .label_sources(&cloud, &[0, 1], Some(&[-0.17]))
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("1 elevations for 2 points"),
+            "{err}"
+        );
+        assert!(lab
+            .label_sources(&cloud, &[0, 1], Some(&[-0.17, -0.14]))
+            .is_ok());
+    }
 }
