@@ -23,13 +23,13 @@
 //!   it) takes the label with the most weight when the weights around it sum to at least
 //!   `temporal_min_weight` (other scans saw the place from farther away).
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::Isometry3;
 
 use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
 use crate::PointCloud;
 
 use super::floor::floor_i64;
-use super::radix::sort_upper_96;
+use super::radix::groups;
 use super::vote::{slot, LABELS};
 
 /// Bits per axis of a packed lattice node (nodes within 2^20 spacings of the drive's origin,
@@ -56,11 +56,21 @@ fn pack(n: [i64; 3]) -> u64 {
     (axis(n[0]) << (2 * AXIS_BITS)) | (axis(n[1]) << AXIS_BITS) | axis(n[2])
 }
 
-/// A point of `scan` in the drive's frame, in lattice units.
-fn lattice_position(scan: &PointCloud, pose: &Isometry3<f64>, i: usize, voxel: f64) -> [f64; 3] {
-    let [x, y, z] = scan.xyz(i).map(f64::from);
-    let w = pose * Point3::new(x, y, z);
-    [w.x / voxel, w.y / voxel, w.z / voxel]
+/// The points of a scan in the drive's frame, in lattice units: the pose as one 3 x 4
+/// matrix, scaled by the lattice spacing.
+struct ToLattice([[f64; 4]; 3]);
+
+impl ToLattice {
+    fn new(pose: &Isometry3<f64>, voxel: f64) -> Self {
+        let m = pose.to_homogeneous() / voxel;
+        Self(std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])))
+    }
+
+    #[inline]
+    fn of(&self, scan: &PointCloud, i: usize) -> [f64; 3] {
+        let [x, y, z] = scan.xyz(i).map(f64::from);
+        self.0.map(|r| r[0] * x + r[1] * y + r[2] * z + r[3])
+    }
 }
 
 /// The packed offset of corner `c` of a lattice cube: bit 2 of `c` steps x, bit 1 y, bit 0 z.
@@ -135,8 +145,9 @@ impl Cubes {
         let mut frac = Vec::with_capacity(n);
         let mut z = Vec::with_capacity(n);
         let mut cube: Vec<[i64; 3]> = Vec::with_capacity(n);
+        let to_lattice = ToLattice::new(pose, voxel);
         for i in 0..n {
-            let u = lattice_position(scan, pose, i, voxel);
+            let u = to_lattice.of(scan, i);
             let b = u.map(floor_i64);
             frac.push([0, 1, 2].map(|a| (u[a] - b[a] as f64) as f32));
             z.push(u[2]);
@@ -152,10 +163,8 @@ impl Cubes {
             let d = [0, 1, 2].map(|a| (c[a] - lo[a]) as u64);
             (d[0] * ext[1] + d[1]) * ext[2] + d[2]
         };
-        let mut keyed: Vec<u128> = (0..n)
-            .map(|i| (u128::from(local(&cube[i])) << 32) | i as u128)
-            .collect();
-        sort_upper_96(&mut keyed);
+        let keys: Vec<u64> = cube.iter().map(local).collect();
+        let (order, _) = groups(&keys);
         let mut c = Cubes {
             keys: Vec::new(),
             corner_weights: Vec::new(),
@@ -163,8 +172,8 @@ impl Cubes {
             cube_of: vec![0; n],
             frac,
         };
-        for &e in &keyed {
-            let i = e as u32 as usize;
+        for &i in &order {
+            let i = i as usize;
             let key = pack(cube[i]);
             if c.keys.last() != Some(&key) {
                 c.keys.push(key);

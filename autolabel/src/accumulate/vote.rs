@@ -33,40 +33,46 @@ pub fn voxel_groups(
     voxel: f32,
     keep: impl Fn(usize) -> bool,
 ) -> (Vec<u32>, Vec<usize>, Vec<Cube>) {
-    // One integer per kept point, `(x, y, z, position)` in 32 bits each (the cube indices
-    // offset by their least value, so that they order as unsigned and differ in few bytes;
-    // the position among the kept points, ascending as the index is): an integer radix
-    // sort, several times faster than sorting tuples.
     let mut idx: Vec<u32> = Vec::with_capacity(xyz.len());
     let mut cube: Vec<Cube> = Vec::with_capacity(xyz.len());
-    let mut least = [i32::MAX; 3];
+    let (mut least, mut most) = ([i32::MAX; 3], [i32::MIN; 3]);
     for i in (0..xyz.len()).filter(|&i| keep(i)) {
         let c = xyz[i].map(|v| floor_i32(v / voxel));
-        for (m, &v) in least.iter_mut().zip(&c) {
-            *m = (*m).min(v);
+        for a in 0..3 {
+            least[a] = least[a].min(c[a]);
+            most[a] = most[a].max(c[a]);
         }
         idx.push(i as u32);
         cube.push(c);
     }
-    let off = |v: i32, a: usize| (i64::from(v) - i64::from(least[a])) as u32 as u128;
-    let mut keyed: Vec<u128> = cube
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            (off(c[0], 0) << 96) | (off(c[1], 1) << 64) | (off(c[2], 2) << 32) | k as u128
-        })
-        .collect();
-    super::radix::sort_upper_96(&mut keyed);
-    let mut starts = Vec::new();
-    let mut cubes = Vec::new();
-    for k in 0..keyed.len() {
-        if k == 0 || keyed[k - 1] >> 32 != keyed[k] >> 32 {
-            starts.push(k);
-            cubes.push(cube[keyed[k] as u32 as usize]);
-        }
+    // One integer per kept point: its cube's place in the box of the kept cubes, x then y
+    // then z (the lexicographic order), below 2^96.
+    if cube.is_empty() {
+        return (Vec::new(), vec![0], Vec::new());
     }
-    starts.push(keyed.len());
-    let order = keyed.iter().map(|&v| idx[v as u32 as usize]).collect();
+    // In u64 arithmetic where the box allows (always but for far outliers).
+    let ext = [0, 1, 2].map(|a| (i64::from(most[a]) - i64::from(least[a]) + 1) as u128);
+    let off = |c: &Cube, a: usize| (i64::from(c[a]) - i64::from(least[a])) as u64;
+    let (order, starts) = if ext.iter().product::<u128>() <= u128::from(u64::MAX) {
+        let (ey, ez) = (ext[1] as u64, ext[2] as u64);
+        let keys: Vec<u64> = cube
+            .iter()
+            .map(|c| (off(c, 0) * ey + off(c, 1)) * ez + off(c, 2))
+            .collect();
+        super::radix::groups(&keys)
+    } else {
+        let wide = |c: &Cube, a: usize| u128::from(off(c, a));
+        let keys: Vec<u128> = cube
+            .iter()
+            .map(|c| (wide(c, 0) * ext[1] + wide(c, 1)) * ext[2] + wide(c, 2))
+            .collect();
+        super::radix::groups(&keys)
+    };
+    let cubes = starts[..starts.len() - 1]
+        .iter()
+        .map(|&s| cube[order[s] as usize])
+        .collect();
+    let order = order.iter().map(|&k| idx[k as usize]).collect();
     (order, starts, cubes)
 }
 
@@ -113,16 +119,23 @@ struct VoteCubes {
 
 impl VoteCubes {
     fn of(xyz: &[[f32; 3]], labels: &[u16], own: usize, p: &AccumulateParams) -> Self {
-        let d2: Vec<f32> = xyz
-            .iter()
-            .map(|q| q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
-            .collect();
-        let far = |i: usize, r: f32| d2[i].is_finite() && d2[i] >= r * r;
+        // Per point, once: whether it is an entry (bit 0) and a query (bit 1).
         let reach = (p.min_range_m - p.vote_radius_m).max(0.0);
-        let entry = |i: u32| slot(labels[i as usize]).is_some() && far(i as usize, reach);
-        let query = |i: u32| (i as usize) < own && far(i as usize, p.min_range_m);
-        let (order, starts, cubes) =
-            voxel_groups(xyz, p.vote_voxel_m, |i| entry(i as u32) || query(i as u32));
+        let (reach2, query2) = (reach * reach, p.min_range_m * p.min_range_m);
+        let flags: Vec<u8> = xyz
+            .iter()
+            .zip(labels)
+            .enumerate()
+            .map(|(i, (q, &l))| {
+                let d2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
+                let entry = d2.is_finite() && d2 >= reach2 && slot(l).is_some();
+                let query = i < own && d2.is_finite() && d2 >= query2;
+                u8::from(entry) | u8::from(query) << 1
+            })
+            .collect();
+        let entry = |i: u32| flags[i as usize] & 1 != 0;
+        let query = |i: u32| flags[i as usize] & 2 != 0;
+        let (order, starts, cubes) = voxel_groups(xyz, p.vote_voxel_m, |i| flags[i] != 0);
         let mut v = VoteCubes {
             starts: vec![0],
             ..Default::default()
@@ -262,9 +275,16 @@ mod tests {
                 ]
             })
             .collect();
-        xyz.push([1e7, -1e7, 0.0]);
         let v = 0.25;
-        let (order, starts, cubes) = voxel_groups(&xyz, v, |i| i % 7 != 0);
+        // Without the outlier the cubes' box packs in a u64 key; with it, in a u128.
+        check_groups(&xyz, v);
+        xyz.push([1e7, -1e7, 0.0]);
+        check_groups(&xyz, v);
+        assert_eq!(voxel_groups(&xyz, v, |_| false), (vec![], vec![0], vec![]));
+    }
+
+    fn check_groups(xyz: &[[f32; 3]], v: f32) {
+        let (order, starts, cubes) = voxel_groups(xyz, v, |i| i % 7 != 0);
         let mut keyed: Vec<([i32; 3], u32)> = (0..xyz.len())
             .filter(|i| i % 7 != 0)
             .map(|i| (xyz[i].map(|c| (c / v).floor() as i32), i as u32))

@@ -48,8 +48,16 @@ pub fn gather(
 ) -> Gathered {
     let with_intensity =
         scan.intensity.is_some() && neighbours.iter().all(|(c, _)| c.intensity.is_some());
-    let mut cloud = PointCloud::from_xyz(scan.x.clone(), scan.y.clone(), scan.z.clone());
-    let mut inten = with_intensity.then(|| scan.intensity.clone().unwrap_or_default());
+    // Room for every neighbour point at once: growing the columns push by push copied the
+    // window's points over and over.
+    let most = scan.len() + neighbours.iter().map(|(c, _)| c.len()).sum::<usize>();
+    let column = |v: &[f32]| {
+        let mut c = Vec::with_capacity(most);
+        c.extend_from_slice(v);
+        c
+    };
+    let mut cloud = PointCloud::from_xyz(column(&scan.x), column(&scan.y), column(&scan.z));
+    let mut inten = with_intensity.then(|| column(scan.intensity.as_deref().unwrap_or_default()));
     let min_r2 = p.min_range_m * p.min_range_m;
     let mut moving = 0;
     let mut shift_planes = Vec::with_capacity(neighbours.len());
@@ -62,7 +70,8 @@ pub fn gather(
     let mut qs: Vec<[f32; 3]> = Vec::new();
     let mut sources = vec![0];
     let tangent = |[x, y, z]: [f32; 3]| z / (x * x + y * y).sqrt();
-    let mut elevation: Vec<f32> = (0..scan.len()).map(|i| tangent(scan.xyz(i))).collect();
+    let mut elevation: Vec<f32> = Vec::with_capacity(most);
+    elevation.extend((0..scan.len()).map(|i| tangent(scan.xyz(i))));
     for (nb, iso) in neighbours {
         let m: Matrix4<f32> = iso.to_homogeneous().cast::<f32>();
         // Each point transformed once, for the alignment's columns and for the cloud.
