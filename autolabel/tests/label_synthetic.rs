@@ -380,3 +380,63 @@ fn grass_flush_with_the_road_is_not_road_by_its_scatter() {
         "without the test, grass as road {grass_road:.3}"
     );
 }
+
+/// A street (road |y| < 4 m, sidewalks 12 cm up beyond, 8 m wide each) whose road climbs
+/// out of a sag ahead: flat to 8 m, then up 0.44 m over the next 12 m (a cosine ramp, 5.8 %
+/// at its steepest), flat again beyond; intensity 0.10 on the road and 0.30 on the
+/// sidewalks (+-0.02). `(cloud, is_road, is_sidewalk)`.
+fn street_out_of_a_sag() -> (PointCloud, Vec<bool>, Vec<bool>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let rise = |x: f32| {
+        let t = ((x - 8.0) / 12.0).clamp(0.0, 1.0);
+        0.44 * 0.5 * (1.0 - (std::f32::consts::PI * t).cos())
+    };
+    let (mut x, mut y, mut z, mut it) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut road, mut side) = (Vec::new(), Vec::new());
+    while x.len() < 60_000 {
+        let r: f32 = rng.gen_range(2.8..40.0);
+        let a: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
+        let (px, py) = (r * a.cos(), r * a.sin());
+        if py.abs() > 12.0 {
+            continue;
+        }
+        let on_road = py.abs() < 4.0;
+        x.push(px);
+        y.push(py);
+        z.push(rise(px) + if on_road { 0.0 } else { 0.12 } - H + rng.gen_range(-0.005..0.005));
+        it.push(if on_road { 0.10 } else { 0.30 } + rng.gen_range(-0.02..0.02));
+        road.push(on_road);
+        side.push(!on_road);
+    }
+    let mut cloud = PointCloud::from_xyz(x, y, z);
+    cloud.intensity = Some(it);
+    (cloud, road, side)
+}
+
+/// The road beyond the sag's climb is road only with the surface refitted along the lane
+/// (`surface.refits`): fitted to the first growth alone, the surface runs on flat and the
+/// climb leaves its tolerance. The sidewalks stay other ground either way. (Measured: road
+/// at 14-30 m labelled road 66.0 % without the refits, 97.8 % with them; the growth without
+/// them stops within the climb, at 0.40-0.46 m of climb it reaches 65-66 %, at 0.48 m 0.8
+/// % against 96.6 % with them; beyond 0.5 m the refits too reach only 53-60 %.)
+#[test]
+fn a_road_climbing_out_of_a_sag_is_followed_by_the_lane_refit() {
+    let (cloud, road, side) = street_out_of_a_sag();
+    let shares = |refits: u32| {
+        let mut p = LabelParams::default();
+        p.surface.refits = refits;
+        let labels = Labeller::new(p).unwrap().label(&cloud).unwrap().labels;
+        let share = |want: &dyn Fn(usize) -> bool, ok: u16| {
+            let idx: Vec<usize> = (0..labels.len()).filter(|&i| want(i)).collect();
+            idx.iter().filter(|&&i| labels[i] == ok).count() as f64 / idx.len() as f64
+        };
+        let climb = |i: usize| road[i] && (14.0..30.0).contains(&cloud.x[i]);
+        (share(&climb, 40), share(&|i| side[i], 40))
+    };
+    let (off_climb, off_side) = shares(0);
+    let (on_climb, on_side) = shares(3);
+    assert!(on_climb > 0.9, "climb as road with refits {on_climb:.3}");
+    assert!(off_climb < 0.8, "climb as road without {off_climb:.3}");
+    assert!(off_side < 0.02, "sidewalk as road without {off_side:.3}");
+    assert!(on_side < 0.02, "sidewalk as road {on_side:.3}");
+}

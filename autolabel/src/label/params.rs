@@ -472,6 +472,16 @@ pub struct SurfaceParams {
     /// 76.5 for 3 / 4 / 6 m, sidewalk labelled road 14.0 -> 14.4 / 14.2 / 14.2 %; without
     /// intensity 65.4 -> 74.1; unconstrained, 2 m: 71.6 and 20.4 %).
     pub lateral_m: f32,
+    /// Times the surface is fitted again after the second growth, each time to the first
+    /// growth's road plus every cell of the vehicle's lane strip (`road.seed_lateral_m` of
+    /// its axis, where no sidewalk lies) that a later growth reached, and the road grown
+    /// again under it; only while a growth reaches along the strip beyond the cells the
+    /// surface was fitted to (a road climbing out of a sag or over a crest beyond the first
+    /// fit; see [`super::lane_refit`]). Count; 0 turns it off. Default 3 (chosen on the
+    /// simulated tuning seeds 100-104: pooled road F1 91.1 -> 91.2 / 91.2 for 3 / 8,
+    /// urban VLP-32C with intensity 84.4 -> 89.6 / 90.0; the refit to every road cell of the
+    /// second growth, tried before, let sidewalks in: docs/protocol.md).
+    pub refits: u32,
 }
 
 impl Default for SurfaceParams {
@@ -485,6 +495,7 @@ impl Default for SurfaceParams {
             max_rise_without_intensity: 0.0,
             profile_m: 10.0,
             lateral_m: 4.0,
+            refits: 3,
         }
     }
 }
@@ -932,6 +943,13 @@ impl LabelParams {
                 "surface.iterations",
                 sf.iterations as f32,
                 "must be at most 100",
+            ));
+        }
+        if sf.refits > 20 {
+            return Err(bad(
+                "surface.refits",
+                sf.refits as f32,
+                "must be at most 20",
             ));
         }
         nonneg("surface.profile_m", sf.profile_m)?;

@@ -10,9 +10,11 @@ use super::candidates::Candidates;
 use super::curbs;
 use super::grids::Grids;
 use super::ground::GroundCells;
+use super::lane_refit::{self, LaneStrip};
 use super::params::LabelParams;
 use super::preprocess::Levelled;
 use super::region_grow;
+use super::roughness::CellStats;
 use super::seeds;
 use super::smoothness::Smoothness;
 use super::surface::{self, Surface};
@@ -36,6 +38,34 @@ pub struct RoadCells {
     /// What the seed road looks like: its intensity when intensity is used, its scatter of
     /// heights when the smoothness test is on.
     pub refs: curbs::RoadRefs,
+}
+
+/// The road surface fitted to the cells `road` (`surface.*` params; the profile's strip is
+/// the seed strip), `None` where the fit has too few cells or no solution.
+fn fit_surface(
+    centres: &[[f32; 2]],
+    stats: &[CellStats],
+    road: &[bool],
+    seeds: &[bool],
+    grid_yaw: f32,
+    p: &LabelParams,
+) -> Option<Surface> {
+    let sp = &p.surface;
+    let profile = (sp.profile_m > 0.0).then_some(surface::Profile {
+        step_m: sp.profile_m,
+        strip_m: p.road.seed_lateral_m,
+        lateral_m: sp.lateral_m,
+    });
+    surface::fit(
+        centres,
+        stats,
+        road,
+        seeds,
+        sp.fit_above_m,
+        sp.iterations,
+        profile,
+        grid_yaw,
+    )
 }
 
 impl RoadCells {
@@ -92,26 +122,22 @@ impl RoadCells {
             curbs::raised_cells(&g.fine, stats, ground, &p.roughness, &p.raised, &mut r);
             r
         });
-        self.surface = (p.surface.above_m > 0.0)
-            .then(|| {
-                surface::fit(
-                    centres,
-                    stats,
-                    &road,
-                    &self.seeds,
-                    p.surface.fit_above_m,
-                    p.surface.iterations,
-                    (p.surface.profile_m > 0.0).then_some(surface::Profile {
-                        step_m: p.surface.profile_m,
-                        strip_m: p.road.seed_lateral_m,
-                        lateral_m: p.surface.lateral_m,
-                    }),
-                    lev.yaw,
-                )
-            })
-            .flatten();
+        let fit = |road: &[bool]| fit_surface(centres, stats, road, &self.seeds, lev.yaw, p);
+        self.surface = (p.surface.above_m > 0.0).then(|| fit(&road)).flatten();
         if let Some(sf) = &self.surface {
-            grow(Some(sf), self.raised.as_deref(), &mut road);
+            let first = (p.surface.refits > 0).then(|| road.clone());
+            let raised = self.raised.as_deref();
+            grow(Some(sf), raised, &mut road);
+            if let Some(first) = first {
+                let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
+                let regrow = |s: &Surface, road: &mut Vec<bool>| {
+                    grow(Some(s), raised, road);
+                };
+                let refits = p.surface.refits;
+                if let Some(s) = lane_refit::refit(&strip, first, &mut road, refits, fit, regrow) {
+                    self.surface = Some(s);
+                }
+            }
         }
         self.road = road;
         curbs::curb_cells(
