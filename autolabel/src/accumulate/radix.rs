@@ -113,7 +113,7 @@ pub fn sort_above(keys: &mut Vec<u64>, low: u32) {
     }
     let mut tmp = vec![0u64; n];
     for (p, h) in hist.chunks_exact_mut(size).enumerate() {
-        if h.iter().any(|&c| c == n) {
+        if h.contains(&n) {
             continue;
         }
         let mut start = 0;
