@@ -357,17 +357,31 @@ impl Normal {
         }
     }
 
-    /// Add `w` times row `r`'s outer product (its non-zero basis values only).
+    /// Add `w` times row `r`'s outer product (its non-zero basis values only: the
+    /// quadratic's six columns, then each profile's two neighbouring knots; every product
+    /// as `(w * v_i) * v_j`).
     fn add(&mut self, basis: Basis, r: &Row, w: f64) {
         let (e, m) = basis.entries(r);
         let n = self.n;
-        for p in 0..m {
-            let (i, vi) = e[p];
+        let knots = &e[6..m];
+        let q = &r.q;
+        for i in 0..6 {
+            let wv = w * q[i];
+            self.b[i] += wv * r.z;
+            let row = &mut self.a[i * n..(i + 1) * n];
+            for (a, &v) in row[i..6].iter_mut().zip(&q[i..]) {
+                *a += wv * v;
+            }
+            for &(j, v) in knots {
+                row[j] += wv * v;
+            }
+        }
+        for (p, &(i, vi)) in knots.iter().enumerate() {
             let wv = w * vi;
             self.b[i] += wv * r.z;
             let row = &mut self.a[i * n..(i + 1) * n];
-            for &(j, vj) in &e[p..m] {
-                row[j] += wv * vj;
+            for &(j, v) in &knots[p..] {
+                row[j] += wv * v;
             }
         }
         self.wsum += w;
