@@ -137,9 +137,18 @@ pub struct Profile {
 /// Solve the symmetric positive definite `n x n` row-major system (normal equations with
 /// their penalties; only the lower triangle is read) by Cholesky factorisation, in place
 /// (`None` if not positive definite: singular).
-fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
-    // a = L L^T, L stored in the lower triangle.
-    for j in 0..n {
+fn solve(mut a: Vec<f64>, b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+    factor(&mut a, n, 0..n)?;
+    Some(substitute(&a, b, n))
+}
+
+/// Columns `cols` of the Cholesky factor `a = L L^T` of the row-major `n x n` matrix `a`,
+/// written over its lower triangle; the columns before them must be factored already
+/// (column `j` reads the original entries of column `j` only, and `L`'s columns before
+/// it: columns factored once serve every matrix that differs only in later columns).
+/// `None` at a pivot too small for its diagonal: a singular system.
+fn factor(a: &mut [f64], n: usize, cols: std::ops::Range<usize>) -> Option<()> {
+    for j in cols {
         let row_j = &mut a[j * n..(j + 1) * n];
         let d = row_j[j] - row_j[..j].iter().map(|v| v * v).sum::<f64>();
         // Relative to the diagonal's own size: a pivot this small is a singular system.
@@ -159,6 +168,11 @@ fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
             li[j] = v / lj[j];
         }
     }
+    Some(())
+}
+
+/// `x` with `L L^T x = b`, `L` the factor [`factor`] left in `a`'s lower triangle.
+fn substitute(a: &[f64], mut b: Vec<f64>, n: usize) -> Vec<f64> {
     // L y = b, then L^T x = y.
     for i in 0..n {
         let row = &a[i * n..i * n + i];
@@ -172,7 +186,7 @@ fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
         }
         b[i] = s / a[i * n + i];
     }
-    Some(b)
+    b
 }
 
 /// A cell's design row for [`solve_surface`]: the six quadratic terms, its knot and
@@ -312,12 +326,17 @@ fn solve_concave(
     }
     let stiff = 1e4 * mean_w.max(1e-9);
     let mut held = vec![false; nk];
+    // The penalties touch the lateral block only (rows and columns from `off`): the
+    // factor's columns before it are the same in every round, factored once.
+    let mut lead = a;
+    factor(&mut lead, n, 0..off)?;
     for _ in 0..nk {
-        let mut a2 = a.clone();
+        let mut a2 = lead.clone();
         for k in (1..nk - 1).filter(|&k| held[k]) {
             add_bend(&mut a2, n, off + k, stiff);
         }
-        let x = solve(a2, b.clone(), n)?;
+        factor(&mut a2, n, off..n)?;
+        let x = substitute(&a2, b.clone(), n);
         let g = &x[off..off + nk];
         let mut more = false;
         for k in 1..nk - 1 {
