@@ -1,6 +1,7 @@
 //! The seed cells of the road: smooth ground of the vehicle's own lane (within
 //! `road.seed_range_m` ahead/behind and `road.seed_lateral_m` sideways, vehicle frame;
-//! farther ahead and behind while the strip holds fewer than `road.min_seed_points`) that is
+//! farther ahead and behind while the strip holds fewer than `road.min_seed_points`, and
+//! farther on one side alone while that side holds no cell) that is
 //! connected to the ground under the vehicle's own footprint (`road.seed_core_m` sideways)
 //! without a climb that no road makes: a strip 2 m to each side reaches over the curb of a
 //! narrow lane, and a sidewalk or verge taken as seed was road however well the growth
@@ -38,12 +39,14 @@ pub fn seed_cells(
         let [gx, gy] = centres[cell];
         (cy * gx - sy * gy, sy * gx + cy * gy)
     };
-    let strip = |range_m: f32| -> Vec<bool> {
+    // Ranges ahead (0) and behind (1) of the vehicle.
+    let half = |cell: usize| (vehicle(cell).0 < 0.0) as usize;
+    let strip = |range_m: [f32; 2]| -> Vec<bool> {
         (0..centres.len())
             .map(|cell| {
                 let (x, y) = vehicle(cell);
                 ground[cell]
-                    && x.abs() <= range_m
+                    && x.abs() <= range_m[half(cell)]
                     && y.abs() <= c.seed_lateral_m
                     && !is_rough(&stats[cell], r)
             })
@@ -61,17 +64,31 @@ pub fn seed_cells(
     // fewer than `min_seed_points` ground points: a sparse sensor's first ring may meet the
     // road beyond the near range.
     let mut range_m = c.seed_range_m;
-    loop {
-        let seeds = strip(range_m);
+    let mut seeds = loop {
+        let seeds = strip([range_m; 2]);
         let points: u32 = (0..seeds.len())
             .filter(|&cell| seeds[cell])
             .map(|cell| stats[cell].n_ground)
             .sum();
         if points >= c.min_seed_points || range_m >= c.seed_max_range_m {
-            return core(seeds);
+            break seeds;
         }
         range_m = (range_m * 1.5).min(c.seed_max_range_m);
+    };
+    // A half of the strip with no cell at all reaches farther alone, by the same steps: a
+    // sparse or pitched sensor's first ring may meet the road within the range on one side
+    // and beyond it on the other (a VLP-16 pitched 3 degrees forward: 5 m behind, 8 m ahead),
+    // and seeds on one side only leave the road beyond the vehicle's blind disc on the
+    // other unreached.
+    let mut ranges = [range_m; 2];
+    for h in 0..2 {
+        let holds = |s: &[bool]| (0..s.len()).any(|cell| s[cell] && half(cell) == h);
+        while ranges[h] < c.seed_max_range_m && !holds(&seeds) {
+            ranges[h] = (ranges[h] * 1.5).min(c.seed_max_range_m);
+            seeds = strip(ranges);
+        }
     }
+    core(seeds)
 }
 
 /// The core's half-width ahead of the vehicle and behind it, metres: `core_m`, or where
@@ -224,6 +241,41 @@ mod tests {
         assert!(lane > 100);
         // Without the core (the whole strip as seeds), the sidewalk and verge are seeds.
         assert!(sw_all > 0 && verge_all > 0, "{sw_all} {verge_all}");
+    }
+
+    /// A flat lane seen behind the vehicle from 4 m and ahead only from 8 m (the first ring
+    /// of a sensor pitched forward): behind, the strip within `seed_range_m` (6 m) holds
+    /// enough points, and the half ahead, empty within it, reaches farther alone: seeds lie
+    /// on both sides of the vehicle. Without that, none lies ahead.
+    #[test]
+    fn an_empty_half_of_the_strip_reaches_farther_alone() {
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect();
+        let st: Vec<CellStats> = cen
+            .iter()
+            .map(|_| CellStats::level(0.0, 10, 0.003))
+            .collect();
+        let seen = |&[x, _]: &[f32; 2]| if x >= 0.0 { x >= 8.0 } else { x <= -4.0 };
+        let ground: Vec<bool> = cen.iter().map(seen).collect();
+        let seeds = seed_cells(&grid, &cen, &st, &ground, &p, 0.0);
+        let ahead = (0..cen.len())
+            .filter(|&c| seeds[c] && cen[c][0] > 0.0)
+            .count();
+        let behind = (0..cen.len())
+            .filter(|&c| seeds[c] && cen[c][0] < 0.0)
+            .count();
+        assert!(ahead > 0 && behind > 0, "ahead {ahead}, behind {behind}");
+        // The strip within the range alone has cells behind only (the test can fail).
+        let within = (0..cen.len())
+            .filter(|&c| {
+                ground[c] && cen[c][0].abs() <= p.road.seed_range_m && cen[c][1].abs() <= 2.0
+            })
+            .all(|c| cen[c][0] < 0.0);
+        assert!(within);
     }
 
     #[test]
