@@ -77,7 +77,8 @@ pub fn seed_cells(
     };
     // A half of the strip with no cell at all reaches farther alone, by the same steps: a
     // sparse or pitched sensor's first ring may meet the road within the range on one side
-    // and beyond it on the other (a VLP-16 pitched 3 degrees forward: 5 m behind, 8 m ahead),
+    // and beyond it on the other (a VLP-16 pitched 3.3 degrees: about 5 m on one side,
+    // 6-8.5 m on the other),
     // and seeds on one side only leave the road beyond the vehicle's blind disc on the
     // other unreached.
     let mut ranges = [range_m; 2];
