@@ -22,18 +22,25 @@ fn ground(x: f32, y: f32, grade: f32) -> f32 {
     grade * x + if y.abs() >= 4.0 { 0.12 } else { 0.0 }
 }
 
+/// A ground return's `(x, y)`, uniform in range (2.8-40 m) and azimuth, so that the density
+/// falls with range as a lidar's does; drawn again until `keep` accepts it.
+fn ground_point(rng: &mut ChaCha8Rng, keep: impl Fn(f32, f32) -> bool) -> (f32, f32) {
+    loop {
+        let r: f32 = rng.gen_range(2.8..40.0);
+        let a: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
+        let (px, py) = (r * a.cos(), r * a.sin());
+        if keep(px, py) {
+            return (px, py);
+        }
+    }
+}
+
 fn scene(seed: u64, grade: f32) -> (PointCloud, Vec<Truth>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut x, mut y, mut z, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let car = |px: f32, py: f32| (9.0..13.0).contains(&px) && py.abs() < 0.9;
-    // Ground: uniform in range and azimuth (density falls with range as a lidar's does).
     while x.len() < 60_000 {
-        let r: f32 = rng.gen_range(2.8..40.0);
-        let a: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
-        let (px, py) = (r * a.cos(), r * a.sin());
-        if py.abs() > 8.0 || car(px, py) {
-            continue;
-        }
+        let (px, py) = ground_point(&mut rng, |px, py| py.abs() <= 8.0 && !car(px, py));
         x.push(px);
         y.push(py);
         z.push(ground(px, py, grade) - H + rng.gen_range(-0.01..0.01));
@@ -318,12 +325,7 @@ fn road_between_flush_grass(params: LabelParams) -> (Vec<u16>, Vec<bool>) {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let (mut x, mut y, mut z, mut grass) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     while x.len() < 60_000 {
-        let r: f32 = rng.gen_range(2.8..40.0);
-        let a: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
-        let (px, py) = (r * a.cos(), r * a.sin());
-        if py.abs() > 12.0 {
-            continue;
-        }
+        let (px, py) = ground_point(&mut rng, |_, py| py.abs() <= 12.0);
         let g = py.abs() >= 4.0;
         x.push(px);
         y.push(py);
@@ -394,12 +396,7 @@ fn street_out_of_a_sag() -> (PointCloud, Vec<bool>, Vec<bool>) {
     let (mut x, mut y, mut z, mut it) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut road, mut side) = (Vec::new(), Vec::new());
     while x.len() < 60_000 {
-        let r: f32 = rng.gen_range(2.8..40.0);
-        let a: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
-        let (px, py) = (r * a.cos(), r * a.sin());
-        if py.abs() > 12.0 {
-            continue;
-        }
+        let (px, py) = ground_point(&mut rng, |_, py| py.abs() <= 12.0);
         let on_road = py.abs() < 4.0;
         x.push(px);
         y.push(py);

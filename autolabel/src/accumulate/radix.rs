@@ -1,117 +1,120 @@
-//! Stable integer sorts: the grouping of points by lattice cube in the vote
+//! A stable integer sort: the grouping of points by lattice cube in the vote
 //! ([`super::vote`]) and the temporal vote ([`super::temporal`]) sorts one key per point.
-//! [`groups`] packs each point's key with its position into one `u64` where both fit (a
-//! least-significant-digit radix sort over the key's bits only, in digits of up to 11 bits)
-//! and into one `u128` otherwise ([`sort_upper_96`], byte digits); both give the order of
-//! sorting `(key, position)` pairs.
+//! [`groups`] packs each point's key with its position into one integer (a `u64` where both
+//! fit, else a `u128`) and sorts it by the key's bits alone ([`sort_above`]: a
+//! least-significant-digit radix sort over the bits in which keys differ, in digits of up
+//! to 11 bits), which is the order of sorting `(key, position)` pairs.
 
-/// Bytes of the sort key (bits 32..128).
-const KEY_BYTES: usize = 12;
+use std::ops::{BitOr, BitXor, Shl, Shr};
 
-/// Sort `keys` by bits 32..128, keys equal there keeping their order.
-pub fn sort_upper_96(keys: &mut Vec<u128>) {
-    let n = keys.len();
-    if n < 2 {
-        return;
+/// An unsigned integer [`sort_above`] sorts (`u64`, `u128`).
+pub trait Key:
+    Copy
+    + Default
+    + Eq
+    + BitOr<Output = Self>
+    + BitXor<Output = Self>
+    + Shl<u32, Output = Self>
+    + Shr<u32, Output = Self>
+{
+    /// Width in bits.
+    const BITS: u32;
+    /// Leading zero bits.
+    fn zeros(self) -> u32;
+    /// The low bits (as many as a `usize` holds).
+    fn low(self) -> usize;
+    /// The low bits of `v` (as many as the type holds).
+    fn from_u128(v: u128) -> Self;
+}
+
+impl Key for u64 {
+    const BITS: u32 = u64::BITS;
+    fn zeros(self) -> u32 {
+        self.leading_zeros()
     }
-    // The key bytes in which some keys differ: only those are sorted on.
-    let first = keys[0];
-    let differ = keys.iter().fold(0u128, |a, &k| a | (k ^ first)) >> 32;
-    let bytes: Vec<usize> = (0..KEY_BYTES)
-        .filter(|d| (differ >> (8 * d)) & 0xff != 0)
-        .collect();
-    let mut hist = vec![[0usize; 256]; bytes.len()];
-    for &k in keys.iter() {
-        for (&d, h) in bytes.iter().zip(hist.iter_mut()) {
-            h[((k >> (32 + 8 * d)) & 0xff) as usize] += 1;
-        }
+    fn low(self) -> usize {
+        self as usize
     }
-    let mut tmp = vec![0u128; n];
-    for (&d, h) in bytes.iter().zip(&hist) {
-        let mut pos = [0usize; 256];
-        let mut start = 0;
-        for (p, &c) in pos.iter_mut().zip(h) {
-            *p = start;
-            start += c;
-        }
-        let shift = 32 + 8 * d;
-        for &k in keys.iter() {
-            let b = ((k >> shift) & 0xff) as usize;
-            tmp[pos[b]] = k;
-            pos[b] += 1;
-        }
-        std::mem::swap(keys, &mut tmp);
+    fn from_u128(v: u128) -> Self {
+        v as u64
     }
 }
 
-/// Points `0..keys.len()` grouped by their keys (below 2^96): the positions in the order of
-/// their keys (equal keys in position order) and where each group of equal keys starts (plus
-/// the end).
+impl Key for u128 {
+    const BITS: u32 = u128::BITS;
+    fn zeros(self) -> u32 {
+        self.leading_zeros()
+    }
+    fn low(self) -> usize {
+        self as usize
+    }
+    fn from_u128(v: u128) -> Self {
+        v
+    }
+}
+
+/// Points `0..keys.len()` grouped by their keys: the positions in the order of their keys
+/// (equal keys in position order) and where each group of equal keys starts (plus the end).
+/// Keys and positions together must fit 128 bits.
 pub fn groups<K: Copy + Into<u128>>(keys: &[K]) -> (Vec<u32>, Vec<usize>) {
     let n = keys.len();
-    let key = |i: usize| -> u128 { keys[i].into() };
     let most = keys.iter().map(|&k| k.into()).max().unwrap_or(0);
-    assert!(
-        most >> 96 == 0 && n <= u32::MAX as usize,
-        "key or count out of range"
-    );
     let pos_bits = usize::BITS - n.saturating_sub(1).leading_zeros();
     let key_bits = u128::BITS - most.leading_zeros();
-    let mut order = Vec::with_capacity(n);
-    let mut starts = Vec::new();
-    let mut push = |k: usize, pos: u32, same: bool| {
-        if !same {
-            starts.push(k);
-        }
-        order.push(pos);
-    };
+    assert!(
+        key_bits + pos_bits <= 128 && n <= u32::MAX as usize,
+        "key or count out of range"
+    );
     if key_bits + pos_bits <= 64 {
-        let mut packed: Vec<u64> = (0..n)
-            .map(|i| ((key(i) as u64) << pos_bits) | i as u64)
-            .collect();
-        sort_above(&mut packed, pos_bits);
-        let pos_mask = (1u64 << pos_bits).wrapping_sub(1);
-        for k in 0..n {
-            let same = k > 0 && packed[k - 1] >> pos_bits == packed[k] >> pos_bits;
-            push(k, (packed[k] & pos_mask) as u32, same);
-        }
+        grouped::<u64, K>(keys, pos_bits)
     } else {
-        let mut packed: Vec<u128> = (0..n).map(|i| (key(i) << 32) | i as u128).collect();
-        sort_upper_96(&mut packed);
-        for k in 0..n {
-            let same = k > 0 && packed[k - 1] >> 32 == packed[k] >> 32;
-            push(k, packed[k] as u32, same);
-        }
+        grouped::<u128, K>(keys, pos_bits)
     }
+}
+
+/// [`groups`] with each key packed above its position's `pos_bits` bits in one `T`.
+fn grouped<T: Key, K: Copy + Into<u128>>(keys: &[K], pos_bits: u32) -> (Vec<u32>, Vec<usize>) {
+    let n = keys.len();
+    let mut packed: Vec<T> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| T::from_u128((k.into() << pos_bits) | i as u128))
+        .collect();
+    sort_above(&mut packed, pos_bits);
+    let pos_mask = (1usize << pos_bits).wrapping_sub(1);
+    let mut starts: Vec<usize> = (0..n)
+        .filter(|&k| k == 0 || packed[k - 1] >> pos_bits != packed[k] >> pos_bits)
+        .collect();
     starts.push(n);
+    let order = packed.iter().map(|k| (k.low() & pos_mask) as u32).collect();
     (order, starts)
 }
 
-/// Sort `keys` by their bits `low..64`, keys equal there keeping their order: LSD radix
-/// over the bits in which some keys differ, in equal digits of at most 11 bits.
-pub fn sort_above(keys: &mut Vec<u64>, low: u32) {
+/// Sort `keys` by their bits `low..`, keys equal there keeping their order: LSD radix over
+/// the bits in which some keys differ, in equal digits of at most 11 bits.
+pub fn sort_above<T: Key>(keys: &mut Vec<T>, low: u32) {
     let n = keys.len();
-    if n < 2 || low >= 64 {
+    if n < 2 || low >= T::BITS {
         return;
     }
     let first = keys[0];
-    let differ = keys.iter().fold(0u64, |a, &k| a | (k ^ first)) >> low;
-    let bits = u64::BITS - differ.leading_zeros();
+    let differ = keys.iter().fold(T::default(), |a, &k| a | (k ^ first)) >> low;
+    let bits = T::BITS - differ.zeros();
     if bits == 0 {
         return;
     }
     let passes = bits.div_ceil(11);
     let width = bits.div_ceil(passes);
     let size = 1usize << width;
-    let mask = (size - 1) as u64;
+    let mask = size - 1;
     let mut hist = vec![0usize; passes as usize * size];
     for &k in keys.iter() {
         let v = k >> low;
         for p in 0..passes {
-            hist[p as usize * size + ((v >> (p * width)) & mask) as usize] += 1;
+            hist[p as usize * size + ((v >> (p * width)).low() & mask)] += 1;
         }
     }
-    let mut tmp = vec![0u64; n];
+    let mut tmp = vec![T::default(); n];
     for (p, h) in hist.chunks_exact_mut(size).enumerate() {
         if h.contains(&n) {
             continue;
@@ -122,7 +125,7 @@ pub fn sort_above(keys: &mut Vec<u64>, low: u32) {
         }
         let shift = low + p as u32 * width;
         for &k in keys.iter() {
-            let b = ((k >> shift) & mask) as usize;
+            let b = (k >> shift).low() & mask;
             tmp[h[b]] = k;
             h[b] += 1;
         }
@@ -156,12 +159,12 @@ mod tests {
                 .collect();
             let mut want = keys.clone();
             want.sort_unstable();
-            sort_upper_96(&mut keys);
+            sort_above(&mut keys, 32);
             assert_eq!(keys, want, "n = {n}");
         }
         let mut same: Vec<u128> = (0..100u128).map(|i| (7 << 64) | i).collect();
         let want = same.clone();
-        sort_upper_96(&mut same);
+        sort_above(&mut same, 32);
         assert_eq!(same, want);
     }
 
@@ -209,6 +212,12 @@ mod tests {
             let mut want = keys.clone();
             want.sort_by_key(|&k| if low >= 64 { 0 } else { k >> low });
             sort_above(&mut keys, low);
+            // The same keys in a u128's high half, sorted by the same bits: the same order.
+            let mut wide: Vec<u128> = keys.iter().rev().map(|&k| u128::from(k) << 64).collect();
+            let mut want_wide = wide.clone();
+            want_wide.sort_by_key(|&k| k >> (64 + low));
+            sort_above(&mut wide, 64 + low);
+            assert_eq!(wide, want_wide, "u128, n = {n}, low = {low}");
             assert_eq!(keys, want, "n = {n}, low = {low}");
         }
     }

@@ -69,7 +69,7 @@ pub fn gather(
     });
     let mut qs: Vec<[f32; 3]> = Vec::new();
     let mut sources = vec![0];
-    let tangent = |[x, y, z]: [f32; 3]| z / (x * x + y * y).sqrt();
+    let tangent = crate::label::beams::elevation_tangent;
     let mut elevation: Vec<f32> = Vec::with_capacity(most);
     elevation.extend((0..scan.len()).map(|i| tangent(scan.xyz(i))));
     for (nb, iso) in neighbours {

@@ -42,6 +42,13 @@ pub struct Levelling {
     lane: Vec<(u32, f32)>,
 }
 
+/// A point's beam in the sensor frame: its elevation tangent `z / hypot(x, y)` (a beam is a
+/// cone there, whatever the mount's tilt).
+#[inline]
+pub fn elevation_tangent([x, y, z]: [f32; 3]) -> f32 {
+    z / (x * x + y * y).sqrt()
+}
+
 /// Slices beyond this many are not levelled (a slice width far below the beams' spacing).
 const MAX_SLICES: usize = 4096;
 
@@ -108,7 +115,7 @@ impl Levelling {
         let flags = cand.cand.iter().zip(&lev.cell);
         for (i, (((&x, &y), &z), (&c, &cell))) in pts.zip(flags).enumerate() {
             if c && cell != u32::MAX {
-                let v = elevation.map_or_else(|| z / (x * x + y * y).sqrt(), |e| e[i]);
+                let v = elevation.map_or_else(|| elevation_tangent([x, y, z]), |e| e[i]);
                 if v.is_finite() {
                     (lo, hi) = (lo.min(v), hi.max(v));
                     self.slice.push((i as u32, v.to_bits()));

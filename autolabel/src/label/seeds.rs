@@ -184,6 +184,14 @@ fn connected_to_core(
 mod tests {
     use super::*;
 
+    /// The fine grid's cell centres, metres.
+    fn centres(grid: &FineGrid) -> Vec<[f32; 2]> {
+        (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect()
+    }
+
     /// A lane for |y| < 1.4 m with a 2 % cross slope falling to the right (y < 0), a
     /// sidewalk behind a curb of `curb_m` on the right (y < -1.4 m) and, on the left
     /// (y > 1.4 m), a grass verge flush with the lane whose heights scatter by `verge_sd_m`
@@ -191,10 +199,7 @@ mod tests {
     /// cells' centres.
     fn seeds_of(p: &LabelParams, curb_m: f32, verge_sd_m: f32) -> (Vec<bool>, Vec<[f32; 2]>) {
         let grid = FineGrid::new(p);
-        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
-            .map(|c| grid.centre_xy(c))
-            .map(|(x, y)| [x, y])
-            .collect();
+        let cen = centres(&grid);
         let st: Vec<CellStats> = cen
             .iter()
             .map(|&[_, y]| {
@@ -252,10 +257,7 @@ mod tests {
     fn an_empty_half_of_the_strip_reaches_farther_alone() {
         let p = LabelParams::default();
         let grid = FineGrid::new(&p);
-        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
-            .map(|c| grid.centre_xy(c))
-            .map(|(x, y)| [x, y])
-            .collect();
+        let cen = centres(&grid);
         let st: Vec<CellStats> = cen
             .iter()
             .map(|_| CellStats::level(0.0, 10, 0.003))
@@ -301,10 +303,7 @@ mod tests {
         // not. With no widening, no cell behind would be.
         let p = LabelParams::default();
         let grid = FineGrid::new(&p);
-        let cen: Vec<[f32; 2]> = (0..grid.n_cells())
-            .map(|c| grid.centre_xy(c))
-            .map(|(x, y)| [x, y])
-            .collect();
+        let cen = centres(&grid);
         let hidden = |x: f32, y: f32| x < 0.0 && y.abs() < 1.2;
         let st: Vec<CellStats> = cen
             .iter()
