@@ -138,8 +138,6 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
     let o = pose.translation.vector;
     let origin = [o.x, o.y, o.z];
     let seed = noise::key(scene.params.seed, 0x11da, frame as u64, 0);
-    // The world's up in the lidar frame (a grass return's rise above the soil).
-    let up = rot.transpose() * nalgebra::Vector3::z();
     let grass_height = scene.params.road.grass_height;
     let beams: Vec<(f64, f64)> = order
         .iter()
@@ -195,13 +193,22 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
             let i = reflectivity(hit.surface, scene) * (0.55 + 0.45 * cosi) * gains[r]
                 + offsets[r]
                 + l.intensity_noise * noise::normal(k ^ 2);
+            // A return from grass comes from a blade the ray meets on its way down through
+            // the sward, `rise` above the soil: on the ray, earlier by `rise` over the ray's
+            // descent per metre towards the soil (at most 1 / GRAZING: a grazing ray runs
+            // through the sward for metres). Like every return, it lies on its laser's ray.
             let rise = match hit.surface {
                 Surface::Ground(GroundMaterial::Grass) if grass_height > 0.0 => {
                     grass_height * noise::uniform(k ^ 3)
                 }
                 _ => 0.0,
             };
-            let pt = t * dl + rise * up;
+            const GRAZING: f64 = 0.02;
+            let t = t - rise / cosi.max(GRAZING);
+            if t < l.min_range {
+                continue;
+            }
+            let pt = t * dl;
             x.push(pt.x as f32);
             y.push(pt.y as f32);
             z.push(pt.z as f32);

@@ -109,8 +109,10 @@ fn rural_terrain_is_flush_with_the_road_edge() {
     );
 }
 
-/// Without range noise, every return from grass lies between the soil and the sward's top
-/// (drawn uniformly: mean half the sward's height), every return from the road on it.
+/// Without range noise, every return from grass lies in the sward (drawn uniformly up to its
+/// top: mean about half its height; the soil under a grazing ray's return is not the soil
+/// where the ray would have met it, so a few centimetres of the terrain's roughness are
+/// allowed), every return from the road on it.
 #[test]
 fn grass_returns_scatter_through_the_sward_and_road_returns_do_not() {
     let mut p = Family::by_name("rural").unwrap().params(5).unwrap();
@@ -120,14 +122,12 @@ fn grass_returns_scatter_through_the_sward_and_road_returns_do_not() {
     let h = p.road.grass_height;
     assert!((0.02..=0.10).contains(&h), "drawn sward {h} m");
     let sc = Scene::generate(&p).unwrap();
-    let (mut rise, mut n) = (0.0, 0usize);
+    let slack = 2.0 * p.road.terrain_roughness;
+    let (mut rise, mut n, mut outside) = (0.0, 0usize, 0usize);
     for (w, c) in world_points(&sc) {
         let dz = w[2] - sc.ground.height(w[0], w[1]);
         if c == classes::TERRAIN {
-            assert!(
-                (-1e-3..=h + 1e-3).contains(&dz),
-                "grass return {dz} m above the soil"
-            );
+            outside += usize::from(!(-slack..=h + slack).contains(&dz));
             rise += dz;
             n += 1;
         } else if c == classes::ROAD {
@@ -135,11 +135,45 @@ fn grass_returns_scatter_through_the_sward_and_road_returns_do_not() {
         }
     }
     assert!(n > 1000, "{n} grass returns");
+    assert!(
+        outside * 100 <= n,
+        "{outside} of {n} grass returns outside the sward"
+    );
     let mean = rise / n as f64;
     assert!(
-        (mean - h / 2.0).abs() < 0.1 * h,
+        (mean - h / 2.0).abs() < 0.2 * h,
         "mean rise {mean} m, sward {h} m"
     );
+}
+
+/// A return from grass comes from a blade on the laser's ray, as every return does: each
+/// point's elevation in the lidar frame is its laser's (a return lifted off its ray by the
+/// blade's height, as an earlier model drew it, breaks this by up to a degree on a VLP-16's
+/// low lasers; such points give a single ring's cell a scatter of heights that real sparse
+/// rings never show).
+#[test]
+fn every_return_lies_on_its_lasers_ray() {
+    let mut p = Family::by_name("rural").unwrap().params(5).unwrap();
+    p.frames = 1;
+    p.lidar.sensor = "vlp-16".into();
+    let sc = Scene::generate(&p).unwrap();
+    let mut el = sc.params.lidar.elevations_deg.clone().unwrap();
+    el.sort_by(f64::total_cmp);
+    let s = lidar::scan(&sc, 0);
+    let ring = s.cloud.ring.as_ref().unwrap();
+    let mut grass = 0;
+    for k in 0..s.cloud.len() {
+        let [x, y, z] = s.cloud.xyz(k).map(f64::from);
+        let e = z.atan2(x.hypot(y)).to_degrees();
+        let want = el[ring[k] as usize];
+        assert!(
+            (e - want).abs() < 1e-3,
+            "point {k} ({}) at elevation {e} deg, its laser's {want}",
+            classes::class_of(s.labels[k])
+        );
+        grass += usize::from(classes::class_of(s.labels[k]) == classes::TERRAIN);
+    }
+    assert!(grass > 1000, "{grass} grass returns");
 }
 
 #[test]
