@@ -20,12 +20,15 @@ pub struct GroundCells {
 
 impl GroundCells {
     /// Cell statistics and ground growth (reusing this value's buffers). `intensity` is the
-    /// scan's intensity channel when the intensity cues are used for it.
+    /// scan's intensity channel when the intensity cues are used for it, `elevation` each
+    /// point's elevation tangent in its own scan's sensor frame where known.
+    #[allow(clippy::too_many_arguments)]
     pub fn compute(
         &mut self,
         lev: &Levelled,
         cand: &Candidates,
         intensity: Option<&[f32]>,
+        elevation: Option<&[f32]>,
         sources: &[usize],
         g: &Grids,
         p: &LabelParams,
@@ -38,6 +41,7 @@ impl GroundCells {
             &lev.az,
             &lev.r,
             intensity,
+            elevation,
             p.grow.point_above_m,
             sources,
             &mut self.stats,

@@ -87,6 +87,8 @@ struct Stages {
     walls: Vec<bool>,
     wall_scratch: walls::Scratch,
     beams: beams::Levelling,
+    /// Each point's elevation tangent in the sensor frame (a single scan's).
+    elevation: Vec<f32>,
 }
 
 thread_local! {
@@ -213,17 +215,33 @@ impl Labeller {
         let t2 = Instant::now();
         let (inten, intensity_warning) = self.intensity(cloud);
         warnings.extend(intensity_warning);
+        // Each point's elevation tangent in its own scan's sensor frame (its beam): given for
+        // a window, the scan's own for one scan; none in a window gathered without it (the
+        // window's coordinates name no beam).
+        let elevation = match elevation {
+            Some(e) => Some(e),
+            None if sources.len() <= 1 => {
+                s.elevation.clear();
+                s.elevation.extend(
+                    (cloud.x.iter().zip(&cloud.y).zip(&cloud.z))
+                        .map(|((&x, &y), &z)| beams::elevation_tangent([x, y, z])),
+                );
+                Some(&s.elevation[..])
+            }
+            None => None,
+        };
         // Levelled beam by beam (in an accumulated window only by each point's elevation in
         // its own scan's frame: the window's coordinates name no beam).
         let inten = match inten {
-            Some(it) if p.beams.level_intensity && (sources.len() <= 1 || elevation.is_some()) => {
+            Some(it) if p.beams.level_intensity && elevation.is_some() => {
                 s.beams
                     .compute(cloud, it, &s.lev, &s.cand, &p.beams, elevation);
                 Some(&s.beams.intensity[..])
             }
             other => other,
         };
-        s.ground.compute(&s.lev, &s.cand, inten, sources, g, p);
+        s.ground
+            .compute(&s.lev, &s.cand, inten, elevation, sources, g, p);
         let st = &s.ground;
         let (wf, ws) = (&mut s.walls, &mut s.wall_scratch);
         walls::wall_feet(&s.lev, &s.cand, &st.stats, &st.ground, &g.fine, p, ws, wf);

@@ -28,7 +28,8 @@ pub struct CellStats {
     /// Spread of those heights about a plane (height against azimuth and range), metres:
     /// the road's camber and grade across a wide far cell and offsets between its rings
     /// removed, the scatter of single returns (range noise, grass) kept. Unbiased (`n - 3`
-    /// degrees of freedom; `n - 2` about a line where the points lie on one ring); 0 for
+    /// degrees of freedom). Where the points lie on one ring (one laser's cone, on which
+    /// such a plane explains every height), about the line along the ring (`n - 2`); 0 for
     /// fewer than 3 points; with several sources, a plane per source, pooled.
     pub res_z: f32,
     /// Degrees of freedom behind `res_z` (its squared residuals are `res_z^2 * res_dof`).
@@ -143,7 +144,9 @@ impl SourceMeans {
 /// Compute the statistics of every cell. `cell[i]` is the cell of point `i` (`u32::MAX` for
 /// none), `cand[i]` whether it is a ground candidate, `az[i]` and `r[i]` its azimuth
 /// (radians) and range (metres), `band` the height above the cell's lowest candidate up to
-/// which candidates count as the cell's ground (metres).
+/// which candidates count as the cell's ground (metres), `elevation[i]` (where known) its
+/// elevation tangent in its own scan's sensor frame, which tells the cells whose points lie
+/// on one ring ([`CellStats::res_z`]).
 ///
 /// `sources` (empty for one scan) holds where each scan's points start in a cloud gathered
 /// from several: `std_z` is then the ground's spread about each scan's own mean in the cell,
@@ -159,6 +162,7 @@ pub fn cell_stats(
     az: &[f32],
     r: &[f32],
     intensity: Option<&[f32]>,
+    elevation: Option<&[f32]>,
     band: f32,
     sources: &[usize],
     out: &mut Vec<CellStats>,
@@ -203,7 +207,8 @@ pub fn cell_stats(
                 if let Some(m) = means.as_mut() {
                     m.add(c as usize, d);
                 }
-                scatter.add(c as usize, az[i], r[i], d);
+                let e = elevation.map_or(f32::NAN, |e| e[i]);
+                scatter.add(c as usize, az[i], r[i], d, e);
             }
         }
         if let Some(m) = means.as_mut() {
@@ -227,6 +232,13 @@ pub fn cell_stats(
     }
 }
 
+/// The points of a cell (within one source) whose elevation tangents in the sensor frame
+/// span at most this lie on one ring, one laser's cone. Measured on SemanticKITTI 00 frame
+/// 000000 (rings recovered from the scan's order): one laser's points within 1.5 degrees of
+/// azimuth span below 0.001 in 99 % of groups; neighbouring lasers lie at least 0.0047 apart
+/// but one pair (0.0016); the densest presets' beams lie 0.0029 apart (Pandar64, 0.167 deg).
+const RING_TANGENT: f32 = 0.002;
+
 /// A cell's sums, within one source, for the plane of height against azimuth and range
 /// (both relative to the cell's first point's, so that the sums keep their precision; set by
 /// [`PlaneScatter::add`]).
@@ -244,6 +256,9 @@ struct ArcSums {
     sur: f32,
     sud: f32,
     srd: f32,
+    /// Least and greatest elevation tangent in the sensor frame (NaN: unknown).
+    e_lo: f32,
+    e_hi: f32,
 }
 
 impl ArcSums {
@@ -251,8 +266,9 @@ impl ArcSums {
     /// candidate. Azimuths lie in `[0, 2 pi]` and no cell straddles 0, so the offsets need no
     /// wrapping.
     #[inline]
-    fn add(&mut self, az: f32, r: f32, d: f32) {
+    fn add(&mut self, az: f32, r: f32, d: f32, e: f32) {
         self.k += 1;
+        (self.e_lo, self.e_hi) = (self.e_lo.min(e), self.e_hi.max(e));
         let (u, r) = (az - self.u0, r - self.r0);
         self.su += u;
         self.sr += r;
@@ -265,8 +281,10 @@ impl ArcSums {
         self.srd += r * d;
     }
 
-    /// Sum of squared residuals about the least-squares plane (about a line where the points
-    /// lie on one ring or one ray) and its degrees of freedom; none for fewer than 3 points.
+    /// Sum of squared residuals about the least-squares plane and its degrees of freedom:
+    /// about the line along the ring where the points lie on one laser's cone
+    /// ([`ONE_CONE`]), about a line where they lie on one line in azimuth and range; none for
+    /// fewer than 3 points.
     fn residual(&self) -> (f32, u32) {
         let k = self.k;
         if k < 3 {
@@ -281,13 +299,20 @@ impl ArcSums {
             c(self.su, self.sr, self.sur),
         );
         let (vud, vrd) = (c(self.su, self.sd, self.sud), c(self.sr, self.sd, self.srd));
+        let line = |v: f32, cov: f32| if v > 1e-12 { cov * cov / v } else { 0.0 };
+        // The points of one laser lie on its cone, where height is a linear function of
+        // range: a plane in azimuth and range would explain every height (a blade of grass
+        // or a curb's top shortens the range as much as it raises the return). The scatter
+        // of one ring is its heights' about the line along it.
+        if self.e_hi - self.e_lo <= RING_TANGENT {
+            return ((vdd - line(vuu, vud)).max(0.0), k - 2);
+        }
         let det = vuu * vrr - vur * vur;
         let (explained, params) = if k > 3 && det > 1e-3 * vuu * vrr && det > 0.0 {
             let b = (vud * vrr - vrd * vur) / det;
             let g = (vrd * vuu - vud * vur) / det;
             (b * vud + g * vrd, 3)
         } else {
-            let line = |v: f32, cov: f32| if v > 1e-12 { cov * cov / v } else { 0.0 };
             (line(vuu, vud).max(line(vrr, vrd)), 2)
         };
         ((vdd - explained).max(0.0), k - params)
@@ -315,13 +340,13 @@ impl PlaneScatter {
     }
 
     #[inline]
-    fn add(&mut self, c: usize, az: f32, r: f32, d: f32) {
+    fn add(&mut self, c: usize, az: f32, r: f32, d: f32, e: f32) {
         let s = &mut self.sums[c];
         if s.k == 0 {
             self.touched.push(c as u32);
-            (s.u0, s.r0) = (az, r);
+            (s.u0, s.r0, s.e_lo, s.e_hi) = (az, r, e, e);
         }
-        s.add(az, r, d);
+        s.add(az, r, d, e);
     }
 
     /// The current source is done: fold its residuals in.
@@ -349,6 +374,69 @@ impl PlaneScatter {
 mod tests {
     use super::*;
 
+    /// One ring over grass: six returns of one laser (elevation tangent -0.1, sensor 1.8 m
+    /// up), heights 0 to 5 cm, each at the range where the laser's cone reaches that height
+    /// (18 m at 0, 17.5 m at 5 cm). A plane in azimuth and range explains every height; told
+    /// the points' elevations the cell's scatter is about the line along the ring:
+    /// 0.023523 m (numpy: least squares of the heights on azimuth, sqrt(SSR / 4)).
+    #[test]
+    fn one_rings_scatter_is_taken_along_the_ring() {
+        let cell = vec![0u32; 6];
+        let z = vec![0.0, 0.04, 0.01, 0.05, 0.0, 0.03];
+        let az: Vec<f32> = (0..6).map(|i| 0.01 * i as f32).collect();
+        let rr: Vec<f32> = z.iter().map(|&h: &f32| (h - 1.8) / -0.1).collect();
+        let e = vec![-0.1f32; 6];
+        let cand = vec![true; 6];
+        let mut out = Vec::new();
+        let band = 0.2;
+        cell_stats(
+            1,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            Some(&e),
+            band,
+            &[],
+            &mut out,
+        );
+        assert!((out[0].res_z - 0.023523).abs() < 1e-4, "{:?}", out[0]);
+        assert_eq!(out[0].res_dof, 4);
+        // Without the elevations the plane hides the grass.
+        cell_stats(
+            1,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            None,
+            band,
+            &[],
+            &mut out,
+        );
+        assert!(out[0].res_z < 1e-3, "{:?}", out[0]);
+        // Two lasers' points (tangents 0.01 apart) are not one ring: the plane again.
+        let two: Vec<f32> = (0..6).map(|i| -0.1 + 0.01 * (i % 2) as f32).collect();
+        cell_stats(
+            1,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            Some(&two),
+            band,
+            &[],
+            &mut out,
+        );
+        assert!(out[0].res_z < 1e-3, "{:?}", out[0]);
+    }
+
     #[test]
     fn spread_within_sources_ignores_offsets_between_them_not_roughness() {
         // Cell 0: scan A's four points at 0, scan B's four at 5 cm (two flat rings): spread
@@ -363,7 +451,19 @@ mod tests {
         let az = vec![0.0; 16];
         let rr = vec![10.0; 16];
         let mut out = Vec::new();
-        cell_stats(2, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
+        cell_stats(
+            2,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            None,
+            0.2,
+            &[],
+            &mut out,
+        );
         assert!((out[0].std_z - 0.025).abs() < 1e-4);
         assert!((out[1].std_z - 0.03).abs() < 1e-4);
         let mut pooled = Vec::new();
@@ -374,6 +474,7 @@ mod tests {
             &z,
             &az,
             &rr,
+            None,
             None,
             0.2,
             &[0, 8],
@@ -423,7 +524,19 @@ mod tests {
         let cand = vec![true; 13];
         let rr = vec![10.0; 13];
         let mut out = Vec::new();
-        cell_stats(3, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
+        cell_stats(
+            3,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            None,
+            0.2,
+            &[],
+            &mut out,
+        );
         assert!((out[0].std_z - 0.014142).abs() < 1e-5, "{:?}", out[0]);
         assert!(out[0].res_z < 1e-4, "{:?}", out[0]);
         assert!((out[1].res_z - 0.012649).abs() < 1e-5, "{:?}", out[1]);
@@ -434,7 +547,19 @@ mod tests {
         let az = vec![0.0, 0.01, 0.02, 0.03, 0.0, 0.01, 0.02, 0.03];
         let rr = vec![10.0, 10.0, 10.0, 10.0, 10.3, 10.3, 10.3, 10.3];
         let z = vec![0.0, 0.0, 0.0, 0.0, 0.01, 0.01, 0.01, 0.01];
-        cell_stats(1, &cell, &[true; 8], &z, &az, &rr, None, 0.2, &[], &mut out);
+        cell_stats(
+            1,
+            &cell,
+            &[true; 8],
+            &z,
+            &az,
+            &rr,
+            None,
+            None,
+            0.2,
+            &[],
+            &mut out,
+        );
         assert!((out[0].std_z - 0.005).abs() < 1e-5, "{:?}", out[0]);
         assert!(out[0].res_z < 1e-4, "{:?}", out[0]);
     }
@@ -456,7 +581,19 @@ mod tests {
         let az = vec![0.0; 9];
         let rr = vec![10.0; 9];
         let mut out = Vec::new();
-        cell_stats(2, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
+        cell_stats(
+            2,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            None,
+            0.2,
+            &[],
+            &mut out,
+        );
         assert_eq!(out[0].n_all, 5);
         assert_eq!(out[0].n_ground, 4);
         assert!((out[0].min_z + 0.01).abs() < 1e-6);
@@ -478,7 +615,19 @@ mod tests {
         let az = vec![0.0; 5];
         let rr = vec![20.0, 20.4, 21.2, 23.0, 30.0];
         let mut out = Vec::new();
-        cell_stats(2, &cell, &cand, &z, &az, &rr, None, 0.2, &[], &mut out);
+        cell_stats(
+            2,
+            &cell,
+            &cand,
+            &z,
+            &az,
+            &rr,
+            None,
+            None,
+            0.2,
+            &[],
+            &mut out,
+        );
         assert!((out[0].mean_r - 20.533_333).abs() < 1e-4, "{:?}", out[0]);
         assert_eq!(out[1].mean_r, 0.0);
         // A centre at 22 m on the azimuth of (3, 4) moves along it to 20.533 m: (3, 4) *
