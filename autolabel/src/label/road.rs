@@ -160,7 +160,7 @@ impl RoadCells {
             b.brighter(
                 b.median,
                 st.mean_i,
-                st.n_ground,
+                st.points_per_scan(),
                 p.roughness.max_intensity_sigma,
             )
         })

@@ -34,6 +34,9 @@ pub struct CellStats {
     pub res_z: f32,
     /// Degrees of freedom behind `res_z` (its squared residuals are `res_z^2 * res_dof`).
     pub res_dof: u32,
+    /// Sources (scans) with ground points in the cell: 1 for one scan, up to the window's
+    /// scans in a gathered cloud (0 without ground points).
+    pub n_scans: u32,
 }
 
 impl Default for CellStats {
@@ -50,11 +53,20 @@ impl Default for CellStats {
             mean_r: 0.0,
             res_z: 0.0,
             res_dof: 0,
+            n_scans: 0,
         }
     }
 }
 
 impl CellStats {
+    /// Ground points per scan: the readings whose noise a cell's mean averages out. In a
+    /// window the scans read a cell with the same beams, and a beam's offset (what the
+    /// levelling leaves of it) is common to them all, so several scans' points judge the
+    /// cell's brightness no better than one scan's.
+    pub fn points_per_scan(&self) -> u32 {
+        self.n_ground / self.n_scans.max(1)
+    }
+
     /// Where the cell's ground lies (grid frame, metres): its centre `centre` moved along
     /// its azimuth to the mean range of its ground points; the centre itself without ground
     /// points. A sparse sensor's cells are metres long radially and one ring crosses each
@@ -87,6 +99,7 @@ impl CellStats {
             mean_r: 0.0,
             res_z: std_z,
             res_dof: n.saturating_sub(3),
+            n_scans: u32::from(n > 0),
         }
     }
 }
@@ -225,6 +238,7 @@ pub fn cell_stats(
                 None => (q / n - m * m).max(0.0).sqrt(),
             };
             (s.res_z, s.res_dof) = (scatter.spread(c), scatter.dof[c]);
+            s.n_scans = scatter.scans[c];
             s.mean_z = s.min_z + m;
             s.mean_i /= n;
             s.mean_r /= n;
@@ -327,6 +341,8 @@ struct PlaneScatter {
     touched: Vec<u32>,
     ssr: Vec<f32>,
     dof: Vec<u32>,
+    /// Sources with points in each cell.
+    scans: Vec<u32>,
 }
 
 impl PlaneScatter {
@@ -336,6 +352,7 @@ impl PlaneScatter {
             touched: Vec::new(),
             ssr: vec![0.0; n_cells],
             dof: vec![0; n_cells],
+            scans: vec![0; n_cells],
         }
     }
 
@@ -356,6 +373,7 @@ impl PlaneScatter {
             let (ssr, dof) = self.sums[c].residual();
             self.ssr[c] += ssr;
             self.dof[c] += dof;
+            self.scans[c] += 1;
             self.sums[c] = ArcSums::default();
         }
         self.touched.clear();
@@ -481,6 +499,10 @@ mod tests {
             &mut pooled,
         );
         assert!(pooled[0].std_z < 1e-3, "offset rings: {}", pooled[0].std_z);
+        // Each cell is read by both scans, four points each: four points per scan (alone,
+        // one scan of eight).
+        assert_eq!((pooled[0].n_scans, pooled[0].points_per_scan()), (2, 4));
+        assert_eq!((out[0].n_scans, out[0].points_per_scan()), (1, 8));
         // The scatter about each source's own plane (here a point: one azimuth and range)
         // pools the same way: 0 for the offset rings; for the rough cell each source's
         // squared residuals 4 * 0.03^2 over 4 - 2 degrees of freedom, pooled
