@@ -204,10 +204,15 @@ pub fn scan(scene: &Scene, frame: usize) -> Scan {
                 _ => 0.0,
             };
             const GRAZING: f64 = 0.02;
-            let t = t - rise / cosi.max(GRAZING);
-            if t < l.min_range {
-                continue;
-            }
+            let t = if rise > 0.0 {
+                let t = t - rise / cosi.max(GRAZING);
+                if t < l.min_range {
+                    continue;
+                }
+                t
+            } else {
+                t
+            };
             let pt = t * dl;
             x.push(pt.x as f32);
             y.push(pt.y as f32);
