@@ -179,3 +179,51 @@ fn presets_label_ground_out_to_the_sensors_range() {
     short.zones.zones.pop();
     assert_eq!(far_ground_share(&short, 85.0).0, 0.0);
 }
+
+/// Rural VLP-16 scans without intensity (family `rural`, tuning seed 101, frames 0-1): grass
+/// flush with the road, its returns on their lasers' rays. Each ring of a VLP-16 crosses a
+/// cell alone, and about a plane in azimuth and range one ring's heights never scatter (a
+/// blade's height shortens the range as much as it raises the return); along the ring they
+/// do, and the road stops at the grass. Told no elevations (NaN: no cell is known to lie on
+/// one ring) the labeller keeps the plane, as before the rule. Measured: terrain labelled
+/// road 54.3 % -> 1.4 % of 20,237 points, road F1 47.4 -> 86.1 (tuning seeds 100-104: the
+/// terrain share falls on each, 5.4-54.3 % -> 0.7-3.5 %).
+#[test]
+fn grass_on_one_ring_is_told_from_the_road_along_the_ring() {
+    let mut sp = simulate::family::Family::by_name("rural")
+        .unwrap()
+        .params(101)
+        .unwrap();
+    sp.frames = 2;
+    sp.lidar.sensor = "vlp-16".into();
+    sp.lidar.zero_intensity = true;
+    let sp = sp.resolved().unwrap();
+    let scene = simulate::Scene::generate(&sp).unwrap();
+    let lab = Labeller::new(presets::preset("vlp-16").unwrap()).unwrap();
+    let (mut grass, mut as_road, mut blind_as_road) = (0usize, 0usize, 0usize);
+    let (mut f1, mut blind_f1) = (0.0, 0.0);
+    for frame in 0..2 {
+        let s = simulate::lidar::scan(&scene, frame);
+        let along = lab.label(&s.cloud).unwrap();
+        let unknown = vec![f32::NAN; s.cloud.len()];
+        let blind = lab.label_sources(&s.cloud, &[], Some(&unknown)).unwrap();
+        for i in 0..s.cloud.len() {
+            if s.labels[i] & 0xFFFF == 72 {
+                grass += 1;
+                as_road += usize::from(along.labels[i] == 40);
+                blind_as_road += usize::from(blind.labels[i] == 40);
+            }
+        }
+        f1 += road_f1(&along, &s.labels) / 2.0;
+        blind_f1 += road_f1(&blind, &s.labels) / 2.0;
+    }
+    let share = |k: usize| 100.0 * k as f64 / grass as f64;
+    eprintln!(
+        "terrain labelled road {:.1} % -> {:.1} % of {grass}, road F1 {blind_f1:.1} -> {f1:.1}",
+        share(blind_as_road),
+        share(as_road)
+    );
+    assert!(grass > 5000, "{grass} grass returns");
+    assert!(share(as_road) < 5.0 && share(blind_as_road) > 25.0);
+    assert!(f1 > blind_f1 + 20.0, "road F1 {blind_f1:.1} -> {f1:.1}");
+}
