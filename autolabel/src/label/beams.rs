@@ -369,14 +369,14 @@ mod tests {
     fn a_smooth_fall_off_with_range_is_no_offset() {
         let f = |r: f32| 0.4 - 0.005 * r;
         let m = levelled(|_, r| f(r));
-        for b in 0..53 {
+        assert_eq!(m.len(), 53);
+        for (b, &mb) in m.iter().enumerate() {
             let el = (-24.0f32 + 0.42 * b as f32).to_radians();
             let r = 1.73 / -el.tan();
             if r < 30.0 {
                 assert!(
-                    (m[b] - f(r)).abs() < 0.005,
-                    "beam {b} at {r} m: {} vs {}",
-                    m[b],
+                    (mb - f(r)).abs() < 0.005,
+                    "beam {b} at {r} m: {mb} vs {}",
                     f(r)
                 );
             }
