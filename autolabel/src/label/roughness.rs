@@ -297,8 +297,8 @@ impl ArcSums {
 
     /// Sum of squared residuals about the least-squares plane and its degrees of freedom:
     /// about the line along the ring where the points lie on one laser's cone
-    /// ([`ONE_CONE`]), about a line where they lie on one line in azimuth and range; none for
-    /// fewer than 3 points.
+    /// ([`RING_TANGENT`]), about a line where they lie on one line in azimuth and range;
+    /// none for fewer than 3 points.
     fn residual(&self) -> (f32, u32) {
         let k = self.k;
         if k < 3 {
