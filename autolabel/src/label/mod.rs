@@ -128,8 +128,10 @@ impl Labeller {
     /// in one cell lie at different ranges (on a grade or camber, a few centimetres apart),
     /// which is no roughness of the surface. `elevation`, where given, is each point's
     /// elevation tangent in its own scan's sensor frame (the scans of one sensor share their
-    /// beams): the intensity is then levelled beam by beam over the whole cloud; without it a
-    /// gathered cloud is not levelled. With fewer than two sources, as [`Self::label`].
+    /// beams): the intensity is then levelled beam by beam over the whole cloud, and a cell
+    /// whose points of one scan lie on one ring is told (its scatter taken along the ring);
+    /// without it a gathered cloud is not levelled and no cell counts as one ring. With fewer
+    /// than two sources and no `elevation`, as [`Self::label`].
     pub fn label_sources(
         &self,
         cloud: &PointCloud,
