@@ -71,7 +71,7 @@ pub fn gather(
     let mut sources = vec![0];
     let tangent = crate::label::beams::elevation_tangent;
     let mut elevation: Vec<f32> = Vec::with_capacity(most);
-    elevation.extend((0..scan.len()).map(|i| tangent(scan.xyz(i))));
+    elevation.extend(crate::label::beams::elevation_tangents(scan));
     for (nb, iso) in neighbours {
         let m: Matrix4<f32> = iso.to_homogeneous().cast::<f32>();
         // Each point transformed once, for the alignment's columns and for the cloud.

@@ -49,28 +49,32 @@ pub fn elevation_tangent([x, y, z]: [f32; 3]) -> f32 {
     z / (x * x + y * y).sqrt()
 }
 
+/// Every point's [`elevation_tangent`], in input order.
+pub fn elevation_tangents(cloud: &PointCloud) -> impl Iterator<Item = f32> + '_ {
+    (0..cloud.len()).map(|i| elevation_tangent(cloud.xyz(i)))
+}
+
 /// Slices beyond this many are not levelled (a slice width far below the beams' spacing).
 const MAX_SLICES: usize = 4096;
 
 impl Levelling {
-    /// Level `intensity` (the scan's channel, one value per point of `cloud`) using the
-    /// ground candidates `cand` of the levelled scan `lev`. `elevation`, where given, is each
-    /// point's elevation tangent in the sensor frame of the scan it came from (a window
-    /// gathered from several scans of one sensor: their beams are the same); else it is
-    /// taken from `cloud`.
+    /// Level `intensity` (the scan's channel, one value per point) using the
+    /// ground candidates `cand` of the levelled scan `lev`. `elevation` is each point's
+    /// elevation tangent in the sensor frame of the scan it came from ([`elevation_tangents`]
+    /// of a single scan; in a window gathered from several scans of one sensor, each
+    /// point's own: their beams are the same).
     pub fn compute(
         &mut self,
-        cloud: &PointCloud,
         intensity: &[f32],
         lev: &Levelled,
         cand: &Candidates,
         p: &BeamParams,
-        elevation: Option<&[f32]>,
+        elevation: &[f32],
     ) {
         self.intensity.clear();
         self.intensity.extend_from_slice(intensity);
         self.offsets.clear();
-        let Some(n_slices) = self.slices(cloud, lev, cand, p, elevation) else {
+        let Some(n_slices) = self.slices(lev, cand, p, elevation) else {
             return;
         };
         let sectors = p.sectors as usize;
@@ -101,21 +105,18 @@ impl Levelling {
     /// many slices.
     fn slices(
         &mut self,
-        cloud: &PointCloud,
         lev: &Levelled,
         cand: &Candidates,
         p: &BeamParams,
-        elevation: Option<&[f32]>,
+        elevation: &[f32],
     ) -> Option<usize> {
         let w = p.slice_deg.to_radians().tan();
         // Each candidate's elevation tangent (its bits in the pair's second half for now).
         self.slice.clear();
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-        let pts = cloud.x.iter().zip(&cloud.y).zip(&cloud.z);
         let flags = cand.cand.iter().zip(&lev.cell);
-        for (i, (((&x, &y), &z), (&c, &cell))) in pts.zip(flags).enumerate() {
+        for (i, ((&c, &cell), &v)) in flags.zip(elevation).enumerate() {
             if c && cell != u32::MAX {
-                let v = elevation.map_or_else(|| elevation_tangent([x, y, z]), |e| e[i]);
                 if v.is_finite() {
                     (lo, hi) = (lo.min(v), hi.max(v));
                     self.slice.push((i as u32, v.to_bits()));
@@ -294,28 +295,18 @@ mod tests {
                 beam.push(b);
             }
         }
-        let elevation: Vec<f32> = x
-            .iter()
-            .zip(&y)
-            .zip(&z)
-            .map(|((&x, &y), &z)| z / x.hypot(y))
-            .collect();
+        let unmoved = PointCloud::from_xyz(x.clone(), y.clone(), z.clone());
         let x = x.iter().map(|v| v + shift_x).collect();
         let cloud = PointCloud::from_xyz(x, y, z);
+        let by = if own { &unmoved } else { &cloud };
+        let elevation: Vec<f32> = elevation_tangents(by).collect();
         let g = Grids::new(&p);
         let mut lev = Levelled::default();
         lev.compute(&cloud, &p.preprocess, &Mount::given(&p.mount), &g);
         let mut cand = Candidates::default();
         cand.compute(&lev, &g, &p);
         let mut l = Levelling::default();
-        l.compute(
-            &cloud,
-            &it,
-            &lev,
-            &cand,
-            &p.beams,
-            own.then_some(&elevation[..]),
-        );
+        l.compute(&it, &lev, &cand, &p.beams, &elevation);
         let mut sum = vec![(0.0f32, 0u32); n];
         for (i, &b) in beam.iter().enumerate() {
             sum[b].0 += l.intensity[i];

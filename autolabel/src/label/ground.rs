@@ -33,19 +33,17 @@ impl GroundCells {
         g: &Grids,
         p: &LabelParams,
     ) {
-        roughness::cell_stats(
-            g.fine.n_cells(),
-            &lev.cell,
-            &cand.cand,
-            &lev.z,
-            &lev.az,
-            &lev.r,
+        let pts = roughness::CellInputs {
+            cell: &lev.cell,
+            cand: &cand.cand,
+            z: &lev.z,
+            az: &lev.az,
+            r: &lev.r,
             intensity,
             elevation,
-            p.grow.point_above_m,
-            sources,
-            &mut self.stats,
-        );
+        };
+        let band = p.grow.point_above_m;
+        roughness::cell_stats(g.fine.n_cells(), &pts, band, sources, &mut self.stats);
         region_grow::grow_ground(&g.fine, &g.centres, &self.stats, &p.grow, &mut self.ground);
     }
 }

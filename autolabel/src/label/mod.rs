@@ -217,30 +217,15 @@ impl Labeller {
         let t2 = Instant::now();
         let (inten, intensity_warning) = self.intensity(cloud);
         warnings.extend(intensity_warning);
-        // Each point's elevation tangent in its own scan's sensor frame (its beam): given for
-        // a window, the scan's own for one scan; none in a window gathered without it (the
-        // window's coordinates name no beam).
-        let elevation = match elevation {
-            Some(e) => Some(e),
-            None if sources.len() <= 1 => {
-                s.elevation.clear();
-                s.elevation.extend(
-                    (cloud.x.iter().zip(&cloud.y).zip(&cloud.z))
-                        .map(|((&x, &y), &z)| beams::elevation_tangent([x, y, z])),
-                );
-                Some(&s.elevation[..])
-            }
-            None => None,
-        };
+        let elevation = sensor_elevation(cloud, elevation, sources, &mut s.elevation);
         // Levelled beam by beam (in an accumulated window only by each point's elevation in
         // its own scan's frame: the window's coordinates name no beam).
-        let inten = match inten {
-            Some(it) if p.beams.level_intensity && elevation.is_some() => {
-                s.beams
-                    .compute(cloud, it, &s.lev, &s.cand, &p.beams, elevation);
+        let inten = match (inten, elevation) {
+            (Some(it), Some(e)) if p.beams.level_intensity => {
+                s.beams.compute(it, &s.lev, &s.cand, &p.beams, e);
                 Some(&s.beams.intensity[..])
             }
-            other => other,
+            (other, _) => other,
         };
         s.ground
             .compute(&s.lev, &s.cand, inten, elevation, sources, g, p);
@@ -308,6 +293,26 @@ impl Labeller {
 
 /// A cloud whose fields differ in length, or elevations given for another number of points,
 /// is refused.
+/// Each point's elevation tangent in its own scan's sensor frame (its beam): `given` for a
+/// window, the scan's own for one scan (computed into `buf`); none in a window gathered
+/// without it (the window's coordinates name no beam).
+fn sensor_elevation<'a>(
+    cloud: &PointCloud,
+    given: Option<&'a [f32]>,
+    sources: &[usize],
+    buf: &'a mut Vec<f32>,
+) -> Option<&'a [f32]> {
+    match given {
+        Some(e) => Some(e),
+        None if sources.len() <= 1 => {
+            buf.clear();
+            buf.extend(beams::elevation_tangents(cloud));
+            Some(&buf[..])
+        }
+        None => None,
+    }
+}
+
 fn check_input(cloud: &PointCloud, elevation: Option<&[f32]>) -> Result<(), LabelError> {
     if !cloud.is_consistent() {
         return Err(LabelError::BadCloud(format!(

@@ -154,32 +154,51 @@ impl SourceMeans {
     }
 }
 
-/// Compute the statistics of every cell. `cell[i]` is the cell of point `i` (`u32::MAX` for
-/// none), `cand[i]` whether it is a ground candidate, `az[i]` and `r[i]` its azimuth
-/// (radians) and range (metres), `band` the height above the cell's lowest candidate up to
-/// which candidates count as the cell's ground (metres), `elevation[i]` (where known) its
-/// elevation tangent in its own scan's sensor frame, which tells the cells whose points lie
-/// on one ring ([`CellStats::res_z`]).
+/// The per-point columns [`cell_stats`] reads, in input order.
+#[derive(Debug, Clone, Copy)]
+pub struct CellInputs<'a> {
+    /// Each point's fine cell (`u32::MAX`: none).
+    pub cell: &'a [u32],
+    /// Whether it is a ground candidate.
+    pub cand: &'a [bool],
+    /// Its levelled height, metres.
+    pub z: &'a [f32],
+    /// Its grid azimuth, radians.
+    pub az: &'a [f32],
+    /// Its horizontal range, metres.
+    pub r: &'a [f32],
+    /// Its intensity, where the intensity cues are used.
+    pub intensity: Option<&'a [f32]>,
+    /// Its elevation tangent in its own scan's sensor frame, where known: it tells the cells
+    /// whose points lie on one ring ([`CellStats::res_z`]).
+    pub elevation: Option<&'a [f32]>,
+}
+
+/// Compute the statistics of every cell from the points' columns `pts`; `band` is the
+/// height above the cell's lowest candidate up to which candidates count as the cell's
+/// ground (metres).
 ///
 /// `sources` (empty for one scan) holds where each scan's points start in a cloud gathered
 /// from several: `std_z` is then the ground's spread about each scan's own mean in the cell,
 /// pooled over the scans. Offsets between the scans' rings in a cell (they lie at different
 /// ranges, on a grade or camber) do not count; a rough surface, rough within every scan's
 /// rings, does. The other statistics are over every point.
-#[allow(clippy::too_many_arguments)]
 pub fn cell_stats(
     n_cells: usize,
-    cell: &[u32],
-    cand: &[bool],
-    z: &[f32],
-    az: &[f32],
-    r: &[f32],
-    intensity: Option<&[f32]>,
-    elevation: Option<&[f32]>,
+    pts: &CellInputs<'_>,
     band: f32,
     sources: &[usize],
     out: &mut Vec<CellStats>,
 ) {
+    let CellInputs {
+        cell,
+        cand,
+        z,
+        az,
+        r,
+        intensity,
+        elevation,
+    } = *pts;
     out.clear();
     out.resize(n_cells, CellStats::default());
     for ((&c, &is_cand), &z) in cell.iter().zip(cand).zip(z) {
@@ -247,10 +266,15 @@ pub fn cell_stats(
 }
 
 /// The points of a cell (within one source) whose elevation tangents in the sensor frame
-/// span at most this lie on one ring, one laser's cone. Measured on SemanticKITTI 00 frame
-/// 000000 (rings recovered from the scan's order): one laser's points within 1.5 degrees of
-/// azimuth span below 0.001 in 99 % of groups; neighbouring lasers lie at least 0.0047 apart
-/// but one pair (0.0016); the densest presets' beams lie 0.0029 apart (Pandar64, 0.167 deg).
+/// span at most this lie on one ring, one laser's cone. Measured on HDL-64E scans that no
+/// floor scores (SemanticKITTI 00 frames 000003-000005, KITTI object training 000000-000005;
+/// lasers recovered from the scan's order, ground points grouped by laser, 1.5 degrees of
+/// azimuth and 1 m of range): one laser's points span at most 0.0010-0.0021 in 99 % of
+/// groups; the recovered lasers' median tangents lie at least 0.0026 apart but for one or
+/// two pairs per scan at 0.0004-0.0021 (the order yields 65-69 lasers: some are one laser
+/// split in two; a real pair that close would count as one ring); the densest presets'
+/// beams lie 0.0029 apart (Pandar64, 0.167 deg). A one-ring cell whose span exceeds this
+/// keeps the plane, as before the rule.
 const RING_TANGENT: f32 = 0.002;
 
 /// A cell's sums, within one source, for the plane of height against azimuth and range
@@ -392,6 +416,25 @@ impl PlaneScatter {
 mod tests {
     use super::*;
 
+    /// The points' columns without intensity or elevations.
+    fn inputs<'a>(
+        cell: &'a [u32],
+        cand: &'a [bool],
+        z: &'a [f32],
+        az: &'a [f32],
+        r: &'a [f32],
+    ) -> CellInputs<'a> {
+        CellInputs {
+            cell,
+            cand,
+            z,
+            az,
+            r,
+            intensity: None,
+            elevation: None,
+        }
+    }
+
     /// One ring over grass: six returns of one laser (elevation tangent -0.1, sensor 1.8 m
     /// up), heights 0 to 5 cm, each at the range where the laser's cone reaches that height
     /// (18 m at 0, 17.5 m at 5 cm). A plane in azimuth and range explains every height; told
@@ -409,13 +452,10 @@ mod tests {
         let band = 0.2;
         cell_stats(
             1,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            Some(&e),
+            &CellInputs {
+                elevation: Some(&e),
+                ..inputs(&cell, &cand, &z, &az, &rr)
+            },
             band,
             &[],
             &mut out,
@@ -423,31 +463,16 @@ mod tests {
         assert!((out[0].res_z - 0.023523).abs() < 1e-4, "{:?}", out[0]);
         assert_eq!(out[0].res_dof, 4);
         // Without the elevations the plane hides the grass.
-        cell_stats(
-            1,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            None,
-            band,
-            &[],
-            &mut out,
-        );
+        cell_stats(1, &inputs(&cell, &cand, &z, &az, &rr), band, &[], &mut out);
         assert!(out[0].res_z < 1e-3, "{:?}", out[0]);
         // Two lasers' points (tangents 0.01 apart) are not one ring: the plane again.
         let two: Vec<f32> = (0..6).map(|i| -0.1 + 0.01 * (i % 2) as f32).collect();
         cell_stats(
             1,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            Some(&two),
+            &CellInputs {
+                elevation: Some(&two),
+                ..inputs(&cell, &cand, &z, &az, &rr)
+            },
             band,
             &[],
             &mut out,
@@ -469,31 +494,13 @@ mod tests {
         let az = vec![0.0; 16];
         let rr = vec![10.0; 16];
         let mut out = Vec::new();
-        cell_stats(
-            2,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            None,
-            0.2,
-            &[],
-            &mut out,
-        );
+        cell_stats(2, &inputs(&cell, &cand, &z, &az, &rr), 0.2, &[], &mut out);
         assert!((out[0].std_z - 0.025).abs() < 1e-4);
         assert!((out[1].std_z - 0.03).abs() < 1e-4);
         let mut pooled = Vec::new();
         cell_stats(
             2,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            None,
+            &inputs(&cell, &cand, &z, &az, &rr),
             0.2,
             &[0, 8],
             &mut pooled,
@@ -546,19 +553,7 @@ mod tests {
         let cand = vec![true; 13];
         let rr = vec![10.0; 13];
         let mut out = Vec::new();
-        cell_stats(
-            3,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            None,
-            0.2,
-            &[],
-            &mut out,
-        );
+        cell_stats(3, &inputs(&cell, &cand, &z, &az, &rr), 0.2, &[], &mut out);
         assert!((out[0].std_z - 0.014142).abs() < 1e-5, "{:?}", out[0]);
         assert!(out[0].res_z < 1e-4, "{:?}", out[0]);
         assert!((out[1].res_z - 0.012649).abs() < 1e-5, "{:?}", out[1]);
@@ -571,13 +566,7 @@ mod tests {
         let z = vec![0.0, 0.0, 0.0, 0.0, 0.01, 0.01, 0.01, 0.01];
         cell_stats(
             1,
-            &cell,
-            &[true; 8],
-            &z,
-            &az,
-            &rr,
-            None,
-            None,
+            &inputs(&cell, &[true; 8], &z, &az, &rr),
             0.2,
             &[],
             &mut out,
@@ -603,19 +592,7 @@ mod tests {
         let az = vec![0.0; 9];
         let rr = vec![10.0; 9];
         let mut out = Vec::new();
-        cell_stats(
-            2,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            None,
-            0.2,
-            &[],
-            &mut out,
-        );
+        cell_stats(2, &inputs(&cell, &cand, &z, &az, &rr), 0.2, &[], &mut out);
         assert_eq!(out[0].n_all, 5);
         assert_eq!(out[0].n_ground, 4);
         assert!((out[0].min_z + 0.01).abs() < 1e-6);
@@ -637,19 +614,7 @@ mod tests {
         let az = vec![0.0; 5];
         let rr = vec![20.0, 20.4, 21.2, 23.0, 30.0];
         let mut out = Vec::new();
-        cell_stats(
-            2,
-            &cell,
-            &cand,
-            &z,
-            &az,
-            &rr,
-            None,
-            None,
-            0.2,
-            &[],
-            &mut out,
-        );
+        cell_stats(2, &inputs(&cell, &cand, &z, &az, &rr), 0.2, &[], &mut out);
         assert!((out[0].mean_r - 20.533_333).abs() < 1e-4, "{:?}", out[0]);
         assert_eq!(out[1].mean_r, 0.0);
         // A centre at 22 m on the azimuth of (3, 4) moves along it to 20.533 m: (3, 4) *
