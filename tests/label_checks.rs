@@ -133,18 +133,30 @@ fn a_scan_with_no_ground_carries_warnings() {
     assert!(has(&r, "no_road"));
 }
 
+/// A scene of `family` for `seed` scanned by `sensor`, `frames` long, its intensity channel
+/// all zero with `zero_intensity`.
+fn family_scene(
+    family: &str,
+    seed: u64,
+    sensor: &str,
+    frames: usize,
+    zero_intensity: bool,
+) -> simulate::Scene {
+    let mut sp = simulate::family::Family::by_name(family)
+        .unwrap()
+        .params(seed)
+        .unwrap();
+    sp.frames = frames;
+    sp.lidar.sensor = sensor.into();
+    sp.lidar.zero_intensity = zero_intensity;
+    simulate::Scene::generate(&sp.resolved().unwrap()).unwrap()
+}
+
 /// A simulated VLP-32C (datasheet range 200 m) on a highway (family `highway`, tuning seed
 /// 100): the share of its ground-truth ground beyond `from_m` that `p` labels ground (40 or
 /// 49), and how many such points there are.
 fn far_ground_share(p: &LabelParams, from_m: f32) -> (f64, usize) {
-    let mut sp = simulate::family::Family::by_name("highway")
-        .unwrap()
-        .params(100)
-        .unwrap();
-    sp.frames = 3;
-    sp.lidar.sensor = "vlp-32c".into();
-    let sp = sp.resolved().unwrap();
-    let scene = simulate::Scene::generate(&sp).unwrap();
+    let scene = family_scene("highway", 100, "vlp-32c", 3, false);
     let s = simulate::lidar::scan(&scene, 2);
     let r = label(p, &s.cloud);
     let ground = |l: u32| matches!(l & 0xFFFF, 40 | 44 | 48 | 49 | 60 | 72);
@@ -190,15 +202,7 @@ fn presets_label_ground_out_to_the_sensors_range() {
 /// terrain share falls on each, 5.4-54.3 % -> 0.7-3.5 %).
 #[test]
 fn grass_on_one_ring_is_told_from_the_road_along_the_ring() {
-    let mut sp = simulate::family::Family::by_name("rural")
-        .unwrap()
-        .params(101)
-        .unwrap();
-    sp.frames = 2;
-    sp.lidar.sensor = "vlp-16".into();
-    sp.lidar.zero_intensity = true;
-    let sp = sp.resolved().unwrap();
-    let scene = simulate::Scene::generate(&sp).unwrap();
+    let scene = family_scene("rural", 101, "vlp-16", 2, true);
     let lab = Labeller::new(presets::preset("vlp-16").unwrap()).unwrap();
     let (mut grass, mut as_road, mut blind_as_road) = (0usize, 0usize, 0usize);
     let (mut f1, mut blind_f1) = (0.0, 0.0);

@@ -27,31 +27,25 @@ pub trait Key:
     fn from_u128(v: u128) -> Self;
 }
 
-impl Key for u64 {
-    const BITS: u32 = u64::BITS;
-    fn zeros(self) -> u32 {
-        self.leading_zeros()
-    }
-    fn low(self) -> usize {
-        self as usize
-    }
-    fn from_u128(v: u128) -> Self {
-        v as u64
-    }
+macro_rules! key {
+    ($t:ty) => {
+        impl Key for $t {
+            const BITS: u32 = <$t>::BITS;
+            fn zeros(self) -> u32 {
+                self.leading_zeros()
+            }
+            fn low(self) -> usize {
+                self as usize
+            }
+            fn from_u128(v: u128) -> Self {
+                v as $t
+            }
+        }
+    };
 }
 
-impl Key for u128 {
-    const BITS: u32 = u128::BITS;
-    fn zeros(self) -> u32 {
-        self.leading_zeros()
-    }
-    fn low(self) -> usize {
-        self as usize
-    }
-    fn from_u128(v: u128) -> Self {
-        v
-    }
-}
+key!(u64);
+key!(u128);
 
 /// Points `0..keys.len()` grouped by their keys: the positions in the order of their keys
 /// (equal keys in position order) and where each group of equal keys starts (plus the end).

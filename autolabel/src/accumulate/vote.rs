@@ -50,24 +50,14 @@ pub fn voxel_groups(
     if cube.is_empty() {
         return (Vec::new(), vec![0], Vec::new());
     }
-    // In u64 arithmetic where the box allows (always but for far outliers).
     let ext = [0, 1, 2].map(|a| (i64::from(most[a]) - i64::from(least[a]) + 1) as u128);
-    let off = |c: &Cube, a: usize| (i64::from(c[a]) - i64::from(least[a])) as u64;
-    let (order, starts) = if ext.iter().product::<u128>() <= u128::from(u64::MAX) {
-        let (ey, ez) = (ext[1] as u64, ext[2] as u64);
-        let keys: Vec<u64> = cube
-            .iter()
-            .map(|c| (off(c, 0) * ey + off(c, 1)) * ez + off(c, 2))
-            .collect();
-        super::radix::groups(&keys)
-    } else {
-        let wide = |c: &Cube, a: usize| u128::from(off(c, a));
-        let keys: Vec<u128> = cube
-            .iter()
-            .map(|c| (wide(c, 0) * ext[1] + wide(c, 1)) * ext[2] + wide(c, 2))
-            .collect();
-        super::radix::groups(&keys)
-    };
+    let off = |c: &Cube, a: usize| (i64::from(c[a]) - i64::from(least[a])) as u128;
+    let keys: Vec<u128> = cube
+        .iter()
+        .map(|c| (off(c, 0) * ext[1] + off(c, 1)) * ext[2] + off(c, 2))
+        .collect();
+    // Packed with the positions in a u64 where the box allows (always but for far outliers).
+    let (order, starts) = super::radix::groups(&keys);
     let cubes = starts[..starts.len() - 1]
         .iter()
         .map(|&s| cube[order[s] as usize])

@@ -116,11 +116,9 @@ impl Levelling {
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
         let flags = cand.cand.iter().zip(&lev.cell);
         for (i, ((&c, &cell), &v)) in flags.zip(elevation).enumerate() {
-            if c && cell != u32::MAX {
-                if v.is_finite() {
-                    (lo, hi) = (lo.min(v), hi.max(v));
-                    self.slice.push((i as u32, v.to_bits()));
-                }
+            if c && cell != u32::MAX && v.is_finite() {
+                (lo, hi) = (lo.min(v), hi.max(v));
+                self.slice.push((i as u32, v.to_bits()));
             }
         }
         if hi < lo || w <= 0.0 {

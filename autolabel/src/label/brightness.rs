@@ -11,6 +11,7 @@
 //! fewer seed cells than a robust spread needs, the points' spread stands for the cells'.
 
 use super::curbs::robust_stats;
+use super::roughness::CellStats;
 
 /// The seed road's intensity.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +51,13 @@ impl Brightness {
     /// road's intensity where the cell is entered from) by more than the tolerance.
     pub fn brighter(&self, reference: f32, mean_i: f32, n: u32, sigma: f32) -> bool {
         mean_i - reference > self.tolerance(n, sigma)
+    }
+
+    /// Whether cell `st`'s mean reading is brighter than `reference` by more than `sigma`
+    /// spreads of a cell's mean, judged by its ground points per scan
+    /// ([`CellStats::points_per_scan`]: in a window a beam's offset is common to its scans).
+    pub fn cell_brighter(&self, reference: f32, st: &CellStats, sigma: f32) -> bool {
+        self.brighter(reference, st.mean_i, st.points_per_scan(), sigma)
     }
 }
 

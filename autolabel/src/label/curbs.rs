@@ -412,14 +412,8 @@ impl<'a> Bounds<'a> {
         if self.surface && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
             return Step::Stop;
         }
-        let brighter = self.refs.brightness.is_some_and(|br| {
-            br.brighter(
-                ref_i,
-                st.mean_i,
-                st.points_per_scan(),
-                r.max_intensity_sigma,
-            )
-        });
+        let brighter = (self.refs.brightness)
+            .is_some_and(|br| br.cell_brighter(ref_i, st, r.max_intensity_sigma));
         if brighter {
             if c.cross_bright_rings && ring_across_road(grid, centres, e, b) {
                 return Step::Cross;

@@ -4,6 +4,29 @@
 use super::params::LabelParams;
 use super::zones::{CoarseZones, FineGrid};
 
+/// The rotation from the grid's frame to the vehicle's (x ahead, y left), for a grid whose
+/// axes lie `grid_yaw` radians from the vehicle's ([`super::preprocess::Levelled::yaw`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ToVehicle {
+    sin: f32,
+    cos: f32,
+}
+
+impl ToVehicle {
+    /// The rotation for a grid at `grid_yaw` (radians).
+    pub fn new(grid_yaw: f32) -> Self {
+        let (sin, cos) = grid_yaw.sin_cos();
+        Self { sin, cos }
+    }
+
+    /// Grid coordinates in the vehicle frame: (along the axis, across it), metres.
+    #[inline]
+    pub fn of(&self, [gx, gy]: [f32; 2]) -> (f32, f32) {
+        let (s, c) = (self.sin, self.cos);
+        (c * gx - s * gy, s * gx + c * gy)
+    }
+}
+
 /// Coarse zones, fine grid and the lookups between them (built once per labeller).
 #[derive(Debug, Clone)]
 pub struct Grids {

@@ -12,6 +12,7 @@
 //! surface; this repeats while a growth reaches along the strip beyond the cells the
 //! surface was fitted to, at most `surface.refits` times.
 
+use super::grids::ToVehicle;
 use super::surface::Surface;
 
 /// The vehicle's lane strip over the fine grid's cells: each cell's position along the
@@ -26,10 +27,13 @@ impl LaneStrip {
     /// The strip of half width `half_m` (metres) over cells at `centres` (grid frame), for a
     /// grid whose axes lie at `grid_yaw` (radians) from the vehicle's.
     pub fn new(centres: &[[f32; 2]], grid_yaw: f32, half_m: f32) -> Self {
-        let (sy, cy) = grid_yaw.sin_cos();
+        let to_vehicle = ToVehicle::new(grid_yaw);
         let (along, inside) = centres
             .iter()
-            .map(|&[gx, gy]| (cy * gx - sy * gy, (sy * gx + cy * gy).abs() <= half_m))
+            .map(|&c| {
+                let (x, y) = to_vehicle.of(c);
+                (x, y.abs() <= half_m)
+            })
             .unzip();
         Self { along, inside }
     }

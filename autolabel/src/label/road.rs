@@ -156,14 +156,8 @@ impl RoadCells {
     /// intensity bound (another surface: terrain, paving); false without intensity.
     pub fn brighter_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {
         let st = &gc.stats[c];
-        self.refs.brightness.is_some_and(|b| {
-            b.brighter(
-                b.median,
-                st.mean_i,
-                st.points_per_scan(),
-                p.roughness.max_intensity_sigma,
-            )
-        })
+        (self.refs.brightness)
+            .is_some_and(|b| b.cell_brighter(b.median, st, p.roughness.max_intensity_sigma))
     }
 
     /// Whether ground cell `c`'s heights scatter more than the seed road's allow (grass,

@@ -16,6 +16,7 @@
 //! lowest ring meets the road beyond 6 m; sidewalk share unchanged).
 
 use super::curbs::is_rough;
+use super::grids::ToVehicle;
 use super::params::LabelParams;
 use super::region_grow::{centre_distance, neighbours};
 use super::roughness::CellStats;
@@ -34,11 +35,8 @@ pub fn seed_cells(
     grid_yaw: f32,
 ) -> Vec<bool> {
     let (c, r) = (&p.road, &p.roughness);
-    let (sy, cy) = grid_yaw.sin_cos();
-    let vehicle = |cell: usize| {
-        let [gx, gy] = centres[cell];
-        (cy * gx - sy * gy, sy * gx + cy * gy)
-    };
+    let to_vehicle = ToVehicle::new(grid_yaw);
+    let vehicle = |cell: usize| to_vehicle.of(centres[cell]);
     // Ranges ahead (0) and behind (1) of the vehicle.
     let half = |cell: usize| (vehicle(cell).0 < 0.0) as usize;
     let strip = |range_m: [f32; 2]| -> Vec<bool> {
