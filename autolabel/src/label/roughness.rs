@@ -274,7 +274,7 @@ pub fn cell_stats(
 /// two pairs per scan at 0.0004-0.0021 (the order yields 65-69 lasers: some are one laser
 /// split in two; a real pair that close would count as one ring); the densest presets'
 /// beams lie 0.0029 apart (Pandar64, 0.167 deg). A one-ring cell whose span exceeds this
-/// keeps the plane, as before the rule.
+/// keeps the plane, as before the rule. (`scripts/ring_spread.py` measures it.)
 const RING_TANGENT: f32 = 0.002;
 
 /// A cell's sums, within one source, for the plane of height against azimuth and range
