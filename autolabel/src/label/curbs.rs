@@ -251,6 +251,7 @@ pub fn grow_road(
         0
     };
     let mut gap_seen = vec![u8::MAX; if max_gap > 0 { n } else { 0 }];
+    let mut bright = vec![false; if refs.brightness.is_some() { n } else { 0 }];
     while let Some((e, a, gaps)) = queue.pop_front() {
         let (e, a) = (e as usize, a as usize);
         let k = neighbours(grid, e, &mut nb);
@@ -260,6 +261,7 @@ pub fn grow_road(
             }
             match bounds.step(e, a, b, ref_h[a], ref_i[a]) {
                 Step::Stop => {}
+                Step::Bright => bright[b] = true,
                 Step::Cross => cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue),
                 Step::Road { h_b, dh, d } => {
                     road[b] = true;
@@ -275,13 +277,39 @@ pub fn grow_road(
             }
         }
     }
+    fill_markings(grid, &bright, road);
     n_seeds
+}
+
+/// Road cells stopped by their brightness alone (`bright`) that lie between road cells on
+/// opposite sides, along their ring (the sectors on either side) or across the rings (the
+/// cells inside and outside): a lane marking across the cell raises its mean intensity, and
+/// a marking runs within the road, while another surface (a sidewalk, a verge) borders it
+/// from one side.
+fn fill_markings(grid: &FineGrid, bright: &[bool], road: &mut [bool]) {
+    let ns = grid.sectors as usize;
+    let nr = grid.radial();
+    let fill: Vec<usize> = (0..bright.len())
+        .filter(|&c| bright[c] && !road[c])
+        .filter(|&c| {
+            let (ri, s) = (c / ns, c % ns);
+            let row = ri * ns;
+            let along = road[row + (s + ns - 1) % ns] && road[row + (s + 1) % ns];
+            let across = ri > 0 && ri + 1 < nr && road[c - ns] && road[c + ns];
+            along || across
+        })
+        .collect();
+    for c in fill {
+        road[c] = true;
+    }
 }
 
 /// What the road growth does with a neighbour of a road cell.
 enum Step {
     /// Not road, not crossed.
     Stop,
+    /// Not road, not crossed, and stopped by its brightness alone (see [`fill_markings`]).
+    Bright,
     /// Crossed without becoming road (an empty cell, a bright ring across the road).
     Cross,
     /// Road: its height relative to the surface `h_b`, its rise over the reference `dh`
@@ -418,7 +446,7 @@ impl<'a> Bounds<'a> {
             if c.cross_bright_rings && ring_across_road(grid, centres, e, b) {
                 return Step::Cross;
             }
-            return Step::Stop;
+            return Step::Bright;
         }
         Step::Road { h_b, dh, d }
     }
@@ -674,6 +702,50 @@ mod tests {
 
     /// Rings are crossed only radially and within 30 degrees of the axis: ahead and behind
     /// yes, beside the vehicle (where rings run along the road) and along a ring no.
+    #[test]
+    fn a_marking_along_the_road_is_road_and_a_bright_verge_is_not() {
+        // A lane marking: one sector of cells, 10-30 m ahead at about 3 degrees left
+        // (y 0.5-1.6 m), reads 0.5 against the road's 0.2, as does a verge beyond y = 4 m.
+        // The growth goes round the marking's ends; the marking's cells, between road cells
+        // along their rings, are road (before `fill_markings` they were other ground), the
+        // verge's, bordered by road from one side, are not.
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
+        let ns = grid.sectors as usize;
+        let at = |c: usize| cen[c];
+        let sector = (0..ns)
+            .min_by_key(|&s| ((at(s)[1].atan2(at(s)[0]) - 0.05).abs() * 1e6) as i64)
+            .unwrap();
+        let marking = |c: usize| {
+            let [x, _] = at(c);
+            c % ns == sector && (10.0..30.0).contains(&x)
+        };
+        let st: Vec<CellStats> = (0..grid.n_cells())
+            .map(|c| {
+                let mut s = CellStats::level(0.0, 10, 0.005);
+                s.mean_i = if marking(c) || at(c)[1] > 4.0 { 0.5 } else { 0.2 };
+                s
+            })
+            .collect();
+        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
+        let refs = RoadRefs {
+            brightness: Some(Brightness {
+                median: 0.2,
+                point_sd: 0.02,
+                cell_sd: Some(0.01),
+            }),
+            smoothness: None,
+        };
+        let sf = f.first_surface(&st, &ground, &seeds, p, refs);
+        let road = f.grow_with(&st, &ground, &seeds, p, refs, Some(&sf), None);
+        let cells: Vec<usize> = (0..grid.n_cells()).filter(|&c| marking(c)).collect();
+        let as_road = cells.iter().filter(|&&c| road[c]).count();
+        assert!(cells.len() >= 10, "{} marking cells", cells.len());
+        assert_eq!(as_road, cells.len(), "marking cells that are road");
+        assert_eq!(f.count(&road, |[_, y]| y > 4.0), 0, "verge cells that are road");
+    }
+
     #[test]
     fn bright_rings_are_crossed_only_across_the_road() {
         let f = Fixture::new();
