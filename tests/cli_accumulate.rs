@@ -462,3 +462,76 @@ fn project_accumulate_adds_the_neighbours_ground_and_reruns_know_it() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// Gt road points beyond 40 m (horizontal, up to 80 m) of frame 000002 of `seq` and the share
+/// of them labelled road in `out`, percent.
+fn far_road_recall(seq: &Path, out: &Path) -> (usize, f64) {
+    let bin = std::fs::read(seq.join("velodyne/000002.bin")).unwrap();
+    let xyz: Vec<[f32; 2]> = bin
+        .chunks_exact(16)
+        .map(|c| [0, 4].map(|o| f32::from_le_bytes(c[o..o + 4].try_into().unwrap())))
+        .collect();
+    let gt = classes(&seq.join("labels/000002.label"));
+    let pred = classes(&out.join("labels/000002.label"));
+    let far = (0..gt.len()).filter(|&i| {
+        let r = (xyz[i][0] * xyz[i][0] + xyz[i][1] * xyz[i][1]).sqrt();
+        (gt[i] == 40 || gt[i] == 60) && r > 40.0 && r < 80.0
+    });
+    let (n, hit) = far.fold((0, 0), |(n, h), i| (n + 1, h + usize::from(pred[i] == 40)));
+    (n, 100.0 * hit as f64 / n.max(1) as f64)
+}
+
+#[test]
+fn a_windows_far_road_on_a_grade_is_judged_along_the_surface() {
+    // Highway HDL-64E, tuning seed 104: the road climbs ahead, and a window's far cells hold
+    // the rings of five scans at different ranges, so their points lie at heights along the
+    // grade. Judged against the cell's mean height, K = 2 labelled 88.0 % of frame 2's road at
+    // 40-80 m (single scan 98.6 %); judged along the fitted surface, 97.6 %.
+    let t = tempfile::tempdir().unwrap();
+    ok(&run(&[
+        "simulate",
+        "--out",
+        s(t.path()),
+        "--family",
+        "highway",
+        "--seed",
+        "104",
+        "--sensor",
+        "hdl-64e",
+        "--frames",
+        "5",
+        "--image",
+        "64x24",
+    ]));
+    let seq = t.path().join("sequences/00");
+    let (single, acc) = (t.path().join("single"), t.path().join("acc"));
+    ok(&run(&[
+        "label",
+        s(&seq),
+        "--out",
+        s(&single),
+        "--sensor",
+        "hdl-64e",
+    ]));
+    ok(&run(&[
+        "label",
+        s(&seq),
+        "--out",
+        s(&acc),
+        "--sensor",
+        "hdl-64e",
+        "--accumulate",
+        "2",
+    ]));
+    let (n, r_single) = far_road_recall(&seq, &single);
+    let (_, r_acc) = far_road_recall(&seq, &acc);
+    assert!(n > 500, "{n} far road points");
+    assert!(
+        r_acc >= 95.0,
+        "K = 2 far road recall {r_acc:.1} % (single {r_single:.1} %)"
+    );
+    assert!(
+        r_acc >= r_single - 2.0,
+        "K = 2 {r_acc:.1} % against single {r_single:.1} %"
+    );
+}

@@ -723,7 +723,11 @@ mod tests {
         let st: Vec<CellStats> = (0..grid.n_cells())
             .map(|c| {
                 let mut s = CellStats::level(0.0, 10, 0.005);
-                s.mean_i = if marking(c) || at(c)[1] > 4.0 { 0.5 } else { 0.2 };
+                s.mean_i = if marking(c) || at(c)[1] > 4.0 {
+                    0.5
+                } else {
+                    0.2
+                };
                 s
             })
             .collect();
@@ -743,7 +747,11 @@ mod tests {
         let as_road = cells.iter().filter(|&&c| road[c]).count();
         assert!(cells.len() >= 10, "{} marking cells", cells.len());
         assert_eq!(as_road, cells.len(), "marking cells that are road");
-        assert_eq!(f.count(&road, |[_, y]| y > 4.0), 0, "verge cells that are road");
+        assert_eq!(
+            f.count(&road, |[_, y]| y > 4.0),
+            0,
+            "verge cells that are road"
+        );
     }
 
     #[test]

@@ -98,6 +98,29 @@ pub fn assign(
         }
         unsure_memo[c] == 2
     };
+    // On a grade a large cell's points lie at heights along it (a far cell is metres long,
+    // and a window's scans put their rings at different ranges in it): a point of a road
+    // cell is judged against its cell's road height moved along the fitted surface from
+    // where the cell's ground was seen (`CellStats::ground_xy`) to the point.
+    let mut cell_surface = vec![
+        f32::NAN;
+        if rc.surface.is_some() {
+            g.fine.n_cells()
+        } else {
+            0
+        }
+    ];
+    let mut along_surface = |i: usize, c: usize| -> f32 {
+        let Some(sf) = rc.surface.as_ref().filter(|_| rc.road[c]) else {
+            return 0.0;
+        };
+        if cell_surface[c].is_nan() {
+            let [x, y] = stats[c].ground_xy(g.centres[c]);
+            cell_surface[c] = sf.height(x, y);
+        }
+        let (sin, cos) = lev.az[i].sin_cos();
+        sf.height(lev.r[i] * cos, lev.r[i] * sin) - cell_surface[c]
+    };
     let mut labels = vec![UNKNOWN; lev.cell.len()];
     let points = lev
         .cell
@@ -128,7 +151,9 @@ pub fn assign(
         };
         *label = if !is_ground {
             NOT_GROUND
-        } else if (z - rc.road_h[c]) <= p.road.point_above_m && (rc.road[c] || near_road(i, c)) {
+        } else if (z - along_surface(i, c) - rc.road_h[c]) <= p.road.point_above_m
+            && (rc.road[c] || near_road(i, c))
+        {
             ROAD
         } else if unsure(c) {
             UNKNOWN
