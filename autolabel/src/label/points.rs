@@ -1,6 +1,7 @@
 //! Stage 5, per-point labels: ground near its cell's ground height (not a wall's lowest
 //! points, [`super::walls`]); road when within
-//! `road.point_above_m` of the road height of its cell or a road neighbour; smooth far ground
+//! `road.point_above_m` of the road height of its cell (moved along the road surface's slope
+//! to the point, in cells at least 0.5 m long) or a road neighbour; smooth far ground
 //! the road did not reach (beyond `road.confident_range_m`) and not brighter than the road
 //! unknown, other ground otherwise.
 
@@ -101,25 +102,17 @@ pub fn assign(
     // On a grade a large cell's points lie at heights along it (a far cell is metres long,
     // and a window's scans put their rings at different ranges in it): a point of a road
     // cell is judged against its cell's road height moved along the fitted surface from
-    // where the cell's ground was seen (`CellStats::ground_xy`) to the point.
-    let mut cell_surface = vec![
-        f32::NAN;
-        if rc.surface.is_some() {
-            g.fine.n_cells()
-        } else {
-            0
-        }
-    ];
-    let mut along_surface = |i: usize, c: usize| -> f32 {
-        let Some(sf) = rc.surface.as_ref().filter(|_| rc.road[c]) else {
+    // where the cell's ground was seen to the point ([`RoadCells::slope`]).
+    let (sin_yaw, cos_yaw) = lev.yaw.sin_cos();
+    let along_surface = |i: usize, c: usize| -> f32 {
+        if rc.surface.is_none() || !rc.road[c] {
             return 0.0;
-        };
-        if cell_surface[c].is_nan() {
-            let [x, y] = stats[c].ground_xy(g.centres[c]);
-            cell_surface[c] = sf.height(x, y);
         }
-        let (sin, cos) = lev.az[i].sin_cos();
-        sf.height(lev.r[i] * cos, lev.r[i] * sin) - cell_surface[c]
+        // The point's grid coordinates: its levelled ones turned by the grid's yaw.
+        let (px, py) = (lev.x[i], lev.y[i]);
+        let (gx, gy) = (px * cos_yaw + py * sin_yaw, py * cos_yaw - px * sin_yaw);
+        let [x, y, dx, dy] = rc.slope[c];
+        (gx - x) * dx + (gy - y) * dy
     };
     let mut labels = vec![UNKNOWN; lev.cell.len()];
     let points = lev

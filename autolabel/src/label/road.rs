@@ -18,6 +18,12 @@ use super::roughness::CellStats;
 use super::seeds;
 use super::smoothness::Smoothness;
 use super::surface::{self, Surface};
+use super::zones::FineGrid;
+
+/// Cells radially shorter than this take no slope of the surface ([`RoadCells::slope`]): a
+/// point lies at most this far from where its cell's ground was seen, less than 1.5 cm of
+/// height on a 3 % grade, under `road.point_above_m`; metres.
+const SLOPE_CELL_M: f32 = 0.5;
 
 /// The road cells of one scan.
 #[derive(Debug, Clone, Default)]
@@ -35,6 +41,11 @@ pub struct RoadCells {
     pub road_h: Vec<f32>,
     /// The fitted road surface, when there is one.
     pub surface: Option<Surface>,
+    /// Per road cell, with a surface: where its ground was seen (grid frame, metres,
+    /// [`CellStats::ground_xy`]) and the surface's rise over 1 m along the grid's x and y
+    /// there (a far cell is metres long, and on a grade its points lie at heights along it;
+    /// the surface's curvature across a cell is negligible). Other cells' entries are stale.
+    pub slope: Vec<[f32; 4]>,
     /// What the seed road looks like: its intensity when intensity is used, its scatter of
     /// heights when the smoothness test is on.
     pub refs: curbs::RoadRefs,
@@ -150,6 +161,28 @@ impl RoadCells {
             &mut self.curb,
         );
         self.road_heights(gc, g);
+        self.surface_slopes(&g.fine, centres);
+    }
+
+    /// [`Self::slope`] of every road cell, where there is a surface; `at` is where each
+    /// cell's ground was seen. A cell shorter radially than [`SLOPE_CELL_M`] takes none.
+    fn surface_slopes(&mut self, grid: &FineGrid, at: &[[f32; 2]]) {
+        let Some(sf) = &self.surface else {
+            return;
+        };
+        self.slope.resize(at.len(), [0.0; 4]);
+        let ns = grid.sectors as usize;
+        for (c, (s, &road)) in self.slope.iter_mut().zip(&self.road).enumerate() {
+            if road {
+                let [x, y] = at[c];
+                *s = if grid.cell_size(c / ns) < SLOPE_CELL_M {
+                    [x, y, 0.0, 0.0]
+                } else {
+                    let h = sf.height(x, y);
+                    [x, y, sf.height(x + 1.0, y) - h, sf.height(x, y + 1.0) - h]
+                };
+            }
+        }
     }
 
     /// Whether ground cell `c` is brighter than the seed road by more than the road growth's
