@@ -231,3 +231,52 @@ fn grass_on_one_ring_is_told_from_the_road_along_the_ring() {
     assert!(share(as_road) < 5.0 && share(blind_as_road) > 25.0);
     assert!(f1 > blind_f1 + 20.0, "road F1 {blind_f1:.1} -> {f1:.1}");
 }
+
+#[test]
+fn a_low_sensors_ground_beside_the_vehicle_is_labelled() {
+    // Hills, VLP-32C, tuning seed 101: the sensor 1.25 m up meets the road at 2.4-2.8 m, inside
+    // the 2.7 m range cut. Beside the ego box the ground is kept (`preprocess.near_ground_m`);
+    // with it off those returns were all unknown.
+    let scene = family_scene("hills", 101, "vlp-32c", 1, false);
+    let s = simulate::lidar::scan(&scene, 0);
+    let mut p = presets::preset("vlp-32c").unwrap();
+    let on = label(&p, &s.cloud);
+    p.preprocess.near_ground_m = 0.0;
+    let off = label(&p, &s.cloud);
+    let near_road: Vec<usize> = (0..s.cloud.len())
+        .filter(|&i| {
+            let [x, y, _] = s.cloud.xyz(i);
+            let gt = s.labels[i] & 0xFFFF;
+            (x * x + y * y).sqrt() < 2.7 && (gt == 40 || gt == 60)
+        })
+        .collect();
+    let as_road = |r: &LabelResult| near_road.iter().filter(|&&i| r.labels[i] == 40).count();
+    let ground = |r: &LabelResult| {
+        let g = |l: u16| l == 40 || l == 49;
+        near_road.iter().filter(|&&i| g(r.labels[i])).count()
+    };
+    eprintln!(
+        "road within 2.7 m: {} points, road {} -> {}, ground {} -> {}",
+        near_road.len(),
+        as_road(&off),
+        as_road(&on),
+        ground(&off),
+        ground(&on)
+    );
+    assert!(
+        near_road.len() > 300,
+        "{} near road points",
+        near_road.len()
+    );
+    assert_eq!(ground(&off), 0);
+    assert!(
+        ground(&on) * 10 >= near_road.len() * 6,
+        "ground {}",
+        ground(&on)
+    );
+    assert!(
+        as_road(&on) * 10 >= near_road.len() * 4,
+        "road {}",
+        as_road(&on)
+    );
+}

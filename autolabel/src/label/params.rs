@@ -42,12 +42,13 @@ pub enum LabelError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PreprocessParams {
-    /// Smallest horizontal range kept, metres (sensor frame, `hypot(x, y)`). Default 2.7. The
-    /// zones and cells are laid out from `zones.inner_m` whatever this is, so a sensor
-    /// mounted low (1.2-1.5 m up, its lowest beam meeting the ground at 2.5-3.2 m) can keep
-    /// nearer ground by lowering it alone. At 1 m on KITTI object frame 000003 the car's own
-    /// returns beside the ego box entered the first cells and 17 % of the road was lost
-    /// (`docs/protocol.md`), so the default stays.
+    /// Smallest horizontal range kept, metres (sensor frame, `hypot(x, y)`), but for ground
+    /// beside the ego box (`near_ground_m`). Default 2.7. The zones and cells are laid out
+    /// from `zones.inner_m` whatever this is. At 1 m on KITTI object frame 000003 the car's
+    /// own returns beside the ego box entered the first cells and 17 % of the road was lost
+    /// (`docs/protocol.md`), so the default stays; a sensor mounted low (1.2-1.5 m up, its
+    /// lowest beam meeting the ground at 2.4-3.2 m) keeps its nearer ground by
+    /// `near_ground_m`, which keeps only what lies on the road plane.
     pub min_range_m: f32,
     /// Largest horizontal range kept, metres. Default 80.
     pub max_range_m: f32,
@@ -56,6 +57,12 @@ pub struct PreprocessParams {
     pub ego_half_length_m: f32,
     /// Half width of the ego box, metres. Default 1.2.
     pub ego_half_width_m: f32,
+    /// Nearer than `min_range_m` (outside the ego box), a point is kept where it lies less
+    /// than this above the road plane of the mount: the ground beside the vehicle that a
+    /// low-mounted sensor's lowest beams reach (1.2-1.5 m up, they meet the ground at 2.4-3.2
+    /// m); the vehicle's own returns there (mirrors, panels) stand higher. Metres; 0 keeps
+    /// nothing nearer than `min_range_m`. Default 0.25.
+    pub near_ground_m: f32,
 }
 
 impl Default for PreprocessParams {
@@ -65,6 +72,7 @@ impl Default for PreprocessParams {
             max_range_m: 80.0,
             ego_half_length_m: 2.5,
             ego_half_width_m: 1.2,
+            near_ground_m: 0.25,
         }
     }
 }
@@ -763,6 +771,7 @@ impl LabelParams {
         self.accumulate.validate()?;
         let p = &self.preprocess;
         nonneg("preprocess.min_range_m", p.min_range_m)?;
+        nonneg("preprocess.near_ground_m", p.near_ground_m)?;
         pos("preprocess.max_range_m", p.max_range_m)?;
         if p.max_range_m <= p.min_range_m {
             return Err(bad(

@@ -35,6 +35,16 @@ pub struct Levelled {
     pub yaw: f32,
 }
 
+/// Whether a sensor-frame point nearer than `min_range_m` lies outside the ego box (finite,
+/// within the range limit otherwise): kept where it is ground ([`PreprocessParams::near_ground_m`]).
+#[inline]
+fn beside(p: &PreprocessParams, x: f32, y: f32, z: f32) -> bool {
+    let finite = x.is_finite() & y.is_finite() & z.is_finite();
+    let near = x * x + y * y < p.min_range_m * p.min_range_m;
+    let ego = (x.abs() < p.ego_half_length_m) & (y.abs() < p.ego_half_width_m);
+    finite & near & !ego & (p.near_ground_m > 0.0)
+}
+
 /// Whether a sensor-frame point passes the range limits and the ego box.
 #[inline]
 pub fn keep(p: &PreprocessParams, x: f32, y: f32, z: f32) -> bool {
@@ -84,10 +94,10 @@ impl Levelled {
             .zip(self.y.iter_mut().zip(self.z.iter_mut()))
             .zip(self.valid.iter_mut())
         {
-            let ok = keep(p, x, y, z);
             let px = m[0][0] * x + m[0][1] * y + m[0][2] * z;
             let py = m[1][0] * x + m[1][1] * y + m[1][2] * z;
             let pz = m[2][0] * x + m[2][1] * y + m[2][2] * z + h0;
+            let ok = keep(p, x, y, z) | (beside(p, x, y, z) & (pz < p.near_ground_m));
             *ox = if ok { px } else { 0.0 };
             *oy = if ok { py } else { 0.0 };
             *oz = if ok { pz } else { 0.0 };
@@ -168,9 +178,9 @@ mod tests {
     fn drops_non_finite_ego_and_out_of_range() {
         let params = LabelParams::default();
         let c = PointCloud::from_xyz(
-            vec![f32::NAN, 1.0, 0.5, 10.0, 100.0, f32::INFINITY],
-            vec![0.0, 1.5, 0.5, 0.0, 0.0, 0.0],
-            vec![0.0, -1.7, -1.7, -1.7, -1.7, 0.0],
+            vec![f32::NAN, 1.0, 0.5, 10.0, 100.0, f32::INFINITY, 1.0],
+            vec![0.0, 1.5, 0.5, 0.0, 0.0, 0.0, 1.5],
+            vec![0.0, -1.7, -1.7, -1.7, -1.7, 0.0, -1.2],
         );
         let mut l = Levelled::default();
         let mount = Mount {
@@ -180,9 +190,11 @@ mod tests {
             estimated: false,
         };
         l.compute(&c, &params.preprocess, &mount, &Grids::new(&params));
-        // 1.0/1.5 is inside the ego box (|x| < 2.5, |y| < 1.2)? |y| = 1.5 is not: kept only if
-        // its range 1.8 m passes min_range 2.7: it does not.
-        assert_eq!(l.valid, vec![false, false, false, true, false, false]);
+        // 1.0/1.5 is inside the ego box (|x| < 2.5, |y| < 1.2)? |y| = 1.5 is not. Its range
+        // 1.8 m is inside min_range 2.7, but it lies on the road plane (levelled z 0, under
+        // near_ground_m 0.25): kept; the same place 0.5 m up (the last point) is not.
+        assert_eq!(l.valid, vec![false, true, false, true, false, false, false]);
+        assert!(l.cell[1] != u32::MAX, "a near ground point has a cell");
         assert!((l.z[3] - 0.0).abs() < 1e-6);
         assert!((l.r[3] - 10.0).abs() < 1e-6);
         assert!(l.cell[3] != u32::MAX && l.cell[0] == u32::MAX);

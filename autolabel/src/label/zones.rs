@@ -212,11 +212,16 @@ impl FineGrid {
         let z = &p.zones;
         let h = p.mount.height_m.max(0.1);
         let beams = sorted_beams(p);
-        // Inward from the anchor to the range cut in the smallest cells, then outward.
-        let (cut, anchor) = (
-            p.preprocess.min_range_m,
-            z.anchor_m(p.preprocess.min_range_m),
-        );
+        // Inward from the anchor to the range cut in the smallest cells, then outward. Ground
+        // nearer than the cut is kept beside the ego box (`preprocess.near_ground_m`): the
+        // cells then go on inward to the box's side.
+        let pre = &p.preprocess;
+        let cut = if pre.near_ground_m > 0.0 {
+            pre.min_range_m.min(pre.ego_half_width_m)
+        } else {
+            pre.min_range_m
+        };
+        let anchor = z.anchor_m(pre.min_range_m);
         let inward = ((anchor - cut) / z.min_cell_m).ceil() as usize;
         let mut edges: Vec<f32> = (1..=inward.min(4096))
             .rev()
@@ -378,8 +383,10 @@ mod tests {
     /// first zone's first ring.
     #[test]
     fn a_nearer_range_cut_keeps_the_cells_and_zones_beyond_the_anchor() {
-        let base = LabelParams::default();
-        let mut near = LabelParams::default();
+        // Cells inward of the cut for the ground beside the ego box aside (see below).
+        let mut base = LabelParams::default();
+        base.preprocess.near_ground_m = 0.0;
+        let mut near = base.clone();
         near.preprocess.min_range_m = 1.1;
         let (a, b) = (FineGrid::radial_edges(&base), FineGrid::radial_edges(&near));
         let k = b.len() - a.len();
@@ -397,9 +404,14 @@ mod tests {
         }
         assert_eq!(zb.bin(1.5, 0.1), zb.bin(2.8, 0.1));
         // A cut beyond the anchor lays everything out from the cut, as before.
-        let mut far = LabelParams::default();
+        let mut far = base.clone();
         far.preprocess.min_range_m = 3.0;
         assert_eq!(FineGrid::radial_edges(&far)[0], 3.0);
         assert_eq!(CoarseZones::new(&far).inner[0], 3.0);
+        // With the ground beside the ego box kept, the cells go on inward to the box's side,
+        // the rest unchanged.
+        let kept = FineGrid::radial_edges(&LabelParams::default());
+        assert!((kept[0] - 1.2).abs() < 1e-6, "{:?}", &kept[..8]);
+        assert_eq!(&kept[kept.len() - a.len()..], &a[..]);
     }
 }
