@@ -2,7 +2,7 @@
 //! from neighbouring scans, the drive's poses found and checked, a drive without poses
 //! labelled scan by scan with a note.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
@@ -30,8 +30,9 @@ fn stats(dir: &Path, frame: &str) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
-/// A 5-frame VLP-16 highway drive with 8 moving cars per 100 m.
-fn drive(root: &Path) -> std::path::PathBuf {
+/// A highway drive of `frames` frames (family `highway`, seed `seed`, `sensor`) with
+/// `moving` moving cars per 100 m, written under `root`: its sequence folder.
+fn highway(root: &Path, seed: &str, sensor: &str, frames: &str, moving: &str) -> PathBuf {
     ok(&run(&[
         "simulate",
         "--out",
@@ -39,17 +40,22 @@ fn drive(root: &Path) -> std::path::PathBuf {
         "--family",
         "highway",
         "--seed",
-        "100",
+        seed,
         "--sensor",
-        "vlp-16",
+        sensor,
         "--frames",
-        "5",
+        frames,
         "--image",
         "64x24",
         "--moving-cars",
-        "8",
+        moving,
     ]));
     root.join("sequences/00")
+}
+
+/// A 5-frame VLP-16 highway drive with 8 moving cars per 100 m.
+fn drive(root: &Path) -> PathBuf {
+    highway(root, "100", "vlp-16", "5", "8")
 }
 
 #[test]
@@ -217,24 +223,7 @@ fn the_temporal_vote_changes_what_it_counts_and_shards_agree_with_one_run() {
 #[test]
 fn frames_carried_across_chunks_label_as_shards_do() {
     let t = tempfile::tempdir().unwrap();
-    ok(&run(&[
-        "simulate",
-        "--out",
-        s(t.path()),
-        "--family",
-        "highway",
-        "--seed",
-        "101",
-        "--sensor",
-        "vlp-16",
-        "--frames",
-        "36",
-        "--image",
-        "64x24",
-        "--moving-cars",
-        "8",
-    ]));
-    let seq = t.path().join("sequences/00");
+    let seq = highway(t.path(), "101", "vlp-16", "36", "8");
     let (one, sharded) = (t.path().join("one"), t.path().join("sharded"));
     let base = ["label", s(&seq), "--sensor", "vlp-16", "--accumulate", "2"];
     ok(&run(&[&base[..], &["--out", s(&one)]].concat()));
@@ -488,22 +477,7 @@ fn a_windows_far_road_on_a_grade_is_judged_along_the_surface() {
     // grade. Judged against the cell's mean height, K = 2 labelled 88.0 % of frame 2's road at
     // 40-80 m (single scan 98.6 %); judged along the fitted surface, 97.6 %.
     let t = tempfile::tempdir().unwrap();
-    ok(&run(&[
-        "simulate",
-        "--out",
-        s(t.path()),
-        "--family",
-        "highway",
-        "--seed",
-        "104",
-        "--sensor",
-        "hdl-64e",
-        "--frames",
-        "5",
-        "--image",
-        "64x24",
-    ]));
-    let seq = t.path().join("sequences/00");
+    let seq = highway(t.path(), "104", "hdl-64e", "5", "0");
     let (single, acc) = (t.path().join("single"), t.path().join("acc"));
     ok(&run(&[
         "label",

@@ -517,6 +517,22 @@ mod tests {
                 .collect()
         }
 
+        /// A street 12 m wide (ground within 6 m of the axis), its seeds among the cells
+        /// `st`, and a seed road reading 0.2 (points' spread 0.02, cells' 0.01).
+        fn bright_street(&self, st: &[CellStats]) -> (Vec<bool>, Vec<bool>, RoadRefs) {
+            let ground: Vec<bool> = self.cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
+            let seeds = seed_cells(&self.grid, &self.cen, st, &ground, &self.p, 0.0);
+            let refs = RoadRefs {
+                brightness: Some(Brightness {
+                    median: 0.2,
+                    point_sd: 0.02,
+                    cell_sd: Some(0.01),
+                }),
+                smoothness: None,
+            };
+            (ground, seeds, refs)
+        }
+
         /// [`grow_road`] without intensity, with the default roughness params.
         fn grow(
             &self,
@@ -663,23 +679,14 @@ mod tests {
     #[test]
     fn a_bright_ring_across_the_road_is_crossed_and_a_bright_verge_is_not() {
         let f = Fixture::new();
-        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
+        let p = &f.p;
         let st = f.stats(|r, size, [_, y]| {
             let mut s = CellStats::level(0.0, 10, 0.005);
             let ring = (15.0..15.0 + size).contains(&r);
             s.mean_i = if ring || y > 4.0 { 0.5 } else { 0.2 };
             s
         });
-        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
-        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
-        let refs = RoadRefs {
-            brightness: Some(Brightness {
-                median: 0.2,
-                point_sd: 0.02,
-                cell_sd: Some(0.01),
-            }),
-            smoothness: None,
-        };
+        let (ground, seeds, refs) = f.bright_street(&st);
         let grow = |p: &LabelParams, sf: &Surface| {
             f.grow_with(&st, &ground, &seeds, p, refs, Some(sf), None)
         };
@@ -731,16 +738,7 @@ mod tests {
                 s
             })
             .collect();
-        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
-        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
-        let refs = RoadRefs {
-            brightness: Some(Brightness {
-                median: 0.2,
-                point_sd: 0.02,
-                cell_sd: Some(0.01),
-            }),
-            smoothness: None,
-        };
+        let (ground, seeds, refs) = f.bright_street(&st);
         let sf = f.first_surface(&st, &ground, &seeds, p, refs);
         let road = f.grow_with(&st, &ground, &seeds, p, refs, Some(&sf), None);
         let cells: Vec<usize> = (0..grid.n_cells()).filter(|&c| marking(c)).collect();

@@ -25,6 +25,14 @@ impl ToVehicle {
         let (s, c) = (self.sin, self.cos);
         (c * gx - s * gy, s * gx + c * gy)
     }
+
+    /// Vehicle-frame (levelled) coordinates `(x, y)` in the grid's frame, metres: the inverse
+    /// of [`Self::of`].
+    #[inline]
+    pub fn to_grid(&self, x: f32, y: f32) -> [f32; 2] {
+        let (s, c) = (self.sin, self.cos);
+        [c * x + s * y, c * y - s * x]
+    }
 }
 
 /// Coarse zones, fine grid and the lookups between them (built once per labeller).

@@ -61,8 +61,21 @@ pub struct PreprocessParams {
     /// than this above the road plane of the mount: the ground beside the vehicle that a
     /// low-mounted sensor's lowest beams reach (1.2-1.5 m up, they meet the ground at 2.4-3.2
     /// m); the vehicle's own returns there (mirrors, panels) stand higher. Metres; 0 keeps
-    /// nothing nearer than `min_range_m`. Default 0.25.
+    /// nothing nearer than `min_range_m`. Default 0.25 (set before any run, not tuned: a
+    /// curb's top and a mount a few centimetres off stay under it, a car's sill does not).
     pub near_ground_m: f32,
+}
+
+impl PreprocessParams {
+    /// The nearest horizontal range a kept point can lie at, metres: the range cut, or with
+    /// `near_ground_m` the ego box's side.
+    pub fn nearest_m(&self) -> f32 {
+        if self.near_ground_m > 0.0 {
+            self.min_range_m.min(self.ego_half_width_m)
+        } else {
+            self.min_range_m
+        }
+    }
 }
 
 impl Default for PreprocessParams {

@@ -7,7 +7,7 @@
 
 use super::candidates::Candidates;
 use super::curbs;
-use super::grids::Grids;
+use super::grids::{Grids, ToVehicle};
 use super::ground::GroundCells;
 use super::params::LabelParams;
 use super::preprocess::Levelled;
@@ -99,21 +99,9 @@ pub fn assign(
         }
         unsure_memo[c] == 2
     };
-    // On a grade a large cell's points lie at heights along it (a far cell is metres long,
-    // and a window's scans put their rings at different ranges in it): a point of a road
-    // cell is judged against its cell's road height moved along the fitted surface from
-    // where the cell's ground was seen to the point ([`RoadCells::slope`]).
-    let (sin_yaw, cos_yaw) = lev.yaw.sin_cos();
-    let along_surface = |i: usize, c: usize| -> f32 {
-        if rc.surface.is_none() || !rc.road[c] {
-            return 0.0;
-        }
-        // The point's grid coordinates: its levelled ones turned by the grid's yaw.
-        let (px, py) = (lev.x[i], lev.y[i]);
-        let (gx, gy) = (px * cos_yaw + py * sin_yaw, py * cos_yaw - px * sin_yaw);
-        let [x, y, dx, dy] = rc.slope[c];
-        (gx - x) * dx + (gy - y) * dy
-    };
+    // On a grade a large cell's points lie at heights along it: a road cell's point is judged
+    // against the cell's height moved along the surface to it ([`RoadCells::surface_rise`]).
+    let to_vehicle = ToVehicle::new(lev.yaw);
     let mut labels = vec![UNKNOWN; lev.cell.len()];
     let points = lev
         .cell
@@ -144,7 +132,8 @@ pub fn assign(
         };
         *label = if !is_ground {
             NOT_GROUND
-        } else if (z - along_surface(i, c) - rc.road_h[c]) <= p.road.point_above_m
+        } else if z - rc.surface_rise(c, to_vehicle.to_grid(lev.x[i], lev.y[i])) - rc.road_h[c]
+            <= p.road.point_above_m
             && (rc.road[c] || near_road(i, c))
         {
             ROAD

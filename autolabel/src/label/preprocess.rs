@@ -35,26 +35,32 @@ pub struct Levelled {
     pub yaw: f32,
 }
 
-/// Whether a sensor-frame point nearer than `min_range_m` lies outside the ego box (finite,
-/// within the range limit otherwise): kept where it is ground ([`PreprocessParams::near_ground_m`]).
+/// A sensor-frame point before the range cut: whether it is finite, outside the ego box and
+/// within `max_range_m`, and its squared horizontal range.
 #[inline]
-fn beside(p: &PreprocessParams, x: f32, y: f32, z: f32) -> bool {
+fn admissible(p: &PreprocessParams, x: f32, y: f32, z: f32) -> (bool, f32) {
+    // Non-short-circuit `&` and `|`: no branch, so that loops over points vectorise (a
+    // non-finite coordinate fails the finite test whatever the others give).
     let finite = x.is_finite() & y.is_finite() & z.is_finite();
-    let near = x * x + y * y < p.min_range_m * p.min_range_m;
+    let r2 = x * x + y * y;
     let ego = (x.abs() < p.ego_half_length_m) & (y.abs() < p.ego_half_width_m);
-    finite & near & !ego & (p.near_ground_m > 0.0)
+    (finite & (r2 <= p.max_range_m * p.max_range_m) & !ego, r2)
 }
 
 /// Whether a sensor-frame point passes the range limits and the ego box.
 #[inline]
 pub fn keep(p: &PreprocessParams, x: f32, y: f32, z: f32) -> bool {
-    // Non-short-circuit `&` and `|`: no branch, so that loops over points vectorise (a
-    // non-finite coordinate fails the finite test whatever the others give).
-    let finite = x.is_finite() & y.is_finite() & z.is_finite();
-    let r2 = x * x + y * y;
-    let in_range = (r2 >= p.min_range_m * p.min_range_m) & (r2 <= p.max_range_m * p.max_range_m);
-    let ego = (x.abs() < p.ego_half_length_m) & (y.abs() < p.ego_half_width_m);
-    finite & in_range & !ego
+    let (ok, r2) = admissible(p, x, y, z);
+    ok & (r2 >= p.min_range_m * p.min_range_m)
+}
+
+/// [`keep`], or, nearer than the range cut, ground beside the ego box: `pz` (its height
+/// above the mount's road plane) under [`PreprocessParams::near_ground_m`].
+#[inline]
+fn keep_levelled(p: &PreprocessParams, x: f32, y: f32, z: f32, pz: f32) -> bool {
+    let (ok, r2) = admissible(p, x, y, z);
+    let ground = (p.near_ground_m > 0.0) & (pz < p.near_ground_m);
+    ok & ((r2 >= p.min_range_m * p.min_range_m) | ground)
 }
 
 /// `n` elements (the kept ones unchanged, new ones `x`), for buffers overwritten whole.
@@ -97,7 +103,7 @@ impl Levelled {
             let px = m[0][0] * x + m[0][1] * y + m[0][2] * z;
             let py = m[1][0] * x + m[1][1] * y + m[1][2] * z;
             let pz = m[2][0] * x + m[2][1] * y + m[2][2] * z + h0;
-            let ok = keep(p, x, y, z) | (beside(p, x, y, z) & (pz < p.near_ground_m));
+            let ok = keep_levelled(p, x, y, z, pz);
             *ox = if ok { px } else { 0.0 };
             *oy = if ok { py } else { 0.0 };
             *oz = if ok { pz } else { 0.0 };

@@ -185,6 +185,19 @@ impl RoadCells {
         }
     }
 
+    /// How far the road surface rises from where road cell `c`'s ground was seen to `at` (grid
+    /// frame, metres), by its slope there ([`Self::slope`]); 0 for other cells and without a
+    /// surface. A far cell is metres long, and a window's scans put their rings at different
+    /// ranges in it: on a grade its points lie at heights along it.
+    #[inline]
+    pub fn surface_rise(&self, c: usize, [gx, gy]: [f32; 2]) -> f32 {
+        if self.surface.is_none() || !self.road[c] {
+            return 0.0;
+        }
+        let [x, y, dx, dy] = self.slope[c];
+        (gx - x) * dx + (gy - y) * dy
+    }
+
     /// Whether ground cell `c` is brighter than the seed road by more than the road growth's
     /// intensity bound (another surface: terrain, paving); false without intensity.
     pub fn brighter_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {

@@ -212,16 +212,12 @@ impl FineGrid {
         let z = &p.zones;
         let h = p.mount.height_m.max(0.1);
         let beams = sorted_beams(p);
-        // Inward from the anchor to the range cut in the smallest cells, then outward. Ground
-        // nearer than the cut is kept beside the ego box (`preprocess.near_ground_m`): the
-        // cells then go on inward to the box's side.
-        let pre = &p.preprocess;
-        let cut = if pre.near_ground_m > 0.0 {
-            pre.min_range_m.min(pre.ego_half_width_m)
-        } else {
-            pre.min_range_m
-        };
-        let anchor = z.anchor_m(pre.min_range_m);
+        // Inward from the anchor to the nearest kept point in the smallest cells (the range
+        // cut, or the ego box's side where ground beside it is kept), then outward.
+        let (cut, anchor) = (
+            p.preprocess.nearest_m(),
+            z.anchor_m(p.preprocess.min_range_m),
+        );
         let inward = ((anchor - cut) / z.min_cell_m).ceil() as usize;
         let mut edges: Vec<f32> = (1..=inward.min(4096))
             .rev()
