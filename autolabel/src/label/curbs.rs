@@ -204,7 +204,9 @@ pub struct RoadRefs {
 /// a sidewalk that is flush with the gutter but does not keep falling with the camber) stops
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
 /// relative to it, so its grades and camber are followed at any range, and empty cells are
-/// crossed up to `road.max_gap_cells` in a row (far rings lie several cells apart).
+/// crossed up to `road.max_gap_cells` in a row (far rings lie several cells apart). Along
+/// the vehicle's own `track` (ring to ring), the reference follows up at `road.lane_rise`,
+/// not bounded by the surface: the road's dips and speed ramps, which span its width.
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
     grid: &FineGrid,
@@ -216,6 +218,7 @@ pub fn grow_road(
     refs: RoadRefs,
     surface: Option<&Surface>,
     raised: Option<&[bool]>,
+    track: &[bool],
     road: &mut Vec<bool>,
 ) -> usize {
     let n = grid.n_cells();
@@ -227,7 +230,7 @@ pub fn grow_road(
         stats,
         ground,
     };
-    let bounds = Bounds::new(cells, p, refs, surface, raised);
+    let bounds = Bounds::new(cells, p, refs, surface, raised, track);
     let mut ref_h = vec![0f32; n];
     let mut queue = VecDeque::new();
     for cell in 0..n {
@@ -263,14 +266,14 @@ pub fn grow_road(
                 Step::Stop => {}
                 Step::Bright => bright[b] = true,
                 Step::Cross => cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue),
-                Step::Road { h_b, dh, d } => {
+                Step::Road { h_b, dh, d, rise } => {
                     road[b] = true;
                     let follow = p.roughness.intensity_follow;
                     ref_i[b] = ref_i[a] + follow * (stats[b].mean_i - ref_i[a]);
                     ref_h[b] = if dh < 0.0 {
                         h_b
                     } else {
-                        ref_h[a] + dh.min(bounds.max_rise * d)
+                        ref_h[a] + dh.min(rise * d)
                     };
                     queue.push_back((b as u32, b as u32, 0));
                 }
@@ -313,8 +316,14 @@ enum Step {
     /// Crossed without becoming road (an empty cell, a bright ring across the road).
     Cross,
     /// Road: its height relative to the surface `h_b`, its rise over the reference `dh`
-    /// and its distance from the road cell `d`, metres.
-    Road { h_b: f32, dh: f32, d: f32 },
+    /// and its distance from the road cell `d`, metres, and the fastest rise the reference
+    /// follows there (rise over run).
+    Road {
+        h_b: f32,
+        dh: f32,
+        d: f32,
+        rise: f32,
+    },
 }
 
 /// The cells a growth runs over: the grid, where each cell's ground was seen, its
@@ -339,6 +348,8 @@ struct Bounds<'a> {
     sh: Vec<f32>,
     /// Fastest rise followed, rise over run.
     max_rise: f32,
+    /// Whether each cell lies on the vehicle's own track (`road.lane_rise`).
+    track: &'a [bool],
 }
 
 impl<'a> Bounds<'a> {
@@ -348,6 +359,7 @@ impl<'a> Bounds<'a> {
         refs: RoadRefs,
         surface: Option<&Surface>,
         raised: Option<&'a [bool]>,
+        track: &'a [bool],
     ) -> Self {
         let Cells {
             grid,
@@ -387,6 +399,7 @@ impl<'a> Bounds<'a> {
             raised,
             sh,
             max_rise,
+            track,
         }
     }
 
@@ -398,6 +411,13 @@ impl<'a> Bounds<'a> {
         } else {
             z
         }
+    }
+
+    /// Whether the step from cell `e` to cell `b` runs along the vehicle's track: both on it,
+    /// in the same sector (the next ring).
+    fn on_track(&self, e: usize, b: usize) -> bool {
+        let ns = self.cells.grid.sectors as usize;
+        b % ns == e % ns && self.track[b] && self.track[e]
     }
 
     /// Neighbour `b` of road cell `e`, whose references (height `ref_h`, intensity
@@ -428,7 +448,9 @@ impl<'a> Bounds<'a> {
         let d = centre_distance(centres, a, b);
         let h_b = self.level(b);
         let dh = h_b - ref_h;
-        let max_rise = self.max_rise;
+        // Along the track, ring to ring, the road's own dips and ramps are followed.
+        let along = c.lane_rise > 0.0 && self.on_track(e, b);
+        let max_rise = if along { c.lane_rise } else { self.max_rise };
         if dh > c.rise_tol_m + max_rise * d.min(SLOPE_RUN_M)
             || -dh > p.curbs.min_step_m + max_rise * d.min(SLOPE_RUN_M)
         {
@@ -437,7 +459,7 @@ impl<'a> Bounds<'a> {
         if self.raised.is_some_and(|r| r[b]) {
             return Step::Stop;
         }
-        if self.surface && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
+        if self.surface && !along && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
             return Step::Stop;
         }
         let brighter = (self.refs.brightness)
@@ -448,7 +470,12 @@ impl<'a> Bounds<'a> {
             }
             return Step::Bright;
         }
-        Step::Road { h_b, dh, d }
+        Step::Road {
+            h_b,
+            dh,
+            d,
+            rise: max_rise,
+        }
     }
 }
 
@@ -493,6 +520,8 @@ mod tests {
         p: LabelParams,
         grid: FineGrid,
         cen: Vec<[f32; 2]>,
+        /// The vehicle's track (`road.seed_core_m` of its axis).
+        track: Vec<bool>,
     }
 
     impl Fixture {
@@ -502,8 +531,17 @@ mod tests {
             let cen = (0..grid.n_cells())
                 .map(|c| grid.centre_xy(c))
                 .map(|(x, y)| [x, y])
+                .collect::<Vec<_>>();
+            let track = cen
+                .iter()
+                .map(|&[_, y]| y.abs() <= p.road.seed_core_m)
                 .collect();
-            Self { p, grid, cen }
+            Self {
+                p,
+                grid,
+                cen,
+                track,
+            }
         }
 
         /// Each cell's statistics from its centre range, its radial size and its centre.
@@ -560,8 +598,10 @@ mod tests {
             raised: Option<&[bool]>,
         ) -> Vec<bool> {
             let mut road = Vec::new();
-            let (g, c) = (&self.grid, &self.cen);
-            grow_road(g, c, st, ground, seeds, p, refs, surface, raised, &mut road);
+            let (g, c, t) = (&self.grid, &self.cen, &self.track);
+            grow_road(
+                g, c, st, ground, seeds, p, refs, surface, raised, t, &mut road,
+            );
             road
         }
 
@@ -643,6 +683,48 @@ mod tests {
             }
         }
         assert!(road[at(10.0, 3.5)]);
+    }
+
+    #[test]
+    fn the_growth_follows_a_dip_across_the_road_and_not_a_kerb_beside_it() {
+        // A flat road (|y| < 4 m) with a dip 0.2 m deep over x in 8..16 m (a cosine: its
+        // climb out rises 7.9 % at the steepest) and sidewalks 12 cm up beyond |y| = 4 m that
+        // follow the dip. The first growth follows the dip along the vehicle's track and
+        // reaches the road beyond it; with `road.lane_rise` 0 it stops at the climb. No
+        // sidewalk cell is road either way.
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
+        let dip = |x: f32| {
+            if (8.0..16.0).contains(&x) {
+                -0.1 * (1.0 - (std::f32::consts::TAU * (x - 8.0) / 8.0).cos())
+            } else {
+                0.0
+            }
+        };
+        let st = f.stats(|_, _, [x, y]| {
+            let kerb = if y.abs() > 4.0 { 0.12 } else { 0.0 };
+            CellStats::level(dip(x) + kerb, 10, 0.005)
+        });
+        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 7.0).collect();
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
+        let beyond =
+            |road: &[bool]| f.count(road, |[x, y]| (18.0..30.0).contains(&x) && y.abs() < 3.5);
+        let sidewalk = |road: &[bool]| f.count(road, |[_, y]| y.abs() > 4.2);
+        let road = f.grow(&st, &ground, &seeds, p, None, None);
+        let all = f.count(&vec![true; grid.n_cells()], |[x, y]| {
+            (18.0..30.0).contains(&x) && y.abs() < 3.5
+        });
+        assert!(
+            beyond(&road) * 10 >= all * 9,
+            "beyond the dip {} of {all}",
+            beyond(&road)
+        );
+        assert_eq!(sidewalk(&road), 0);
+        let mut flat_only = p.clone();
+        flat_only.road.lane_rise = 0.0;
+        let road = f.grow(&st, &ground, &seeds, &flat_only, None, None);
+        assert_eq!(beyond(&road), 0);
+        assert_eq!(sidewalk(&road), 0);
     }
 
     #[test]

@@ -111,6 +111,8 @@ impl RoadCells {
             smoothness: seed_smoothness(gc, &self.seeds, p),
         };
         self.refs = refs;
+        let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
+        let track = LaneStrip::new(centres, lev.yaw, p.road.seed_core_m);
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(
                 &g.fine,
@@ -122,6 +124,7 @@ impl RoadCells {
                 refs,
                 surface,
                 raised,
+                track.inside(),
                 road,
             )
         };
@@ -140,7 +143,6 @@ impl RoadCells {
             let raised = self.raised.as_deref();
             grow(Some(sf), raised, &mut road);
             if let Some(first) = first {
-                let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
                 let regrow = |s: &Surface, road: &mut Vec<bool>| {
                     grow(Some(s), raised, road);
                 };
