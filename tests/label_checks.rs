@@ -280,3 +280,40 @@ fn a_low_sensors_ground_beside_the_vehicle_is_labelled() {
         as_road(&on)
     );
 }
+
+#[test]
+fn a_raised_cell_beside_the_road_lends_none_of_its_points_to_the_road() {
+    // Urban, HDL-64E, tuning seed 101, intensity all zero (the raised-cell test is on): a
+    // raised cell (a sidewalk behind a lowered kerb) next to a road cell holds points at the
+    // road's height (within `road.point_above_m` of the road cell's), which the edge rule
+    // (`road.edge_reach_m`) once labelled road (measured: 106 such points, 102 of them road
+    // before the rule left raised cells out); none of a raised cell's points is road.
+    let scene = family_scene("urban", 101, "hdl-64e", 1, true);
+    let s = simulate::lidar::scan(&scene, 0);
+    let p = presets::preset("hdl-64e").unwrap();
+    let (r, ins) = Labeller::new(p.clone()).unwrap().inspect(&s.cloud).unwrap();
+    assert!(!ins.raised.is_empty(), "the raised-cell test is off");
+    let grid = autolabel::label::zones::FineGrid::new(&p);
+    let mut nb = [0usize; 8];
+    let (mut at_road_height, mut as_road) = (0, 0);
+    for i in 0..s.cloud.len() {
+        let c = ins.cell[i] as usize;
+        if ins.cell[i] == u32::MAX || !ins.raised[c] || ins.road[c] {
+            continue;
+        }
+        as_road += usize::from(r.labels[i] == 40);
+        let k = autolabel::label::region_grow::neighbours(&grid, c, &mut nb);
+        let low = nb[..k]
+            .iter()
+            .any(|&m| ins.road[m] && ins.z[i] - ins.cells[m].mean_z <= p.road.point_above_m);
+        at_road_height += usize::from(low);
+    }
+    eprintln!(
+        "points of raised cells next to the road at its height: {at_road_height}, road {as_road}"
+    );
+    assert!(
+        at_road_height > 100,
+        "{at_road_height} points at the road's height"
+    );
+    assert_eq!(as_road, 0);
+}

@@ -438,8 +438,14 @@ fn a_road_climbing_out_of_a_sag_is_followed_by_the_lane_refit() {
     let (track_climb, track_side) = shares(0, LabelParams::default().road.lane_rise);
     assert!(on_climb > 0.9, "climb as road with refits {on_climb:.3}");
     assert!(off_climb < 0.8, "climb as road without {off_climb:.3}");
-    assert!(track_climb > 0.9, "climb as road along the track {track_climb:.3}");
+    assert!(
+        track_climb > 0.9,
+        "climb as road along the track {track_climb:.3}"
+    );
     assert!(off_side < 0.02, "sidewalk as road without {off_side:.3}");
     assert!(on_side < 0.02, "sidewalk as road {on_side:.3}");
-    assert!(track_side < 0.02, "sidewalk as road along the track {track_side:.3}");
+    assert!(
+        track_side < 0.02,
+        "sidewalk as road along the track {track_side:.3}"
+    );
 }

@@ -273,6 +273,7 @@ impl Labeller {
             seeds: s.road.seeds.clone(),
             road: s.road.road.clone(),
             curb: s.road.curb.clone(),
+            raised: s.road.raised.clone().unwrap_or_default(),
             surface: s.road.surface.clone(),
         });
         let planes = std::mem::take(&mut s.cand.planes);

@@ -86,6 +86,8 @@ pub struct Inspection {
     pub road: Vec<bool>,
     /// Cells next to a curb-sized step.
     pub curb: Vec<bool>,
+    /// Cells raised above nearby smooth ground (empty with the test off).
+    pub raised: Vec<bool>,
     /// The fitted road surface, when there is one.
     pub surface: Option<super::surface::Surface>,
 }
@@ -101,6 +103,7 @@ impl Inspection {
             seeds: Vec::new(),
             road: Vec::new(),
             curb: Vec::new(),
+            raised: Vec::new(),
             surface: None,
         }
     }

@@ -200,6 +200,11 @@ impl RoadCells {
         (gx - x) * dx + (gy - y) * dy
     }
 
+    /// Whether cell `c` is raised above nearby smooth ground (false with the test off).
+    pub fn is_raised(&self, c: usize) -> bool {
+        self.raised.as_ref().is_some_and(|r| r[c])
+    }
+
     /// Whether ground cell `c` is brighter than the seed road by more than the road growth's
     /// intensity bound (another surface: terrain, paving); false without intensity.
     pub fn brighter_than_road(&self, gc: &GroundCells, c: usize, p: &LabelParams) -> bool {
