@@ -410,21 +410,18 @@ fn street_out_of_a_sag() -> (PointCloud, Vec<bool>, Vec<bool>) {
     (cloud, road, side)
 }
 
-/// The road beyond the sag's climb is road with the surface refitted along the lane
-/// (`surface.refits`) or with the climb followed along the vehicle's track
-/// (`road.lane_rise`); with neither, the surface fitted to the first growth runs on flat and
-/// the climb leaves its tolerance. The sidewalks stay other ground in every case.
-/// (Measured, without the track's rise: road at 14-30 m labelled road 66.0 % without the
-/// refits, 97.8 % with them; the growth without them stops within the climb, at 0.40-0.46 m
-/// of climb it reaches 65-66 %, at 0.48 m 0.8 % against 96.6 % with them; beyond 0.5 m the
-/// refits too reach only 53-60 %. With the track's rise and no refits: 98.6 %.)
+/// The road beyond the sag's climb is road only with the surface refitted along the lane
+/// (`surface.refits`): fitted to the first growth alone, the surface runs on flat and the
+/// climb leaves its tolerance. The sidewalks stay other ground either way. (Measured: road
+/// at 14-30 m labelled road 66.0 % without the refits, 97.8 % with them; the growth without
+/// them stops within the climb, at 0.40-0.46 m of climb it reaches 65-66 %, at 0.48 m 0.8
+/// % against 96.6 % with them; beyond 0.5 m the refits too reach only 53-60 %.)
 #[test]
 fn a_road_climbing_out_of_a_sag_is_followed_by_the_lane_refit() {
     let (cloud, road, side) = street_out_of_a_sag();
-    let shares = |refits: u32, lane_rise: f32| {
+    let shares = |refits: u32| {
         let mut p = LabelParams::default();
         p.surface.refits = refits;
-        p.road.lane_rise = lane_rise;
         let labels = Labeller::new(p).unwrap().label(&cloud).unwrap().labels;
         let share = |want: &dyn Fn(usize) -> bool, ok: u16| {
             let idx: Vec<usize> = (0..labels.len()).filter(|&i| want(i)).collect();
@@ -433,19 +430,10 @@ fn a_road_climbing_out_of_a_sag_is_followed_by_the_lane_refit() {
         let climb = |i: usize| road[i] && (14.0..30.0).contains(&cloud.x[i]);
         (share(&climb, 40), share(&|i| side[i], 40))
     };
-    let (off_climb, off_side) = shares(0, 0.0);
-    let (on_climb, on_side) = shares(3, 0.0);
-    let (track_climb, track_side) = shares(0, LabelParams::default().road.lane_rise);
+    let (off_climb, off_side) = shares(0);
+    let (on_climb, on_side) = shares(3);
     assert!(on_climb > 0.9, "climb as road with refits {on_climb:.3}");
     assert!(off_climb < 0.8, "climb as road without {off_climb:.3}");
-    assert!(
-        track_climb > 0.9,
-        "climb as road along the track {track_climb:.3}"
-    );
     assert!(off_side < 0.02, "sidewalk as road without {off_side:.3}");
     assert!(on_side < 0.02, "sidewalk as road {on_side:.3}");
-    assert!(
-        track_side < 0.02,
-        "sidewalk as road along the track {track_side:.3}"
-    );
 }

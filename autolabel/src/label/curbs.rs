@@ -16,6 +16,7 @@ use super::region_grow::{centre_distance, neighbours};
 use super::roughness::CellStats;
 use super::smoothness::Smoothness;
 use super::surface::Surface;
+use super::track::Track;
 use super::zones::FineGrid;
 use std::collections::VecDeque;
 
@@ -205,8 +206,9 @@ pub struct RoadRefs {
 /// the road, while grades and camber are followed. With a `surface`, heights are taken
 /// relative to it, so its grades and camber are followed at any range, and empty cells are
 /// crossed up to `road.max_gap_cells` in a row (far rings lie several cells apart). Along
-/// the vehicle's own `track` (ring to ring), the reference follows up at `road.lane_rise`,
-/// not bounded by the surface: the road's dips and speed ramps, which span its width.
+/// the vehicle's own `track` (ring to ring, where its other side rises alike), the reference
+/// follows up at `road.lane_rise`, not bounded by the surface: the road's dips and speed
+/// ramps, which span its width.
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
     grid: &FineGrid,
@@ -218,7 +220,7 @@ pub fn grow_road(
     refs: RoadRefs,
     surface: Option<&Surface>,
     raised: Option<&[bool]>,
-    track: &[bool],
+    track: &Track,
     road: &mut Vec<bool>,
 ) -> usize {
     let n = grid.n_cells();
@@ -348,8 +350,8 @@ struct Bounds<'a> {
     sh: Vec<f32>,
     /// Fastest rise followed, rise over run.
     max_rise: f32,
-    /// Whether each cell lies on the vehicle's own track (`road.lane_rise`).
-    track: &'a [bool],
+    /// The vehicle's own track (`road.lane_rise`).
+    track: &'a Track,
 }
 
 impl<'a> Bounds<'a> {
@@ -359,7 +361,7 @@ impl<'a> Bounds<'a> {
         refs: RoadRefs,
         surface: Option<&Surface>,
         raised: Option<&'a [bool]>,
-        track: &'a [bool],
+        track: &'a Track,
     ) -> Self {
         let Cells {
             grid,
@@ -413,11 +415,26 @@ impl<'a> Bounds<'a> {
         }
     }
 
-    /// Whether the step from cell `e` to cell `b` runs along the vehicle's track: both on it,
-    /// in the same sector (the next ring).
-    fn on_track(&self, e: usize, b: usize) -> bool {
-        let ns = self.cells.grid.sectors as usize;
-        b % ns == e % ns && self.track[b] && self.track[e]
+    /// Whether the step from cell `e` to cell `b`, whose reference is road cell `a`, follows
+    /// the road's own rise along the vehicle's track: `e` and `b` on it, in the same sector
+    /// (the next ring), and the track's other side rising with it (the mirrors of `a` and `b`
+    /// across the axis, ground, differ in height as `a` and `b` do, within
+    /// `road.rise_tol_m`): a dip or a ramp spans the road, a kerb beside the track does not.
+    fn along_track(&self, e: usize, a: usize, b: usize) -> bool {
+        let (t, ns) = (self.track, self.cells.grid.sectors as usize);
+        if self.p.road.lane_rise <= 0.0 || b % ns != e % ns || !t.on[b] || !t.on[e] {
+            return false;
+        }
+        let (Some(ma), Some(mb)) = (t.mirror_of(a), t.mirror_of(b)) else {
+            return false;
+        };
+        let seen = |c: usize| self.cells.ground[c] && self.cells.stats[c].n_ground > 0;
+        if !(seen(ma) && seen(mb)) {
+            return false;
+        }
+        let rise = self.level(b) - self.level(a);
+        let mirrored = self.level(mb) - self.level(ma);
+        (rise - mirrored).abs() <= self.p.road.rise_tol_m
     }
 
     /// Neighbour `b` of road cell `e`, whose references (height `ref_h`, intensity
@@ -449,7 +466,7 @@ impl<'a> Bounds<'a> {
         let h_b = self.level(b);
         let dh = h_b - ref_h;
         // Along the track, ring to ring, the road's own dips and ramps are followed.
-        let along = c.lane_rise > 0.0 && self.on_track(e, b);
+        let along = self.along_track(e, a, b);
         let max_rise = if along { c.lane_rise } else { self.max_rise };
         if dh > c.rise_tol_m + max_rise * d.min(SLOPE_RUN_M)
             || -dh > p.curbs.min_step_m + max_rise * d.min(SLOPE_RUN_M)
@@ -521,7 +538,7 @@ mod tests {
         grid: FineGrid,
         cen: Vec<[f32; 2]>,
         /// The vehicle's track (`road.seed_core_m` of its axis).
-        track: Vec<bool>,
+        track: Track,
     }
 
     impl Fixture {
@@ -532,10 +549,8 @@ mod tests {
                 .map(|c| grid.centre_xy(c))
                 .map(|(x, y)| [x, y])
                 .collect::<Vec<_>>();
-            let track = cen
-                .iter()
-                .map(|&[_, y]| y.abs() <= p.road.seed_core_m)
-                .collect();
+            let (half, reach) = (p.road.seed_core_m, p.road.seed_max_range_m);
+            let track = Track::new(&grid, &cen, 0.0, half, reach);
             Self {
                 p,
                 grid,
@@ -687,16 +702,16 @@ mod tests {
 
     #[test]
     fn the_growth_follows_a_dip_across_the_road_and_not_a_kerb_beside_it() {
-        // A flat road (|y| < 4 m) with a dip 0.2 m deep over x in 8..16 m (a cosine: its
-        // climb out rises 7.9 % at the steepest) and sidewalks 12 cm up beyond |y| = 4 m that
-        // follow the dip. The first growth follows the dip along the vehicle's track and
-        // reaches the road beyond it; with `road.lane_rise` 0 it stops at the climb. No
-        // sidewalk cell is road either way.
+        // A flat road (|y| < 4 m) with a dip 0.2 m deep over x in 4..12 m (a cosine: its
+        // climb out rises 7.9 % at the steepest, within the track's reach) and sidewalks 12 cm
+        // up beyond |y| = 4 m that follow the dip. The first growth follows the dip along the
+        // vehicle's track and reaches the road beyond it; with `road.lane_rise` 0 it stops at
+        // the climb. No sidewalk cell is road either way.
         let f = Fixture::new();
         let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
         let dip = |x: f32| {
-            if (8.0..16.0).contains(&x) {
-                -0.1 * (1.0 - (std::f32::consts::TAU * (x - 8.0) / 8.0).cos())
+            if (4.0..12.0).contains(&x) {
+                -0.1 * (1.0 - (std::f32::consts::TAU * (x - 4.0) / 8.0).cos())
             } else {
                 0.0
             }
@@ -708,11 +723,11 @@ mod tests {
         let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 7.0).collect();
         let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
         let beyond =
-            |road: &[bool]| f.count(road, |[x, y]| (18.0..30.0).contains(&x) && y.abs() < 3.5);
+            |road: &[bool]| f.count(road, |[x, y]| (14.0..30.0).contains(&x) && y.abs() < 3.5);
         let sidewalk = |road: &[bool]| f.count(road, |[_, y]| y.abs() > 4.2);
         let road = f.grow(&st, &ground, &seeds, p, None, None);
         let all = f.count(&vec![true; grid.n_cells()], |[x, y]| {
-            (18.0..30.0).contains(&x) && y.abs() < 3.5
+            (14.0..30.0).contains(&x) && y.abs() < 3.5
         });
         assert!(
             beyond(&road) * 10 >= all * 9,

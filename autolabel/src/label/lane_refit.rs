@@ -38,11 +38,6 @@ impl LaneStrip {
         Self { along, inside }
     }
 
-    /// Whether each cell lies within the strip.
-    pub fn inside(&self) -> &[bool] {
-        &self.inside
-    }
-
     /// The least and greatest position along the axis of the strip's cells in `set`,
     /// metres (the vehicle's own position, 0, included).
     fn reach(&self, set: &[bool]) -> (f32, f32) {

@@ -46,6 +46,7 @@ pub mod seeds;
 pub mod segmenter;
 pub mod smoothness;
 pub mod surface;
+pub mod track;
 pub mod tune;
 pub mod walls;
 pub mod zones;
@@ -273,7 +274,6 @@ impl Labeller {
             seeds: s.road.seeds.clone(),
             road: s.road.road.clone(),
             curb: s.road.curb.clone(),
-            raised: s.road.raised.clone().unwrap_or_default(),
             surface: s.road.surface.clone(),
         });
         let planes = std::mem::take(&mut s.cand.planes);

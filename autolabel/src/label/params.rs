@@ -407,14 +407,16 @@ pub struct RoadParams {
     pub max_rise: f32,
     /// A road cell lies at most this above the road's reference height, metres. Default 0.015.
     pub rise_tol_m: f32,
-    /// Fastest rise followed along the vehicle's own track (within `seed_core_m` of its
-    /// axis), from ring to ring of one sector, rise over run; elsewhere `max_rise` (and the
-    /// surface's bounds) hold. Dips and speed ramps run across the whole road and its slope
-    /// changes along it, while the track has no kerb beside it: past a dip the growth
-    /// otherwise stopped at its climb across the whole road (simulated tuning seed 103, every
-    /// family and sensor: 10-15 m road recall 35-58 %). Default 0.12: the steepest dips and
-    /// ramps of the simulated roads (height x pi / length: 0.3 m over 8 m); on the tuning
-    /// seeds 0.08 / 0.12 / 0.16 give 23 / 24 / 24 rows at or above road F1 93. 0: `max_rise`.
+    /// Fastest rise followed along the vehicle's own track ([`super::track`]: within
+    /// `seed_core_m` of its axis and `seed_max_range_m` ahead or behind), from ring to ring
+    /// of one sector, where the track's other side rises alike, rise over run; elsewhere
+    /// `max_rise` (and the surface's bounds) hold. Dips and speed ramps run across the whole
+    /// road and its slope changes along it, while the track has no kerb beside it: past a
+    /// dip the growth otherwise stopped at its climb across the whole road (simulated tuning
+    /// seed 103, every family and sensor: 10-15 m road recall 35-58 %). Default 0.12: the
+    /// steepest dips and ramps of the simulated roads (height x pi / length: 0.3 m over 8 m);
+    /// on the tuning seeds 0.08 / 0.12 / 0.16 give 23 / 24 / 24 rows at or above road F1 93
+    /// (docs/protocol.md). 0: `max_rise`.
     pub lane_rise: f32,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,

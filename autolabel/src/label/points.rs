@@ -79,11 +79,7 @@ pub fn assign(
     };
     // A point of a ground cell next to the road takes the road's height (the road's edge
     // crosses cells), but only within `road.edge_reach_m` of a road cell: a large far cell
-    // is not road across its whole extent because its neighbour is. A raised cell (ground
-    // standing above nearby smooth ground: a sidewalk behind a lowered kerb) takes it not at
-    // all: its points at the road's height are the flush part of the sidewalk, not road
-    // (simulated tuning seeds, without intensity: sidewalk labelled road 6.0 -> 5.8 %, road
-    // F1 level).
+    // is not road across its whole extent because its neighbour is.
     let reach_m = p.road.edge_reach_m;
     let near_road = |i: usize, c: usize| {
         if reach_m <= 0.0 {
@@ -138,7 +134,7 @@ pub fn assign(
             NOT_GROUND
         } else if z - rc.surface_rise(c, to_vehicle.to_grid(lev.x[i], lev.y[i])) - rc.road_h[c]
             <= p.road.point_above_m
-            && (rc.road[c] || (near_road(i, c) && !rc.is_raised(c)))
+            && (rc.road[c] || near_road(i, c))
         {
             ROAD
         } else if unsure(c) {

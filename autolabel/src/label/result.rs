@@ -86,8 +86,6 @@ pub struct Inspection {
     pub road: Vec<bool>,
     /// Cells next to a curb-sized step.
     pub curb: Vec<bool>,
-    /// Cells raised above nearby smooth ground (empty with the test off).
-    pub raised: Vec<bool>,
     /// The fitted road surface, when there is one.
     pub surface: Option<super::surface::Surface>,
 }
@@ -103,7 +101,6 @@ impl Inspection {
             seeds: Vec::new(),
             road: Vec::new(),
             curb: Vec::new(),
-            raised: Vec::new(),
             surface: None,
         }
     }

@@ -18,6 +18,7 @@ use super::roughness::CellStats;
 use super::seeds;
 use super::smoothness::Smoothness;
 use super::surface::{self, Surface};
+use super::track::Track;
 use super::zones::FineGrid;
 
 /// Cells radially shorter than this take no slope of the surface ([`RoadCells::slope`]): a
@@ -112,7 +113,8 @@ impl RoadCells {
         };
         self.refs = refs;
         let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
-        let track = LaneStrip::new(centres, lev.yaw, p.road.seed_core_m);
+        let (half, reach) = (p.road.seed_core_m, p.road.seed_max_range_m);
+        let track = Track::new(&g.fine, centres, lev.yaw, half, reach);
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(
                 &g.fine,
@@ -124,7 +126,7 @@ impl RoadCells {
                 refs,
                 surface,
                 raised,
-                track.inside(),
+                &track,
                 road,
             )
         };

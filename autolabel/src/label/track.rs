@@ -1,0 +1,84 @@
+//! The vehicle's track: the fine cells within `road.seed_core_m` of the vehicle's axis (where
+//! its wheels run) and within `road.seed_max_range_m` ahead or behind (as far as the seed
+//! strip may reach: farther, a straight track leaves a curving road), and each cell's mirror
+//! image across the axis. Along the track the road
+//! growth follows the road's own dips and ramps (`road.lane_rise`, [`super::curbs`]): a dip or
+//! a speed ramp spans the road's width, so the track's two sides rise together, while a kerb
+//! that the track reaches (the vehicle close to it, or the road curving away from the
+//! straight track) rises on one side alone.
+
+use super::grids::ToVehicle;
+use super::zones::FineGrid;
+
+/// The track over the fine grid's cells.
+#[derive(Debug, Clone, Default)]
+pub struct Track {
+    /// Whether each cell's centre lies within the track's half width of the axis.
+    pub on: Vec<bool>,
+    /// The cell at each cell's centre mirrored across the axis (`u32::MAX`: off the grid).
+    pub mirror: Vec<u32>,
+}
+
+impl Track {
+    /// The track of half width `half_m` and reach `reach_m` ahead and behind (metres) over
+    /// `grid`, whose cell centres are `centres` (grid frame) and whose axes lie at `grid_yaw`
+    /// (radians) from the vehicle's.
+    pub fn new(
+        grid: &FineGrid,
+        centres: &[[f32; 2]],
+        grid_yaw: f32,
+        half_m: f32,
+        reach_m: f32,
+    ) -> Self {
+        let to_vehicle = ToVehicle::new(grid_yaw);
+        let (on, mirror) = centres
+            .iter()
+            .map(|&c| {
+                let (x, y) = to_vehicle.of(c);
+                let [gx, gy] = to_vehicle.to_grid(x, -y);
+                let az = gy.atan2(gx).rem_euclid(std::f32::consts::TAU);
+                let on = y.abs() <= half_m && x.abs() <= reach_m;
+                (on, grid.cell(gx.hypot(gy), az))
+            })
+            .unzip();
+        Self { on, mirror }
+    }
+
+    /// The mirror of cell `c`, if it is on the grid.
+    pub fn mirror_of(&self, c: usize) -> Option<usize> {
+        let m = self.mirror[c];
+        (m != u32::MAX).then_some(m as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::label::LabelParams;
+
+    #[test]
+    fn a_cells_mirror_lies_across_the_vehicles_axis() {
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let centres: Vec<[f32; 2]> = (0..grid.n_cells())
+            .map(|c| grid.centre_xy(c))
+            .map(|(x, y)| [x, y])
+            .collect();
+        let at = |x: f32, y: f32| {
+            let az = y.atan2(x).rem_euclid(std::f32::consts::TAU);
+            grid.cell(x.hypot(y), az) as usize
+        };
+        // Grid aligned with the vehicle: the cell at (10, 0.6) mirrors to the one at
+        // (10, -0.6); the track of half width 1 m and reach 15 m holds both, not the cells at
+        // (10, 1.5) and (20, 0).
+        let t = Track::new(&grid, &centres, 0.0, 1.0, 15.0);
+        let (a, b) = (at(10.0, 0.6), at(10.0, -0.6));
+        assert_eq!(t.mirror_of(a), Some(b));
+        assert!(t.on[a] && t.on[b] && !t.on[at(10.0, 1.5)] && !t.on[at(20.0, 0.0)]);
+        // A grid turned by 90 degrees: vehicle (x, y) lies at grid (y, -x) (the inverse of
+        // ToVehicle::of), so vehicle (10, +-0.6) lie at grid (+-0.6, -10).
+        let q = std::f32::consts::FRAC_PI_2;
+        let t = Track::new(&grid, &centres, q, 1.0, 15.0);
+        assert_eq!(t.mirror_of(at(0.6, -10.0)), Some(at(-0.6, -10.0)));
+    }
+}
