@@ -15,7 +15,8 @@ use super::zones::FineGrid;
 pub struct Track {
     /// Whether each cell's centre lies within the track's half width of the axis.
     pub on: Vec<bool>,
-    /// The cell at each cell's centre mirrored across the axis (`u32::MAX`: off the grid).
+    /// The cell at each track cell's centre mirrored across the axis (`u32::MAX`: off the
+    /// track, or off the grid).
     pub mirror: Vec<u32>,
 }
 
@@ -31,20 +32,24 @@ impl Track {
         reach_m: f32,
     ) -> Self {
         let to_vehicle = ToVehicle::new(grid_yaw);
+        // The mirror is needed on the track only (a few hundred cells of the grid's tens of
+        // thousands).
         let (on, mirror) = centres
             .iter()
             .map(|&c| {
                 let (x, y) = to_vehicle.of(c);
+                if y.abs() > half_m || x.abs() > reach_m {
+                    return (false, u32::MAX);
+                }
                 let [gx, gy] = to_vehicle.to_grid(x, -y);
                 let az = gy.atan2(gx).rem_euclid(std::f32::consts::TAU);
-                let on = y.abs() <= half_m && x.abs() <= reach_m;
-                (on, grid.cell(gx.hypot(gy), az))
+                (true, grid.cell(gx.hypot(gy), az))
             })
             .unzip();
         Self { on, mirror }
     }
 
-    /// The mirror of cell `c`, if it is on the grid.
+    /// The mirror of cell `c`, if `c` is on the track and its mirror on the grid.
     pub fn mirror_of(&self, c: usize) -> Option<usize> {
         let m = self.mirror[c];
         (m != u32::MAX).then_some(m as usize)
