@@ -53,6 +53,31 @@ fn highway(root: &Path, seed: &str, sensor: &str, frames: &str, moving: &str) ->
     root.join("sequences/00")
 }
 
+/// `label` on `seq` with `sensor`, scan by scan into `root/single` and with `--accumulate 2`
+/// into `root/acc`: the two folders and the second run's output.
+fn label_single_and_window(root: &Path, seq: &Path, sensor: &str) -> (PathBuf, PathBuf, String) {
+    let (single, acc) = (root.join("single"), root.join("acc"));
+    ok(&run(&[
+        "label",
+        s(seq),
+        "--out",
+        s(&single),
+        "--sensor",
+        sensor,
+    ]));
+    let out = ok(&run(&[
+        "label",
+        s(seq),
+        "--out",
+        s(&acc),
+        "--sensor",
+        sensor,
+        "--accumulate",
+        "2",
+    ]));
+    (single, acc, out)
+}
+
 /// A 5-frame VLP-16 highway drive with 8 moving cars per 100 m.
 fn drive(root: &Path) -> PathBuf {
     highway(root, "100", "vlp-16", "5", "8")
@@ -62,25 +87,7 @@ fn drive(root: &Path) -> PathBuf {
 fn accumulate_labels_every_scan_with_its_neighbours() {
     let t = tempfile::tempdir().unwrap();
     let seq = drive(t.path());
-    let (single, acc) = (t.path().join("single"), t.path().join("acc"));
-    ok(&run(&[
-        "label",
-        s(&seq),
-        "--out",
-        s(&single),
-        "--sensor",
-        "vlp-16",
-    ]));
-    let out = ok(&run(&[
-        "label",
-        s(&seq),
-        "--out",
-        s(&acc),
-        "--sensor",
-        "vlp-16",
-        "--accumulate",
-        "2",
-    ]));
+    let (single, acc, out) = label_single_and_window(t.path(), &seq, "vlp-16");
     assert!(out.contains("labelled 5 frames"), "{out}");
     let config = std::fs::read_to_string(acc.join("config.toml")).unwrap();
     assert!(
@@ -478,25 +485,7 @@ fn a_windows_far_road_on_a_grade_is_judged_along_the_surface() {
     // 40-80 m (single scan 98.6 %); judged along the fitted surface, 97.6 %.
     let t = tempfile::tempdir().unwrap();
     let seq = highway(t.path(), "104", "hdl-64e", "5", "0");
-    let (single, acc) = (t.path().join("single"), t.path().join("acc"));
-    ok(&run(&[
-        "label",
-        s(&seq),
-        "--out",
-        s(&single),
-        "--sensor",
-        "hdl-64e",
-    ]));
-    ok(&run(&[
-        "label",
-        s(&seq),
-        "--out",
-        s(&acc),
-        "--sensor",
-        "hdl-64e",
-        "--accumulate",
-        "2",
-    ]));
+    let (single, acc, _) = label_single_and_window(t.path(), &seq, "hdl-64e");
     let (n, r_single) = far_road_recall(&seq, &single);
     let (_, r_acc) = far_road_recall(&seq, &acc);
     assert!(n > 500, "{n} far road points");

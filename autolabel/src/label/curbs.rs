@@ -674,12 +674,7 @@ mod tests {
             with_intensity: false,
         };
         raised_cells(grid, &st, &ground, &p.roughness, &rp, &mut raised);
-        let at = |x: f32, y: f32| {
-            grid.cell(
-                (x * x + y * y).sqrt(),
-                y.atan2(x).rem_euclid(std::f32::consts::TAU),
-            ) as usize
-        };
+        let at = |x: f32, y: f32| grid.cell_at(x, y) as usize;
         // Sidewalk right behind the ramp (y = 5.3 m) and beside it: raised.
         assert!(raised[at(10.0, 5.3)]);
         assert!(raised[at(12.0, 4.6)]);
@@ -740,6 +735,32 @@ mod tests {
         let road = f.grow(&st, &ground, &seeds, &flat_only, None, None);
         assert_eq!(beyond(&road), 0);
         assert_eq!(sidewalk(&road), 0);
+    }
+
+    #[test]
+    fn the_track_follows_no_rise_that_its_other_side_lacks() {
+        // A flat road whose right edge runs into the vehicle's track: beyond x = 6 m the
+        // ground at y in -1.0..-0.6 m (inside the 1 m track) climbs at 8 % (a ramp, a
+        // sidewalk the straight track meets on a curve), while its mirror across the axis
+        // stays flat. The rise is the track's one side alone, so the growth follows it at
+        // `road.max_rise` only and stops within the ramp. (Measured with the mirror test
+        // off: 17 of the 17 ramp cells at 9-15 m road.)
+        let f = Fixture::new();
+        let (p, cen) = (&f.p, &f.cen);
+        let on_ramp = |x: f32, y: f32| x > 6.0 && (-1.0..-0.6).contains(&y);
+        let st = f.stats(|_, _, [x, y]| {
+            let z = if on_ramp(x, y) { 0.08 * (x - 6.0) } else { 0.0 };
+            CellStats::level(z, 10, 0.005)
+        });
+        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
+        let seeds = seed_cells(&f.grid, cen, &st, &ground, p, 0.0);
+        let ramp = |[x, y]: [f32; 2]| on_ramp(x, y) && (9.0..15.0).contains(&x);
+        let cells = f.count(&vec![true; f.grid.n_cells()], ramp);
+        let road = f.grow(&st, &ground, &seeds, p, None, None);
+        assert!(cells >= 5, "{cells} ramp cells");
+        assert_eq!(f.count(&road, ramp), 0, "ramp cells that are road");
+        // The flat road beside it along the track is followed.
+        assert!(f.count(&road, |[x, y]| (9.0..15.0).contains(&x) && y.abs() < 0.5) > 0);
     }
 
     #[test]
@@ -804,8 +825,6 @@ mod tests {
         assert_eq!(verge(&road), 0);
     }
 
-    /// Rings are crossed only radially and within 30 degrees of the axis: ahead and behind
-    /// yes, beside the vehicle (where rings run along the road) and along a ring no.
     #[test]
     fn a_marking_along_the_road_is_road_and_a_bright_verge_is_not() {
         // A lane marking: one sector of cells, 10-30 m ahead at about 3 degrees left
@@ -849,14 +868,13 @@ mod tests {
         );
     }
 
+    /// Rings are crossed only radially and within 30 degrees of the axis: ahead and behind
+    /// yes, beside the vehicle (where rings run along the road) and along a ring no.
     #[test]
     fn bright_rings_are_crossed_only_across_the_road() {
         let f = Fixture::new();
         let (grid, cen) = (&f.grid, &f.cen);
-        let at = |x: f32, y: f32| {
-            let r = (x * x + y * y).sqrt();
-            grid.cell(r, y.atan2(x).rem_euclid(std::f32::consts::TAU)) as usize
-        };
+        let at = |x: f32, y: f32| grid.cell_at(x, y) as usize;
         let ns = grid.sectors as usize;
         for (x, y, want) in [
             (15.0, 0.5, true),

@@ -415,8 +415,8 @@ pub struct RoadParams {
     /// dip the growth otherwise stopped at its climb across the whole road (simulated tuning
     /// seed 103, every family and sensor: 10-15 m road recall 35-58 %). Default 0.12: the
     /// steepest dips and ramps of the simulated roads (height x pi / length: 0.3 m over 8 m);
-    /// on the tuning seeds 0.08 / 0.12 / 0.16 give 23 / 24 / 24 rows at or above road F1 93
-    /// (docs/protocol.md). 0: `max_rise`.
+    /// on the tuning seeds 0.08 / 0.12 / 0.16 give road F1 91.9 / 92.0 / 92.0 and 3 / 2 / 2
+    /// rows below 90 (docs/protocol.md). 0: `max_rise`.
     pub lane_rise: f32,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,

@@ -42,8 +42,7 @@ impl Track {
                     return (false, u32::MAX);
                 }
                 let [gx, gy] = to_vehicle.to_grid(x, -y);
-                let az = gy.atan2(gx).rem_euclid(std::f32::consts::TAU);
-                (true, grid.cell(gx.hypot(gy), az))
+                (true, grid.cell_at(gx, gy))
             })
             .unzip();
         Self { on, mirror }
@@ -59,31 +58,24 @@ impl Track {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::label::grids::Grids;
     use crate::label::LabelParams;
 
     #[test]
     fn a_cells_mirror_lies_across_the_vehicles_axis() {
-        let p = LabelParams::default();
-        let grid = FineGrid::new(&p);
-        let centres: Vec<[f32; 2]> = (0..grid.n_cells())
-            .map(|c| grid.centre_xy(c))
-            .map(|(x, y)| [x, y])
-            .collect();
-        let at = |x: f32, y: f32| {
-            let az = y.atan2(x).rem_euclid(std::f32::consts::TAU);
-            grid.cell(x.hypot(y), az) as usize
-        };
+        let g = Grids::new(&LabelParams::default());
+        let at = |x: f32, y: f32| g.fine.cell_at(x, y) as usize;
         // Grid aligned with the vehicle: the cell at (10, 0.6) mirrors to the one at
         // (10, -0.6); the track of half width 1 m and reach 15 m holds both, not the cells at
         // (10, 1.5) and (20, 0).
-        let t = Track::new(&grid, &centres, 0.0, 1.0, 15.0);
+        let t = Track::new(&g.fine, &g.centres, 0.0, 1.0, 15.0);
         let (a, b) = (at(10.0, 0.6), at(10.0, -0.6));
         assert_eq!(t.mirror_of(a), Some(b));
         assert!(t.on[a] && t.on[b] && !t.on[at(10.0, 1.5)] && !t.on[at(20.0, 0.0)]);
         // A grid turned by 90 degrees: vehicle (x, y) lies at grid (y, -x) (the inverse of
         // ToVehicle::of), so vehicle (10, +-0.6) lie at grid (+-0.6, -10).
         let q = std::f32::consts::FRAC_PI_2;
-        let t = Track::new(&grid, &centres, q, 1.0, 15.0);
+        let t = Track::new(&g.fine, &g.centres, q, 1.0, 15.0);
         assert_eq!(t.mirror_of(at(0.6, -10.0)), Some(at(-0.6, -10.0)));
     }
 }

@@ -276,6 +276,12 @@ impl FineGrid {
         self.radial() * self.sectors as usize
     }
 
+    /// Cell of the point `(x, y)` (grid frame, metres), or `u32::MAX` outside the grid.
+    #[inline]
+    pub fn cell_at(&self, x: f32, y: f32) -> u32 {
+        self.cell(x.hypot(y), y.atan2(x).rem_euclid(std::f32::consts::TAU))
+    }
+
     /// Cell of a point at range `r` and azimuth `az`, or `u32::MAX` outside the grid.
     #[inline]
     pub fn cell(&self, r: f32, az: f32) -> u32 {
