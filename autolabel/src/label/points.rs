@@ -1,7 +1,8 @@
 //! Stage 5, per-point labels: ground near its cell's ground height (not a wall's lowest
 //! points, [`super::walls`]); road when within
 //! `road.point_above_m` of the road height of its cell (moved along the road surface's slope
-//! to the point, in cells at least 0.5 m long) or a road neighbour; smooth far ground
+//! to the point, in cells at least 0.5 m long) or of a road neighbour (carried along the
+//! surface from where the neighbour's ground was seen to the point); smooth far ground
 //! the road did not reach (beyond `road.confident_range_m`) and not brighter than the road
 //! unknown, other ground otherwise.
 
@@ -99,8 +100,9 @@ pub fn assign(
         }
         unsure_memo[c] == 2
     };
-    // On a grade a large cell's points lie at heights along it: a road cell's point is judged
-    // against the cell's height moved along the surface to it ([`RoadCells::surface_rise`]).
+    // On a grade a large cell's points lie at heights along it, and beside the road the road's
+    // cross slope goes on under its edge: a point is judged against the road's height carried
+    // along the surface to it ([`RoadCells::road_height_at`]).
     let to_vehicle = ToVehicle::new(lev.yaw);
     let mut labels = vec![UNKNOWN; lev.cell.len()];
     let points = lev
@@ -132,7 +134,7 @@ pub fn assign(
         };
         *label = if !is_ground {
             NOT_GROUND
-        } else if z - rc.surface_rise(c, to_vehicle.to_grid(lev.x[i], lev.y[i])) - rc.road_h[c]
+        } else if z - rc.road_height_at(c, to_vehicle.to_grid(lev.x[i], lev.y[i]))
             <= p.road.point_above_m
             && (rc.road[c] || near_road(i, c))
         {

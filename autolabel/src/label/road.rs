@@ -40,6 +40,9 @@ pub struct RoadCells {
     /// Road height seen from each ground cell: its own (road cells) or its lowest road
     /// neighbour's (NaN: none), metres.
     pub road_h: Vec<f32>,
+    /// The road neighbour whose height a ground cell off the road takes (`u32::MAX`: a road
+    /// cell, not ground, or none).
+    pub road_from: Vec<u32>,
     /// The fitted road surface, when there is one.
     pub surface: Option<Surface>,
     /// Per road cell, with a surface: where its ground was seen (grid frame, metres,
@@ -189,17 +192,28 @@ impl RoadCells {
         }
     }
 
-    /// How far the road surface rises from where road cell `c`'s ground was seen to `at` (grid
-    /// frame, metres), by its slope there ([`Self::slope`]); 0 for other cells and without a
-    /// surface. A far cell is metres long, and a window's scans put their rings at different
-    /// ranges in it: on a grade its points lie at heights along it.
+    /// The road's height for a point at `at` (grid frame) of ground cell `c`, metres (NaN
+    /// where `c` has none, [`Self::road_h`]), with a surface carried along it to the point:
+    /// - a road cell's height moved by the surface's slope from where its ground was seen
+    ///   ([`Self::slope`]; a far cell is metres long, and a window's scans put their rings at
+    ///   different ranges in it: on a grade its points lie at heights along it);
+    /// - a cell beside the road takes its road neighbour's height moved along the surface
+    ///   from where that neighbour's ground was seen to the point: the road's cross slope
+    ///   (its camber falling to the gutter) goes on under the road's edge, which crosses the
+    ///   cell, while a sidewalk flush with the gutter does not fall with it.
     #[inline]
-    pub fn surface_rise(&self, c: usize, [gx, gy]: [f32; 2]) -> f32 {
-        if self.surface.is_none() || !self.road[c] {
-            return 0.0;
+    pub fn road_height_at(&self, c: usize, at: [f32; 2]) -> f32 {
+        let h = self.road_h[c];
+        let Some(sf) = self.surface.as_ref().filter(|_| !h.is_nan()) else {
+            return h;
+        };
+        if self.road[c] {
+            let [x, y, dx, dy] = self.slope[c];
+            return h + (at[0] - x) * dx + (at[1] - y) * dy;
         }
-        let [x, y, dx, dy] = self.slope[c];
-        (gx - x) * dx + (gy - y) * dy
+        let m = self.road_from[c] as usize;
+        let [x, y, _, _] = self.slope[m];
+        h + sf.height(at[0], at[1]) - sf.height(x, y)
     }
 
     /// Whether cell `c` is raised above nearby smooth ground (false with the test off).
@@ -234,6 +248,8 @@ impl RoadCells {
         let n = g.fine.n_cells();
         self.road_h.clear();
         self.road_h.resize(n, f32::NAN);
+        self.road_from.clear();
+        self.road_from.resize(n, u32::MAX);
         let mut nb = [0usize; 8];
         for c in 0..n {
             if !gc.ground[c] {
@@ -247,6 +263,7 @@ impl RoadCells {
                 for &m in &nb[..k] {
                     if self.road[m] && (best.is_nan() || gc.stats[m].mean_z < best) {
                         best = gc.stats[m].mean_z;
+                        self.road_from[c] = m as u32;
                     }
                 }
                 self.road_h[c] = best;
@@ -291,4 +308,54 @@ fn seed_intensity(
         .map(|c| gc.stats[c].mean_i)
         .collect();
     Brightness::from_seeds(&mut v, &mut cells)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A road cell (0) whose ground was seen at (10, 0) and a ground cell beside the road (1)
+    /// taking its height, over the plane surface `z = gx x + gy y` (yaw 0, scale 1).
+    fn beside(gx: f64, gy: f64) -> RoadCells {
+        let surface = Surface {
+            c: [0.0, gx, gy, 0.0, 0.0, 0.0],
+            scale: 1.0,
+            profile: Vec::new(),
+            profile_step: 10.0,
+            lateral: Vec::new(),
+            lateral_step: 4.0,
+            yaw: [1.0, 0.0],
+        };
+        let h = surface.height(10.0, 0.0);
+        RoadCells {
+            road: vec![true, false],
+            road_h: vec![h, h],
+            road_from: vec![u32::MAX, 0],
+            slope: vec![[10.0, 0.0, gx as f32, gy as f32], [0.0; 4]],
+            surface: Some(surface),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_point_beside_the_road_is_judged_against_the_road_surface_carried_to_it() {
+        // A 4 % grade: 1 m ahead of where the road cell's ground was seen, the road beside it
+        // lies 4 cm higher (before: the road cell's flat 0.40 m, and a road point there
+        // 4.5 cm above it, beyond `road.point_above_m`).
+        let rc = beside(0.04, 0.0);
+        assert!((rc.road_height_at(1, [11.0, 0.5]) - 0.44).abs() < 1e-5);
+        // The road cell's own points move along its slope alike.
+        assert!((rc.road_height_at(0, [11.0, 0.0]) - 0.44).abs() < 1e-5);
+        // A camber falling 3 % towards the cell beside the road: 1 m to the side the road
+        // lies 3 cm lower, and a point flush with the road cell's height stands 3 cm above
+        // the road there.
+        let rc = beside(0.0, -0.03);
+        assert!((rc.road_height_at(1, [10.0, 1.0]) + 0.03).abs() < 1e-5);
+        // Without a surface, and for a cell with no road neighbour, as before.
+        let mut rc = beside(0.04, 0.0);
+        rc.surface = None;
+        assert_eq!(rc.road_height_at(1, [11.0, 0.5]), 0.4);
+        rc.road_h[1] = f32::NAN;
+        assert!(rc.road_height_at(1, [11.0, 0.5]).is_nan());
+    }
 }
