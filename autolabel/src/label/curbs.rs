@@ -454,7 +454,18 @@ impl<'a> Bounds<'a> {
         if !ground[b] {
             return Step::Stop;
         }
-        if is_rough(st, r)
+        // Along the track, ring to ring, the road's own dips and ramps are followed, and a
+        // cell there is rough by its heights' spread about its own plane: a sparse sensor's
+        // cell holds two rings metres apart, which a dip's climb puts centimetres apart in
+        // height (smooth rings, a large raw spread); the track's other side rising alike
+        // tells the climb from a kerb between the rings.
+        let along = self.along_track(e, a, b);
+        let rough = if along {
+            st.res_z > r.max_std_m
+        } else {
+            is_rough(st, r)
+        };
+        if rough
             || self
                 .refs
                 .smoothness
@@ -465,8 +476,6 @@ impl<'a> Bounds<'a> {
         let d = centre_distance(centres, a, b);
         let h_b = self.level(b);
         let dh = h_b - ref_h;
-        // Along the track, ring to ring, the road's own dips and ramps are followed.
-        let along = self.along_track(e, a, b);
         let max_rise = if along { c.lane_rise } else { self.max_rise };
         if dh > c.rise_tol_m + max_rise * d.min(SLOPE_RUN_M)
             || -dh > p.curbs.min_step_m + max_rise * d.min(SLOPE_RUN_M)
@@ -735,6 +744,48 @@ mod tests {
         let road = f.grow(&st, &ground, &seeds, &flat_only, None, None);
         assert_eq!(beyond(&road), 0);
         assert_eq!(sidewalk(&road), 0);
+    }
+
+    #[test]
+    fn along_the_track_two_smooth_rings_on_a_dips_climb_are_not_rough() {
+        // The dip of the test above seen by a sparse sensor: every cell of the dip holds two
+        // rings a few centimetres apart in height (raw spread 4 cm, above
+        // `roughness.max_std_m`), each smooth (0.3 cm about the cell's plane). Along the
+        // track the growth crosses the dip and reaches the road beyond it; judged by the raw
+        // spread it stops at the dip.
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
+        let in_dip = |x: f32| (4.0..12.0).contains(&x);
+        let dip = |x: f32| {
+            if in_dip(x) {
+                -0.1 * (1.0 - (std::f32::consts::TAU * (x - 4.0) / 8.0).cos())
+            } else {
+                0.0
+            }
+        };
+        let st = f.stats(|_, _, [x, _]| {
+            let mut s = CellStats::level(dip(x), 10, 0.005);
+            if in_dip(x) {
+                (s.std_z, s.res_z) = (0.04, 0.003);
+            }
+            s
+        });
+        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 7.0).collect();
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
+        let zone = |[x, y]: [f32; 2]| (14.0..30.0).contains(&x) && y.abs() < 3.5;
+        let all = f.count(&vec![true; grid.n_cells()], zone);
+        let road = f.grow(&st, &ground, &seeds, p, None, None);
+        let beyond = f.count(&road, zone);
+        assert!(beyond * 10 >= all * 9, "beyond the dip {beyond} of {all}");
+        let st_raw: Vec<CellStats> = st
+            .iter()
+            .map(|s| CellStats {
+                res_z: s.std_z,
+                ..*s
+            })
+            .collect();
+        let road = f.grow(&st_raw, &ground, &seeds, p, None, None);
+        assert_eq!(f.count(&road, zone), 0);
     }
 
     #[test]
