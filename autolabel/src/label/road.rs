@@ -40,9 +40,10 @@ pub struct RoadCells {
     /// Road height seen from each ground cell: its own (road cells) or its lowest road
     /// neighbour's (NaN: none), metres.
     pub road_h: Vec<f32>,
-    /// The road neighbour whose height a ground cell off the road takes (`u32::MAX`: a road
-    /// cell, not ground, or none).
-    pub road_from: Vec<u32>,
+    /// With a surface, per ground cell off the road with a road neighbour: that neighbour's
+    /// height (`road_h`) less the surface's height where the neighbour's ground was seen,
+    /// metres (NaN for other cells and without a surface; see [`Self::road_height_at`]).
+    pub edge_base: Vec<f32>,
     /// The fitted road surface, when there is one.
     pub surface: Option<Surface>,
     /// Per road cell, with a surface: where its ground was seen (grid frame, metres,
@@ -167,7 +168,7 @@ impl RoadCells {
             &p.curbs,
             &mut self.curb,
         );
-        self.road_heights(gc, g);
+        self.road_heights(gc, g, centres);
         self.surface_slopes(&g.fine, centres);
     }
 
@@ -211,9 +212,7 @@ impl RoadCells {
             let [x, y, dx, dy] = self.slope[c];
             return h + (at[0] - x) * dx + (at[1] - y) * dy;
         }
-        let m = self.road_from[c] as usize;
-        let [x, y, _, _] = self.slope[m];
-        h + sf.height(at[0], at[1]) - sf.height(x, y)
+        self.edge_base[c] + sf.height(at[0], at[1])
     }
 
     /// Whether cell `c` is raised above nearby smooth ground (false with the test off).
@@ -243,13 +242,15 @@ impl RoadCells {
             .is_some_and(|s| s.rougher(&gc.stats, &gc.ground, &g.fine, c, &p.roughness))
     }
 
-    /// Road height seen from each cell: its own (road cells) or a road neighbour's.
-    fn road_heights(&mut self, gc: &GroundCells, g: &Grids) {
+    /// Road height seen from each cell: its own (road cells) or its lowest road neighbour's,
+    /// and with a surface the latter's [`Self::edge_base`] (`at`: where each cell's ground
+    /// was seen).
+    fn road_heights(&mut self, gc: &GroundCells, g: &Grids, at: &[[f32; 2]]) {
         let n = g.fine.n_cells();
         self.road_h.clear();
         self.road_h.resize(n, f32::NAN);
-        self.road_from.clear();
-        self.road_from.resize(n, u32::MAX);
+        self.edge_base.clear();
+        self.edge_base.resize(n, f32::NAN);
         let mut nb = [0usize; 8];
         for c in 0..n {
             if !gc.ground[c] {
@@ -257,16 +258,20 @@ impl RoadCells {
             }
             if self.road[c] {
                 self.road_h[c] = gc.stats[c].mean_z;
-            } else {
-                let k = region_grow::neighbours(&g.fine, c, &mut nb);
-                let mut best = f32::NAN;
-                for &m in &nb[..k] {
-                    if self.road[m] && (best.is_nan() || gc.stats[m].mean_z < best) {
-                        best = gc.stats[m].mean_z;
-                        self.road_from[c] = m as u32;
-                    }
+                continue;
+            }
+            let k = region_grow::neighbours(&g.fine, c, &mut nb);
+            let lowest = nb[..k]
+                .iter()
+                .copied()
+                .filter(|&m| self.road[m])
+                .min_by(|&a, &b| gc.stats[a].mean_z.total_cmp(&gc.stats[b].mean_z));
+            if let Some(m) = lowest {
+                let h = gc.stats[m].mean_z;
+                self.road_h[c] = h;
+                if let Some(sf) = &self.surface {
+                    self.edge_base[c] = h - sf.height(at[m][0], at[m][1]);
                 }
-                self.road_h[c] = best;
             }
         }
     }
@@ -330,7 +335,7 @@ mod tests {
         RoadCells {
             road: vec![true, false],
             road_h: vec![h, h],
-            road_from: vec![u32::MAX, 0],
+            edge_base: vec![f32::NAN, h - surface.height(10.0, 0.0)],
             slope: vec![[10.0, 0.0, gx as f32, gy as f32], [0.0; 4]],
             surface: Some(surface),
             ..Default::default()
