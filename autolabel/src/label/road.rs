@@ -319,10 +319,13 @@ fn seed_intensity(
 mod tests {
     use super::*;
 
-    /// A road cell (0) whose ground was seen at (10, 0) and a ground cell beside the road (1)
-    /// taking its height, over the plane surface `z = gx x + gy y` (yaw 0, scale 1).
-    fn beside(gx: f64, gy: f64) -> RoadCells {
-        let surface = Surface {
+    /// On the labeller's grid: road cell `m` at (10, 0.2) and its neighbour along the ring `c`
+    /// (one sector to the left), every ground cell's height on the plane surface
+    /// `z = gx x + gy y` (yaw 0, scale 1), each cell's ground seen at its centre; `m` the only
+    /// road cell. The road heights as `compute` sets them (`road_heights`), `m` and `c`.
+    fn beside(gx: f64, gy: f64, surface: bool) -> (RoadCells, usize, usize) {
+        let g = Grids::new(&LabelParams::default());
+        let sf = Surface {
             c: [0.0, gx, gy, 0.0, 0.0, 0.0],
             scale: 1.0,
             profile: Vec::new(),
@@ -331,36 +334,53 @@ mod tests {
             lateral_step: 4.0,
             yaw: [1.0, 0.0],
         };
-        let h = surface.height(10.0, 0.0);
-        RoadCells {
-            road: vec![true, false],
-            road_h: vec![h, h],
-            edge_base: vec![f32::NAN, h - surface.height(10.0, 0.0)],
-            slope: vec![[10.0, 0.0, gx as f32, gy as f32], [0.0; 4]],
-            surface: Some(surface),
+        let m = g.fine.cell_at(10.0, 0.2) as usize;
+        let ns = g.fine.sectors as usize;
+        let c = m - m % ns + (m % ns + 1) % ns;
+        let n = g.fine.n_cells();
+        let gc = GroundCells {
+            stats: (0..n)
+                .map(|k| {
+                    let [x, y] = g.centres[k];
+                    CellStats::level(sf.height(x, y), 10, 0.003)
+                })
+                .collect(),
+            ground: vec![true; n],
+        };
+        let mut rc = RoadCells {
+            road: (0..n).map(|k| k == m).collect(),
+            surface: surface.then_some(sf),
             ..Default::default()
-        }
+        };
+        rc.road_heights(&gc, &g, &g.centres);
+        rc.surface_slopes(&g.fine, &g.centres);
+        (rc, m, c)
     }
 
     #[test]
     fn a_point_beside_the_road_is_judged_against_the_road_surface_carried_to_it() {
-        // A 4 % grade: 1 m ahead of where the road cell's ground was seen, the road beside it
-        // lies 4 cm higher (before: the road cell's flat 0.40 m, and a road point there
-        // 4.5 cm above it, beyond `road.point_above_m`).
-        let rc = beside(0.04, 0.0);
-        assert!((rc.road_height_at(1, [11.0, 0.5]) - 0.44).abs() < 1e-5);
-        // The road cell's own points move along its slope alike.
-        assert!((rc.road_height_at(0, [11.0, 0.0]) - 0.44).abs() < 1e-5);
-        // A camber falling 3 % towards the cell beside the road: 1 m to the side the road
-        // lies 3 cm lower, and a point flush with the road cell's height stands 3 cm above
-        // the road there.
-        let rc = beside(0.0, -0.03);
-        assert!((rc.road_height_at(1, [10.0, 1.0]) + 0.03).abs() < 1e-5);
-        // Without a surface, and for a cell with no road neighbour, as before.
-        let mut rc = beside(0.04, 0.0);
-        rc.surface = None;
-        assert_eq!(rc.road_height_at(1, [11.0, 0.5]), 0.4);
-        rc.road_h[1] = f32::NAN;
-        assert!(rc.road_height_at(1, [11.0, 0.5]).is_nan());
+        // A 4 % grade: a point of the cell beside the road 1 m ahead of where the road cell's
+        // ground was seen lies on the road 4 cm above that cell (which the flat rule took: the
+        // point stood 4 cm above it, beyond `road.point_above_m`).
+        let (rc, m, c) = beside(0.04, 0.0, true);
+        let [xm, ym, _, _] = rc.slope[m];
+        assert_eq!(
+            rc.road_h[c], rc.road_h[m],
+            "the road cell is the neighbour's"
+        );
+        let got = rc.road_height_at(c, [xm + 1.0, ym + 0.2]);
+        assert!((got - (rc.road_h[m] + 0.04)).abs() < 1e-4, "{got}");
+        // A camber falling 3 % away from the road cell: 1 m beyond where its ground was seen
+        // the road lies 3 cm lower, and a point flush with the road cell stands 3 cm above it.
+        let (rc, m, c) = beside(0.0, -0.03, true);
+        let [xm, ym, _, _] = rc.slope[m];
+        let got = rc.road_height_at(c, [xm, ym + 1.0]);
+        assert!((got - (rc.road_h[m] - 0.03)).abs() < 1e-4, "{got}");
+        // Without a surface the flat height of the road neighbour, as before; a cell with no
+        // road neighbour has none.
+        let (rc, m, c) = beside(0.04, 0.0, false);
+        assert_eq!(rc.road_height_at(c, [11.0, 0.4]), rc.road_h[m]);
+        let far = (0..rc.road.len()).find(|&k| k != m && k != c && rc.road_h[k].is_nan());
+        assert!(far.is_some_and(|k| rc.road_height_at(k, [30.0, 0.0]).is_nan()));
     }
 }
