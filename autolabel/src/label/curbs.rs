@@ -207,8 +207,8 @@ pub struct RoadRefs {
 /// relative to it, so its grades and camber are followed at any range, and empty cells are
 /// crossed up to `road.max_gap_cells` in a row (far rings lie several cells apart). Along
 /// the vehicle's own `track` (ring to ring, where its other side rises alike), the reference
-/// follows up at `road.lane_rise`, not bounded by the surface: the road's dips and speed
-/// ramps, which span its width.
+/// follows up at `road.lane_rise`, not bounded by the surface, and a cell is rough by its
+/// spread about its own plane: the road's dips and speed ramps, which span its width.
 #[allow(clippy::too_many_arguments)]
 pub fn grow_road(
     grid: &FineGrid,
@@ -704,35 +704,44 @@ mod tests {
         assert!(road[at(10.0, 3.5)]);
     }
 
+    /// Whether `x` (metres ahead) lies in the dip of the dip tests: 4-12 m.
+    fn in_dip(x: f32) -> bool {
+        (4.0..12.0).contains(&x)
+    }
+
+    /// The dip tests' road height at `x`: a cosine 0.2 m deep over 4-12 m (its climb out
+    /// rises 7.9 % at the steepest), flat elsewhere, metres.
+    fn dip(x: f32) -> f32 {
+        if in_dip(x) {
+            -0.1 * (1.0 - (std::f32::consts::TAU * (x - 4.0) / 8.0).cos())
+        } else {
+            0.0
+        }
+    }
+
+    /// The road beyond the dip tests' dip: 14-30 m ahead, within 3.5 m of the axis.
+    fn beyond_dip([x, y]: [f32; 2]) -> bool {
+        (14.0..30.0).contains(&x) && y.abs() < 3.5
+    }
+
     #[test]
     fn the_growth_follows_a_dip_across_the_road_and_not_a_kerb_beside_it() {
-        // A flat road (|y| < 4 m) with a dip 0.2 m deep over x in 4..12 m (a cosine: its
-        // climb out rises 7.9 % at the steepest, within the track's reach) and sidewalks 12 cm
-        // up beyond |y| = 4 m that follow the dip. The first growth follows the dip along the
+        // A flat road (|y| < 4 m) with the dip ([`dip`]: its climb within the track's reach)
+        // and sidewalks 12 cm up beyond |y| = 4 m that follow the dip. The first growth follows the dip along the
         // vehicle's track and reaches the road beyond it; with `road.lane_rise` 0 it stops at
         // the climb. No sidewalk cell is road either way.
         let f = Fixture::new();
         let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
-        let dip = |x: f32| {
-            if (4.0..12.0).contains(&x) {
-                -0.1 * (1.0 - (std::f32::consts::TAU * (x - 4.0) / 8.0).cos())
-            } else {
-                0.0
-            }
-        };
         let st = f.stats(|_, _, [x, y]| {
             let kerb = if y.abs() > 4.0 { 0.12 } else { 0.0 };
             CellStats::level(dip(x) + kerb, 10, 0.005)
         });
         let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 7.0).collect();
         let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
-        let beyond =
-            |road: &[bool]| f.count(road, |[x, y]| (14.0..30.0).contains(&x) && y.abs() < 3.5);
+        let beyond = |road: &[bool]| f.count(road, beyond_dip);
         let sidewalk = |road: &[bool]| f.count(road, |[_, y]| y.abs() > 4.2);
         let road = f.grow(&st, &ground, &seeds, p, None, None);
-        let all = f.count(&vec![true; grid.n_cells()], |[x, y]| {
-            (14.0..30.0).contains(&x) && y.abs() < 3.5
-        });
+        let all = f.count(&vec![true; grid.n_cells()], beyond_dip);
         assert!(
             beyond(&road) * 10 >= all * 9,
             "beyond the dip {} of {all}",
@@ -755,14 +764,6 @@ mod tests {
         // spread it stops at the dip.
         let f = Fixture::new();
         let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
-        let in_dip = |x: f32| (4.0..12.0).contains(&x);
-        let dip = |x: f32| {
-            if in_dip(x) {
-                -0.1 * (1.0 - (std::f32::consts::TAU * (x - 4.0) / 8.0).cos())
-            } else {
-                0.0
-            }
-        };
         let st = f.stats(|_, _, [x, _]| {
             let mut s = CellStats::level(dip(x), 10, 0.005);
             if in_dip(x) {
@@ -772,10 +773,9 @@ mod tests {
         });
         let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 7.0).collect();
         let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
-        let zone = |[x, y]: [f32; 2]| (14.0..30.0).contains(&x) && y.abs() < 3.5;
-        let all = f.count(&vec![true; grid.n_cells()], zone);
+        let all = f.count(&vec![true; grid.n_cells()], beyond_dip);
         let road = f.grow(&st, &ground, &seeds, p, None, None);
-        let beyond = f.count(&road, zone);
+        let beyond = f.count(&road, beyond_dip);
         assert!(beyond * 10 >= all * 9, "beyond the dip {beyond} of {all}");
         let st_raw: Vec<CellStats> = st
             .iter()
@@ -785,7 +785,7 @@ mod tests {
             })
             .collect();
         let road = f.grow(&st_raw, &ground, &seeds, p, None, None);
-        assert_eq!(f.count(&road, zone), 0);
+        assert_eq!(f.count(&road, beyond_dip), 0);
     }
 
     #[test]
