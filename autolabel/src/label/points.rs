@@ -14,6 +14,7 @@ use super::params::LabelParams;
 use super::preprocess::Levelled;
 use super::region_grow::neighbours;
 use super::road::RoadCells;
+use super::roughness::CellStats;
 use super::zones::FineGrid;
 use crate::classes::{NOT_GROUND, OTHER_GROUND, ROAD, UNKNOWN};
 
@@ -117,21 +118,8 @@ pub fn assign(
             continue;
         }
         let c = c as usize;
-        // In a cell that also holds something tall (a wall, a car's side, a trunk), only
-        // the points close to the cell's ground are ground.
-        // In a rough cell with nothing tall (grass, gravel) the ground band is widened by
-        // the cell's own spread: its lowest point lies below the surface the rest forms.
-        let is_ground = is_cand && !wall && ground[c] && {
-            let s = &stats[c];
-            let above = if s.max_all - s.min_z > p.grow.obstacle_height_m {
-                p.grow.obstacle_point_above_m
-            } else if curbs::is_rough(s, &p.roughness) {
-                p.grow.point_above_m + p.grow.rough_spread_factor * s.std_z
-            } else {
-                p.grow.point_above_m
-            };
-            z - s.min_z <= above
-        };
+        let is_ground =
+            is_cand && !wall && ground[c] && z - stats[c].min_z <= ground_band_m(&stats[c], p);
         *label = if !is_ground {
             NOT_GROUND
         } else if z - rc.road_height_at(c, to_vehicle.to_grid(lev.x[i], lev.y[i]))
@@ -146,6 +134,20 @@ pub fn assign(
         };
     }
     labels
+}
+
+/// How far above a ground cell's lowest candidate its points are ground, metres: in a cell
+/// that also holds something tall (a wall, a car's side, a trunk) only the points close to
+/// its ground; in a rough cell with nothing tall (grass, gravel) a band widened by the cell's
+/// own spread (its lowest point lies below the surface the rest forms).
+fn ground_band_m(s: &CellStats, p: &LabelParams) -> f32 {
+    if s.max_all - s.min_z > p.grow.obstacle_height_m {
+        p.grow.obstacle_point_above_m
+    } else if curbs::is_rough(s, &p.roughness) {
+        p.grow.point_above_m + p.grow.rough_spread_factor * s.std_z
+    } else {
+        p.grow.point_above_m
+    }
 }
 
 /// Horizontal distance from a point at range `r`, grid azimuth `az` in cell `c` to its
