@@ -8,7 +8,12 @@
 //! plane through the cell, height against azimuth and range
 //! ([`super::roughness::CellStats::res_z`]), so that the camber and grade across a wide far
 //! cell and the offsets between its rings do not count. The reference is the seed road's own scatter (the
-//! median over its cells), so the test follows the sensor's noise instead of a fixed height.
+//! median over its cells), so the test follows the sensor's noise instead of a fixed height;
+//! beyond the seeds' range it falls as the grazing angle does (range noise `dr` puts about
+//! `dr h / R` into the height of ground seen from height `h` at range `R`), never below
+//! `roughness.min_std_m`: a lawn scatters by its sward at every range, the road less and less
+//! (simulated HDL-64E, development seeds: the road's median scatter 5.7 mm within 10 m, 2.7 at
+//! 10-20 m, 1.1 beyond 30 m; a 3 cm sward's 8-10 mm at every range).
 //! Road cells' scatters vary about it: from cell to cell (patchy asphalt, cracks; the seed
 //! cells' robust spread) and because a scatter estimated from `n` heights is itself uncertain
 //! (relative standard error about `1 / sqrt(2 (n - 3))` for normal noise about a fitted
@@ -31,37 +36,51 @@ pub struct Smoothness {
     pub median_m: f32,
     /// Robust spread (1.4826 MAD) of the seed cells' scatters, metres.
     pub cell_sd_m: f32,
+    /// Median horizontal range of the seed cells' ground, metres (0: the reference holds at
+    /// every range).
+    pub range_m: f32,
 }
 
 /// Fewest ground points in a cell whose scatter counts (the reference's cells and judged ones).
 pub const MIN_POINTS: u32 = 4;
 
 impl Smoothness {
-    /// From the seed cells' scatters (`(res_z, n_ground)`); None with fewer cells of at least
-    /// [`MIN_POINTS`] points than [`robust_stats`] needs (20).
-    pub fn from_seeds(cells: impl Iterator<Item = (f32, u32)>) -> Option<Self> {
-        let mut v: Vec<f32> = cells
-            .filter(|&(_, n)| n >= MIN_POINTS)
-            .map(|(s, _)| s)
-            .collect();
+    /// From the seed cells' scatters and ground ranges (`(res_z, n_ground, mean_r)`); None
+    /// with fewer cells of at least [`MIN_POINTS`] points than [`robust_stats`] needs (20).
+    pub fn from_seeds(cells: impl Iterator<Item = (f32, u32, f32)>) -> Option<Self> {
+        let (mut v, mut r): (Vec<f32>, Vec<f32>) = cells
+            .filter(|&(_, n, _)| n >= MIN_POINTS)
+            .map(|(s, _, r)| (s, r))
+            .unzip();
         let (median_m, cell_sd_m) = robust_stats(&mut v)?;
+        let (range_m, _) = robust_stats(&mut r)?;
         Some(Self {
             median_m,
             cell_sd_m,
+            range_m,
         })
     }
 
-    /// The largest scatter of `n` ground heights that a road cell may have, metres.
-    pub fn bound(&self, n: u32, sigma: f32, floor_m: f32) -> f32 {
+    /// The largest scatter of `n` ground heights seen at horizontal range `range_m` that a
+    /// road cell may have, metres. Beyond the seeds' range the seed road's bound falls as
+    /// the grazing angle does, `seeds' range / range_m` (range noise `dr` puts `dr h / R`
+    /// into the height of ground seen from height `h` at range `R`); never below `floor_m`.
+    pub fn bound(&self, n: u32, range_m: f32, sigma: f32, floor_m: f32) -> f32 {
         let own = self.median_m / (2.0 * (n.max(4) - 3) as f32).sqrt();
         let sd = (self.cell_sd_m * self.cell_sd_m + own * own).sqrt();
-        (self.median_m + sigma * sd).max(floor_m)
+        let grazing = if range_m > self.range_m {
+            self.range_m / range_m
+        } else {
+            1.0
+        };
+        ((self.median_m + sigma * sd) * grazing).max(floor_m)
     }
 
-    /// Whether a cell whose `n` ground heights scatter by `res_z` is rougher than the road.
-    /// Cells of fewer than [`MIN_POINTS`] points are never judged rougher.
-    pub fn exceeds(&self, res_z: f32, n: u32, sigma: f32, floor_m: f32) -> bool {
-        n >= MIN_POINTS && res_z > self.bound(n, sigma, floor_m)
+    /// Whether a cell whose `n` ground heights seen at range `range_m` scatter by `res_z` is
+    /// rougher than the road. Cells of fewer than [`MIN_POINTS`] points are never judged
+    /// rougher.
+    pub fn exceeds(&self, res_z: f32, n: u32, range_m: f32, sigma: f32, floor_m: f32) -> bool {
+        n >= MIN_POINTS && res_z > self.bound(n, range_m, sigma, floor_m)
     }
 
     /// Whether cell `c` is rougher than the road, with `roughness.max_std_sigma` and
@@ -77,8 +96,13 @@ impl Smoothness {
         r: &RoughnessParams,
     ) -> bool {
         let st = &stats[c];
+        let range_m = if st.mean_r > 0.0 {
+            st.mean_r
+        } else {
+            grid.centre_range(c / grid.sectors as usize)
+        };
         if st.n_ground >= MIN_POINTS {
-            return self.exceeds(st.res_z, st.n_ground, r.max_std_sigma, r.min_std_m);
+            return self.exceeds(st.res_z, st.n_ground, range_m, r.max_std_sigma, r.min_std_m);
         }
         let mut nb = [0usize; 8];
         let k = neighbours(grid, c, &mut nb);
@@ -94,6 +118,7 @@ impl Smoothness {
             && self.exceeds(
                 (ssr / dof as f32).sqrt(),
                 dof + 3,
+                range_m,
                 r.max_std_sigma,
                 r.min_std_m,
             )
@@ -112,16 +137,37 @@ mod tests {
         let s = Smoothness {
             median_m: 0.005,
             cell_sd_m: 0.0015,
+            range_m: 8.0,
         };
-        assert!((s.bound(11, 2.0, 0.0) - 0.0089051).abs() < 1e-6);
-        assert!(s.exceeds(0.0090, 11, 2.0, 0.0));
-        assert!(!s.exceeds(0.0088, 11, 2.0, 0.0));
+        assert!((s.bound(11, 8.0, 2.0, 0.0) - 0.0089051).abs() < 1e-6);
+        assert!(s.exceeds(0.0090, 11, 8.0, 2.0, 0.0));
+        assert!(!s.exceeds(0.0088, 11, 8.0, 2.0, 0.0));
+        // Nearer than the seeds: the same bound.
+        assert_eq!(s.bound(11, 3.0, 2.0, 0.0), s.bound(11, 8.0, 2.0, 0.0));
         // Many points: the cells' spread alone, 0.005 + 2 * 0.0015 = 0.008 (to 1e-5).
-        assert!((s.bound(1_000_000, 2.0, 0.0) - 0.008).abs() < 1e-5);
+        assert!((s.bound(1_000_000, 8.0, 2.0, 0.0) - 0.008).abs() < 1e-5);
         // The floor holds for a noise-free road.
-        assert_eq!(s.bound(11, 2.0, 0.02), 0.02);
+        assert_eq!(s.bound(11, 8.0, 2.0, 0.02), 0.02);
         // Fewer than MIN_POINTS points: never judged.
-        assert!(!s.exceeds(1.0, 3, 2.0, 0.0));
+        assert!(!s.exceeds(1.0, 3, 8.0, 2.0, 0.0));
+    }
+
+    /// Beyond the seeds' range the bound falls as the grazing angle: at twice their range
+    /// 0.0089051 / 2 = 0.0044526 m, at 4 times 0.0022263 m, and never below the floor.
+    /// Grass scattering 6 mm at 20 m is rougher than the road there; at the seeds' range it
+    /// is not.
+    #[test]
+    fn beyond_the_seeds_the_bound_falls_with_the_grazing_angle() {
+        let s = Smoothness {
+            median_m: 0.005,
+            cell_sd_m: 0.0015,
+            range_m: 8.0,
+        };
+        assert!((s.bound(11, 16.0, 2.0, 0.0) - 0.0044526).abs() < 1e-6);
+        assert!((s.bound(11, 32.0, 2.0, 0.0) - 0.0022263).abs() < 1e-6);
+        assert_eq!(s.bound(11, 32.0, 2.0, 0.004), 0.004);
+        assert!(s.exceeds(0.006, 11, 20.0, 2.0, 0.004));
+        assert!(!s.exceeds(0.006, 11, 8.0, 2.0, 0.004));
     }
 
     /// A cell of 2 points (no scatter of its own) next to 8 ground cells scattering 2 cm (3
@@ -140,6 +186,7 @@ mod tests {
         let s = Smoothness {
             median_m: 0.003,
             cell_sd_m: 0.001,
+            range_m: 0.0,
         };
         let r = RoughnessParams {
             max_std_sigma: 1.0,
@@ -167,13 +214,17 @@ mod tests {
 
     /// The reference is the median and robust spread of the cells of at least MIN_POINTS
     /// points, and needs 20: scatters 0, 1, ..., 24 mm have median 12 mm and absolute
-    /// deviations 0..12 mm (each twice but 0), median 6 mm, so spread 1.4826 * 6 mm.
+    /// deviations 0..12 mm (each twice but 0), median 6 mm, so spread 1.4826 * 6 mm; their
+    /// ranges 4, 4.5, ..., 16 m have median 10 m (the sparse cell's 50 m does not count).
     #[test]
     fn the_reference_is_the_median_of_the_seed_cells() {
-        let cells = (0..25).map(|k| (0.001 * k as f32, 10)).chain([(9.0, 2)]);
+        let cells = (0..25)
+            .map(|k| (0.001 * k as f32, 10, 4.0 + 0.5 * k as f32))
+            .chain([(9.0, 2, 50.0)]);
         let s = Smoothness::from_seeds(cells).unwrap();
         assert!((s.median_m - 0.012).abs() < 1e-7);
         assert!((s.cell_sd_m - 1.4826 * 0.006).abs() < 1e-6);
-        assert!(Smoothness::from_seeds((0..19).map(|_| (0.01, 10))).is_none());
+        assert!((s.range_m - 10.0).abs() < 1e-6);
+        assert!(Smoothness::from_seeds((0..19).map(|_| (0.01, 10, 5.0))).is_none());
     }
 }
