@@ -318,6 +318,39 @@ fn a_rise_beyond_the_flat_allowance_is_followed_bin_by_bin() {
     assert_eq!(s.bins_ground, s.bins_fitted, "{s:?}");
 }
 
+/// A road (|y| < 4 m) between hillsides rising at 15 % from its edges (up to 3.9 m at
+/// |y| = 30 m), x, y, z only, uniform in range to 40 m. A far fine cell spans metres along
+/// the slope, so its points up the slope stand tens of centimetres above its lowest; each is
+/// allowed the slope's rise to it from where the cell's ground was seen (the plane through
+/// the cell's and its neighbours' ground heights). Hillside points labelled ground: 99.6 %
+/// (84.0 % with the flat band of `grow.point_above_m` alone, measured with the allowance
+/// zeroed); the road all ground either way.
+#[test]
+fn a_hillside_beside_the_road_is_ground_along_its_slope() {
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+    while x.len() < 60_000 {
+        let (px, py) = ground_point(&mut rng, |_, py| py.abs() <= 30.0);
+        x.push(px);
+        y.push(py);
+        z.push(0.15 * (py.abs() - 4.0).max(0.0) - H + rng.gen_range(-0.01..0.01));
+    }
+    let hill: Vec<bool> = y.iter().map(|v| v.abs() >= 4.5).collect();
+    let cloud = PointCloud::from_xyz(x, y, z);
+    let r = Labeller::new(LabelParams::default())
+        .unwrap()
+        .label(&cloud)
+        .unwrap();
+    let share = |want: bool| {
+        let (n, k) = (r.labels.iter().zip(&hill))
+            .filter(|(_, &h)| h == want)
+            .fold((0, 0), |(n, k), (&l, _)| (n + 1, k + matches!(l, 40 | 49) as usize));
+        k as f64 / n as f64
+    };
+    assert!(share(true) > 0.95, "hillside ground {}", share(true));
+    assert!(share(false) > 0.99, "road ground {}", share(false));
+}
+
 /// A road (|y| < 4 m, returns within +-5 mm of the plane) between grass verges flush with it
 /// (returns anywhere in an 8 cm sward centred on the same plane), x, y, z only: the verges
 /// are ground but not road, told apart by their scatter alone. `(labels, is_grass)`.

@@ -31,6 +31,7 @@ pub mod eval;
 pub mod gates;
 pub mod grids;
 pub mod ground;
+pub mod ground_slope;
 pub mod lane_refit;
 pub mod mount;
 pub mod params;

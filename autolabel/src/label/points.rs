@@ -10,6 +10,7 @@ use super::candidates::Candidates;
 use super::curbs;
 use super::grids::{Grids, ToVehicle};
 use super::ground::GroundCells;
+use super::ground_slope;
 use super::params::LabelParams;
 use super::preprocess::Levelled;
 use super::region_grow::neighbours;
@@ -101,6 +102,23 @@ pub fn assign(
         }
         unsure_memo[c] == 2
     };
+    // On a hillside a large cell's ground points lie along the slope: a point up the slope
+    // from where the cell's ground was seen is allowed the slope's rise to it (at most
+    // `grow.max_slope` per metre; [`ground_slope::slope_at`], per cell once).
+    let mut slopes: Vec<Option<Option<[f32; 2]>>> = vec![None; g.fine.n_cells()];
+    let to_grid = ToVehicle::new(lev.yaw);
+    let mut up_slope = |i: usize, c: usize| {
+        let Some(s) = *slopes[c]
+            .get_or_insert_with(|| ground_slope::slope_at(stats, ground, &g.fine, &g.centres, c))
+        else {
+            return 0.0;
+        };
+        let [px, py] = to_grid.to_grid(lev.x[i], lev.y[i]);
+        let [gx, gy] = stats[c].ground_xy(g.centres[c]);
+        let (dx, dy) = (px - gx, py - gy);
+        let rise = s[0] * dx + s[1] * dy;
+        rise.clamp(0.0, p.grow.max_slope * (dx * dx + dy * dy).sqrt())
+    };
     // On a grade a large cell's points lie at heights along it, and beside the road the road's
     // cross slope goes on under its edge: a point is judged against the road's height carried
     // along the surface to it ([`RoadCells::road_height_at`]).
@@ -118,8 +136,10 @@ pub fn assign(
             continue;
         }
         let c = c as usize;
-        let is_ground =
-            is_cand && !wall && ground[c] && z - stats[c].min_z <= ground_band_m(&stats[c], p);
+        let is_ground = is_cand && !wall && ground[c] && {
+            let (d, band) = (z - stats[c].min_z, ground_band_m(&stats[c], p));
+            d <= band || (!obstacle(&stats[c], p) && d <= band + up_slope(i, c))
+        };
         *label = if !is_ground {
             NOT_GROUND
         } else if z - rc.road_height_at(c, to_vehicle.to_grid(lev.x[i], lev.y[i]))
@@ -141,13 +161,18 @@ pub fn assign(
 /// its ground; in a rough cell with nothing tall (grass, gravel) a band widened by the cell's
 /// own spread (its lowest point lies below the surface the rest forms).
 fn ground_band_m(s: &CellStats, p: &LabelParams) -> f32 {
-    if s.max_all - s.min_z > p.grow.obstacle_height_m {
+    if obstacle(s, p) {
         p.grow.obstacle_point_above_m
     } else if curbs::is_rough(s, &p.roughness) {
         p.grow.point_above_m + p.grow.rough_spread_factor * s.std_z
     } else {
         p.grow.point_above_m
     }
+}
+
+/// Whether a cell holds something tall (`grow.obstacle_height_m` above its ground).
+fn obstacle(s: &CellStats, p: &LabelParams) -> bool {
+    s.max_all - s.min_z > p.grow.obstacle_height_m
 }
 
 /// Horizontal distance from a point at range `r`, grid azimuth `az` in cell `c` to its
