@@ -32,6 +32,22 @@ pub fn is_rough(st: &CellStats, r: &RoughnessParams) -> bool {
     st.std_z > r.max_std_m
 }
 
+/// Steepest rise with range of a road cell's ground plane between two of its rings (a sparse
+/// sensor's cell holds rings metres apart): the far half of a crowned road, whose camber
+/// falls by up to [`ROAD_SLOPE`] while the frame is levelled on the vehicle's lane, tilted the
+/// other way by as much. A kerb between two rings is steeper (10 cm over 1.5 m: 0.067).
+/// Chosen on the tuning seeds (`ROAD_SLOPE` alone: highway VLP-32C road recall 94.8 %, twice
+/// it 96.5 %, sidewalk labelled road 3.4 % both).
+const RING_GRADE: f32 = 2.0 * ROAD_SLOPE;
+
+/// Whether ground cell `st` off the vehicle's track is rough ([`is_rough`]) for the road's
+/// growth: where its raw spread comes from rings at different ranges on a road's grade or
+/// camber (its plane's rise with range at most [`RING_GRADE`]), by its spread about that
+/// plane instead.
+pub fn rough_off_track(st: &CellStats, r: &RoughnessParams) -> bool {
+    is_rough(st, r) && (st.res_z > r.max_std_m || !(st.grade_r.abs() <= RING_GRADE))
+}
+
 /// Cells on the road's border whose height differs from a ground neighbour by a curb-sized
 /// step (`min_step_m..=max_step_m`, plus the slope over the centre distance), where one of
 /// the two is road: the curbs that bound the road.
@@ -463,7 +479,7 @@ impl<'a> Bounds<'a> {
         let rough = if along {
             st.res_z > r.max_std_m
         } else {
-            is_rough(st, r)
+            rough_off_track(st, r)
         };
         if rough
             || self
@@ -753,6 +769,27 @@ mod tests {
         let road = f.grow(&st, &ground, &seeds, &flat_only, None, None);
         assert_eq!(beyond(&road), 0);
         assert_eq!(sidewalk(&road), 0);
+    }
+
+    /// Off the track a cell's raw spread above `roughness.max_std_m` (3 cm) is rough unless
+    /// its smooth rings lie on a road's grade: two rings 3 m apart, 9 cm apart in height (a
+    /// camber of 3 %, raw spread 4.5 cm) are not rough; 10 cm apart over 1.5 m (a kerb, 6.7
+    /// %) are; so is a cell of one ring (no grade) and one rough about its plane.
+    #[test]
+    fn off_the_track_smooth_rings_on_a_camber_are_not_rough_a_kerb_between_them_is() {
+        let r = RoughnessParams::default();
+        let cell = |grade_r: f32, res_z: f32| CellStats {
+            grade_r,
+            res_z,
+            ..CellStats::level(0.0, 12, 0.045)
+        };
+        assert!(!rough_off_track(&cell(0.03, 0.003), &r));
+        assert!(rough_off_track(&cell(0.1 / 1.5, 0.003), &r));
+        assert!(rough_off_track(&cell(-0.1 / 1.5, 0.003), &r));
+        assert!(rough_off_track(&cell(f32::NAN, 0.003), &r));
+        assert!(rough_off_track(&cell(0.03, 0.035), &r));
+        // A raw spread within the bound is never rough.
+        assert!(!rough_off_track(&CellStats::level(0.0, 12, 0.02), &r));
     }
 
     #[test]

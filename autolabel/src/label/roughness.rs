@@ -37,6 +37,11 @@ pub struct CellStats {
     /// Sources (scans) with ground points in the cell: 1 for one scan, up to the window's
     /// scans in a gathered cloud (0 without ground points).
     pub n_scans: u32,
+    /// Steepest rise with range of the cell's ground plane (`res_z`'s), over its sources,
+    /// metres per metre; NaN where no source's points give one (a single ring, fewer than
+    /// 4 points): what a grade or camber does between two rings at different ranges, where
+    /// a kerb between them is a steeper step.
+    pub grade_r: f32,
 }
 
 impl Default for CellStats {
@@ -54,6 +59,7 @@ impl Default for CellStats {
             res_z: 0.0,
             res_dof: 0,
             n_scans: 0,
+            grade_r: f32::NAN,
         }
     }
 }
@@ -100,6 +106,7 @@ impl CellStats {
             res_z: std_z,
             res_dof: n.saturating_sub(3),
             n_scans: u32::from(n > 0),
+            grade_r: 0.0,
         }
     }
 }
@@ -257,6 +264,7 @@ pub fn cell_stats(
                 None => (q / n - m * m).max(0.0).sqrt(),
             };
             (s.res_z, s.res_dof) = (scatter.spread(c), scatter.dof[c]);
+            s.grade_r = scatter.grade[c];
             s.n_scans = scatter.scans[c];
             s.mean_z = s.min_z + m;
             s.mean_i /= n;
@@ -322,11 +330,12 @@ impl ArcSums {
     /// Sum of squared residuals about the least-squares plane and its degrees of freedom:
     /// about the line along the ring where the points lie on one laser's cone
     /// ([`RING_TANGENT`]), about a line where they lie on one line in azimuth and range;
-    /// none for fewer than 3 points.
-    fn residual(&self) -> (f32, u32) {
+    /// none for fewer than 3 points; with the plane's rise with range where a plane was
+    /// fitted (NaN otherwise).
+    fn residual(&self) -> (f32, u32, f32) {
         let k = self.k;
         if k < 3 {
-            return (0.0, 0);
+            return (0.0, 0, f32::NAN);
         }
         let n = k as f32;
         let c = |a: f32, b: f32, ab: f32| ab - a * b / n;
@@ -343,17 +352,17 @@ impl ArcSums {
         // or a curb's top shortens the range as much as it raises the return). The scatter
         // of one ring is its heights' about the line along it.
         if self.e_hi - self.e_lo <= RING_TANGENT {
-            return ((vdd - line(vuu, vud)).max(0.0), k - 2);
+            return ((vdd - line(vuu, vud)).max(0.0), k - 2, f32::NAN);
         }
         let det = vuu * vrr - vur * vur;
-        let (explained, params) = if k > 3 && det > 1e-3 * vuu * vrr && det > 0.0 {
+        let (explained, params, grade) = if k > 3 && det > 1e-3 * vuu * vrr && det > 0.0 {
             let b = (vud * vrr - vrd * vur) / det;
             let g = (vrd * vuu - vud * vur) / det;
-            (b * vud + g * vrd, 3)
+            (b * vud + g * vrd, 3, g)
         } else {
-            (line(vuu, vud).max(line(vrr, vrd)), 2)
+            (line(vuu, vud).max(line(vrr, vrd)), 2, f32::NAN)
         };
-        ((vdd - explained).max(0.0), k - params)
+        ((vdd - explained).max(0.0), k - params, grade)
     }
 }
 
@@ -367,6 +376,8 @@ struct PlaneScatter {
     dof: Vec<u32>,
     /// Sources with points in each cell.
     scans: Vec<u32>,
+    /// Steepest rise of a source's plane with range in each cell (NaN: none).
+    grade: Vec<f32>,
 }
 
 impl PlaneScatter {
@@ -377,6 +388,7 @@ impl PlaneScatter {
             ssr: vec![0.0; n_cells],
             dof: vec![0; n_cells],
             scans: vec![0; n_cells],
+            grade: vec![f32::NAN; n_cells],
         }
     }
 
@@ -394,7 +406,10 @@ impl PlaneScatter {
     fn close(&mut self) {
         for &c in &self.touched {
             let c = c as usize;
-            let (ssr, dof) = self.sums[c].residual();
+            let (ssr, dof, grade) = self.sums[c].residual();
+            if !grade.is_nan() && !(self.grade[c].abs() >= grade.abs()) {
+                self.grade[c] = grade;
+            }
             self.ssr[c] += ssr;
             self.dof[c] += dof;
             self.scans[c] += 1;
@@ -478,6 +493,26 @@ mod tests {
             &mut out,
         );
         assert!(out[0].res_z < 1e-3, "{:?}", out[0]);
+    }
+
+    /// Two rings of four points each, 1.5 m apart in range (10 m and 11.5 m), each flat, the
+    /// far one 4.5 cm higher, azimuths 0, 0.01, 0.02, 0.03 rad: the plane rises 0.045 / 1.5
+    /// = 0.03 per metre of range and explains every height (hand derivation); one ring alone
+    /// gives no grade.
+    #[test]
+    fn a_cells_grade_is_its_planes_rise_with_range() {
+        let cell = vec![0u32; 8];
+        let cand = vec![true; 8];
+        let z: Vec<f32> = (0..8).map(|i| if i < 4 { 0.0 } else { 0.045 }).collect();
+        let az: Vec<f32> = (0..8).map(|i| 0.01 * (i % 4) as f32).collect();
+        let rr: Vec<f32> = (0..8).map(|i| if i < 4 { 10.0 } else { 11.5 }).collect();
+        let mut out = Vec::new();
+        cell_stats(1, &inputs(&cell, &cand, &z, &az, &rr), 0.2, &[], &mut out);
+        assert!((out[0].grade_r - 0.03).abs() < 1e-4, "{:?}", out[0]);
+        assert!(out[0].res_z < 1e-3 && out[0].std_z > 0.02, "{:?}", out[0]);
+        let c4 = &cell[..4];
+        cell_stats(1, &inputs(c4, &cand[..4], &z[..4], &az[..4], &rr[..4]), 0.2, &[], &mut out);
+        assert!(out[0].grade_r.is_nan(), "{:?}", out[0]);
     }
 
     #[test]
