@@ -7,11 +7,7 @@
 //! Estimation: RANSAC (seeded) over a subsample of the points within the estimation range
 //! band, among planes at most `est_max_tilt_deg` from the sensor's z; the chosen height is the
 //! lowest well-populated level along the RANSAC normal (the road, not a sidewalk or a car
-//! park above it), then PCA over the points near that level refines the normal, and PCA over
-//! those of them in the vehicle's own lane (`est_lane_half_m` of the sensor's x axis) refines
-//! it again: verges, ditches, banks and the far side of a crowned road tilt a plane fitted
-//! to the whole band (real KITTI HDL-64E scans, whose sensor is mounted level: roll 1.9-3.6
-//! degrees on 4 of 18 scans from the whole band, at most 0.7 from the lane).
+//! park above it), then PCA over the points near that level refines the normal.
 
 use super::params::{MountParams, PreprocessParams};
 use super::plane::{ransac, Moments, Plane};
@@ -132,40 +128,15 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
         kk += 1;
     }
     let level = (kk as f32 + 0.5) * BIN - 2.5 - h0; // n . q of the road
-    let plane = Plane {
+    let mut plane = Plane {
         normal: pl.normal,
         offset: -level,
     };
-    let plane = refine(plane, &band, |_| true, p);
-    // Then over the vehicle's own lane alone: the road it stands on, not the verges, ditches
-    // and the other lane's camber around it, which tilt a plane through the whole band.
-    let lane = |q: &[f32; 3]| q[1].abs() <= p.est_lane_half_m;
-    let plane = if band.iter().filter(|q| lane(q) && plane.height(**q).abs() < p.est_inlier_m).count()
-        >= MIN_LANE_POINTS
-    {
-        refine(plane, &band, lane, p)
-    } else {
-        plane
-    };
-    (plane.offset > 0.0).then(|| Mount::from_ground_plane(&plane))
-}
-
-/// Fewest points near the plane in the vehicle's lane for the lane's own fit.
-const MIN_LANE_POINTS: usize = 100;
-
-/// `plane` refitted three times (PCA) to the points of `band` that `take` accepts within
-/// `est_inlier_m` of it, while the fit stays within `est_max_tilt_deg`.
-fn refine(
-    mut plane: Plane,
-    band: &[[f32; 3]],
-    take: impl Fn(&[f32; 3]) -> bool,
-    p: &MountParams,
-) -> Plane {
     for _ in 0..3 {
         let mut m = Moments::default();
-        for q in band {
-            if take(q) && plane.height(*q).abs() < p.est_inlier_m {
-                m.add(*q);
+        for &q in &band {
+            if plane.height(q).abs() < p.est_inlier_m {
+                m.add(q);
             }
         }
         match m.fit() {
@@ -173,46 +144,12 @@ fn refine(
             _ => break,
         }
     }
-    plane
+    (plane.offset > 0.0).then(|| Mount::from_ground_plane(&plane))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A level lane 5 m wide under a sensor 1.7 m up, and beyond it on both sides terrain on
-    /// one cross slope of 3 % (an embankment falling to the left, a bank rising to the right:
-    /// heights -1.7 - 0.03 (|y| - 2.5) sign(y)), points every 0.2 m.
-    fn lane_in_a_cross_slope() -> PointCloud {
-        let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
-        for i in -100..=100 {
-            for j in -60..=60 {
-                let (px, py) = (0.2 * i as f32, 0.2 * j as f32);
-                let off = (py.abs() - 2.5).max(0.0) * py.signum();
-                x.push(px);
-                y.push(py);
-                z.push(-1.7 - 0.03 * off);
-            }
-        }
-        PointCloud::from_xyz(x, y, z)
-    }
-
-    #[test]
-    fn the_mount_is_the_vehicles_lane_not_the_terrain_around_it() {
-        let pre = PreprocessParams::default();
-        let p = MountParams::default();
-        let m = estimate(&lane_in_a_cross_slope(), &pre, &p).unwrap();
-        assert!(m.roll_deg.abs() < 0.05 && m.pitch_deg.abs() < 0.05, "{m:?}");
-        assert!((m.height_m - 1.7).abs() < 0.005, "{m:?}");
-        // Without the lane's own fit the plane through the whole band leans towards the
-        // terrain's slope (atan 0.03 = 1.72 degrees at most).
-        let band = MountParams {
-            est_lane_half_m: 0.0,
-            ..p
-        };
-        let m = estimate(&lane_in_a_cross_slope(), &pre, &band).unwrap();
-        assert!(m.roll_deg.abs() > 0.5, "{m:?}");
-    }
 
     #[test]
     fn rotation_levels_its_own_plane() {

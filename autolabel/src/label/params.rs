@@ -120,9 +120,6 @@ pub struct MountParams {
     pub est_max_range_m: f32,
     /// Estimation: RANSAC inlier distance, metres. Default 0.08.
     pub est_inlier_m: f32,
-    /// Estimation: the plane is refitted to the points within this distance of the sensor's
-    /// x axis (the vehicle's own lane), metres. Default 1.25.
-    pub est_lane_half_m: f32,
     /// Estimation: largest tilt accepted, degrees. Default 20.
     pub est_max_tilt_deg: f32,
     /// Estimation: RANSAC iterations. Default 200.
@@ -144,7 +141,6 @@ impl Default for MountParams {
             est_min_range_m: 3.0,
             est_max_range_m: 20.0,
             est_inlier_m: 0.08,
-            est_lane_half_m: 1.25,
             est_max_tilt_deg: 20.0,
             est_iterations: 200,
             seed: 7,
