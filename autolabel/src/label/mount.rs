@@ -7,7 +7,11 @@
 //! Estimation: RANSAC (seeded) over a subsample of the points within the estimation range
 //! band, among planes at most `est_max_tilt_deg` from the sensor's z; the chosen height is the
 //! lowest well-populated level along the RANSAC normal (the road, not a sidewalk or a car
-//! park above it), then PCA over the points near that level refines the normal.
+//! park above it), then PCA over the points near that level refines the normal, and PCA over
+//! those of them within `est_lane_half_m` of the sensor's x axis (the vehicle's lane and the
+//! road beside it) refines it again: verges, ditches and banks tilt a plane fitted to the
+//! whole band (rural development seed 117: roll -2.39 degrees where the sensor sits at
+//! -3.53, -3.21 from the lane).
 
 use super::params::{MountParams, PreprocessParams};
 use super::plane::{ransac, Moments, Plane};
@@ -128,15 +132,40 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
         kk += 1;
     }
     let level = (kk as f32 + 0.5) * BIN - 2.5 - h0; // n . q of the road
-    let mut plane = Plane {
+    let plane = Plane {
         normal: pl.normal,
         offset: -level,
     };
+    let plane = refine(plane, &band, |_| true, p);
+    // Then over the road around the vehicle alone, not the verges, ditches and banks beside
+    // it, which tilt a plane through the whole band.
+    let lane = |q: &[f32; 3]| q[1].abs() <= p.est_lane_half_m;
+    let plane = if band.iter().filter(|q| lane(q) && plane.height(**q).abs() < p.est_inlier_m).count()
+        >= MIN_LANE_POINTS
+    {
+        refine(plane, &band, lane, p)
+    } else {
+        plane
+    };
+    (plane.offset > 0.0).then(|| Mount::from_ground_plane(&plane))
+}
+
+/// Fewest points near the plane within `est_lane_half_m` of the axis for their own fit.
+const MIN_LANE_POINTS: usize = 100;
+
+/// `plane` refitted three times (PCA) to the points of `band` that `take` accepts within
+/// `est_inlier_m` of it, while the fit stays within `est_max_tilt_deg`.
+fn refine(
+    mut plane: Plane,
+    band: &[[f32; 3]],
+    take: impl Fn(&[f32; 3]) -> bool,
+    p: &MountParams,
+) -> Plane {
     for _ in 0..3 {
         let mut m = Moments::default();
-        for &q in &band {
-            if plane.height(q).abs() < p.est_inlier_m {
-                m.add(q);
+        for q in band {
+            if take(q) && plane.height(*q).abs() < p.est_inlier_m {
+                m.add(*q);
             }
         }
         match m.fit() {
@@ -144,12 +173,46 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
             _ => break,
         }
     }
-    (plane.offset > 0.0).then(|| Mount::from_ground_plane(&plane))
+    plane
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A level road 5 m wide under a sensor 1.7 m up, and beyond it on both sides terrain on
+    /// one cross slope of 3 % (an embankment falling to the left, a bank rising to the right:
+    /// heights -1.7 - 0.03 (|y| - 2.5) sign(y)), points every 0.2 m.
+    fn lane_in_a_cross_slope() -> PointCloud {
+        let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+        for i in -100..=100 {
+            for j in -60..=60 {
+                let (px, py) = (0.2 * i as f32, 0.2 * j as f32);
+                let off = (py.abs() - 2.5).max(0.0) * py.signum();
+                x.push(px);
+                y.push(py);
+                z.push(-1.7 - 0.03 * off);
+            }
+        }
+        PointCloud::from_xyz(x, y, z)
+    }
+
+    #[test]
+    fn the_mount_is_the_road_around_the_vehicle_not_the_terrain_beside_it() {
+        let pre = PreprocessParams::default();
+        let p = MountParams::default();
+        let m = estimate(&lane_in_a_cross_slope(), &pre, &p).unwrap();
+        assert!(m.roll_deg.abs() < 0.05 && m.pitch_deg.abs() < 0.05, "{m:?}");
+        assert!((m.height_m - 1.7).abs() < 0.005, "{m:?}");
+        // Without the road's own fit the plane through the whole band leans towards the
+        // terrain's slope (atan 0.03 = 1.72 degrees at most).
+        let band = MountParams {
+            est_lane_half_m: 0.0,
+            ..p
+        };
+        let m = estimate(&lane_in_a_cross_slope(), &pre, &band).unwrap();
+        assert!(m.roll_deg.abs() > 0.5, "{m:?}");
+    }
 
     #[test]
     fn rotation_levels_its_own_plane() {

@@ -120,6 +120,13 @@ pub struct MountParams {
     pub est_max_range_m: f32,
     /// Estimation: RANSAC inlier distance, metres. Default 0.08.
     pub est_inlier_m: f32,
+    /// Estimation: the plane is refitted to the points within this distance of the sensor's
+    /// x axis (the vehicle's lane and the road beside it, not the verges, ditches and banks
+    /// around), metres; 0 keeps the plane through the whole band. Default 2.5 (chosen on the
+    /// simulated tuning seeds: 1.25 / 2.5 / 3.5 m gave 25 / 26 / 24 rows at or above 93 road
+    /// F1, 23 without the refit; a road whose far half falls away faster than the growth
+    /// follows is levelled better by the wider corridor).
+    pub est_lane_half_m: f32,
     /// Estimation: largest tilt accepted, degrees. Default 20.
     pub est_max_tilt_deg: f32,
     /// Estimation: RANSAC iterations. Default 200.
@@ -141,6 +148,7 @@ impl Default for MountParams {
             est_min_range_m: 3.0,
             est_max_range_m: 20.0,
             est_inlier_m: 0.08,
+            est_lane_half_m: 2.5,
             est_max_tilt_deg: 20.0,
             est_iterations: 200,
             seed: 7,
