@@ -344,7 +344,9 @@ fn a_hillside_beside_the_road_is_ground_along_its_slope() {
     let share = |want: bool| {
         let (n, k) = (r.labels.iter().zip(&hill))
             .filter(|(_, &h)| h == want)
-            .fold((0, 0), |(n, k), (&l, _)| (n + 1, k + matches!(l, 40 | 49) as usize));
+            .fold((0, 0), |(n, k), (&l, _)| {
+                (n + 1, k + matches!(l, 40 | 49) as usize)
+            });
         k as f64 / n as f64
     };
     assert!(share(true) > 0.95, "hillside ground {}", share(true));

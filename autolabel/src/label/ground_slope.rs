@@ -55,6 +55,53 @@ pub fn slope_at(
     Some([(syy * sxz - sxy * syz) / det, (sxx * syz - sxy * sxz) / det])
 }
 
+/// The rise a point up a hillside is allowed above its cell's lowest candidate: the slope's
+/// ([`slope_at`], computed once per cell) from where the cell's ground was seen to the point,
+/// at most `max_slope` per metre, never negative.
+pub struct UpSlope<'a> {
+    stats: &'a [CellStats],
+    ground: &'a [bool],
+    grid: &'a FineGrid,
+    centres: &'a [[f32; 2]],
+    max_slope: f32,
+    /// Per cell: not yet computed (None), or its slope if it has one.
+    slopes: Vec<Option<Option<[f32; 2]>>>,
+}
+
+impl<'a> UpSlope<'a> {
+    /// Over the ground cells `ground` of `grid` (statistics `stats`, centres `centres`).
+    pub fn new(
+        stats: &'a [CellStats],
+        ground: &'a [bool],
+        grid: &'a FineGrid,
+        centres: &'a [[f32; 2]],
+        max_slope: f32,
+    ) -> Self {
+        let slopes = vec![None; grid.n_cells()];
+        Self {
+            stats,
+            ground,
+            grid,
+            centres,
+            max_slope,
+            slopes,
+        }
+    }
+
+    /// The rise allowed to a point of cell `c` at `at` (grid frame), metres.
+    pub fn rise(&mut self, c: usize, at: [f32; 2]) -> f32 {
+        let (stats, ground, grid, centres) = (self.stats, self.ground, self.grid, self.centres);
+        let Some(s) =
+            *self.slopes[c].get_or_insert_with(|| slope_at(stats, ground, grid, centres, c))
+        else {
+            return 0.0;
+        };
+        let [gx, gy] = self.stats[c].ground_xy(self.centres[c]);
+        let (dx, dy) = (at[0] - gx, at[1] - gy);
+        (s[0] * dx + s[1] * dy).clamp(0.0, self.max_slope * (dx * dx + dy * dy).sqrt())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,10 +125,26 @@ mod tests {
             ground[m] = true;
         }
         let s = slope_at(&stats, &ground, &g.fine, &g.centres, c).unwrap();
-        assert!((s[0] - 0.2).abs() < 1e-3 && (s[1] + 0.1).abs() < 1e-3, "{s:?}");
+        assert!(
+            (s[0] - 0.2).abs() < 1e-3 && (s[1] + 0.1).abs() < 1e-3,
+            "{s:?}"
+        );
+        // A point 2 m along +x from the cell's centre (where its ground was seen) rises 0.4 m
+        // with the slope: allowed in full with `max_slope` 0.3, capped at 0.15 * 2 = 0.3 m
+        // with 0.15; 2 m along -x it falls: none. Without a slope, none.
+        let [cx, cy] = g.centres[c];
+        let mut up = UpSlope::new(&stats, &ground, &g.fine, &g.centres, 0.15);
+        assert!((up.rise(c, [cx + 2.0, cy]) - 0.3).abs() < 1e-3);
+        assert_eq!(up.rise(c, [cx - 2.0, cy]), 0.0);
+        let mut up = UpSlope::new(&stats, &ground, &g.fine, &g.centres, 0.3);
+        assert!((up.rise(c, [cx + 2.0, cy]) - 0.4).abs() < 1e-3);
         for &m in &nb[2..k] {
             ground[m] = false;
         }
         assert!(slope_at(&stats, &ground, &g.fine, &g.centres, c).is_none());
+        assert_eq!(
+            UpSlope::new(&stats, &ground, &g.fine, &g.centres, 0.3).rise(c, [cx + 2.0, cy]),
+            0.0
+        );
     }
 }

@@ -140,7 +140,10 @@ pub fn estimate(cloud: &PointCloud, pre: &PreprocessParams, p: &MountParams) -> 
     // Then over the road around the vehicle alone, not the verges, ditches and banks beside
     // it, which tilt a plane through the whole band.
     let lane = |q: &[f32; 3]| q[1].abs() <= p.est_lane_half_m;
-    let plane = if band.iter().filter(|q| lane(q) && plane.height(**q).abs() < p.est_inlier_m).count()
+    let plane = if band
+        .iter()
+        .filter(|q| lane(q) && plane.height(**q).abs() < p.est_inlier_m)
+        .count()
         >= MIN_LANE_POINTS
     {
         refine(plane, &band, lane, p)

@@ -102,23 +102,10 @@ pub fn assign(
         }
         unsure_memo[c] == 2
     };
-    // On a hillside a large cell's ground points lie along the slope: a point up the slope
-    // from where the cell's ground was seen is allowed the slope's rise to it (at most
-    // `grow.max_slope` per metre; [`ground_slope::slope_at`], per cell once).
-    let mut slopes: Vec<Option<Option<[f32; 2]>>> = vec![None; g.fine.n_cells()];
+    // On a hillside a large cell's points up the slope are allowed the slope's rise.
+    let mut hill = ground_slope::UpSlope::new(stats, ground, &g.fine, &g.centres, p.grow.max_slope);
     let to_grid = ToVehicle::new(lev.yaw);
-    let mut up_slope = |i: usize, c: usize| {
-        let Some(s) = *slopes[c]
-            .get_or_insert_with(|| ground_slope::slope_at(stats, ground, &g.fine, &g.centres, c))
-        else {
-            return 0.0;
-        };
-        let [px, py] = to_grid.to_grid(lev.x[i], lev.y[i]);
-        let [gx, gy] = stats[c].ground_xy(g.centres[c]);
-        let (dx, dy) = (px - gx, py - gy);
-        let rise = s[0] * dx + s[1] * dy;
-        rise.clamp(0.0, p.grow.max_slope * (dx * dx + dy * dy).sqrt())
-    };
+    let mut up_slope = |i: usize, c: usize| hill.rise(c, to_grid.to_grid(lev.x[i], lev.y[i]));
     // On a grade a large cell's points lie at heights along it, and beside the road the road's
     // cross slope goes on under its edge: a point is judged against the road's height carried
     // along the surface to it ([`RoadCells::road_height_at`]).

@@ -511,7 +511,13 @@ mod tests {
         assert!((out[0].grade_r - 0.03).abs() < 1e-4, "{:?}", out[0]);
         assert!(out[0].res_z < 1e-3 && out[0].std_z > 0.02, "{:?}", out[0]);
         let c4 = &cell[..4];
-        cell_stats(1, &inputs(c4, &cand[..4], &z[..4], &az[..4], &rr[..4]), 0.2, &[], &mut out);
+        cell_stats(
+            1,
+            &inputs(c4, &cand[..4], &z[..4], &az[..4], &rr[..4]),
+            0.2,
+            &[],
+            &mut out,
+        );
         assert!(out[0].grade_r.is_nan(), "{:?}", out[0]);
     }
 
