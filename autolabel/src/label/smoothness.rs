@@ -68,7 +68,7 @@ impl Smoothness {
     pub fn bound(&self, n: u32, range_m: f32, sigma: f32, floor_m: f32) -> f32 {
         let own = self.median_m / (2.0 * (n.max(4) - 3) as f32).sqrt();
         let sd = (self.cell_sd_m * self.cell_sd_m + own * own).sqrt();
-        let grazing = if range_m > self.range_m {
+        let grazing = if self.range_m > 0.0 && range_m > self.range_m {
             self.range_m / range_m
         } else {
             1.0
@@ -168,6 +168,9 @@ mod tests {
         assert_eq!(s.bound(11, 32.0, 2.0, 0.004), 0.004);
         assert!(s.exceeds(0.006, 11, 20.0, 2.0, 0.004));
         assert!(!s.exceeds(0.006, 11, 8.0, 2.0, 0.004));
+        // Without a seeds' range the bound holds at every range.
+        let flat = Smoothness { range_m: 0.0, ..s };
+        assert_eq!(flat.bound(11, 32.0, 2.0, 0.0), s.bound(11, 8.0, 2.0, 0.0));
     }
 
     /// A cell of 2 points (no scatter of its own) next to 8 ground cells scattering 2 cm (3
