@@ -10,8 +10,8 @@
 //! park above it), then PCA over the points near that level refines the normal, and PCA over
 //! those of them within `est_lane_half_m` of the sensor's x axis (the vehicle's lane and the
 //! road beside it) refines it again: verges, ditches and banks tilt a plane fitted to the
-//! whole band (rural development seed 117: roll -2.39 degrees where the sensor sits at
-//! -3.53, -3.21 from the lane).
+//! whole band (rural development seeds 122 and 124: roll 1.2 degrees off the sensor's from
+//! the whole band, 0.7-0.8 from the corridor).
 
 use super::params::{MountParams, PreprocessParams};
 use super::plane::{ransac, Moments, Plane};
