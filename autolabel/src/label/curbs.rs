@@ -36,8 +36,9 @@ pub fn is_rough(st: &CellStats, r: &RoughnessParams) -> bool {
 /// sensor's cell holds rings metres apart): the far half of a crowned road, whose camber
 /// falls by up to [`ROAD_SLOPE`] while the frame is levelled on the vehicle's lane, tilted the
 /// other way by as much. A kerb between two rings is steeper (10 cm over 1.5 m: 0.067).
-/// Chosen on the tuning seeds (`ROAD_SLOPE` alone: highway VLP-32C road recall 94.8 %, twice
-/// it 96.5 %, sidewalk labelled road 3.4 % both).
+/// Chosen on the tuning seeds, with the mount then refitted on a 1.25 m corridor
+/// (`ROAD_SLOPE` alone: highway VLP-32C road recall 94.8 %, twice it 96.5 %, sidewalk labelled
+/// road 3.4 % both).
 const RING_GRADE: f32 = 2.0 * ROAD_SLOPE;
 
 /// Whether ground cell `st` off the vehicle's track is rough ([`is_rough`]) for the road's

@@ -124,8 +124,9 @@ pub fn assign(
         }
         let c = c as usize;
         let is_ground = is_cand && !wall && ground[c] && {
-            let (d, band) = (z - stats[c].min_z, ground_band_m(&stats[c], p));
-            d <= band || (!obstacle(&stats[c], p) && d <= band + up_slope(i, c))
+            let s = &stats[c];
+            let (d, band) = (z - s.min_z, ground_band_m(s, p));
+            d <= band || (!obstacle(s, p) && d <= band + up_slope(i, c))
         };
         *label = if !is_ground {
             NOT_GROUND

@@ -283,7 +283,7 @@ fn seed_smoothness(gc: &GroundCells, seeds: &[bool], p: &LabelParams) -> Option<
         return None;
     }
     let seed_cells = gc.stats.iter().zip(seeds).filter(|(_, &s)| s);
-    Smoothness::from_seeds(seed_cells.map(|(st, _)| (st.res_z, st.n_ground, st.mean_r)))
+    Smoothness::from_seeds(seed_cells.map(|(st, _)| st))
 }
 
 /// The seed road's intensity: its ground points' intensities and its cells' means.

@@ -141,8 +141,7 @@ fn connected_to_core(
     let smooth = (p.roughness.max_std_sigma > 0.0)
         .then(|| {
             let core = (0..strip.len()).filter(|&cell| strip[cell] && in_core(cell));
-            let st = |cell: usize| (stats[cell].res_z, stats[cell].n_ground, stats[cell].mean_r);
-            Smoothness::from_seeds(core.map(st))
+            Smoothness::from_seeds(core.map(|cell| &stats[cell]))
         })
         .flatten();
     let rough =

@@ -45,12 +45,12 @@ pub struct Smoothness {
 pub const MIN_POINTS: u32 = 4;
 
 impl Smoothness {
-    /// From the seed cells' scatters and ground ranges (`(res_z, n_ground, mean_r)`); None
-    /// with fewer cells of at least [`MIN_POINTS`] points than [`robust_stats`] needs (20).
-    pub fn from_seeds(cells: impl Iterator<Item = (f32, u32, f32)>) -> Option<Self> {
+    /// From the seed cells' scatters (`res_z`) and ground ranges (`mean_r`); None with fewer
+    /// cells of at least [`MIN_POINTS`] points than [`robust_stats`] needs (20).
+    pub fn from_seeds<'a>(cells: impl Iterator<Item = &'a CellStats>) -> Option<Self> {
         let (mut v, mut r): (Vec<f32>, Vec<f32>) = cells
-            .filter(|&(_, n, _)| n >= MIN_POINTS)
-            .map(|(s, _, r)| (s, r))
+            .filter(|st| st.n_ground >= MIN_POINTS)
+            .map(|st| (st.res_z, st.mean_r))
             .unzip();
         let (median_m, cell_sd_m) = robust_stats(&mut v)?;
         let (range_m, _) = robust_stats(&mut r)?;
@@ -132,13 +132,19 @@ mod tests {
     /// Hand derivation: median scatter 0.005 m, cells' spread 0.0015 m, a cell of 11 points:
     /// its own error 0.005 / sqrt(2 * 8) = 0.00125 m, in quadrature with 0.0015: 0.0019526 m;
     /// with sigma 2 the bound is 0.005 + 2 * 0.0019526 = 0.0089051 m.
-    #[test]
-    fn the_bound_is_the_roads_scatter_plus_sigma_deviations_of_a_cells() {
-        let s = Smoothness {
+    /// The reference of the two tests below: median scatter 5 mm, cells' spread 1.5 mm, seeds
+    /// seen at 8 m.
+    fn reference() -> Smoothness {
+        Smoothness {
             median_m: 0.005,
             cell_sd_m: 0.0015,
             range_m: 8.0,
-        };
+        }
+    }
+
+    #[test]
+    fn the_bound_is_the_roads_scatter_plus_sigma_deviations_of_a_cells() {
+        let s = reference();
         assert!((s.bound(11, 8.0, 2.0, 0.0) - 0.0089051).abs() < 1e-6);
         assert!(s.exceeds(0.0090, 11, 8.0, 2.0, 0.0));
         assert!(!s.exceeds(0.0088, 11, 8.0, 2.0, 0.0));
@@ -158,11 +164,7 @@ mod tests {
     /// is not.
     #[test]
     fn beyond_the_seeds_the_bound_falls_with_the_grazing_angle() {
-        let s = Smoothness {
-            median_m: 0.005,
-            cell_sd_m: 0.0015,
-            range_m: 8.0,
-        };
+        let s = reference();
         assert!((s.bound(11, 16.0, 2.0, 0.0) - 0.0044526).abs() < 1e-6);
         assert!((s.bound(11, 32.0, 2.0, 0.0) - 0.0022263).abs() < 1e-6);
         assert_eq!(s.bound(11, 32.0, 2.0, 0.004), 0.004);
@@ -221,13 +223,20 @@ mod tests {
     /// ranges 4, 4.5, ..., 16 m have median 10 m (the sparse cell's 50 m does not count).
     #[test]
     fn the_reference_is_the_median_of_the_seed_cells() {
-        let cells = (0..25)
-            .map(|k| (0.001 * k as f32, 10, 4.0 + 0.5 * k as f32))
-            .chain([(9.0, 2, 50.0)]);
-        let s = Smoothness::from_seeds(cells).unwrap();
+        let cell = |res_z: f32, n: u32, mean_r: f32| CellStats {
+            res_z,
+            mean_r,
+            ..CellStats::level(0.0, n, 0.0)
+        };
+        let cells: Vec<CellStats> = (0..25)
+            .map(|k| cell(0.001 * k as f32, 10, 4.0 + 0.5 * k as f32))
+            .chain([cell(9.0, 2, 50.0)])
+            .collect();
+        let s = Smoothness::from_seeds(cells.iter()).unwrap();
         assert!((s.median_m - 0.012).abs() < 1e-7);
         assert!((s.cell_sd_m - 1.4826 * 0.006).abs() < 1e-6);
         assert!((s.range_m - 10.0).abs() < 1e-6);
-        assert!(Smoothness::from_seeds((0..19).map(|_| (0.01, 10, 5.0))).is_none());
+        let few = vec![cell(0.01, 10, 5.0); 19];
+        assert!(Smoothness::from_seeds(few.iter()).is_none());
     }
 }
