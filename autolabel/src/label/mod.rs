@@ -18,6 +18,8 @@
 //!    by curbs, rough ground and (with intensity) other surfaces ([`curbs`]); a road surface
 //!    fitted from below ([`surface`]) bounds a second growth.
 //! 5. [`points::assign`]: the per-point labels.
+//! 6. [`gutter::Gutters`]: road points beyond a gutter (the cross slope's concave kink where
+//!    no curb stands) become other ground.
 //!
 //! [`Segmenter`] is the interface every labelling method implements ([`Labeller`] is the
 //! default one), so a second method can be scored by the same tools.
@@ -32,6 +34,7 @@ pub mod gates;
 pub mod grids;
 pub mod ground;
 pub mod ground_slope;
+pub mod gutter;
 pub mod lane_refit;
 pub mod mount;
 pub mod params;
@@ -88,6 +91,7 @@ struct Stages {
     road: RoadCells,
     walls: Vec<bool>,
     wall_scratch: walls::Scratch,
+    gutters: gutter::Gutters,
     beams: beams::Levelling,
     /// Each point's elevation tangent in the sensor frame (a single scan's).
     elevation: Vec<f32>,
@@ -237,7 +241,13 @@ impl Labeller {
         let ms_ground = ms(t2);
         let t3 = Instant::now();
         s.road.compute(&s.lev, &s.cand, &s.ground, inten, g, p);
-        let labels = points::assign(&s.lev, &s.cand, &s.ground, &s.road, &s.walls, g, p);
+        let mut labels = points::assign(&s.lev, &s.cand, &s.ground, &s.road, &s.walls, g, p);
+        let gutter_points = if inten.is_none() || p.gutter.with_intensity {
+            let surface = s.road.surface.as_ref();
+            s.gutters.compute(&s.lev, surface, &mut labels, &p.gutter)
+        } else {
+            0
+        };
         let counts = points::Counts::of(&labels);
         let count = |v: &[bool]| v.iter().filter(|&&b| b).count();
         let stats = LabelStats {
@@ -252,6 +262,7 @@ impl Labeller {
             road_cells: count(&s.road.road),
             curb_cells: count(&s.road.curb),
             wall_points: count(&s.walls),
+            gutter_points,
             used_intensity: inten.is_some(),
             seed_scatter_m: s.road.refs.smoothness.map(|m| m.median_m),
             ms_preprocess,

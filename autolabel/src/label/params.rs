@@ -729,6 +729,72 @@ impl Default for CheckParams {
     }
 }
 
+/// The road's edge at a gutter where no curb stands (see [`super::gutter`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GutterParams {
+    /// Least rise of the cross slope across a hinge (outer less inner, rise over run) for a
+    /// gutter; 0 turns the stage off. Default 0.03 (a 2 % camber and a 1.5 % sidewalk slope
+    /// make 0.035).
+    pub kink: f32,
+    /// ... and least height of the outer plane above the inner one's extension at the
+    /// window's end, metres. Default 0.015.
+    pub rise_m: f32,
+    /// Width of each of the two windows fitted at a hinge, metres. Default 1.5.
+    pub window_m: f32,
+    /// Length of a slice along the vehicle's axis, metres. Default 1.
+    pub slice_m: f32,
+    /// Slices cover this far ahead and behind the vehicle, metres. Default 20.
+    pub reach_m: f32,
+    /// Fewest road points in each window, count: a sparse sensor's window holds too few
+    /// rings to tell a kink from the offsets between rings. Default 80.
+    pub min_points: usize,
+    /// Least share of each window's 5 cm lateral bins holding a road point: a sparse
+    /// sensor's slice holds segments of a few rings, whose offsets look like a kink.
+    /// Default 0.5.
+    pub min_cover: f32,
+    /// A road point beyond the gutter stays road within this height of the inner plane's
+    /// extension, metres. Default 0.005.
+    pub keep_m: f32,
+    /// Steepest cross slope of the inner window (rise over run): steeper is no road's
+    /// profile. Default 0.08.
+    pub max_slope: f32,
+    /// Steepest cross slope of the outer window at the sharpest kink (rise over run): a
+    /// sidewalk's is bounded (accessible paths: 2 %, plus the levelling's error), where a
+    /// street's own cross-section can rise to its curb faster (SemanticKITTI 00 frames 3-5,
+    /// which no floor scores: 5.7 %). Default 0.05 (tuning seeds, sidewalk labelled road with
+    /// 0.04 / 0.05 / 0.06: 2.7 / 2.6 / 2.6 %, road F1 92.3 each).
+    pub max_outer_slope: f32,
+    /// Innermost hinge, metres from the vehicle's axis (the lane under the vehicle is
+    /// road). Default 1.
+    pub from_m: f32,
+    /// Apply the stage also when intensity is used. Default false: with intensity the
+    /// brightness gate bounds the road at a sidewalk (simulated tuning seeds with intensity:
+    /// sidewalk labelled road 1.6 % without the stage, 1.3 % with it), and a real street's
+    /// own cross-section can rise to its curb (SemanticKITTI 00 frames 3-5, which no floor
+    /// scores: 5.7 % over the last 1.75 m before the curb, which the stage cuts).
+    pub with_intensity: bool,
+}
+
+impl Default for GutterParams {
+    fn default() -> Self {
+        Self {
+            kink: 0.03,
+            rise_m: 0.015,
+            window_m: 1.5,
+            slice_m: 1.0,
+            reach_m: 20.0,
+            min_points: 80,
+            min_cover: 0.5,
+            keep_m: 0.005,
+            max_slope: 0.08,
+            max_outer_slope: 0.05,
+            from_m: 1.0,
+            with_intensity: false,
+        }
+    }
+}
+
 /// All parameters of the labeller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -761,6 +827,8 @@ pub struct LabelParams {
     pub beams: BeamParams,
     /// Self-checks.
     pub checks: CheckParams,
+    /// The road's edge at a gutter.
+    pub gutter: GutterParams,
     /// Labels from neighbouring scans (`label --accumulate K`; off by default).
     pub accumulate: crate::accumulate::AccumulateParams,
 }
@@ -1003,6 +1071,35 @@ impl LabelParams {
             "surface.max_rise_without_intensity",
             sf.max_rise_without_intensity,
         )?;
+        let gu = &self.gutter;
+        nonneg("gutter.kink", gu.kink)?;
+        nonneg("gutter.rise_m", gu.rise_m)?;
+        nonneg("gutter.keep_m", gu.keep_m)?;
+        nonneg("gutter.from_m", gu.from_m)?;
+        pos("gutter.max_slope", gu.max_slope)?;
+        pos("gutter.max_outer_slope", gu.max_outer_slope)?;
+        if !(0.0..=1.0).contains(&gu.min_cover) {
+            return Err(bad(
+                "gutter.min_cover",
+                gu.min_cover,
+                "must be within [0, 1]",
+            ));
+        }
+        for (f, v) in [
+            ("gutter.window_m", gu.window_m),
+            ("gutter.slice_m", gu.slice_m),
+        ] {
+            if !(0.1..=5.0).contains(&v) {
+                return Err(bad(f, v, "must be within [0.1, 5] metres"));
+            }
+        }
+        if !(1.0..=100.0).contains(&gu.reach_m) {
+            return Err(bad(
+                "gutter.reach_m",
+                gu.reach_m,
+                "must be within [1, 100] metres",
+            ));
+        }
         let ra = &self.raised;
         nonneg("raised.radius_m", ra.radius_m)?;
         if ra.radius_m > 10.0 {

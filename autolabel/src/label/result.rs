@@ -34,6 +34,9 @@ pub struct LabelStats {
     /// Points left out of the ground as a wall's lowest points ([`super::walls`]).
     #[serde(default)]
     pub wall_points: usize,
+    /// Road points beyond a gutter relabelled other ground ([`super::gutter`]).
+    #[serde(default)]
+    pub gutter_points: usize,
     /// Whether intensity was used.
     pub used_intensity: bool,
     /// Median scatter of the seed road's heights within a cell (about a plane through the

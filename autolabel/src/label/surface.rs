@@ -94,6 +94,29 @@ fn add_bend(a: &mut [f64], n: usize, at: usize, lam: f64) {
 }
 
 impl Surface {
+    /// Height of the surface on the vehicle's axis, `x` metres along it (vehicle frame),
+    /// metres: the road's grade and profile without its cross slope.
+    pub fn along(&self, x: f32) -> f32 {
+        let u = f64::from(x) / self.scale;
+        let c = &self.c;
+        let mut z = c[0] + c[1] * u + c[3] * u * u;
+        if self.profile.len() >= 2 {
+            let n = self.profile.len();
+            z += interp(
+                &self.profile,
+                hat(f64::from(x), PROFILE_HALF_M, self.profile_step, n),
+            );
+        }
+        if self.lateral.len() >= 2 {
+            let n = self.lateral.len();
+            z += interp(
+                &self.lateral,
+                hat(0.0, LATERAL_HALF_M, self.lateral_step, n),
+            );
+        }
+        z as f32
+    }
+
     /// Height of the surface at `(x, y)`, metres.
     #[inline]
     pub fn height(&self, gx: f32, gy: f32) -> f32 {

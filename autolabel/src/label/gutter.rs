@@ -1,0 +1,359 @@
+//! The road's edge where no curb stands: a gutter, found in the road's lateral profile.
+//!
+//! A road's cross-section falls from its crown (or its lane) to the gutter; a sidewalk behind
+//! a lowered curb, or with none, rises from the gutter at its own cross slope. Heights alone
+//! admit such a sidewalk (it rises no faster than a road's camber, and within the seed strip
+//! of a narrow lane it is taken as seed), and without intensity nothing else tells it from
+//! the road. Its mark is the kink: across the edge the cross slope rises by the camber plus
+//! the sidewalk's slope (2 % + 1.5 % on the simulated streets), where the road's own profile
+//! bends only the other way (convex, at the crown). The kink is tilt-free (a roll error adds
+//! the same slope to both sides of it).
+//!
+//! Per slice of the vehicle frame (`gutter.slice_m` along x, within `gutter.reach_m`) and per
+//! side, the points labelled road are binned by their lateral distance `u` from the vehicle's
+//! axis; at each hinge `u_h` (every 0.1 m from `gutter.from_m`) a plane `h = a + g x + s u`
+//! is fitted to the road points within `gutter.window_m` inside the hinge and another to
+//! those within it outside. A hinge is a gutter where the outer cross slope exceeds the inner
+//! by `gutter.kink` and the outer plane stands `gutter.rise_m` above the inner one's
+//! extension at the window's end, both slopes within `gutter.max_slope` and both windows
+//! holding `gutter.min_points` points, with points in `gutter.min_cover` of its 5 cm bins (a
+//! sparse sensor's slice holds a few rings' segments, whose offsets look like a kink). Of the
+//! hinges that are gutters, the one with the sharpest kink within `SEARCH_M` of the
+//! innermost is taken; the slice's road points beyond it that stand more than `gutter.keep_m`
+//! above the inner plane's extension become other ground.
+//!
+//! Chosen on development seeds 105-109 (urban, every sensor, with and without intensity; the
+//! point-level prototype `scripts/gutter_proto.py`), checked on 110-114 and the tuning seeds.
+
+use crate::classes::{OTHER_GROUND, ROAD};
+
+use super::params::GutterParams;
+use super::preprocess::Levelled;
+use super::surface::Surface;
+
+/// Lateral bin of the profile, metres.
+const BIN_M: f32 = 0.05;
+/// Lateral reach of the profile, metres.
+const MAX_U_M: f32 = 10.0;
+/// Hinge step, metres.
+const HINGE_M: f32 = 0.1;
+/// Beyond the innermost gutter hinge, the sharpest kink is looked for this far, metres.
+const SEARCH_M: f32 = 0.8;
+/// The outermost hinge lies this far inside the profile's last point, metres (tried: a
+/// whole window, so that a flat gutter strip before a curb keeps its road; tuning seeds
+/// without intensity: sidewalk labelled road 3.7 -> 3.9 %, and on SemanticKITTI 00 frames
+/// 3-5, which no floor scores, the strips' cuts did not go).
+const OUTER_MARGIN_M: f32 = 0.3;
+
+/// Sums of one lateral bin: count and the moments of `(u, h)`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    n: f64,
+    u: f64,
+    h: f64,
+    uu: f64,
+    uh: f64,
+}
+
+impl Moments {
+    #[inline]
+    fn add(&mut self, u: f64, h: f64) {
+        self.n += 1.0;
+        self.u += u;
+        self.h += h;
+        self.uu += u * u;
+        self.uh += u * h;
+    }
+
+    fn minus(&self, o: &Moments) -> Moments {
+        Moments {
+            n: self.n - o.n,
+            u: self.u - o.u,
+            h: self.h - o.h,
+            uu: self.uu - o.uu,
+            uh: self.uh - o.uh,
+        }
+    }
+
+    fn plus(&mut self, o: &Moments) {
+        *self = Moments {
+            n: self.n + o.n,
+            u: self.u + o.u,
+            h: self.h + o.h,
+            uu: self.uu + o.uu,
+            uh: self.uh + o.uh,
+        };
+    }
+
+    /// The least-squares line `h = a + s (u - hinge)`: `[a, s]`, `None` where the points
+    /// span no `u`.
+    fn line(&self, hinge: f64) -> Option<[f64; 2]> {
+        let n = self.n;
+        let v = self.u - n * hinge;
+        let vv = self.uu - 2.0 * hinge * self.u + n * hinge * hinge;
+        let vh = self.uh - hinge * self.h;
+        let d = n * vv - v * v;
+        if !(d > 1e-12 * n * n) {
+            return None;
+        }
+        let s = (n * vh - v * self.h) / d;
+        Some([(self.h - s * v) / n, s])
+    }
+}
+
+/// A gutter found in one side of one slice: the hinge and the inner line `[a, s]`.
+#[derive(Debug, Clone, Copy)]
+struct Cut {
+    hinge: f32,
+    inner: [f64; 2],
+}
+
+/// The gutter stage's buffers (kept between scans).
+#[derive(Debug, Clone, Default)]
+pub struct Gutters {
+    bins: Vec<Moments>,
+    cuts: Vec<Option<Cut>>,
+}
+
+/// Where a point falls: its profile (slice and side) and lateral distance, or `None`.
+#[inline]
+fn profile_of(x: f32, y: f32, p: &GutterParams, slices: usize) -> Option<(usize, f32)> {
+    if !(x.abs() < p.reach_m) {
+        return None;
+    }
+    let k = ((x + p.reach_m) / p.slice_m) as usize;
+    let u = y.abs();
+    (k < slices && u < MAX_U_M).then_some((2 * k + usize::from(y < 0.0), u))
+}
+
+impl Gutters {
+    /// Find the gutters in the road points of `labels` (levelled frame `lev`), their heights
+    /// taken above the road `surface` on the vehicle's axis (its grade: a slice's points lie
+    /// at several x), and relabel the road points beyond them other ground. Returns how
+    /// many points it relabelled (0 with the stage off: `gutter.kink` 0).
+    pub fn compute(
+        &mut self,
+        lev: &Levelled,
+        surface: Option<&Surface>,
+        labels: &mut [u16],
+        p: &GutterParams,
+    ) -> usize {
+        if p.kink <= 0.0 {
+            return 0;
+        }
+        let slices = (2.0 * p.reach_m / p.slice_m).ceil() as usize;
+        let nb = (MAX_U_M / BIN_M) as usize;
+        self.bins.clear();
+        self.bins.resize(2 * slices * nb, Moments::default());
+        let height = |i: usize| lev.z[i] - surface.map_or(0.0, |s| s.along(lev.x[i]));
+        for (i, _) in labels.iter().enumerate().filter(|(_, &l)| l == ROAD) {
+            if let Some((k, u)) = profile_of(lev.x[i], lev.y[i], p, slices) {
+                let b = ((u / BIN_M) as usize).min(nb - 1);
+                self.bins[k * nb + b].add(f64::from(u), f64::from(height(i)));
+            }
+        }
+        self.cuts.clear();
+        self.cuts
+            .extend((0..2 * slices).map(|k| find(&self.bins[k * nb..(k + 1) * nb], p)));
+        let mut moved = 0;
+        for i in 0..labels.len() {
+            if labels[i] != ROAD {
+                continue;
+            }
+            let Some((k, u)) = profile_of(lev.x[i], lev.y[i], p, slices) else {
+                continue;
+            };
+            let Some(c) = self.cuts[k] else {
+                continue;
+            };
+            let [a, s] = c.inner;
+            let inner = a + s * f64::from(u - c.hinge);
+            if u > c.hinge && f64::from(height(i)) - inner > f64::from(p.keep_m) {
+                labels[i] = OTHER_GROUND;
+                moved += 1;
+            }
+        }
+        moved
+    }
+}
+
+/// The gutter of one profile (its lateral bins), if any.
+fn find(bins: &[Moments], p: &GutterParams) -> Option<Cut> {
+    let last = (0..bins.len()).rev().find(|&b| bins[b].n > 0.0)?;
+    // Prefix sums: `pre[b]` holds bins `0..b`.
+    let mut pre = Vec::with_capacity(bins.len() + 1);
+    let mut acc = Moments::default();
+    pre.push(acc);
+    for b in bins {
+        acc.plus(b);
+        pre.push(acc);
+    }
+    let bin_of = |u: f32| ((u / BIN_M).round() as usize).min(bins.len());
+    // Occupied bins before each bin.
+    let mut held = Vec::with_capacity(bins.len() + 1);
+    held.push(0usize);
+    for b in bins {
+        held.push(held[held.len() - 1] + usize::from(b.n > 0.0));
+    }
+    // The window `[lo, hi)` in bins: its moments and whether its points are enough and
+    // cover enough of it.
+    let window = |lo: usize, hi: usize| {
+        let m = pre[hi].minus(&pre[lo]);
+        let cover = (held[hi] - held[lo]) as f32 / (hi - lo).max(1) as f32;
+        (m, cover >= p.min_cover && m.n >= p.min_points as f64)
+    };
+    let outermost = (last + 1) as f32 * BIN_M - OUTER_MARGIN_M;
+    let mut best: Option<(f64, f64, Cut)> = None;
+    let mut first: Option<f32> = None;
+    let mut k = 0;
+    loop {
+        let hinge = p.from_m + k as f32 * HINGE_M;
+        k += 1;
+        if hinge > outermost || first.is_some_and(|f| hinge > f + SEARCH_M) {
+            break;
+        }
+        let hb = bin_of(hinge);
+        let w = bin_of(p.window_m);
+        let (inner, ok_in) = window(hb.saturating_sub(w), hb);
+        let (outer, ok_out) = window(hb, (hb + w).min(bins.len()));
+        if !(ok_in && ok_out) {
+            continue;
+        }
+        let h = f64::from(hinge);
+        let (Some(c1), Some(c2)) = (inner.line(h), outer.line(h)) else {
+            continue;
+        };
+        let kink = c2[1] - c1[1];
+        let wm = f64::from(p.window_m);
+        let rise = (c2[0] + c2[1] * wm) - (c1[0] + c1[1] * wm);
+        if kink >= f64::from(p.kink) && rise >= f64::from(p.rise_m) {
+            first.get_or_insert(hinge);
+            if best.is_none_or(|(b, _, _)| kink > b) {
+                best = Some((kink, c2[1], Cut { hinge, inner: c1 }));
+            }
+        }
+    }
+    // The slopes are judged at the sharpest kink: a hinge short of it fits the outer window
+    // across both surfaces, whose mean slope says nothing of the outer one's.
+    let (_, outer, cut) = best?;
+    (cut.inner[1].abs() <= f64::from(p.max_slope) && outer.abs() <= f64::from(p.max_outer_slope))
+        .then_some(cut)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_through_exact_points_is_recovered() {
+        // h = 0.1 - 0.03 (u - 2): least squares through points on the line is exact (hand
+        // derivation); a single u has no line.
+        let mut m = Moments::default();
+        (0..7).for_each(|j| {
+            let u = 1.0 + 0.3 * j as f64;
+            m.add(u, 0.1 - 0.03 * (u - 2.0));
+        });
+        let [a, s] = m.line(2.0).unwrap();
+        assert!((a - 0.1).abs() < 1e-9 && (s + 0.03).abs() < 1e-9, "{a} {s}");
+        let mut one = Moments::default();
+        (0..3).for_each(|_| one.add(1.5, 0.2));
+        assert!(one.line(1.0).is_none());
+    }
+
+    /// A street every 0.1 m along x (-10..10 m) and 0.05 m across, all labelled road: a
+    /// crowned carriageway falling 2 % each way from the axis to |y| = 1.8 m; on the right
+    /// (y < -1.8) a sidewalk flush with the gutter rising 1.5 % to y = -4; on the left the
+    /// carriageway falling on to y = 5 (no edge). Heights on a 3 % grade along x.
+    fn street() -> (Levelled, Vec<u16>) {
+        let mut lev = Levelled::default();
+        for i in 0..200 {
+            for j in 0..180 {
+                let (x, y) = (
+                    -10.0 + 0.1 * i as f32 + 0.05,
+                    -4.0 + 0.05 * j as f32 + 0.025,
+                );
+                let cross = if y < -1.8 {
+                    -0.036 + 0.015 * (-y - 1.8)
+                } else {
+                    -0.02 * y.abs()
+                };
+                lev.x.push(x);
+                lev.y.push(y);
+                lev.z.push(cross + 0.03 * x);
+            }
+        }
+        let n = lev.x.len();
+        (lev, vec![ROAD; n])
+    }
+
+    /// The street's surface: its 3 % grade along x, flat across.
+    fn grade() -> Surface {
+        Surface {
+            c: [0.0, 0.03, 0.0, 0.0, 0.0, 0.0],
+            scale: 1.0,
+            profile: Vec::new(),
+            profile_step: 10.0,
+            lateral: Vec::new(),
+            lateral_step: 4.0,
+            yaw: [1.0, 0.0],
+        }
+    }
+
+    #[test]
+    fn a_flush_sidewalk_beyond_the_gutter_becomes_other_ground_and_the_road_stays() {
+        // The grade is taken out by the surface's height along the axis (without it a
+        // slice's first points lie 1.5 cm below its mean on this grade, within `keep_m` of
+        // the road's line); the kink at the gutter is 3.5 %, the carriageway's crown bends
+        // the other way.
+        let (lev, mut labels) = street();
+        let p = GutterParams::default();
+        let moved = Gutters::default().compute(&lev, Some(&grade()), &mut labels, &p);
+        let side = |k: usize| lev.y[k] < -1.8;
+        let sidewalk = (0..labels.len()).filter(|&k| side(k)).count();
+        let relabelled: Vec<usize> = (0..labels.len())
+            .filter(|&k| labels[k] == OTHER_GROUND)
+            .collect();
+        assert_eq!(moved, relabelled.len());
+        assert!(
+            relabelled.iter().all(|&k| side(k)),
+            "road beyond no gutter relabelled"
+        );
+        // The hinge lies on the 0.1 m steps, and within `keep_m` (5 mm) of the road's line
+        // past it the sidewalk stays road (5 mm / 3.5 % = 0.14 m): beyond 0.3 m of the
+        // gutter every sidewalk point is relabelled.
+        let far = (0..labels.len()).filter(|&k| lev.y[k] < -2.1).count();
+        let far_moved = relabelled.iter().filter(|&&k| lev.y[k] < -2.1).count();
+        assert_eq!(
+            far_moved, far,
+            "sidewalk beyond 0.3 m of the gutter left road"
+        );
+        assert!(moved < sidewalk);
+        // Off, nothing moves.
+        let (lev, mut labels) = street();
+        let off = GutterParams {
+            kink: 0.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            Gutters::default().compute(&lev, Some(&grade()), &mut labels, &off),
+            0
+        );
+    }
+
+    #[test]
+    fn a_road_rising_steeply_to_its_curb_is_not_a_sidewalk() {
+        // The right side rises 7 % beyond the gutter (a street's own cross-section rising
+        // to its curb): steeper than `max_outer_slope`, so it stays road (a hinge short of
+        // the gutter sees a gentler mean slope outside; the slope is judged at the sharpest
+        // kink).
+        let (mut lev, mut labels) = street();
+        for k in 0..lev.z.len() {
+            if lev.y[k] < -1.8 {
+                lev.z[k] = -0.036 + 0.07 * (-lev.y[k] - 1.8) + 0.03 * lev.x[k];
+            }
+        }
+        let p = GutterParams::default();
+        let moved = Gutters::default().compute(&lev, Some(&grade()), &mut labels, &p);
+        assert_eq!(moved, 0);
+    }
+}
