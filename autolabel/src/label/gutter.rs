@@ -113,6 +113,10 @@ struct Cut {
 pub struct Gutters {
     bins: Vec<Moments>,
     cuts: Vec<Option<Cut>>,
+    /// The road points in a profile: index, profile, lateral distance, height.
+    road: Vec<(u32, u32, f32, f32)>,
+    /// The surface's height on the vehicle's axis every `BIN_M` over the slices.
+    along: Vec<f32>,
 }
 
 /// Where a point falls: its profile (slice and side) and lateral distance, or `None`.
@@ -129,8 +133,8 @@ fn profile_of(x: f32, y: f32, p: &GutterParams, slices: usize) -> Option<(usize,
 impl Gutters {
     /// Find the gutters in the road points of `labels` (levelled frame `lev`), their heights
     /// taken above the road `surface` on the vehicle's axis (its grade: a slice's points lie
-    /// at several x), and relabel the road points beyond them other ground. Returns how
-    /// many points it relabelled (0 with the stage off: `gutter.kink` 0).
+    /// at several x; tabulated every 5 cm), and relabel the road points beyond them other
+    /// ground. Returns how many points it relabelled (0 with the stage off: `gutter.kink` 0).
     pub fn compute(
         &mut self,
         lev: &Levelled,
@@ -145,31 +149,39 @@ impl Gutters {
         let nb = (MAX_U_M / BIN_M) as usize;
         self.bins.clear();
         self.bins.resize(2 * slices * nb, Moments::default());
-        let height = |i: usize| lev.z[i] - surface.map_or(0.0, |s| s.along(lev.x[i]));
+        let steps = (2.0 * p.reach_m / BIN_M).ceil() as usize + 1;
+        self.along.clear();
+        self.along.extend(
+            (0..=steps).map(|j| surface.map_or(0.0, |s| s.along(-p.reach_m + j as f32 * BIN_M))),
+        );
+        let along = &self.along;
+        let grade = |x: f32| {
+            let t = (x + p.reach_m) / BIN_M;
+            let j = (t as usize).min(steps - 1);
+            let w = t - j as f32;
+            along[j] + w * (along[j + 1] - along[j])
+        };
+        self.road.clear();
         for (i, _) in labels.iter().enumerate().filter(|(_, &l)| l == ROAD) {
             if let Some((k, u)) = profile_of(lev.x[i], lev.y[i], p, slices) {
+                let h = lev.z[i] - grade(lev.x[i]);
                 let b = ((u / BIN_M) as usize).min(nb - 1);
-                self.bins[k * nb + b].add(f64::from(u), f64::from(height(i)));
+                self.bins[k * nb + b].add(f64::from(u), f64::from(h));
+                self.road.push((i as u32, k as u32, u, h));
             }
         }
         self.cuts.clear();
         self.cuts
             .extend((0..2 * slices).map(|k| find(&self.bins[k * nb..(k + 1) * nb], p)));
         let mut moved = 0;
-        for i in 0..labels.len() {
-            if labels[i] != ROAD {
-                continue;
-            }
-            let Some((k, u)) = profile_of(lev.x[i], lev.y[i], p, slices) else {
-                continue;
-            };
-            let Some(c) = self.cuts[k] else {
+        for &(i, k, u, h) in &self.road {
+            let Some(c) = self.cuts[k as usize] else {
                 continue;
             };
             let [a, s] = c.inner;
             let inner = a + s * f64::from(u - c.hinge);
-            if u > c.hinge && f64::from(height(i)) - inner > f64::from(p.keep_m) {
-                labels[i] = OTHER_GROUND;
+            if u > c.hinge && f64::from(h) - inner > f64::from(p.keep_m) {
+                labels[i as usize] = OTHER_GROUND;
                 moved += 1;
             }
         }

@@ -1,7 +1,7 @@
 //! The classical road labeller: per point of a lidar scan, road (40), ground that is not road
 //! (49), not ground (99) or unknown (0), in SemanticKITTI ids.
 //!
-//! [`Labeller::label`] runs five typed stages, one file each, each a small struct handed to
+//! [`Labeller::label`] runs six typed stages, one file each, each a small struct handed to
 //! the next (the structs keep their buffers between scans, per thread):
 //! 1. [`preprocess::Levelled`]: range limits, ego box, non-finite points (label 0), levelling
 //!    by the [`mount`] (given, or estimated from the scan), each point's fine cell and coarse
