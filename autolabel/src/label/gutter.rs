@@ -31,6 +31,10 @@ use super::params::GutterParams;
 use super::preprocess::Levelled;
 use super::surface::Surface;
 
+/// Elevation slice of a ring profile in the sensor frame, degrees (the densest presets' beams
+/// lie 0.17 degrees apart: a beam's points fall in one or two slices, no slice holds two
+/// beams).
+const RING_DEG: f32 = 0.1;
 /// Lateral bin of the profile, metres.
 const BIN_M: f32 = 0.05;
 /// Lateral reach of the profile, metres.
@@ -117,6 +121,8 @@ pub struct Gutters {
     road: Vec<(u32, u32, f32, f32)>,
     /// The surface's height on the vehicle's axis every `BIN_M` over the slices.
     along: Vec<f32>,
+    /// Ring profiles: each one's key (beam slice, ahead, right) and dense index.
+    rings: std::collections::HashMap<(i32, bool, bool), u32>,
 }
 
 /// Where a point falls: its profile (slice and side) and lateral distance, or `None`.
@@ -139,6 +145,7 @@ impl Gutters {
         &mut self,
         lev: &Levelled,
         surface: Option<&Surface>,
+        elevation: Option<&[f32]>,
         labels: &mut [u16],
         p: &GutterParams,
     ) -> usize {
@@ -154,7 +161,7 @@ impl Gutters {
         self.along.extend(
             (0..=steps).map(|j| surface.map_or(0.0, |s| s.along(-p.reach_m + j as f32 * BIN_M))),
         );
-        let along = &self.along;
+        let along = std::mem::take(&mut self.along);
         let grade = |x: f32| {
             let t = (x + p.reach_m) / BIN_M;
             let j = (t as usize).min(steps - 1);
@@ -171,11 +178,25 @@ impl Gutters {
             }
         }
         self.cuts.clear();
-        self.cuts
-            .extend((0..2 * slices).map(|k| find(&self.bins[k * nb..(k + 1) * nb], p)));
+        self.cuts.extend(
+            (0..2 * slices).map(|k| find(&self.bins[k * nb..(k + 1) * nb], p, p.min_points)),
+        );
+        let slice_points = self.road.len();
+        if let Some(e) = elevation {
+            self.ring_profiles(lev, e, labels, &grade, p);
+        }
+        self.along = along;
         let mut moved = 0;
-        for &(i, k, u, h) in &self.road {
-            let Some(c) = self.cuts[k as usize] else {
+        for (n, &(i, k, u, h)) in self.road.iter().enumerate() {
+            if labels[i as usize] != ROAD {
+                continue;
+            }
+            let k = if n < slice_points {
+                k as usize
+            } else {
+                2 * slices + k as usize
+            };
+            let Some(c) = self.cuts[k] else {
                 continue;
             };
             let [a, s] = c.inner;
@@ -187,10 +208,49 @@ impl Gutters {
         }
         moved
     }
+
+    /// The ring profiles: the road points of each beam (elevation slice of `RING_DEG` in the
+    /// sensor frame, `e` each point's tangent) ahead of or behind the vehicle (within 60
+    /// degrees of its axis), per side, binned by lateral distance; their gutters appended to
+    /// `cuts` and their points to `road` (profile index from 0).
+    fn ring_profiles(
+        &mut self,
+        lev: &Levelled,
+        e: &[f32],
+        labels: &[u16],
+        grade: &impl Fn(f32) -> f32,
+        p: &GutterParams,
+    ) {
+        let nb = (MAX_U_M / BIN_M) as usize;
+        let tan60 = 3f32.sqrt();
+        self.rings.clear();
+        let first_bin = self.bins.len();
+        for (i, _) in labels.iter().enumerate().filter(|(_, &l)| l == ROAD) {
+            let (x, y) = (lev.x[i], lev.y[i]);
+            let u = y.abs();
+            if !(e[i] < 0.0 && u <= x.abs() * tan60 && u < MAX_U_M && x.abs() < p.reach_m) {
+                continue;
+            }
+            let slice = (e[i].atan().to_degrees() / RING_DEG).floor() as i32;
+            let next = self.rings.len() as u32;
+            let k = *self.rings.entry((slice, x > 0.0, y < 0.0)).or_insert(next);
+            if k == next {
+                self.bins.resize(self.bins.len() + nb, Moments::default());
+            }
+            let h = lev.z[i] - grade(x);
+            let b = ((u / BIN_M) as usize).min(nb - 1);
+            self.bins[first_bin + k as usize * nb + b].add(f64::from(u), f64::from(h));
+            self.road.push((i as u32, k, u, h));
+        }
+        for k in 0..self.rings.len() {
+            let bins = &self.bins[first_bin + k * nb..first_bin + (k + 1) * nb];
+            self.cuts.push(find(bins, p, p.ring_min_points));
+        }
+    }
 }
 
 /// The gutter of one profile (its lateral bins), if any.
-fn find(bins: &[Moments], p: &GutterParams) -> Option<Cut> {
+fn find(bins: &[Moments], p: &GutterParams, min_points: usize) -> Option<Cut> {
     let last = (0..bins.len()).rev().find(|&b| bins[b].n > 0.0)?;
     // Prefix sums: `pre[b]` holds bins `0..b`.
     let mut pre = Vec::with_capacity(bins.len() + 1);
@@ -212,7 +272,7 @@ fn find(bins: &[Moments], p: &GutterParams) -> Option<Cut> {
     let window = |lo: usize, hi: usize| {
         let m = pre[hi].minus(&pre[lo]);
         let cover = (held[hi] - held[lo]) as f32 / (hi - lo).max(1) as f32;
-        (m, cover >= p.min_cover && m.n >= p.min_points as f64)
+        (m, cover >= p.min_cover && m.n >= min_points as f64)
     };
     let outermost = (last + 1) as f32 * BIN_M - OUTER_MARGIN_M;
     let mut best: Option<(f64, f64, Cut)> = None;
@@ -319,7 +379,7 @@ mod tests {
         // the other way.
         let (lev, mut labels) = street();
         let p = GutterParams::default();
-        let moved = Gutters::default().compute(&lev, Some(&grade()), &mut labels, &p);
+        let moved = Gutters::default().compute(&lev, Some(&grade()), None, &mut labels, &p);
         let side = |k: usize| lev.y[k] < -1.8;
         let sidewalk = (0..labels.len()).filter(|&k| side(k)).count();
         let relabelled: Vec<usize> = (0..labels.len())
@@ -347,8 +407,54 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(
-            Gutters::default().compute(&lev, Some(&grade()), &mut labels, &off),
+            Gutters::default().compute(&lev, Some(&grade()), None, &mut labels, &off),
             0
+        );
+    }
+
+    #[test]
+    fn a_sparse_sensors_rings_find_the_gutter_the_slices_cannot() {
+        // The street of `street()` seen by four rings (radius 6, 8, 10, 12 m, a return every
+        // 0.2 degrees within 60 degrees of the axis, ahead and behind, sensor 1.7 m up): a
+        // slice's window holds a few dozen points of one or two rings, under `min_points`,
+        // while each ring alone crosses the sidewalk with a return every 2-4 cm.
+        let (mut lev, mut e) = (Levelled::default(), Vec::new());
+        for r in [6.0f32, 8.0, 10.0, 12.0] {
+            for k in -300..=300 {
+                for ahead in [1.0f32, -1.0] {
+                    let az = (k as f32 * 0.2).to_radians();
+                    let (x, y) = (ahead * r * az.cos(), r * az.sin());
+                    if !(-4.0..5.0).contains(&y) {
+                        continue;
+                    }
+                    let cross = if y < -1.8 {
+                        -0.036 + 0.015 * (-y - 1.8)
+                    } else {
+                        -0.02 * y.abs()
+                    };
+                    lev.x.push(x);
+                    lev.y.push(y);
+                    lev.z.push(cross + 0.03 * x);
+                    e.push(-1.7 / r);
+                }
+            }
+        }
+        let p = GutterParams::default();
+        let run = |elevation: Option<&[f32]>| {
+            let mut labels = vec![ROAD; lev.x.len()];
+            let moved =
+                Gutters::default().compute(&lev, Some(&grade()), elevation, &mut labels, &p);
+            let wrong = (0..labels.len()).filter(|&k| labels[k] != ROAD && lev.y[k] >= -1.8);
+            let far = (0..labels.len()).filter(|&k| lev.y[k] < -2.1);
+            let far_cut = far.clone().filter(|&k| labels[k] != ROAD).count();
+            (moved, wrong.count(), far_cut, far.count())
+        };
+        assert_eq!(run(None).0, 0, "slices found a gutter in sparse rings");
+        let (moved, wrong, far_cut, far) = run(Some(&e));
+        assert_eq!(wrong, 0, "road before the gutter relabelled");
+        assert!(
+            moved > 0 && far_cut == far,
+            "{far_cut} of {far} sidewalk points beyond 0.3 m"
         );
     }
 
@@ -365,7 +471,7 @@ mod tests {
             }
         }
         let p = GutterParams::default();
-        let moved = Gutters::default().compute(&lev, Some(&grade()), &mut labels, &p);
+        let moved = Gutters::default().compute(&lev, Some(&grade()), None, &mut labels, &p);
         assert_eq!(moved, 0);
     }
 }

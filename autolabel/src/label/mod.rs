@@ -244,7 +244,9 @@ impl Labeller {
         let mut labels = points::assign(&s.lev, &s.cand, &s.ground, &s.road, &s.walls, g, p);
         let gutter_points = if inten.is_none() || p.gutter.with_intensity {
             let surface = s.road.surface.as_ref();
-            s.gutters.compute(&s.lev, surface, &mut labels, &p.gutter)
+            let rings = elevation.filter(|_| sources.len() <= 1 && p.gutter.ring_min_points > 0);
+            s.gutters
+                .compute(&s.lev, surface, rings, &mut labels, &p.gutter)
         } else {
             0
         };

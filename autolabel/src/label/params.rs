@@ -749,6 +749,10 @@ pub struct GutterParams {
     /// Fewest road points in each window, count: a sparse sensor's window holds too few
     /// rings to tell a kink from the offsets between rings. Default 80.
     pub min_points: usize,
+    /// Fewest road points in each window of a ring profile (one beam's points ahead of or
+    /// behind the vehicle: no offsets between rings there), count; 0 turns ring profiles
+    /// off. Default 20.
+    pub ring_min_points: usize,
     /// Least share of each window's 5 cm lateral bins holding a road point: a sparse
     /// sensor's slice holds segments of a few rings, whose offsets look like a kink.
     /// Default 0.5.
@@ -785,6 +789,7 @@ impl Default for GutterParams {
             slice_m: 1.0,
             reach_m: 20.0,
             min_points: 80,
+            ring_min_points: 20,
             min_cover: 0.5,
             keep_m: 0.005,
             max_slope: 0.08,
