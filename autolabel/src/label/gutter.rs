@@ -31,10 +31,13 @@ use super::params::GutterParams;
 use super::preprocess::Levelled;
 use super::surface::Surface;
 
-/// Elevation slice of a ring profile in the sensor frame, degrees (the densest presets' beams
-/// lie 0.17 degrees apart: a beam's points fall in one or two slices, no slice holds two
-/// beams).
-const RING_DEG: f32 = 0.1;
+/// Elevation slice of a ring profile, in elevation tangent in the sensor frame (0.1 degree at
+/// the horizon, 0.08 at 25 degrees down; the densest presets' beams lie 0.17 degree apart: a
+/// beam's points fall in one or two slices, no slice holds two beams).
+const RING_TAN: f32 = 0.001_75;
+/// Ring profiles are kept for beams down to this elevation tangent (31 degrees below the
+/// horizon; the presets' lowest beams: 25 degrees).
+const RING_MAX_TAN: f32 = 0.6;
 /// Lateral bin of the profile, metres.
 const BIN_M: f32 = 0.05;
 /// Lateral reach of the profile, metres.
@@ -121,8 +124,10 @@ pub struct Gutters {
     road: Vec<(u32, u32, f32, f32)>,
     /// The surface's height on the vehicle's axis every `BIN_M` over the slices.
     along: Vec<f32>,
-    /// Ring profiles: each one's key (beam slice, ahead, right) and dense index.
-    rings: std::collections::HashMap<(i32, bool, bool), u32>,
+    /// Ring profiles: the dense index of each (quadrant, beam slice), `u32::MAX` for none.
+    rings: Vec<u32>,
+    /// Road points of each ring profile.
+    ring_points: Vec<usize>,
 }
 
 /// Where a point falls: its profile (slice and side) and lateral distance, or `None`.
@@ -209,10 +214,10 @@ impl Gutters {
         moved
     }
 
-    /// The ring profiles: the road points of each beam (elevation slice of `RING_DEG` in the
-    /// sensor frame, `e` each point's tangent) ahead of or behind the vehicle (within 60
-    /// degrees of its axis), per side, binned by lateral distance; their gutters appended to
-    /// `cuts` and their points to `road` (profile index from 0).
+    /// The ring profiles: the road points of each beam (elevation slice of `RING_TAN` in
+    /// elevation tangent, sensor frame, `e` each point's tangent) ahead of or behind the
+    /// vehicle (within 60 degrees of its axis), per side, binned by lateral distance; their
+    /// gutters appended to `cuts` and their points to `road` (profile index from 0).
     fn ring_profiles(
         &mut self,
         lev: &Levelled,
@@ -223,28 +228,44 @@ impl Gutters {
     ) {
         let nb = (MAX_U_M / BIN_M) as usize;
         let tan60 = 3f32.sqrt();
+        let per_quadrant = (RING_MAX_TAN / RING_TAN) as usize;
         self.rings.clear();
+        self.rings.resize(4 * per_quadrant, u32::MAX);
+        self.ring_points.clear();
         let first_bin = self.bins.len();
         for (i, _) in labels.iter().enumerate().filter(|(_, &l)| l == ROAD) {
             let (x, y) = (lev.x[i], lev.y[i]);
             let u = y.abs();
-            if !(e[i] < 0.0 && u <= x.abs() * tan60 && u < MAX_U_M && x.abs() < p.reach_m) {
+            let slice = (-e[i] / RING_TAN) as usize;
+            if !(e[i] < 0.0 && slice < per_quadrant && u <= x.abs() * tan60)
+                || !(u < MAX_U_M && x.abs() < p.reach_m)
+            {
                 continue;
             }
-            let slice = (e[i].atan().to_degrees() / RING_DEG).floor() as i32;
-            let next = self.rings.len() as u32;
-            let k = *self.rings.entry((slice, x > 0.0, y < 0.0)).or_insert(next);
-            if k == next {
+            let quadrant = 2 * usize::from(x > 0.0) + usize::from(y < 0.0);
+            let slot = &mut self.rings[quadrant * per_quadrant + slice];
+            if *slot == u32::MAX {
+                *slot = self.ring_points.len() as u32;
+                self.ring_points.push(0);
                 self.bins.resize(self.bins.len() + nb, Moments::default());
             }
+            let k = *slot as usize;
+            self.ring_points[k] += 1;
             let h = lev.z[i] - grade(x);
             let b = ((u / BIN_M) as usize).min(nb - 1);
-            self.bins[first_bin + k as usize * nb + b].add(f64::from(u), f64::from(h));
-            self.road.push((i as u32, k, u, h));
+            self.bins[first_bin + k * nb + b].add(f64::from(u), f64::from(h));
+            self.road.push((i as u32, k as u32, u, h));
         }
-        for k in 0..self.rings.len() {
-            let bins = &self.bins[first_bin + k * nb..first_bin + (k + 1) * nb];
-            self.cuts.push(find(bins, p, p.ring_min_points));
+        for (k, &n) in self.ring_points.iter().enumerate() {
+            // Two windows of `ring_min_points` each, or no gutter.
+            let cut = (n >= 2 * p.ring_min_points).then(|| {
+                find(
+                    &self.bins[first_bin + k * nb..first_bin + (k + 1) * nb],
+                    p,
+                    p.ring_min_points,
+                )
+            });
+            self.cuts.push(cut.flatten());
         }
     }
 }
