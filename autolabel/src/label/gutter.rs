@@ -237,9 +237,9 @@ impl Gutters {
             let (x, y) = (lev.x[i], lev.y[i]);
             let u = y.abs();
             let slice = (-e[i] / RING_TAN) as usize;
-            if !(e[i] < 0.0 && slice < per_quadrant && u <= x.abs() * tan60)
-                || !(u < MAX_U_M && x.abs() < p.reach_m)
-            {
+            // Also drops non-finite points (NaN comparisons are false).
+            let inside = u < MAX_U_M && x.abs() < p.reach_m;
+            if !(e[i] < 0.0 && slice < per_quadrant && u <= x.abs() * tan60 && inside) {
                 continue;
             }
             let quadrant = 2 * usize::from(x > 0.0) + usize::from(y < 0.0);
