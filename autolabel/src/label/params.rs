@@ -330,6 +330,10 @@ pub struct GrowParams {
     pub max_slope: f32,
     /// Empty cells crossed in a row while growing (occlusion shadows). Default 3.
     pub max_gap_cells: u32,
+    /// ... or, where more, this many times the distance between consecutive rings on flat
+    /// ground there (far out the rings lie several of the largest cells apart; `zones.max_cell_m`),
+    /// ring gaps; 0: `max_gap_cells` alone. Default 1.
+    pub gap_rings: f32,
     /// A point is ground when it is at most this above its cell's ground height, metres.
     /// Default 0.15.
     pub point_above_m: f32,
@@ -359,6 +363,7 @@ impl Default for GrowParams {
             max_step_m: 0.3,
             max_slope: 0.2,
             max_gap_cells: 3,
+            gap_rings: 1.0,
             point_above_m: 0.15,
             obstacle_point_above_m: 0.09,
             obstacle_height_m: 0.5,
@@ -1022,6 +1027,7 @@ impl LabelParams {
         pos("grow.seed_height_m", gr.seed_height_m)?;
         pos("grow.max_step_m", gr.max_step_m)?;
         nonneg("grow.max_slope", gr.max_slope)?;
+        nonneg("grow.gap_rings", gr.gap_rings)?;
         pos("grow.point_above_m", gr.point_above_m)?;
         pos("grow.point_below_m", gr.point_below_m)?;
         pos("grow.obstacle_point_above_m", gr.obstacle_point_above_m)?;

@@ -3,7 +3,8 @@
 //! Growth starts from confident ground cells near the vehicle and crosses to a neighbouring
 //! cell (8-neighbourhood, sectors wrap around) when the cells' ground heights differ by at
 //! most `max_step_m + max_slope * distance`. Empty cells (occlusion shadows) are crossed up to
-//! `max_gap_cells` in a row, carrying the last ground height. Flat tops not connected to the
+//! `max_gap_cells` in a row, carrying the last ground height, and far out, where the rings lie
+//! farther apart than the largest cell, up to `gap_rings` ring gaps. Flat tops not connected to the
 //! vehicle's ground by small steps (car roofs, tables, wall tops) are therefore not ground, and
 //! ground that a bin's gate rejected is recovered when it connects.
 
@@ -86,7 +87,15 @@ pub fn grow_ground(
         }
     }
     let mut nb = [0usize; 8];
+    // Far rings lie several cells apart where the cells stop growing with the ring spacing
+    // (`zones.max_cell_m`): an empty run is crossed there up to `gap_rings` ring gaps long.
     let max_gap = p.max_gap_cells.min(254) as u8;
+    let allow: Vec<u8> = (0..grid.radial())
+        .map(|ri| {
+            let cells = (p.gap_rings * grid.ring_gap_m[ri] / grid.cell_size(ri)).ceil();
+            (cells.clamp(0.0, 254.0) as u8).max(max_gap)
+        })
+        .collect();
     while let Some((c, rf, gaps)) = queue.pop_front() {
         let (c, rf) = (c as usize, rf as usize);
         let ref_h = stats[rf].mean_z;
@@ -102,7 +111,7 @@ pub fn grow_ground(
                     ground[m] = true;
                     queue.push_back((m as u32, m as u32, 0));
                 }
-            } else if st.n_all == 0 && gaps < max_gap && gaps + 1 < gap_seen[m] {
+            } else if st.n_all == 0 && gaps < allow[m / ns] && gaps + 1 < gap_seen[m] {
                 gap_seen[m] = gaps + 1;
                 queue.push_back((m as u32, rf as u32, gaps + 1));
             }
@@ -155,6 +164,48 @@ mod tests {
         let ramp_far = grid.cell(40.0, 120.5f32.to_radians()) as usize;
         assert!(st[ramp_far].mean_z > 2.9);
         assert!(g[ramp_far], "ramp not grown");
+    }
+
+    #[test]
+    fn far_rings_a_ring_gap_apart_are_crossed() {
+        // Flat ground seen only on rings far out (the VLP-32C preset, out to 200 m): from the
+        // first radial cell whose ring gap (`FineGrid::ring_gap_m`, r^2 / h * ring spacing)
+        // spans at least 5 cells, one cell in every 5 holds ground and the 4 between are
+        // empty: a run longer than `max_gap_cells` (3) and shorter than a ring gap.
+        let p = super::super::presets::preset("vlp-32c").unwrap();
+        let grid = FineGrid::new(&p);
+        let cen = centres(&grid);
+        let ns = grid.sectors as usize;
+        let gap_cells = |ri: usize| grid.ring_gap_m[ri] / grid.cell_size(ri);
+        let first = (0..grid.radial()).find(|&ri| gap_cells(ri) >= 5.0).unwrap();
+        let run = 4;
+        let far = first + 2 * (run + 1);
+        assert!(
+            far < grid.radial(),
+            "grid ends at {} m",
+            grid.edges[grid.radial()]
+        );
+        let mut st = flat_stats(&grid);
+        for c in 0..grid.n_cells() {
+            let ri = c / ns;
+            if ri >= first && (ri - first) % (run + 1) != 0 {
+                st[c] = CellStats::default();
+            }
+        }
+        let far_ring = far * ns + 7;
+        assert!(st[far_ring].n_ground > 0);
+        let mut g = Vec::new();
+        grow_ground(&grid, &cen, &st, &p.grow, &mut g);
+        assert!(
+            g[far_ring],
+            "a ring beyond empty runs of {run} cells not reached"
+        );
+        let cells_only = GrowParams {
+            gap_rings: 0.0,
+            ..p.grow.clone()
+        };
+        grow_ground(&grid, &cen, &st, &cells_only, &mut g);
+        assert!(!g[far_ring], "reached without the ring gap");
     }
 
     #[test]

@@ -198,6 +198,9 @@ pub struct FineGrid {
     /// Per radial cell, the gap between the sensor's rings where they meet flat ground at its
     /// centre range, radians (see `zones.beam_elevations_deg`).
     pub ring_spacing_rad: Vec<f32>,
+    /// Per radial cell, the distance between consecutive rings on flat ground at its middle
+    /// range (`r^2 / mount height * ring_spacing_rad`), metres.
+    pub ring_gap_m: Vec<f32>,
     /// Azimuth sectors.
     pub sectors: u32,
     /// Range lookup: `lut[(r - r0) / lut_step]` = radial cell.
@@ -239,9 +242,15 @@ impl FineGrid {
     pub fn new(p: &LabelParams) -> Self {
         let edges = Self::radial_edges(p);
         let beams = sorted_beams(p);
-        let ring_spacing_rad = edges
+        let ring_spacing_rad: Vec<f32> = edges
             .windows(2)
             .map(|e| ring_spacing_on_ground(p, &beams, 0.5 * (e[0] + e[1])).to_radians())
+            .collect();
+        let h = p.mount.height_m.max(0.1);
+        let ring_gap_m = edges
+            .windows(2)
+            .zip(&ring_spacing_rad)
+            .map(|(e, &a)| (0.5 * (e[0] + e[1])).powi(2) / h * a)
             .collect();
         let r0 = edges[0];
         let lut_step = 0.02f32;
@@ -259,6 +268,7 @@ impl FineGrid {
         Self {
             edges,
             ring_spacing_rad,
+            ring_gap_m,
             sectors: p.zones.fine_sectors,
             lut,
             r0,
