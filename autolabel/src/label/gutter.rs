@@ -9,18 +9,25 @@
 //! bends only the other way (convex, at the crown). The kink is tilt-free (a roll error adds
 //! the same slope to both sides of it).
 //!
-//! Per slice of the vehicle frame (`gutter.slice_m` along x, within `gutter.reach_m`) and per
-//! side, the points labelled road are binned by their lateral distance `u` from the vehicle's
-//! axis; at each hinge `u_h` (every 0.1 m from `gutter.from_m`) a plane `h = a + g x + s u`
-//! is fitted to the road points within `gutter.window_m` inside the hinge and another to
-//! those within it outside. A hinge is a gutter where the outer cross slope exceeds the inner
-//! by `gutter.kink` and the outer plane stands `gutter.rise_m` above the inner one's
-//! extension at the window's end, both slopes within `gutter.max_slope` and both windows
-//! holding `gutter.min_points` points, with points in `gutter.min_cover` of its 5 cm bins (a
-//! sparse sensor's slice holds a few rings' segments, whose offsets look like a kink). Of the
-//! hinges that are gutters, the one with the sharpest kink within `SEARCH_M` of the
-//! innermost is taken; the slice's road points beyond it that stand more than `gutter.keep_m`
-//! above the inner plane's extension become other ground.
+//! The points labelled road, their heights taken above the road surface's grade along the
+//! vehicle's axis, make lateral profiles of two kinds, binned by the lateral distance `u`
+//! from the vehicle's axis:
+//! - per slice of the vehicle frame (`gutter.slice_m` along x, within `gutter.reach_m`) and
+//!   side, windows of `gutter.min_points` points;
+//! - per beam (elevation slice of [`RING_TAN`] in the sensor frame) ahead of or behind the
+//!   vehicle (within 60 degrees of its axis) and side, windows of `gutter.ring_min_points`:
+//!   along one ring there are no offsets between rings, which a sparse sensor's slice mixes.
+//!
+//! At each hinge `u_h` (every 0.1 m from `gutter.from_m`) a line `h = a + s (u - u_h)` is
+//! fitted to the profile's points within `gutter.window_m` inside the hinge and another to
+//! those within it outside, each window holding its points count and points in
+//! `gutter.min_cover` of its 5 cm bins. A hinge is a gutter where the outer slope exceeds
+//! the inner by `gutter.kink` and the outer line stands `gutter.rise_m` above the inner
+//! one's extension at the window's end. Of those, the one with the sharpest kink within
+//! `SEARCH_M` of the innermost is taken, and there the inner slope must lie within
+//! `gutter.max_slope` and the outer within `gutter.max_outer_slope` (a sidewalk's cross
+//! slope is bounded); the profile's road points beyond it that stand more than
+//! `gutter.keep_m` above the inner line's extension become other ground.
 //!
 //! Chosen on development seeds 105-109 (urban, every sensor, with and without intensity; the
 //! point-level prototype `scripts/gutter_proto.py`), checked on 110-114 and the tuning seeds.
@@ -120,14 +127,16 @@ struct Cut {
 pub struct Gutters {
     bins: Vec<Moments>,
     cuts: Vec<Option<Cut>>,
-    /// The road points in a profile: index, profile, lateral distance, height.
+    /// The road points in a profile: index, profile (index into `cuts`), lateral distance,
+    /// height.
     road: Vec<(u32, u32, f32, f32)>,
     /// The surface's height on the vehicle's axis every `BIN_M` over the slices.
     along: Vec<f32>,
-    /// Ring profiles: the dense index of each (quadrant, beam slice), `u32::MAX` for none.
+    /// Ring profiles: the profile of each (quadrant, beam slice), `u32::MAX` for none.
     rings: Vec<u32>,
-    /// Road points of each ring profile.
-    ring_points: Vec<usize>,
+    /// [`find`]'s prefix sums of one profile's bins and of its occupied bins.
+    pre: Vec<Moments>,
+    held: Vec<usize>,
 }
 
 /// Where a point falls: its profile (slice and side) and lateral distance, or `None`.
@@ -182,26 +191,31 @@ impl Gutters {
                 self.road.push((i as u32, k as u32, u, h));
             }
         }
-        self.cuts.clear();
-        self.cuts.extend(
-            (0..2 * slices).map(|k| find(&self.bins[k * nb..(k + 1) * nb], p, p.min_points)),
-        );
-        let slice_points = self.road.len();
         if let Some(e) = elevation {
             self.ring_profiles(lev, e, labels, &grade, p);
         }
         self.along = along;
+        self.cuts.clear();
+        let mut scratch = (
+            std::mem::take(&mut self.pre),
+            std::mem::take(&mut self.held),
+        );
+        for (k, bins) in self.bins.chunks_exact(nb).enumerate() {
+            let least = if k < 2 * slices {
+                p.min_points
+            } else {
+                p.ring_min_points
+            };
+            self.cuts.push(find(bins, p, least, &mut scratch));
+        }
+        (self.pre, self.held) = scratch;
         let mut moved = 0;
-        for (n, &(i, k, u, h)) in self.road.iter().enumerate() {
+        for &(i, k, u, h) in &self.road {
+            // A point in a slice's and a ring's profile: relabelled once.
             if labels[i as usize] != ROAD {
                 continue;
             }
-            let k = if n < slice_points {
-                k as usize
-            } else {
-                2 * slices + k as usize
-            };
-            let Some(c) = self.cuts[k] else {
+            let Some(c) = self.cuts[k as usize] else {
                 continue;
             };
             let [a, s] = c.inner;
@@ -216,8 +230,8 @@ impl Gutters {
 
     /// The ring profiles: the road points of each beam (elevation slice of `RING_TAN` in
     /// elevation tangent, sensor frame, `e` each point's tangent) ahead of or behind the
-    /// vehicle (within 60 degrees of its axis), per side, binned by lateral distance; their
-    /// gutters appended to `cuts` and their points to `road` (profile index from 0).
+    /// vehicle (within 60 degrees of its axis), per side, binned by lateral distance after
+    /// the slices' profiles in `bins`, their points added to `road`.
     fn ring_profiles(
         &mut self,
         lev: &Levelled,
@@ -231,8 +245,6 @@ impl Gutters {
         let per_quadrant = (RING_MAX_TAN / RING_TAN) as usize;
         self.rings.clear();
         self.rings.resize(4 * per_quadrant, u32::MAX);
-        self.ring_points.clear();
-        let first_bin = self.bins.len();
         for (i, _) in labels.iter().enumerate().filter(|(_, &l)| l == ROAD) {
             let (x, y) = (lev.x[i], lev.y[i]);
             let u = y.abs();
@@ -245,49 +257,44 @@ impl Gutters {
             let quadrant = 2 * usize::from(x > 0.0) + usize::from(y < 0.0);
             let slot = &mut self.rings[quadrant * per_quadrant + slice];
             if *slot == u32::MAX {
-                *slot = self.ring_points.len() as u32;
-                self.ring_points.push(0);
+                *slot = (self.bins.len() / nb) as u32;
                 self.bins.resize(self.bins.len() + nb, Moments::default());
             }
             let k = *slot as usize;
-            self.ring_points[k] += 1;
             let h = lev.z[i] - grade(x);
             let b = ((u / BIN_M) as usize).min(nb - 1);
-            self.bins[first_bin + k * nb + b].add(f64::from(u), f64::from(h));
+            self.bins[k * nb + b].add(f64::from(u), f64::from(h));
             self.road.push((i as u32, k as u32, u, h));
-        }
-        for (k, &n) in self.ring_points.iter().enumerate() {
-            // Two windows of `ring_min_points` each, or no gutter.
-            let cut = (n >= 2 * p.ring_min_points).then(|| {
-                find(
-                    &self.bins[first_bin + k * nb..first_bin + (k + 1) * nb],
-                    p,
-                    p.ring_min_points,
-                )
-            });
-            self.cuts.push(cut.flatten());
         }
     }
 }
 
-/// The gutter of one profile (its lateral bins), if any.
-fn find(bins: &[Moments], p: &GutterParams, min_points: usize) -> Option<Cut> {
+/// The gutter of one profile (its lateral bins), if any, with windows of `min_points`
+/// points; `scratch` holds the prefix sums.
+fn find(
+    bins: &[Moments],
+    p: &GutterParams,
+    min_points: usize,
+    scratch: &mut (Vec<Moments>, Vec<usize>),
+) -> Option<Cut> {
+    // Two windows of `min_points` each, or none.
+    if bins.iter().map(|b| b.n).sum::<f64>() < 2.0 * min_points as f64 {
+        return None;
+    }
     let last = (0..bins.len()).rev().find(|&b| bins[b].n > 0.0)?;
-    // Prefix sums: `pre[b]` holds bins `0..b`.
-    let mut pre = Vec::with_capacity(bins.len() + 1);
-    let mut acc = Moments::default();
+    // Prefix sums: `pre[b]` holds bins `0..b`, `held[b]` how many of them hold a point.
+    let (pre, held) = scratch;
+    (pre.clear(), held.clear());
+    let (mut acc, mut occupied) = (Moments::default(), 0);
     pre.push(acc);
+    held.push(occupied);
     for b in bins {
         acc.plus(b);
+        occupied += usize::from(b.n > 0.0);
         pre.push(acc);
+        held.push(occupied);
     }
     let bin_of = |u: f32| ((u / BIN_M).round() as usize).min(bins.len());
-    // Occupied bins before each bin.
-    let mut held = Vec::with_capacity(bins.len() + 1);
-    held.push(0usize);
-    for b in bins {
-        held.push(held[held.len() - 1] + usize::from(b.n > 0.0));
-    }
     // The window `[lo, hi)` in bins: its moments and whether its points are enough and
     // cover enough of it.
     let window = |lo: usize, hi: usize| {
@@ -296,6 +303,7 @@ fn find(bins: &[Moments], p: &GutterParams, min_points: usize) -> Option<Cut> {
         (m, cover >= p.min_cover && m.n >= min_points as f64)
     };
     let outermost = (last + 1) as f32 * BIN_M - OUTER_MARGIN_M;
+    let w = bin_of(p.window_m);
     let mut best: Option<(f64, f64, Cut)> = None;
     let mut first: Option<f32> = None;
     let mut k = 0;
@@ -306,7 +314,6 @@ fn find(bins: &[Moments], p: &GutterParams, min_points: usize) -> Option<Cut> {
             break;
         }
         let hb = bin_of(hinge);
-        let w = bin_of(p.window_m);
         let (inner, ok_in) = window(hb.saturating_sub(w), hb);
         let (outer, ok_out) = window(hb, (hb + w).min(bins.len()));
         if !(ok_in && ok_out) {
@@ -381,15 +388,7 @@ mod tests {
 
     /// The street's surface: its 3 % grade along x, flat across.
     fn grade() -> Surface {
-        Surface {
-            c: [0.0, 0.03, 0.0, 0.0, 0.0, 0.0],
-            scale: 1.0,
-            profile: Vec::new(),
-            profile_step: 10.0,
-            lateral: Vec::new(),
-            lateral_step: 4.0,
-            yaw: [1.0, 0.0],
-        }
+        Surface::quadratic([0.0, 0.03, 0.0, 0.0, 0.0, 0.0], 1.0)
     }
 
     #[test]

@@ -96,15 +96,7 @@ mod tests {
     }
 
     fn flat() -> Surface {
-        Surface {
-            c: [0.0; 6],
-            scale: 20.0,
-            profile: Vec::new(),
-            profile_step: 10.0,
-            lateral: Vec::new(),
-            lateral_step: 4.0,
-            yaw: [1.0, 0.0],
-        }
+        Surface::quadratic([0.0; 6], 20.0)
     }
 
     #[test]

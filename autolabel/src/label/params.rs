@@ -868,6 +868,20 @@ fn seed_reach(field: &'static str, max_m: f32, near_m: f32) -> Result<(), LabelE
     }
 }
 
+/// `v` within `range` (NaN is not), else the error `why`.
+fn within(
+    field: &'static str,
+    v: f32,
+    range: std::ops::RangeInclusive<f32>,
+    why: &'static str,
+) -> Result<(), LabelError> {
+    if range.contains(&v) {
+        Ok(())
+    } else {
+        Err(bad(field, v, why))
+    }
+}
+
 fn nonneg(field: &'static str, v: f32) -> Result<(), LabelError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
@@ -1089,28 +1103,21 @@ impl LabelParams {
         nonneg("gutter.from_m", gu.from_m)?;
         pos("gutter.max_slope", gu.max_slope)?;
         pos("gutter.max_outer_slope", gu.max_outer_slope)?;
-        if !(0.0..=1.0).contains(&gu.min_cover) {
-            return Err(bad(
-                "gutter.min_cover",
-                gu.min_cover,
-                "must be within [0, 1]",
-            ));
-        }
-        for (f, v) in [
-            ("gutter.window_m", gu.window_m),
-            ("gutter.slice_m", gu.slice_m),
-        ] {
-            if !(0.1..=5.0).contains(&v) {
-                return Err(bad(f, v, "must be within [0.1, 5] metres"));
-            }
-        }
-        if !(1.0..=100.0).contains(&gu.reach_m) {
-            return Err(bad(
-                "gutter.reach_m",
-                gu.reach_m,
-                "must be within [1, 100] metres",
-            ));
-        }
+        within(
+            "gutter.min_cover",
+            gu.min_cover,
+            0.0..=1.0,
+            "must be within [0, 1]",
+        )?;
+        let metres = "must be within [0.1, 5] metres";
+        within("gutter.window_m", gu.window_m, 0.1..=5.0, metres)?;
+        within("gutter.slice_m", gu.slice_m, 0.1..=5.0, metres)?;
+        within(
+            "gutter.reach_m",
+            gu.reach_m,
+            1.0..=100.0,
+            "must be within [1, 100] metres",
+        )?;
         let ra = &self.raised;
         nonneg("raised.radius_m", ra.radius_m)?;
         if ra.radius_m > 10.0 {

@@ -4,9 +4,9 @@
 //! cell (8-neighbourhood, sectors wrap around) when the cells' ground heights differ by at
 //! most `max_step_m + max_slope * distance`. Empty cells (occlusion shadows) are crossed up to
 //! `max_gap_cells` in a row, carrying the last ground height, and far out, where the rings lie
-//! farther apart than the largest cell, up to `gap_rings` ring gaps. Flat tops not connected to the
-//! vehicle's ground by small steps (car roofs, tables, wall tops) are therefore not ground, and
-//! ground that a bin's gate rejected is recovered when it connects.
+//! farther apart than the largest cell, up to `gap_rings` ring gaps. Flat tops not connected
+//! to the vehicle's ground by small steps (car roofs, tables, wall tops) are therefore not
+//! ground, and ground that a bin's gate rejected is recovered when it connects.
 
 use super::params::GrowParams;
 use super::roughness::CellStats;
@@ -89,13 +89,7 @@ pub fn grow_ground(
     let mut nb = [0usize; 8];
     // Far rings lie several cells apart where the cells stop growing with the ring spacing
     // (`zones.max_cell_m`): an empty run is crossed there up to `gap_rings` ring gaps long.
-    let max_gap = p.max_gap_cells.min(254) as u8;
-    let allow: Vec<u8> = (0..grid.radial())
-        .map(|ri| {
-            let cells = (p.gap_rings * grid.ring_gap_m[ri] / grid.cell_size(ri)).ceil();
-            (cells.clamp(0.0, 254.0) as u8).max(max_gap)
-        })
-        .collect();
+    let allow = grid.gap_cells(p.max_gap_cells, p.gap_rings);
     while let Some((c, rf, gaps)) = queue.pop_front() {
         let (c, rf) = (c as usize, rf as usize);
         let ref_h = stats[rf].mean_z;

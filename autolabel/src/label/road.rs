@@ -325,15 +325,7 @@ mod tests {
     /// road cell. The road heights as `compute` sets them (`road_heights`), `m` and `c`.
     fn beside(gx: f64, gy: f64, surface: bool) -> (RoadCells, usize, usize) {
         let g = Grids::new(&LabelParams::default());
-        let sf = Surface {
-            c: [0.0, gx, gy, 0.0, 0.0, 0.0],
-            scale: 1.0,
-            profile: Vec::new(),
-            profile_step: 10.0,
-            lateral: Vec::new(),
-            lateral_step: 4.0,
-            yaw: [1.0, 0.0],
-        };
+        let sf = Surface::quadratic([0.0, gx, gy, 0.0, 0.0, 0.0], 1.0);
         let m = g.fine.cell_at(10.0, 0.2) as usize;
         let ns = g.fine.sectors as usize;
         let c = m - m % ns + (m % ns + 1) % ns;

@@ -97,30 +97,19 @@ impl Surface {
     /// Height of the surface on the vehicle's axis, `x` metres along it (vehicle frame),
     /// metres: the road's grade and profile without its cross slope.
     pub fn along(&self, x: f32) -> f32 {
-        let u = f64::from(x) / self.scale;
-        let c = &self.c;
-        let mut z = c[0] + c[1] * u + c[3] * u * u;
-        if self.profile.len() >= 2 {
-            let n = self.profile.len();
-            z += interp(
-                &self.profile,
-                hat(f64::from(x), PROFILE_HALF_M, self.profile_step, n),
-            );
-        }
-        if self.lateral.len() >= 2 {
-            let n = self.lateral.len();
-            z += interp(
-                &self.lateral,
-                hat(0.0, LATERAL_HALF_M, self.lateral_step, n),
-            );
-        }
-        z as f32
+        self.at_vehicle(f64::from(x), 0.0) as f32
     }
 
     /// Height of the surface at `(x, y)`, metres.
     #[inline]
     pub fn height(&self, gx: f32, gy: f32) -> f32 {
         let (x, y) = vehicle(self.yaw, gx, gy);
+        self.at_vehicle(x, y) as f32
+    }
+
+    /// Height at `(x, y)` in the vehicle frame, metres.
+    #[inline]
+    fn at_vehicle(&self, x: f64, y: f64) -> f64 {
         let (u, v) = (x / self.scale, y / self.scale);
         let c = &self.c;
         let mut z = c[0] + c[1] * u + c[2] * v + c[3] * u * u + c[4] * u * v + c[5] * v * v;
@@ -132,7 +121,22 @@ impl Surface {
             let n = self.lateral.len();
             z += interp(&self.lateral, hat(y, LATERAL_HALF_M, self.lateral_step, n));
         }
-        z as f32
+        z
+    }
+
+    /// A quadratic surface `c` of coordinate scale `scale` without profiles, in the vehicle
+    /// frame (yaw 0): the tests' surfaces.
+    #[cfg(test)]
+    pub(crate) fn quadratic(c: [f64; 6], scale: f64) -> Self {
+        Surface {
+            c,
+            scale,
+            profile: Vec::new(),
+            profile_step: 10.0,
+            lateral: Vec::new(),
+            lateral_step: 4.0,
+            yaw: [1.0, 0.0],
+        }
     }
 }
 

@@ -316,6 +316,19 @@ impl FineGrid {
         self.edges[ri + 1] - self.edges[ri]
     }
 
+    /// Per radial cell, the empty cells a growth crosses in a row: `cells`, or where more,
+    /// those that `rings` ring gaps span (far out a sensor's rings lie several of the largest
+    /// cells apart), at most 254.
+    pub fn gap_cells(&self, cells: u32, rings: f32) -> Vec<u8> {
+        let least = cells.min(254) as u8;
+        (0..self.radial())
+            .map(|ri| {
+                let span = (rings * self.ring_gap_m[ri] / self.cell_size(ri)).ceil();
+                (span.clamp(0.0, 254.0) as u8).max(least)
+            })
+            .collect()
+    }
+
     /// Centre `(x, y)` of cell `c` in the levelled frame, metres.
     pub fn centre_xy(&self, c: usize) -> (f32, f32) {
         let ri = c / self.sectors as usize;
