@@ -22,8 +22,10 @@ use std::collections::VecDeque;
 
 /// Largest road slope between neighbouring cells, rise over run (camber, grades).
 const ROAD_SLOPE: f32 = 0.03;
-/// The slope allowance grows over at most this centre distance, metres (large far cells
-/// must not hide a curb in the allowance).
+/// Off the vehicle's track the slope allowance grows over at most this centre distance,
+/// metres (large far cells must not hide a curb in the allowance); along the track, where
+/// the track's other side must rise alike, it runs over the whole step (a sparse sensor's
+/// rings lie 2.5-3 m apart in a dip).
 const SLOPE_RUN_M: f32 = 1.0;
 
 /// Whether ground cell `c`'s own spread marks a curb or rough ground inside it.
@@ -494,9 +496,8 @@ impl<'a> Bounds<'a> {
         let h_b = self.level(b);
         let dh = h_b - ref_h;
         let max_rise = if along { c.lane_rise } else { self.max_rise };
-        if dh > c.rise_tol_m + max_rise * d.min(SLOPE_RUN_M)
-            || -dh > p.curbs.min_step_m + max_rise * d.min(SLOPE_RUN_M)
-        {
+        let run = if along { d } else { d.min(SLOPE_RUN_M) };
+        if dh > c.rise_tol_m + max_rise * run || -dh > p.curbs.min_step_m + max_rise * run {
             return Step::Stop;
         }
         if self.raised.is_some_and(|r| r[b]) {
@@ -569,7 +570,11 @@ mod tests {
 
     impl Fixture {
         fn new() -> Self {
-            let p = LabelParams::default();
+            Self::with(LabelParams::default())
+        }
+
+        /// The fixture for labeller parameters `p` (a sensor's preset).
+        fn with(p: LabelParams) -> Self {
             let grid = FineGrid::new(&p);
             let cen = (0..grid.n_cells())
                 .map(|c| grid.centre_xy(c))
@@ -770,6 +775,26 @@ mod tests {
         let road = f.grow(&st, &ground, &seeds, &flat_only, None, None);
         assert_eq!(beyond(&road), 0);
         assert_eq!(sidewalk(&road), 0);
+    }
+
+    #[test]
+    fn along_the_track_a_deep_dips_climb_is_followed_from_ring_to_ring() {
+        // The dip 0.3 m deep (1.5 x [`dip`], the simulated roads' deepest: its climb rises
+        // 11.8 % at the steepest) on the VLP-32C preset's fine grid, whose cells there are
+        // 2.5-2.9 m deep (a sparse sensor's rings): consecutive cells along the track lie
+        // about 2.7 m apart and up to 25 cm apart in height. The rise allowed along the
+        // track runs over the whole step, so the growth reaches the road beyond the dip
+        // (with the run capped at 1 m, as off the track, it stopped at the climb: 0 of the
+        // cells beyond; measured before the change).
+        let f = Fixture::with(super::super::presets::preset("vlp-32c").unwrap());
+        let (p, cen) = (&f.p, &f.cen);
+        let st = f.stats(|_, _, [x, _]| CellStats::level(1.5 * dip(x), 10, 0.005));
+        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 7.0).collect();
+        let seeds = seed_cells(&f.grid, cen, &st, &ground, p, 0.0);
+        let all = f.count(&vec![true; f.grid.n_cells()], beyond_dip);
+        let road = f.grow(&st, &ground, &seeds, p, None, None);
+        let beyond = f.count(&road, beyond_dip);
+        assert!(beyond * 10 >= all * 9, "beyond the dip {beyond} of {all}");
     }
 
     /// Off the track a cell's raw spread above `roughness.max_std_m` (3 cm) is rough unless

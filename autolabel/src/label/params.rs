@@ -429,7 +429,10 @@ pub struct RoadParams {
     /// seed 103, every family and sensor: 10-15 m road recall 35-58 %). Default 0.12: the
     /// steepest dips and ramps of the simulated roads (height x pi / length: 0.3 m over 8 m);
     /// on the tuning seeds 0.08 / 0.12 / 0.16 give road F1 91.9 / 92.0 / 92.0 and 3 / 2 / 2
-    /// rows below 90 (docs/protocol.md). 0: `max_rise`.
+    /// rows below 90 (docs/protocol.md). The allowance runs over the whole step from
+    /// ring to ring (off the track over at most 1 m): with 1 m, a VLP-32C's rings 2.5-3 m
+    /// apart in a dip stopped the growth at its climb (tuning seeds: urban VLP-32C without
+    /// intensity road F1 88.8 -> 90.0). 0: `max_rise`.
     pub lane_rise: f32,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
