@@ -580,7 +580,7 @@ mod tests {
                 .map(|c| grid.centre_xy(c))
                 .map(|(x, y)| [x, y])
                 .collect::<Vec<_>>();
-            let (half, reach) = (p.road.seed_core_m, p.road.seed_max_range_m);
+            let (half, reach) = (p.road.seed_core_m, p.road.track_reach_m);
             let track = Track::new(&grid, &cen, 0.0, half, reach);
             Self {
                 p,

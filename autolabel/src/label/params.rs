@@ -421,7 +421,7 @@ pub struct RoadParams {
     /// A road cell lies at most this above the road's reference height, metres. Default 0.015.
     pub rise_tol_m: f32,
     /// Fastest rise followed along the vehicle's own track ([`super::track`]: within
-    /// `seed_core_m` of its axis and `seed_max_range_m` ahead or behind), from ring to ring
+    /// `seed_core_m` of its axis and `track_reach_m` ahead or behind), from ring to ring
     /// of one sector, where the track's other side rises alike, rise over run; elsewhere
     /// `max_rise` (and the surface's bounds) hold. Dips and speed ramps run across the whole
     /// road and its slope changes along it, while the track has no kerb beside it: past a
@@ -434,6 +434,15 @@ pub struct RoadParams {
     /// apart in a dip stopped the growth at its climb (tuning seeds: urban VLP-32C without
     /// intensity road F1 88.8 -> 90.0). 0: `max_rise`.
     pub lane_rise: f32,
+    /// How far ahead and behind the vehicle's track reaches (`lane_rise`,
+    /// [`super::track`]), metres. Beyond the seed strip's reach a straight track may leave a
+    /// curving road, but there its other side, which must rise alike, is not the road's
+    /// either, and a road's grade change (a crest, the climb out of a sag) is followed by the
+    /// growth instead of by the surface fitted to the near road alone. Default 30 (chosen on
+    /// the simulated tuning seeds, every family x sensor x intensity: pooled road F1 92.45 ->
+    /// 92.5 for 25 / 30 / 40 m, sidewalk labelled road 2.2 / 2.2 / 2.3 %, urban VLP-32C
+    /// without intensity 90.0 -> 90.2 / 90.7 / 90.9; 15 m, the seed strip's reach, before).
+    pub track_reach_m: f32,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
     /// The second growth crosses a cell that is only too bright, entered from the next ring
@@ -471,6 +480,7 @@ impl Default for RoadParams {
             max_rise: 0.03,
             rise_tol_m: 0.015,
             lane_rise: 0.12,
+            track_reach_m: 30.0,
             max_gap_cells: 3,
             cross_bright_rings: true,
             edge_reach_m: 0.5,
@@ -1072,6 +1082,7 @@ impl LabelParams {
         nonneg("road.max_rise", rd.max_rise)?;
         pos("road.rise_tol_m", rd.rise_tol_m)?;
         nonneg("road.lane_rise", rd.lane_rise)?;
+        nonneg("road.track_reach_m", rd.track_reach_m)?;
         pos("road.confident_range_m", rd.confident_range_m)?;
         nonneg("road.unknown_beyond_m", rd.unknown_beyond_m)?;
         let sf = &self.surface;

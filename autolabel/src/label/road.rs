@@ -117,7 +117,7 @@ impl RoadCells {
         };
         self.refs = refs;
         let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
-        let (half, reach) = (p.road.seed_core_m, p.road.seed_max_range_m);
+        let (half, reach) = (p.road.seed_core_m, p.road.track_reach_m);
         let track = Track::new(&g.fine, centres, lev.yaw, half, reach);
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
             curbs::grow_road(

@@ -1,7 +1,7 @@
 //! The vehicle's track: the fine cells within `road.seed_core_m` of the vehicle's axis (where
-//! its wheels run) and within `road.seed_max_range_m` ahead or behind (as far as the seed
-//! strip may reach: farther, a straight track leaves a curving road), and each cell's mirror
-//! image across the axis. Along the track the road
+//! its wheels run) and within `road.track_reach_m` ahead or behind (farther than the seed
+//! strip reaches: a straight track may leave a curving road there, but then its other side
+//! is not the road's either), and each cell's mirror image across the axis. Along the track the road
 //! growth follows the road's own dips and ramps (`road.lane_rise`, [`super::curbs`]): a dip or
 //! a speed ramp spans the road's width, so the track's two sides rise together, while a kerb
 //! that the track reaches (the vehicle close to it, or the road curving away from the
