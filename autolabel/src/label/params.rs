@@ -700,6 +700,17 @@ pub struct RoughnessParams {
     /// 0.006 and 0.008 score within 0.1 road F1 on the tuning seeds; the largest keeps the
     /// most of a road that scatters more than the simulator's).
     pub min_std_m: f32,
+    /// Where the road has no intensity cue: beyond the seeds' range a cell whose scatter
+    /// exceeds `min_std_m` scaled down by the grazing angle (the seeds' range over the
+    /// cell's), but never this, is also rougher than the road when its scatter pooled with
+    /// its ground neighbours' exceeds the seed road's bound there (with that floor). A lawn
+    /// mown to 2-3 cm scatters 6-7 mm at every range, below `min_std_m`, where the road's
+    /// scatter falls to 1-2 mm; a cell's own 3-5 points cannot tell it, the 20-30 of a
+    /// neighbourhood can. Metres; 0 turns the test off. Default 0.004 (chosen on simulated
+    /// development seeds 105-124 and the tuning seeds, without intensity: pooled road F1
+    /// 91.9 -> 92.1 / 95.8 / 92.7 (105-114 / rural 115-124 / tuning), rural VLP-32C 115-124
+    /// 79.4 -> 90.9; 0.003: urban VLP-32C tuning 90.7 -> 89.0, 0.005: 95.5 on rural 115-124).
+    pub pooled_min_std_m: f32,
 }
 
 impl Default for RoughnessParams {
@@ -707,6 +718,7 @@ impl Default for RoughnessParams {
         Self {
             max_std_sigma: 1.0,
             min_std_m: 0.008,
+            pooled_min_std_m: 0.004,
             max_std_m: 0.03,
             use_intensity: true,
             max_intensity_sigma: 0.8,
@@ -1180,6 +1192,7 @@ impl LabelParams {
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
         nonneg("roughness.max_std_sigma", r.max_std_sigma)?;
         nonneg("roughness.min_std_m", r.min_std_m)?;
+        nonneg("roughness.pooled_min_std_m", r.pooled_min_std_m)?;
         if !(r.intensity_follow >= 0.0 && r.intensity_follow <= 1.0) {
             return Err(bad(
                 "roughness.intensity_follow",

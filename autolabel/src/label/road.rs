@@ -113,7 +113,7 @@ impl RoadCells {
         self.seeds = seeds::seed_cells(&g.fine, &g.centres, stats, ground, p, lev.yaw);
         let refs = curbs::RoadRefs {
             brightness: intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p)),
-            smoothness: seed_smoothness(gc, &self.seeds, p),
+            smoothness: seed_smoothness(gc, &self.seeds, p, intensity.is_none()),
         };
         self.refs = refs;
         let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
@@ -278,12 +278,26 @@ impl RoadCells {
 }
 
 /// The seed road's scatter of heights (None when the smoothness test is off).
-fn seed_smoothness(gc: &GroundCells, seeds: &[bool], p: &LabelParams) -> Option<Smoothness> {
-    if p.roughness.max_std_sigma <= 0.0 {
+/// The seed road's smoothness; where the road has no intensity cue (`no_intensity`), with
+/// the neighbourhood's test beyond the seeds' range ([`Smoothness::rougher`]): then the
+/// height's scatter alone bounds the road against a short lawn at its level.
+fn seed_smoothness(
+    gc: &GroundCells,
+    seeds: &[bool],
+    p: &LabelParams,
+    no_intensity: bool,
+) -> Option<Smoothness> {
+    let r = &p.roughness;
+    if r.max_std_sigma <= 0.0 {
         return None;
     }
     let seed_cells = gc.stats.iter().zip(seeds).filter(|(_, &s)| s);
-    Smoothness::from_seeds(seed_cells.map(|(st, _)| st))
+    let s = Smoothness::from_seeds(seed_cells.map(|(st, _)| st))?;
+    Some(if no_intensity {
+        s.with_pooled_test(r.min_std_m, r.pooled_min_std_m)
+    } else {
+        s
+    })
 }
 
 /// The seed road's intensity: its ground points' intensities and its cells' means.

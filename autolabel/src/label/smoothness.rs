@@ -21,7 +21,10 @@
 //! `sigma` deviations of the two added in quadrature (the pattern of
 //! [`super::brightness::Brightness`]), and never below `floor_m`. A cell of too few points
 //! to judge alone (sparse azimuth steps, far rings) is judged by its scatter pooled with its
-//! ground neighbours'.
+//! ground neighbours'. Where the road has no intensity cue, beyond the seeds' range a cell is
+//! also judged with its neighbourhood against a floor that falls with the grazing angle too
+//! (`roughness.pooled_min_std_m`): a lawn mown to 2-3 cm scatters 6-7 mm, below the floor of
+//! a cell's own test, which its own 3-5 points cannot tell from the road's noise.
 
 use super::curbs::robust_stats;
 use super::params::RoughnessParams;
@@ -39,6 +42,12 @@ pub struct Smoothness {
     /// Median horizontal range of the seed cells' ground, metres (0: the reference holds at
     /// every range).
     pub range_m: f32,
+    /// Floor of a cell's own test that the neighbourhood's test starts from, metres (set
+    /// with [`Self::with_pooled_test`]).
+    pub min_std_m: f32,
+    /// Least floor of the neighbourhood's test beyond the seeds' range ([`Self::rougher`]),
+    /// metres; 0: no such test.
+    pub pooled_floor_m: f32,
 }
 
 /// Fewest ground points in a cell whose scatter counts (the reference's cells and judged ones).
@@ -58,6 +67,8 @@ impl Smoothness {
             median_m,
             cell_sd_m,
             range_m,
+            min_std_m: 0.0,
+            pooled_floor_m: 0.0,
         })
     }
 
@@ -86,7 +97,10 @@ impl Smoothness {
     /// Whether cell `c` is rougher than the road, with `roughness.max_std_sigma` and
     /// `min_std_m`. A cell of fewer than [`MIN_POINTS`] ground points (sparse rings, far
     /// cells) is judged by its scatter pooled with its ground neighbours' (their squared
-    /// residuals and degrees of freedom added): grass and road each cover many cells.
+    /// residuals and degrees of freedom added): grass and road each cover many cells. With
+    /// the neighbourhood's test on ([`Self::with_pooled_test`]), a cell beyond the seeds'
+    /// range that scatters above [`Self::pooled_floor`] is rougher when its pooled scatter
+    /// exceeds the bound with that floor.
     pub fn rougher(
         &self,
         stats: &[CellStats],
@@ -102,27 +116,58 @@ impl Smoothness {
             grid.centre_range(c / grid.sectors as usize)
         };
         if st.n_ground >= MIN_POINTS {
-            return self.exceeds(st.res_z, st.n_ground, range_m, r.max_std_sigma, r.min_std_m);
-        }
-        let mut nb = [0usize; 8];
-        let k = neighbours(grid, c, &mut nb);
-        let (mut ssr, mut dof) = (0.0, 0u32);
-        for &m in std::iter::once(&c).chain(&nb[..k]) {
-            if ground[m] {
-                let s = &stats[m];
-                ssr += s.res_z * s.res_z * s.res_dof as f32;
-                dof += s.res_dof;
+            if self.exceeds(st.res_z, st.n_ground, range_m, r.max_std_sigma, r.min_std_m) {
+                return true;
             }
+            // Beyond the seeds' range, a cell that scatters above the falling floor is judged
+            // with its neighbours too, their scatter pooled with its own.
+            let floor_m = self.pooled_floor(range_m);
+            if !(st.res_z > floor_m) {
+                return false;
+            }
+            let (res, dof) = pooled(stats, ground, grid, c);
+            return dof > 0 && self.exceeds(res, dof + 3, range_m, r.max_std_sigma, floor_m);
         }
-        dof > 0
-            && self.exceeds(
-                (ssr / dof as f32).sqrt(),
-                dof + 3,
-                range_m,
-                r.max_std_sigma,
-                r.min_std_m,
-            )
+        let (res, dof) = pooled(stats, ground, grid, c);
+        dof > 0 && self.exceeds(res, dof + 3, range_m, r.max_std_sigma, r.min_std_m)
     }
+
+    /// The floor of the neighbourhood's test at range `range_m`: `min_std_m` (the floor of
+    /// a cell's own test) falling as the grazing angle beyond the seeds' range, never below
+    /// `pooled_floor_m`; infinite (no test) within the seeds' range or without the test.
+    fn pooled_floor(&self, range_m: f32) -> f32 {
+        if self.pooled_floor_m <= 0.0 || self.range_m <= 0.0 || range_m <= self.range_m {
+            return f32::INFINITY;
+        }
+        (self.min_std_m * self.range_m / range_m).max(self.pooled_floor_m)
+    }
+
+    /// This reference with the neighbourhood's test ([`Self::rougher`]) on: floors
+    /// `min_std_m` (a cell's own test's, `roughness.min_std_m`) falling with the grazing
+    /// angle to at least `pooled_floor_m` (`roughness.pooled_min_std_m`), metres.
+    pub fn with_pooled_test(self, min_std_m: f32, pooled_floor_m: f32) -> Self {
+        Self {
+            min_std_m,
+            pooled_floor_m,
+            ..self
+        }
+    }
+}
+
+/// The scatter of cell `c` pooled with its ground neighbours' (their squared residuals and
+/// degrees of freedom added), and its degrees of freedom.
+fn pooled(stats: &[CellStats], ground: &[bool], grid: &FineGrid, c: usize) -> (f32, u32) {
+    let mut nb = [0usize; 8];
+    let k = neighbours(grid, c, &mut nb);
+    let (mut ssr, mut dof) = (0.0, 0u32);
+    for &m in std::iter::once(&c).chain(&nb[..k]) {
+        if ground[m] {
+            let s = &stats[m];
+            ssr += s.res_z * s.res_z * s.res_dof as f32;
+            dof += s.res_dof;
+        }
+    }
+    ((ssr / dof.max(1) as f32).sqrt(), dof)
 }
 
 #[cfg(test)]
@@ -139,6 +184,8 @@ mod tests {
             median_m: 0.005,
             cell_sd_m: 0.0015,
             range_m: 8.0,
+            min_std_m: 0.0,
+            pooled_floor_m: 0.0,
         }
     }
 
@@ -192,6 +239,8 @@ mod tests {
             median_m: 0.003,
             cell_sd_m: 0.001,
             range_m: 0.0,
+            min_std_m: 0.0,
+            pooled_floor_m: 0.0,
         };
         let r = RoughnessParams {
             max_std_sigma: 1.0,
@@ -214,6 +263,59 @@ mod tests {
         for &m in &nb[..k] {
             (stats[m].res_z, ground[m]) = (0.02, false);
         }
+        assert!(!s.rougher(&stats, &ground, &grid, c, &r));
+    }
+
+    /// A lawn mown short, at 20 m: each cell 5 points scattering 6.5 mm about its ring's
+    /// line (3 degrees of freedom), below the 8 mm floor of a cell's own test. The seed road
+    /// (median 4 mm, spread 1 mm, seen at 8 m): pooled over the cell and its 8 neighbours
+    /// (27 degrees of freedom) the bound is (0.004 + sqrt(0.001^2 + (0.004 / sqrt(54))^2)) *
+    /// 8 / 20 = 0.0021 m, below the floor max(0.008 * 8 / 20, 0.004) = 0.004 m, which binds:
+    /// the lawn's 6.5 mm exceeds it. Without the test, or within the seeds' range, the cell
+    /// is not rougher; nor is a road cell of 2 mm (below the floor) among lawn cells.
+    #[test]
+    fn beyond_the_seeds_a_short_lawn_is_judged_with_its_neighbourhood() {
+        let grid = FineGrid::new(&super::super::params::LabelParams::default());
+        let c = 20 * grid.sectors as usize + 5;
+        let mut nb = [0usize; 8];
+        let k = neighbours(&grid, c, &mut nb);
+        assert_eq!(k, 8);
+        let plain = Smoothness {
+            median_m: 0.004,
+            cell_sd_m: 0.001,
+            range_m: 8.0,
+            min_std_m: 0.0,
+            pooled_floor_m: 0.0,
+        };
+        let s = plain.with_pooled_test(0.008, 0.004);
+        assert!((s.pooled_floor(20.0) - 0.004).abs() < 1e-9);
+        assert!((s.bound(30, 20.0, 1.0, 0.0) - 0.0020552).abs() < 1e-6);
+        let r = RoughnessParams {
+            max_std_sigma: 1.0,
+            min_std_m: 0.008,
+            ..Default::default()
+        };
+        let lawn = |range_m: f32| CellStats {
+            n_ground: 5,
+            res_z: 0.0065,
+            res_dof: 3,
+            mean_r: range_m,
+            ..Default::default()
+        };
+        let n = grid.n_cells();
+        let mut stats = vec![CellStats::default(); n];
+        let ground = vec![true; n];
+        for &m in std::iter::once(&c).chain(&nb[..k]) {
+            stats[m] = lawn(20.0);
+        }
+        assert!(s.rougher(&stats, &ground, &grid, c, &r));
+        assert!(!plain.rougher(&stats, &ground, &grid, c, &r));
+        stats[c] = lawn(6.0);
+        assert!(!s.rougher(&stats, &ground, &grid, c, &r));
+        stats[c] = CellStats {
+            res_z: 0.002,
+            ..lawn(20.0)
+        };
         assert!(!s.rougher(&stats, &ground, &grid, c, &r));
     }
 
