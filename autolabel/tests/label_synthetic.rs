@@ -451,8 +451,8 @@ fn street_out_of_a_sag() -> (PointCloud, Vec<bool>, Vec<bool>) {
 /// at 14-30 m labelled road 66.0 % without the refits, 97.8 % with them; the growth without
 /// them stops within the climb, at 0.40-0.46 m of climb it reaches 65-66 %, at 0.48 m 0.8
 /// % against 96.6 % with them; beyond 0.5 m the refits too reach only 53-60 %.) The
-/// vehicle's track reaches 15 m here, the seed strip's reach: the track's default 30 m
-/// follows the climb itself (the next test).
+/// vehicle's track reaches 15 m here (its default): reaching 30 m it follows the climb
+/// itself (the next test).
 #[test]
 fn a_road_climbing_out_of_a_sag_is_followed_by_the_lane_refit() {
     let (cloud, road, side) = street_out_of_a_sag();
@@ -476,10 +476,10 @@ fn a_road_climbing_out_of_a_sag_is_followed_by_the_lane_refit() {
     assert!(on_side < 0.02, "sidewalk as road {on_side:.3}");
 }
 
-/// Along the vehicle's track (`road.track_reach_m`, default 30 m) the growth follows the
+/// Along the vehicle's track reaching 30 m (`road.track_reach_m`) the growth follows the
 /// sag's climb by itself, ring to ring, where the track's other side rises alike: with no
 /// surface refits the road at 14-30 m is road, and the sidewalks are not. (Measured: 99.8
-/// % at the default reach; with the track ending at 15 m, 66.0 %, as in the test above.)
+/// %; with the track ending at 15 m, the default, 66.0 %, as in the test above.)
 #[test]
 fn the_vehicles_track_follows_a_climb_out_of_a_sag_beyond_the_seed_strip() {
     let (cloud, road, side) = street_out_of_a_sag();
@@ -496,7 +496,7 @@ fn the_vehicles_track_follows_a_climb_out_of_a_sag_beyond_the_seed_strip() {
         (share(&climb), share(&|i| side[i]))
     };
     let (near_climb, _) = shares(15.0);
-    let (far_climb, far_side) = shares(LabelParams::default().road.track_reach_m);
+    let (far_climb, far_side) = shares(30.0);
     assert!(far_climb > 0.95, "climb as road with the track to 30 m {far_climb:.3}");
     assert!(near_climb < 0.8, "climb as road with the track to 15 m {near_climb:.3}");
     assert!(far_side < 0.02, "sidewalk as road {far_side:.3}");

@@ -435,13 +435,14 @@ pub struct RoadParams {
     /// intensity road F1 88.8 -> 90.0). 0: `max_rise`.
     pub lane_rise: f32,
     /// How far ahead and behind the vehicle's track reaches (`lane_rise`,
-    /// [`super::track`]), metres. Beyond the seed strip's reach a straight track may leave a
-    /// curving road, but there its other side, which must rise alike, is not the road's
-    /// either, and a road's grade change (a crest, the climb out of a sag) is followed by the
-    /// growth instead of by the surface fitted to the near road alone. Default 30 (chosen on
-    /// the simulated tuning seeds, every family x sensor x intensity: pooled road F1 92.45 ->
-    /// 92.5 for 25 / 30 / 40 m, sidewalk labelled road 2.2 / 2.2 / 2.3 %, urban VLP-32C
-    /// without intensity 90.0 -> 90.2 / 90.7 / 90.9; 15 m, the seed strip's reach, before).
+    /// [`super::track`]), metres. Default 15, the seed strip's reach (`seed_max_range_m`'s
+    /// default; the track reached that far before it had a parameter of its own). Farther,
+    /// a road's grade change (a crest, the climb out of a sag) is followed ring to ring, but
+    /// a road turning at a junction puts its kerb across the straight track, where both of
+    /// the track's sides rise alike: on the simulated tuning seeds 25 / 30 / 40 m raised
+    /// pooled road F1 92.45 -> 92.5 (urban VLP-32C without intensity 90.0 -> 90.2 / 90.7 /
+    /// 90.9), while on development seeds 105-114 30 m let sidewalks in without intensity
+    /// (urban HDL-64E 3.1 -> 4.3 % of the sidewalk labelled road, all rows 5.1 -> 5.8 %).
     pub track_reach_m: f32,
     /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
     pub max_gap_cells: u32,
@@ -480,7 +481,7 @@ impl Default for RoadParams {
             max_rise: 0.03,
             rise_tol_m: 0.015,
             lane_rise: 0.12,
-            track_reach_m: 30.0,
+            track_reach_m: 15.0,
             max_gap_cells: 3,
             cross_bright_rings: true,
             edge_reach_m: 0.5,
@@ -700,16 +701,18 @@ pub struct RoughnessParams {
     /// 0.006 and 0.008 score within 0.1 road F1 on the tuning seeds; the largest keeps the
     /// most of a road that scatters more than the simulator's).
     pub min_std_m: f32,
-    /// Where the road has no intensity cue: beyond the seeds' range a cell whose scatter
-    /// exceeds `min_std_m` scaled down by the grazing angle (the seeds' range over the
-    /// cell's), but never this, is also rougher than the road when its scatter pooled with
-    /// its ground neighbours' exceeds the seed road's bound there (with that floor). A lawn
-    /// mown to 2-3 cm scatters 6-7 mm at every range, below `min_std_m`, where the road's
-    /// scatter falls to 1-2 mm; a cell's own 3-5 points cannot tell it, the 20-30 of a
-    /// neighbourhood can. Metres; 0 turns the test off. Default 0.004 (chosen on simulated
-    /// development seeds 105-124 and the tuning seeds, without intensity: pooled road F1
-    /// 91.9 -> 92.1 / 95.8 / 92.7 (105-114 / rural 115-124 / tuning), rural VLP-32C 115-124
-    /// 79.4 -> 90.9; 0.003: urban VLP-32C tuning 90.7 -> 89.0, 0.005: 95.5 on rural 115-124).
+    /// Where the road has no intensity cue and the seed road's scatter falls with range
+    /// ([`super::smoothness::falls_with_range`]): beyond the seeds' range a cell whose
+    /// scatter exceeds `min_std_m` scaled down by the grazing angle (the seeds' range over
+    /// the cell's), but never this, is also rougher than the road when its scatter pooled
+    /// with its ground neighbours' exceeds the seed road's bound there (with that floor). A
+    /// lawn mown to 2-3 cm scatters 6-7 mm at every range, below `min_std_m`, where the
+    /// road's scatter falls to 1-2 mm; a cell's own 3-5 points cannot tell it, the 20-30 of
+    /// a neighbourhood can. Metres; 0 turns the test off. Default 0.004 (chosen on the
+    /// simulated development seeds 105-124 and the tuning seeds, without intensity: pooled
+    /// road F1 91.8 -> 92.0 on 105-114 (sidewalk labelled road 5.1 -> 4.9 %), 91.1 -> 95.4 on
+    /// rural 115-124 (VLP-32C 78.8 -> 89.0), 92.6 on the tuning seeds; 0.003 cost urban
+    /// VLP-32C on the tuning seeds 1.7 points, 0.005 gained less on 115-124).
     pub pooled_min_std_m: f32,
 }
 

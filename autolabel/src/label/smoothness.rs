@@ -48,6 +48,39 @@ pub struct Smoothness {
     /// Least floor of the neighbourhood's test beyond the seeds' range ([`Self::rougher`]),
     /// metres; 0: no such test.
     pub pooled_floor_m: f32,
+    /// Whether the seed road's own scatter falls with range ([`falls_with_range`]): the
+    /// neighbourhood's test, whose floor falls with the grazing angle, needs it.
+    pub falls: bool,
+}
+
+/// The share (in logarithm) of the grazing law's fall with range that the seed road's
+/// scatter must show for [`falls_with_range`]. 0.25 (chosen on the simulated development
+/// seeds 105-124 and the tuning seeds, without intensity: 0.5 left a sparse sensor's seeds,
+/// 3-5 points a cell, short of it: rural VLP-32C on seeds 115-124 road F1 82.4 against 89.0;
+/// with no such test, 90.9, but a road whose heights scatter alike at every range, as the
+/// constructed scenes of `tests/label_synthetic.rs`, lost half its cells).
+const FALL_SHARE: f32 = 0.25;
+
+/// Whether scatters seen at ranges (`(res_z, range)` pairs, at least 20) fall with range as
+/// the grazing angle does: the median scatter of the farther half of the cells is below the
+/// nearer half's by at least their median ranges' ratio to the power [`FALL_SHARE`] (range
+/// noise `dr` puts `dr h / R` into height: the ratio itself; a noise in height, the same at
+/// every range, does not fall).
+pub fn falls_with_range(pairs: &mut [(f32, f32)]) -> bool {
+    if pairs.len() < 20 {
+        return false;
+    }
+    pairs.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let (near, far) = pairs.split_at_mut(pairs.len() / 2);
+    let median = |h: &mut [(f32, f32)], k: usize| {
+        let mid = h.len() / 2;
+        let key = |p: &(f32, f32)| if k == 0 { p.0 } else { p.1 };
+        h.select_nth_unstable_by(mid, |a, b| key(a).total_cmp(&key(b)));
+        key(&h[mid])
+    };
+    let (near_r, far_r) = (median(near, 1), median(far, 1));
+    let (near_s, far_s) = (median(near, 0), median(far, 0));
+    far_r > near_r && near_r > 0.0 && far_s <= near_s * (near_r / far_r).powf(FALL_SHARE)
 }
 
 /// Fewest ground points in a cell whose scatter counts (the reference's cells and judged ones).
@@ -57,10 +90,11 @@ impl Smoothness {
     /// From the seed cells' scatters (`res_z`) and ground ranges (`mean_r`); None with fewer
     /// cells of at least [`MIN_POINTS`] points than [`robust_stats`] needs (20).
     pub fn from_seeds<'a>(cells: impl Iterator<Item = &'a CellStats>) -> Option<Self> {
-        let (mut v, mut r): (Vec<f32>, Vec<f32>) = cells
+        let mut pairs: Vec<(f32, f32)> = cells
             .filter(|st| st.n_ground >= MIN_POINTS)
             .map(|st| (st.res_z, st.mean_r))
-            .unzip();
+            .collect();
+        let (mut v, mut r): (Vec<f32>, Vec<f32>) = pairs.iter().copied().unzip();
         let (median_m, cell_sd_m) = robust_stats(&mut v)?;
         let (range_m, _) = robust_stats(&mut r)?;
         Some(Self {
@@ -69,6 +103,7 @@ impl Smoothness {
             range_m,
             min_std_m: 0.0,
             pooled_floor_m: 0.0,
+            falls: falls_with_range(&mut pairs),
         })
     }
 
@@ -122,7 +157,7 @@ impl Smoothness {
             // Beyond the seeds' range, a cell that scatters above the falling floor is judged
             // with its neighbours too, their scatter pooled with its own.
             let floor_m = self.pooled_floor(range_m);
-            if !(st.res_z > floor_m) {
+            if st.res_z <= floor_m {
                 return false;
             }
             let (res, dof) = pooled(stats, ground, grid, c);
@@ -136,7 +171,11 @@ impl Smoothness {
     /// a cell's own test) falling as the grazing angle beyond the seeds' range, never below
     /// `pooled_floor_m`; infinite (no test) within the seeds' range or without the test.
     fn pooled_floor(&self, range_m: f32) -> f32 {
-        if self.pooled_floor_m <= 0.0 || self.range_m <= 0.0 || range_m <= self.range_m {
+        if self.pooled_floor_m <= 0.0
+            || !self.falls
+            || self.range_m <= 0.0
+            || range_m <= self.range_m
+        {
             return f32::INFINITY;
         }
         (self.min_std_m * self.range_m / range_m).max(self.pooled_floor_m)
@@ -186,6 +225,7 @@ mod tests {
             range_m: 8.0,
             min_std_m: 0.0,
             pooled_floor_m: 0.0,
+            falls: true,
         }
     }
 
@@ -241,6 +281,7 @@ mod tests {
             range_m: 0.0,
             min_std_m: 0.0,
             pooled_floor_m: 0.0,
+            falls: true,
         };
         let r = RoughnessParams {
             max_std_sigma: 1.0,
@@ -286,6 +327,7 @@ mod tests {
             range_m: 8.0,
             min_std_m: 0.0,
             pooled_floor_m: 0.0,
+            falls: true,
         };
         let s = plain.with_pooled_test(0.008, 0.004);
         assert!((s.pooled_floor(20.0) - 0.004).abs() < 1e-9);
@@ -317,6 +359,27 @@ mod tests {
             ..lawn(20.0)
         };
         assert!(!s.rougher(&stats, &ground, &grid, c, &r));
+    }
+
+    /// 40 seed cells at ranges 4, 4.25, ..., 13.75 m: the near half (4-8.75 m) has its
+    /// median (the element at index 10 of 20) at 6.5 m, the far half at 11.5 m. Scatters
+    /// `0.02 / R` (the grazing law): near 0.02 / 6.5 = 3.08 mm, far 0.02 / 11.5 = 1.74 mm,
+    /// below 3.08 * (6.5 / 11.5)^0.25 = 2.67 mm: they fall. Scatters of 3 mm at every range
+    /// do not; nor do scatters falling at a tenth of the law (far 3 * (6.5 / 11.5)^0.1 =
+    /// 2.83 mm, above 3 * 0.867 = 2.60 mm). Fewer than 20 cells never do.
+    #[test]
+    fn the_seed_roads_scatter_falls_with_range_as_the_grazing_angle() {
+        let ranges: Vec<f32> = (0..40).map(|i| 4.0 + 0.25 * i as f32).collect();
+        let mut law: Vec<(f32, f32)> = ranges.iter().map(|&r| (0.02 / r, r)).collect();
+        assert!(falls_with_range(&mut law));
+        let mut flat: Vec<(f32, f32)> = ranges.iter().map(|&r| (0.003, r)).collect();
+        assert!(!falls_with_range(&mut flat));
+        let mut slow: Vec<(f32, f32)> = ranges
+            .iter()
+            .map(|&r| (0.003 * (6.5 / r).powf(0.1), r))
+            .collect();
+        assert!(!falls_with_range(&mut slow));
+        assert!(!falls_with_range(&mut law[..19]));
     }
 
     /// The reference is the median and robust spread of the cells of at least MIN_POINTS
