@@ -497,7 +497,13 @@ fn the_vehicles_track_follows_a_climb_out_of_a_sag_beyond_the_seed_strip() {
     };
     let (near_climb, _) = shares(15.0);
     let (far_climb, far_side) = shares(30.0);
-    assert!(far_climb > 0.95, "climb as road with the track to 30 m {far_climb:.3}");
-    assert!(near_climb < 0.8, "climb as road with the track to 15 m {near_climb:.3}");
+    assert!(
+        far_climb > 0.95,
+        "climb as road with the track to 30 m {far_climb:.3}"
+    );
+    assert!(
+        near_climb < 0.8,
+        "climb as road with the track to 15 m {near_climb:.3}"
+    );
     assert!(far_side < 0.02, "sidewalk as road {far_side:.3}");
 }
