@@ -507,3 +507,60 @@ fn the_vehicles_track_follows_a_climb_out_of_a_sag_beyond_the_seed_strip() {
     );
     assert!(far_side < 0.02, "sidewalk as road {far_side:.3}");
 }
+
+/// A rural road (|y| < 3.5 m, x, y, z only) whose heights scatter as a lidar's range noise
+/// puts into them (uniform, 4 mm standard deviation at 6 m falling as `6 / r`), with a lawn
+/// mown to 2.5 cm at its level beside it (a return anywhere in the sward: 7.2 mm at every
+/// range). `(cloud, is_road)`.
+fn road_beside_a_short_lawn() -> (PointCloud, Vec<bool>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let (mut x, mut y, mut z, mut road) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    while x.len() < 60_000 {
+        let (px, py) = ground_point(&mut rng, |_, py| py.abs() <= 12.0);
+        let r = px.hypot(py);
+        let on_road = py.abs() < 3.5;
+        let h = if on_road {
+            let half = 0.004 * 3f32.sqrt() * 6.0 / r;
+            rng.gen_range(-half..half)
+        } else {
+            rng.gen_range(0.0..0.025)
+        };
+        x.push(px);
+        y.push(py);
+        z.push(h - H);
+        road.push(on_road);
+    }
+    (PointCloud::from_xyz(x, y, z), road)
+}
+
+/// Without intensity, beyond the seeds the lawn is told from the road by its scatter pooled
+/// over a neighbourhood (`roughness.pooled_min_std_m`): the lawn's 7.2 mm lies below a cell's
+/// own floor (8 mm), so with the test off most of the lawn beyond 15 m is road; with it, little
+/// is, and the road there stays road. (Measured: lawn beyond 15 m labelled road 3.5 % with
+/// the test, 99.2 % without; road beyond 15 m 99.9 % and 100 %.)
+#[test]
+fn a_short_lawn_beside_the_road_is_not_road_without_intensity() {
+    let (cloud, road) = road_beside_a_short_lawn();
+    let shares = |pooled_m: f32| {
+        let mut p = LabelParams::default();
+        p.roughness.pooled_min_std_m = pooled_m;
+        let labels = Labeller::new(p).unwrap().label(&cloud).unwrap().labels;
+        let far = |i: usize| cloud.x[i].hypot(cloud.y[i]) > 15.0;
+        let share = |want: &dyn Fn(usize) -> bool| {
+            let idx: Vec<usize> = (0..labels.len()).filter(|&i| want(i)).collect();
+            idx.iter().filter(|&&i| labels[i] == 40).count() as f64 / idx.len() as f64
+        };
+        (
+            share(&|i| far(i) && !road[i]),
+            share(&|i| far(i) && road[i]),
+        )
+    };
+    let (lawn_on, road_on) = shares(LabelParams::default().roughness.pooled_min_std_m);
+    let (lawn_off, _) = shares(0.0);
+    assert!(
+        lawn_off > 0.3,
+        "lawn as road without the test {lawn_off:.3}"
+    );
+    assert!(lawn_on < 0.1, "lawn as road with the test {lawn_on:.3}");
+    assert!(road_on > 0.9, "road as road with the test {road_on:.3}");
+}

@@ -38,6 +38,11 @@ impl LaneStrip {
         Self { along, inside }
     }
 
+    /// Whether cell `c` lies in the strip.
+    pub fn contains(&self, c: usize) -> bool {
+        self.inside[c]
+    }
+
     /// The least and greatest position along the axis of the strip's cells in `set`,
     /// metres (the vehicle's own position, 0, included).
     fn reach(&self, set: &[bool]) -> (f32, f32) {

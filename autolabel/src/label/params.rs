@@ -701,8 +701,9 @@ pub struct RoughnessParams {
     /// 0.006 and 0.008 score within 0.1 road F1 on the tuning seeds; the largest keeps the
     /// most of a road that scatters more than the simulator's).
     pub min_std_m: f32,
-    /// Where the road has no intensity cue and the seed road's scatter falls with range
-    /// ([`super::smoothness::falls_with_range`]): beyond the seeds' range a cell whose
+    /// Where the road has no intensity cue and its scatter falls with range (on the ground
+    /// cells of the vehicle's lane strip, [`super::smoothness::falls_with_range`]): beyond
+    /// the seeds' range a cell whose
     /// scatter exceeds `min_std_m` scaled down by the grazing angle (the seeds' range over
     /// the cell's), but never this, is also rougher than the road when its scatter pooled
     /// with its ground neighbours' exceeds the seed road's bound there (with that floor). A

@@ -16,7 +16,7 @@ use super::preprocess::Levelled;
 use super::region_grow;
 use super::roughness::CellStats;
 use super::seeds;
-use super::smoothness::Smoothness;
+use super::smoothness::{self, Smoothness};
 use super::surface::{self, Surface};
 use super::track::Track;
 use super::zones::FineGrid;
@@ -111,12 +111,12 @@ impl RoadCells {
             .collect();
         let centres = &at[..];
         self.seeds = seeds::seed_cells(&g.fine, &g.centres, stats, ground, p, lev.yaw);
+        let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
         let refs = curbs::RoadRefs {
             brightness: intensity.and_then(|it| seed_intensity(lev, cand, gc, &self.seeds, it, p)),
-            smoothness: seed_smoothness(gc, &self.seeds, p, intensity.is_none()),
+            smoothness: seed_smoothness(gc, &self.seeds, &strip, p, intensity.is_none()),
         };
         self.refs = refs;
-        let strip = LaneStrip::new(centres, lev.yaw, p.road.seed_lateral_m);
         let (half, reach) = (p.road.seed_core_m, p.road.track_reach_m);
         let track = Track::new(&g.fine, centres, lev.yaw, half, reach);
         let grow = |surface: Option<&Surface>, raised: Option<&[bool]>, road: &mut Vec<bool>| {
@@ -280,10 +280,15 @@ impl RoadCells {
 /// The seed road's scatter of heights (None when the smoothness test is off).
 /// The seed road's smoothness; where the road has no intensity cue (`no_intensity`), with
 /// the neighbourhood's test beyond the seeds' range ([`Smoothness::rougher`]): then the
-/// height's scatter alone bounds the road against a short lawn at its level.
+/// height's scatter alone bounds the road against a short lawn at its level. The test needs
+/// the road's scatter to fall with range, judged on the ground cells of the vehicle's lane
+/// strip (`strip`) at every range: a sparse sensor's seeds lie on one or two rings, at one
+/// range; where the strip leaves the road for rougher ground far out, its far half scatters
+/// more and the test stays off.
 fn seed_smoothness(
     gc: &GroundCells,
     seeds: &[bool],
+    strip: &LaneStrip,
     p: &LabelParams,
     no_intensity: bool,
 ) -> Option<Smoothness> {
@@ -293,11 +298,17 @@ fn seed_smoothness(
     }
     let seed_cells = gc.stats.iter().zip(seeds).filter(|(_, &s)| s);
     let s = Smoothness::from_seeds(seed_cells.map(|(st, _)| st))?;
-    Some(if no_intensity {
-        s.with_pooled_test(r.min_std_m, r.pooled_min_std_m)
-    } else {
-        s
-    })
+    if !no_intensity {
+        return Some(s);
+    }
+    let mut lane: Vec<(f32, f32)> = (0..gc.stats.len())
+        .filter(|&c| strip.contains(c) && gc.ground[c])
+        .map(|c| &gc.stats[c])
+        .filter(|st| st.n_ground >= smoothness::MIN_POINTS)
+        .map(|st| (st.res_z, st.mean_r))
+        .collect();
+    let falls = smoothness::falls_with_range(&mut lane);
+    Some(s.with_pooled_test(r.min_std_m, r.pooled_min_std_m, falls))
 }
 
 /// The seed road's intensity: its ground points' intensities and its cells' means.

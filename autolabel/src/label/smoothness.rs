@@ -48,17 +48,18 @@ pub struct Smoothness {
     /// Least floor of the neighbourhood's test beyond the seeds' range ([`Self::rougher`]),
     /// metres; 0: no such test.
     pub pooled_floor_m: f32,
-    /// Whether the seed road's own scatter falls with range ([`falls_with_range`]): the
-    /// neighbourhood's test, whose floor falls with the grazing angle, needs it.
+    /// Whether the road's own scatter falls with range ([`falls_with_range`], set with
+    /// [`Self::with_pooled_test`]): the neighbourhood's test, whose floor falls with the
+    /// grazing angle, needs it.
     pub falls: bool,
 }
 
-/// The share (in logarithm) of the grazing law's fall with range that the seed road's
-/// scatter must show for [`falls_with_range`]. 0.25 (chosen on the simulated development
-/// seeds 105-124 and the tuning seeds, without intensity: 0.5 left a sparse sensor's seeds,
-/// 3-5 points a cell, short of it: rural VLP-32C on seeds 115-124 road F1 82.4 against 89.0;
-/// with no such test, 90.9, but a road whose heights scatter alike at every range, as the
-/// constructed scenes of `tests/label_synthetic.rs`, lost half its cells).
+/// The share (in logarithm) of the grazing law's fall with range that the road's scatter
+/// must show for [`falls_with_range`]. 0.25 (chosen on the simulated development seeds
+/// 105-124 and the tuning seeds, without intensity, judged on the seed cells: 0.5 gave rural
+/// VLP-32C on seeds 115-124 road F1 82.4, 0.25 89.0, no such test 90.9, but a road whose
+/// heights scatter alike at every range, as the constructed scenes of
+/// `tests/label_synthetic.rs`, lost half its cells without it).
 const FALL_SHARE: f32 = 0.25;
 
 /// Whether scatters seen at ranges (`(res_z, range)` pairs, at least 20) fall with range as
@@ -90,11 +91,10 @@ impl Smoothness {
     /// From the seed cells' scatters (`res_z`) and ground ranges (`mean_r`); None with fewer
     /// cells of at least [`MIN_POINTS`] points than [`robust_stats`] needs (20).
     pub fn from_seeds<'a>(cells: impl Iterator<Item = &'a CellStats>) -> Option<Self> {
-        let mut pairs: Vec<(f32, f32)> = cells
+        let (mut v, mut r): (Vec<f32>, Vec<f32>) = cells
             .filter(|st| st.n_ground >= MIN_POINTS)
             .map(|st| (st.res_z, st.mean_r))
-            .collect();
-        let (mut v, mut r): (Vec<f32>, Vec<f32>) = pairs.iter().copied().unzip();
+            .unzip();
         let (median_m, cell_sd_m) = robust_stats(&mut v)?;
         let (range_m, _) = robust_stats(&mut r)?;
         Some(Self {
@@ -103,7 +103,7 @@ impl Smoothness {
             range_m,
             min_std_m: 0.0,
             pooled_floor_m: 0.0,
-            falls: falls_with_range(&mut pairs),
+            falls: false,
         })
     }
 
@@ -181,13 +181,15 @@ impl Smoothness {
         (self.min_std_m * self.range_m / range_m).max(self.pooled_floor_m)
     }
 
-    /// This reference with the neighbourhood's test ([`Self::rougher`]) on: floors
-    /// `min_std_m` (a cell's own test's, `roughness.min_std_m`) falling with the grazing
-    /// angle to at least `pooled_floor_m` (`roughness.pooled_min_std_m`), metres.
-    pub fn with_pooled_test(self, min_std_m: f32, pooled_floor_m: f32) -> Self {
+    /// This reference with the neighbourhood's test ([`Self::rougher`]) on where the road's
+    /// scatter `falls` with range: floors `min_std_m` (a cell's own test's,
+    /// `roughness.min_std_m`) falling with the grazing angle to at least `pooled_floor_m`
+    /// (`roughness.pooled_min_std_m`), metres.
+    pub fn with_pooled_test(self, min_std_m: f32, pooled_floor_m: f32, falls: bool) -> Self {
         Self {
             min_std_m,
             pooled_floor_m,
+            falls,
             ..self
         }
     }
@@ -329,7 +331,7 @@ mod tests {
             pooled_floor_m: 0.0,
             falls: true,
         };
-        let s = plain.with_pooled_test(0.008, 0.004);
+        let s = plain.with_pooled_test(0.008, 0.004, true);
         assert!((s.pooled_floor(20.0) - 0.004).abs() < 1e-9);
         assert!((s.bound(30, 20.0, 1.0, 0.0) - 0.0020552).abs() < 1e-6);
         let r = RoughnessParams {
