@@ -360,10 +360,20 @@ mod tests {
         assert!(one.line(1.0).is_none());
     }
 
-    /// A street every 0.1 m along x (-10..10 m) and 0.05 m across, all labelled road: a
-    /// crowned carriageway falling 2 % each way from the axis to |y| = 1.8 m; on the right
-    /// (y < -1.8) a sidewalk flush with the gutter rising 1.5 % to y = -4; on the left the
-    /// carriageway falling on to y = 5 (no edge). Heights on a 3 % grade along x.
+    /// The test street's height at (x, y): a crowned carriageway falling 2 % each way from
+    /// the axis to |y| = 1.8 m; on the right (y < -1.8) a sidewalk flush with the gutter
+    /// rising 1.5 %; on the left the carriageway falling on (no edge); a 3 % grade along x.
+    fn street_height(x: f32, y: f32) -> f32 {
+        let cross = if y < -1.8 {
+            -0.036 + 0.015 * (-y - 1.8)
+        } else {
+            -0.02 * y.abs()
+        };
+        cross + 0.03 * x
+    }
+
+    /// A street every 0.1 m along x (-10..10 m) and 0.05 m across (to y = -4 on the right,
+    /// 5 on the left), all labelled road, heights [`street_height`].
     fn street() -> (Levelled, Vec<u16>) {
         let mut lev = Levelled::default();
         for i in 0..200 {
@@ -372,14 +382,9 @@ mod tests {
                     -10.0 + 0.1 * i as f32 + 0.05,
                     -4.0 + 0.05 * j as f32 + 0.025,
                 );
-                let cross = if y < -1.8 {
-                    -0.036 + 0.015 * (-y - 1.8)
-                } else {
-                    -0.02 * y.abs()
-                };
                 lev.x.push(x);
                 lev.y.push(y);
-                lev.z.push(cross + 0.03 * x);
+                lev.z.push(street_height(x, y));
             }
         }
         let n = lev.x.len();
@@ -447,14 +452,9 @@ mod tests {
                     if !(-4.0..5.0).contains(&y) {
                         continue;
                     }
-                    let cross = if y < -1.8 {
-                        -0.036 + 0.015 * (-y - 1.8)
-                    } else {
-                        -0.02 * y.abs()
-                    };
                     lev.x.push(x);
                     lev.y.push(y);
-                    lev.z.push(cross + 0.03 * x);
+                    lev.z.push(street_height(x, y));
                     e.push(-1.7 / r);
                 }
             }

@@ -277,8 +277,7 @@ impl RoadCells {
     }
 }
 
-/// The seed road's scatter of heights (None when the smoothness test is off).
-/// The seed road's smoothness; where the road has no intensity cue (`no_intensity`), with
+/// The seed road's smoothness (None when the smoothness test is off); where the road has no intensity cue (`no_intensity`), with
 /// the neighbourhood's test beyond the seeds' range ([`Smoothness::rougher`]): then the
 /// height's scatter alone bounds the road against a short lawn at its level. The test needs
 /// the road's scatter to fall with range, judged on the ground cells of the vehicle's lane
@@ -298,7 +297,7 @@ fn seed_smoothness(
     }
     let seed_cells = gc.stats.iter().zip(seeds).filter(|(_, &s)| s);
     let s = Smoothness::from_seeds(seed_cells.map(|(st, _)| st))?;
-    if !no_intensity {
+    if !no_intensity || r.pooled_min_std_m <= 0.0 {
         return Some(s);
     }
     let mut lane: Vec<(f32, f32)> = (0..gc.stats.len())
@@ -307,8 +306,8 @@ fn seed_smoothness(
         .filter(|st| st.n_ground >= smoothness::MIN_POINTS)
         .map(|st| (st.res_z, st.mean_r))
         .collect();
-    let falls = smoothness::falls_with_range(&mut lane);
-    Some(s.with_pooled_test(r.min_std_m, r.pooled_min_std_m, falls))
+    let pooled = smoothness::falls_with_range(&mut lane);
+    Some(Smoothness { pooled, ..s })
 }
 
 /// The seed road's intensity: its ground points' intensities and its cells' means.

@@ -42,16 +42,11 @@ pub struct Smoothness {
     /// Median horizontal range of the seed cells' ground, metres (0: the reference holds at
     /// every range).
     pub range_m: f32,
-    /// Floor of a cell's own test that the neighbourhood's test starts from, metres (set
-    /// with [`Self::with_pooled_test`]).
-    pub min_std_m: f32,
-    /// Least floor of the neighbourhood's test beyond the seeds' range ([`Self::rougher`]),
-    /// metres; 0: no such test.
-    pub pooled_floor_m: f32,
-    /// Whether the road's own scatter falls with range ([`falls_with_range`], set with
-    /// [`Self::with_pooled_test`]): the neighbourhood's test, whose floor falls with the
-    /// grazing angle, needs it.
-    pub falls: bool,
+    /// Whether a cell beyond the seeds' range is also judged with its neighbourhood
+    /// ([`Self::rougher`], `roughness.pooled_min_std_m`): where the road has no intensity
+    /// cue and its own scatter falls with range ([`falls_with_range`]: the test's floor falls
+    /// with the grazing angle).
+    pub pooled: bool,
 }
 
 /// The share (in logarithm) of the grazing law's fall with range that the road's scatter
@@ -101,9 +96,7 @@ impl Smoothness {
             median_m,
             cell_sd_m,
             range_m,
-            min_std_m: 0.0,
-            pooled_floor_m: 0.0,
-            falls: false,
+            pooled: false,
         })
     }
 
@@ -133,9 +126,9 @@ impl Smoothness {
     /// `min_std_m`. A cell of fewer than [`MIN_POINTS`] ground points (sparse rings, far
     /// cells) is judged by its scatter pooled with its ground neighbours' (their squared
     /// residuals and degrees of freedom added): grass and road each cover many cells. With
-    /// the neighbourhood's test on ([`Self::with_pooled_test`]), a cell beyond the seeds'
-    /// range that scatters above [`Self::pooled_floor`] is rougher when its pooled scatter
-    /// exceeds the bound with that floor.
+    /// the neighbourhood's test on ([`Self::pooled`]), a cell beyond the seeds' range that
+    /// scatters above [`Self::pooled_floor`] is rougher when its pooled scatter exceeds the
+    /// bound with that floor.
     pub fn rougher(
         &self,
         stats: &[CellStats],
@@ -156,7 +149,7 @@ impl Smoothness {
             }
             // Beyond the seeds' range, a cell that scatters above the falling floor is judged
             // with its neighbours too, their scatter pooled with its own.
-            let floor_m = self.pooled_floor(range_m);
+            let floor_m = self.pooled_floor(range_m, r);
             if st.res_z <= floor_m {
                 return false;
             }
@@ -167,31 +160,19 @@ impl Smoothness {
         dof > 0 && self.exceeds(res, dof + 3, range_m, r.max_std_sigma, r.min_std_m)
     }
 
-    /// The floor of the neighbourhood's test at range `range_m`: `min_std_m` (the floor of
-    /// a cell's own test) falling as the grazing angle beyond the seeds' range, never below
-    /// `pooled_floor_m`; infinite (no test) within the seeds' range or without the test.
-    fn pooled_floor(&self, range_m: f32) -> f32 {
-        if self.pooled_floor_m <= 0.0
-            || !self.falls
+    /// The floor of the neighbourhood's test at range `range_m`: `roughness.min_std_m` (the
+    /// floor of a cell's own test) falling as the grazing angle beyond the seeds' range,
+    /// never below `roughness.pooled_min_std_m`; infinite (no test) within the seeds' range,
+    /// without [`Self::pooled`] or with `pooled_min_std_m` 0.
+    fn pooled_floor(&self, range_m: f32, r: &RoughnessParams) -> f32 {
+        if !self.pooled
+            || r.pooled_min_std_m <= 0.0
             || self.range_m <= 0.0
             || range_m <= self.range_m
         {
             return f32::INFINITY;
         }
-        (self.min_std_m * self.range_m / range_m).max(self.pooled_floor_m)
-    }
-
-    /// This reference with the neighbourhood's test ([`Self::rougher`]) on where the road's
-    /// scatter `falls` with range: floors `min_std_m` (a cell's own test's,
-    /// `roughness.min_std_m`) falling with the grazing angle to at least `pooled_floor_m`
-    /// (`roughness.pooled_min_std_m`), metres.
-    pub fn with_pooled_test(self, min_std_m: f32, pooled_floor_m: f32, falls: bool) -> Self {
-        Self {
-            min_std_m,
-            pooled_floor_m,
-            falls,
-            ..self
-        }
+        (r.min_std_m * self.range_m / range_m).max(r.pooled_min_std_m)
     }
 }
 
@@ -225,9 +206,7 @@ mod tests {
             median_m: 0.005,
             cell_sd_m: 0.0015,
             range_m: 8.0,
-            min_std_m: 0.0,
-            pooled_floor_m: 0.0,
-            falls: true,
+            pooled: false,
         }
     }
 
@@ -264,6 +243,16 @@ mod tests {
         assert_eq!(flat.bound(11, 32.0, 2.0, 0.0), s.bound(11, 8.0, 2.0, 0.0));
     }
 
+    /// The default fine grid, its cell in sector 5 of radial row `row`, and that cell's 8
+    /// neighbours.
+    fn cell_with_neighbours(row: usize) -> (FineGrid, usize, [usize; 8]) {
+        let grid = FineGrid::new(&super::super::params::LabelParams::default());
+        let c = row * grid.sectors as usize + 5;
+        let mut nb = [0usize; 8];
+        assert_eq!(neighbours(&grid, c, &mut nb), 8);
+        (grid, c, nb)
+    }
+
     /// A cell of 2 points (no scatter of its own) next to 8 ground cells scattering 2 cm (3
     /// degrees of freedom each): pooled 2 cm over 24 degrees of freedom, above the floor of
     /// 8 mm that binds here (0.003 + sqrt(0.001^2 + (0.003 / sqrt(48))^2) = 0.0041 m below
@@ -271,19 +260,13 @@ mod tests {
     /// count, and without them the cell is not judged.
     #[test]
     fn a_sparse_cell_is_judged_with_its_ground_neighbours() {
-        let grid = FineGrid::new(&super::super::params::LabelParams::default());
-        let n = grid.n_cells();
-        let c = 10 * grid.sectors as usize + 5;
-        let mut nb = [0usize; 8];
-        let k = neighbours(&grid, c, &mut nb);
-        assert_eq!(k, 8);
+        let (grid, c, nb) = cell_with_neighbours(10);
+        let (n, k) = (grid.n_cells(), nb.len());
         let s = Smoothness {
             median_m: 0.003,
             cell_sd_m: 0.001,
             range_m: 0.0,
-            min_std_m: 0.0,
-            pooled_floor_m: 0.0,
-            falls: true,
+            pooled: false,
         };
         let r = RoughnessParams {
             max_std_sigma: 1.0,
@@ -318,27 +301,26 @@ mod tests {
     /// is not rougher; nor is a road cell of 2 mm (below the floor) among lawn cells.
     #[test]
     fn beyond_the_seeds_a_short_lawn_is_judged_with_its_neighbourhood() {
-        let grid = FineGrid::new(&super::super::params::LabelParams::default());
-        let c = 20 * grid.sectors as usize + 5;
-        let mut nb = [0usize; 8];
-        let k = neighbours(&grid, c, &mut nb);
-        assert_eq!(k, 8);
+        let (grid, c, nb) = cell_with_neighbours(20);
+        let k = nb.len();
         let plain = Smoothness {
             median_m: 0.004,
             cell_sd_m: 0.001,
             range_m: 8.0,
-            min_std_m: 0.0,
-            pooled_floor_m: 0.0,
-            falls: true,
+            pooled: false,
         };
-        let s = plain.with_pooled_test(0.008, 0.004, true);
-        assert!((s.pooled_floor(20.0) - 0.004).abs() < 1e-9);
-        assert!((s.bound(30, 20.0, 1.0, 0.0) - 0.0020552).abs() < 1e-6);
+        let s = Smoothness {
+            pooled: true,
+            ..plain
+        };
         let r = RoughnessParams {
             max_std_sigma: 1.0,
             min_std_m: 0.008,
+            pooled_min_std_m: 0.004,
             ..Default::default()
         };
+        assert!((s.pooled_floor(20.0, &r) - 0.004).abs() < 1e-9);
+        assert!((s.bound(30, 20.0, 1.0, 0.0) - 0.0020552).abs() < 1e-6);
         let lawn = |range_m: f32| CellStats {
             n_ground: 5,
             res_z: 0.0065,

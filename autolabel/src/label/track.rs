@@ -1,11 +1,11 @@
 //! The vehicle's track: the fine cells within `road.seed_core_m` of the vehicle's axis (where
-//! its wheels run) and within `road.track_reach_m` ahead or behind (farther than the seed
-//! strip reaches: a straight track may leave a curving road there, but then its other side
-//! is not the road's either), and each cell's mirror image across the axis. Along the track the road
-//! growth follows the road's own dips and ramps (`road.lane_rise`, [`super::curbs`]): a dip or
-//! a speed ramp spans the road's width, so the track's two sides rise together, while a kerb
-//! that the track reaches (the vehicle close to it, or the road curving away from the
-//! straight track) rises on one side alone.
+//! its wheels run) and within `road.track_reach_m` ahead or behind (default 15 m, the seed
+//! strip's reach: farther, a road turning at a junction puts its kerb across the straight
+//! track, where both of its sides rise alike), and each cell's mirror image across the axis.
+//! Along the track the road growth follows the road's own dips and ramps (`road.lane_rise`,
+//! [`super::curbs`]): a dip or a speed ramp spans the road's width, so the track's two sides
+//! rise together, while a kerb that the track reaches (the vehicle close to it, or the road
+//! curving away from the straight track) rises on one side alone.
 
 use super::grids::ToVehicle;
 use super::zones::FineGrid;
