@@ -270,7 +270,7 @@ pub fn grow_road(
     // Only the second growth (with a surface) crosses gaps: the first one only feeds the
     // surface fit, which the near road determines.
     let max_gap = if surface.is_some() {
-        p.road.max_gap_cells.min(254) as u8
+        p.road.max_gap_cells.min(126) as u8
     } else {
         0
     };
@@ -278,6 +278,7 @@ pub fn grow_road(
     let mut bright = vec![false; if refs.brightness.is_some() { n } else { 0 }];
     while let Some((e, a, gaps)) = queue.pop_front() {
         let (e, a) = (e as usize, a as usize);
+        let (gaps, marked) = (gaps & !ACROSS_MARKING, gaps & ACROSS_MARKING);
         let k = neighbours(grid, e, &mut nb);
         for &b in &nb[..k] {
             if road[b] {
@@ -285,8 +286,15 @@ pub fn grow_road(
             }
             match bounds.step(e, a, b, ref_h[a], ref_i[a]) {
                 Step::Stop => {}
-                Step::Bright => bright[b] = true,
-                Step::Cross => cross(b, a, gaps, max_gap, &mut gap_seen, &mut queue),
+                Step::Bright { cross: false } => bright[b] = true,
+                Step::Bright { cross: true } => {
+                    bright[b] = true;
+                    let gap = (gaps, ACROSS_MARKING);
+                    cross(b, a, gap, max_gap, &mut gap_seen, &mut queue);
+                }
+                Step::Cross => cross(b, a, (gaps, marked), max_gap, &mut gap_seen, &mut queue),
+                // Beyond a marking, the road reads no brighter than where it was left.
+                Step::Road { .. } if marked != 0 && stats[b].mean_i > ref_i[a] => {}
                 Step::Road { h_b, dh, d, rise } => {
                     road[b] = true;
                     let follow = p.roughness.intensity_follow;
@@ -301,7 +309,7 @@ pub fn grow_road(
             }
         }
     }
-    fill_markings(grid, &bright, road);
+    fill_markings(grid, &bright, p.road.marking_m, road);
     n_seeds
 }
 
@@ -309,20 +317,37 @@ pub fn grow_road(
 /// opposite sides, along their ring (the sectors on either side) or across the rings (the
 /// cells inside and outside): a lane marking across the cell raises its mean intensity, and
 /// a marking runs within the road, while another surface (a sidewalk, a verge) borders it
-/// from one side.
-fn fill_markings(grid: &FineGrid, bright: &[bool], road: &mut [bool]) {
+/// from one side. A run of such cells between road cells is filled when it spans at most
+/// `marking_m` (a marking seen by several narrow cells); one cell always.
+fn fill_markings(grid: &FineGrid, bright: &[bool], marking_m: f32, road: &mut [bool]) {
     let ns = grid.sectors as usize;
     let nr = grid.radial();
-    let fill: Vec<usize> = (0..bright.len())
-        .filter(|&c| bright[c] && !road[c])
-        .filter(|&c| {
-            let (ri, s) = (c / ns, c % ns);
-            let row = ri * ns;
-            let along = road[row + (s + ns - 1) % ns] && road[row + (s + 1) % ns];
-            let across = ri > 0 && ri + 1 < nr && road[c - ns] && road[c + ns];
-            along || across
-        })
-        .collect();
+    let open = |c: usize| bright[c] && !road[c];
+    let mut fill = Vec::new();
+    for c in (0..bright.len()).filter(|&c| open(c)) {
+        let (ri, s) = (c / ns, c % ns);
+        let row = ri * ns;
+        // Along the ring: the first cell on either side that is not such a cell, `k`
+        // sectors away (at most the cells `marking_m` spans).
+        let arc = grid.centre_range(ri) * std::f32::consts::TAU / ns as f32;
+        let most = ((marking_m / arc) as usize).clamp(1, ns / 2);
+        let end = |at: &dyn Fn(usize) -> usize| {
+            (1..=most + 1).find_map(|k| (!open(row + at(k))).then_some((k, road[row + at(k)])))
+        };
+        let left = end(&|k| (s + ns - k % ns) % ns);
+        let right = end(&|k| (s + k) % ns);
+        let along = match (left, right) {
+            (Some((kl, true)), Some((kr, true))) => {
+                let run = kl + kr - 1;
+                run == 1 || run as f32 * arc <= marking_m
+            }
+            _ => false,
+        };
+        let across = ri > 0 && ri + 1 < nr && road[c - ns] && road[c + ns];
+        if along || across {
+            fill.push(c);
+        }
+    }
     for c in fill {
         road[c] = true;
     }
@@ -332,8 +357,9 @@ fn fill_markings(grid: &FineGrid, bright: &[bool], road: &mut [bool]) {
 enum Step {
     /// Not road, not crossed.
     Stop,
-    /// Not road, not crossed, and stopped by its brightness alone (see [`fill_markings`]).
-    Bright,
+    /// Not road, and too bright alone (see [`fill_markings`]); crossed where it may be a
+    /// lane marking (`road.marking_m`).
+    Bright { cross: bool },
     /// Crossed without becoming road (an empty cell, a bright ring across the road).
     Cross,
     /// Road: its height relative to the surface `h_b`, its rise over the reference `dh`
@@ -512,7 +538,9 @@ impl<'a> Bounds<'a> {
             if c.cross_bright_rings && ring_across_road(grid, centres, e, b) {
                 return Step::Cross;
             }
-            return Step::Bright;
+            return Step::Bright {
+                cross: d <= c.marking_m,
+            };
         }
         Step::Road {
             h_b,
@@ -526,19 +554,24 @@ impl<'a> Bounds<'a> {
 /// Enter cell `b` without making it road, carrying road cell `a`'s references (the growth's
 /// crossing of empty cells and bright rings), when it is reached by fewer than `max_gap`
 /// crossed cells in a row and by fewer than any earlier path (`gap_seen`).
+/// `gaps` is the crossed cells in a row and [`ACROSS_MARKING`] where one was a marking.
 fn cross(
     b: usize,
     a: usize,
-    gaps: u8,
+    (gaps, marked): (u8, u8),
     max_gap: u8,
     gap_seen: &mut [u8],
     queue: &mut VecDeque<(u32, u32, u8)>,
 ) {
     if gaps < max_gap && gaps + 1 < gap_seen[b] {
         gap_seen[b] = gaps + 1;
-        queue.push_back((b as u32, a as u32, gaps + 1));
+        queue.push_back((b as u32, a as u32, (gaps + 1) | marked));
     }
 }
+
+/// The bit of a queued cell's gap count set where its path crossed a bright cell that may be a
+/// lane marking (`road.marking_m`).
+const ACROSS_MARKING: u8 = 0x80;
 
 /// tan(30 degrees): the cone about the vehicle's axis in which rings run across the road.
 const ACROSS_TAN: f32 = 0.577_35;
@@ -979,6 +1012,59 @@ mod tests {
             f.count(&road, |[_, y]| y > 4.0),
             0,
             "verge cells that are road"
+        );
+    }
+
+    /// An edge line along the whole road (y 4.3-4.6 m, reading 0.5 against the asphalt's
+    /// 0.2) with a paved strip beyond it (y 4.6-5.2 m, 0.2, x 0-7 m) and a bright verge
+    /// beyond (0.5): beside the vehicle the growth crosses the line (`road.marking_m`) and the strip
+    /// is road, the verge is not; with `marking_m` 0 the line bounds the road there (the strip
+    /// is other ground).
+    #[test]
+    fn the_road_beyond_an_edge_line_is_reached_and_a_verge_beyond_it_is_not() {
+        let f = Fixture::new();
+        let (grid, cen) = (&f.grid, &f.cen);
+        let st: Vec<CellStats> = (0..grid.n_cells())
+            .map(|c| {
+                let [x, y] = cen[c];
+                let mut s = CellStats::level(0.0, 10, 0.005);
+                let paved = (4.6..5.2).contains(&y) && (0.0..7.0).contains(&x);
+                let bright = (4.3..4.6).contains(&y) || (y >= 4.6 && !paved);
+                s.mean_i = if bright { 0.5 } else { 0.2 };
+                s
+            })
+            .collect();
+        let (ground, seeds, refs) = f.bright_street(&st);
+        // The strip lies beside the vehicle (x below 7 m, where the verge meets the line):
+        // ahead, within 30 degrees of the axis, bright rings are crossed anyway
+        // (`road.cross_bright_rings`).
+        let strip = |[x, y]: [f32; 2]| (4.7..5.1).contains(&y) && (3.0..6.5).contains(&x);
+        let verge = |[_, y]: [f32; 2]| y > 5.3;
+        let cells = (0..grid.n_cells()).filter(|&c| strip(cen[c])).count();
+        let grown = |p: &LabelParams| {
+            let sf = f.first_surface(&st, &ground, &seeds, p, refs);
+            f.grow_with(&st, &ground, &seeds, p, refs, Some(&sf), None)
+        };
+        let road = grown(&f.p);
+        assert!(cells >= 20, "{cells} strip cells");
+        let reached = f.count(&road, strip);
+        assert!(
+            reached * 10 >= cells * 9,
+            "{reached} of {cells} strip cells are road"
+        );
+        assert_eq!(f.count(&road, verge), 0, "verge cells that are road");
+        let mut off = f.p.clone();
+        off.road.marking_m = 0.0;
+        let road = grown(&off);
+        assert_eq!(
+            f.count(&road, strip),
+            0,
+            "strip cells that are road without crossing"
+        );
+        assert_eq!(
+            f.count(&road, verge),
+            0,
+            "verge cells that are road without crossing"
         );
     }
 

@@ -453,6 +453,15 @@ pub struct RoadParams {
     /// SemanticKITTI check's road precision fell 96.2 -> 89.8). The crossed cell is not
     /// road. Default true.
     pub cross_bright_rings: bool,
+    /// The second growth crosses a cell that is only too bright, like an empty cell, when its
+    /// centre lies at most this far from the road cell whose references it carries: a lane
+    /// marking (10-15 cm wide, a double centre line about 35 cm) reads brighter than the
+    /// asphalt on both of its sides, so the road beyond an edge line (the 0.2-0.5 m to the
+    /// pavement's edge, a shoulder) and between dashes is reached; a verge or a sidewalk,
+    /// brighter over metres, stops the growth after it. Bright cells crossed this way and
+    /// lying between road cells become road (a marking is road). Metres; 0: none crossed.
+    /// Default 0.4 (from marking widths, not tuned).
+    pub marking_m: f32,
     /// Points of a ground cell next to a road cell take the road's height (and can be road)
     /// only within this horizontal distance of the road cell, metres; 0: the whole cell. The
     /// road's edge crosses cells, but a large far cell (several metres on a sparse sensor) is
@@ -484,6 +493,7 @@ impl Default for RoadParams {
             track_reach_m: 15.0,
             max_gap_cells: 3,
             cross_bright_rings: true,
+            marking_m: 0.4,
             edge_reach_m: 0.5,
             confident_range_m: 50.0,
             unknown_beyond_m: 20.0,
@@ -1193,6 +1203,7 @@ impl LabelParams {
             return Err(bad("beams.sectors", b.sectors, "must be within 1..=3600"));
         }
         nonneg("road.edge_reach_m", self.road.edge_reach_m)?;
+        nonneg("road.marking_m", self.road.marking_m)?;
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
         nonneg("roughness.max_std_sigma", r.max_std_sigma)?;
         nonneg("roughness.min_std_m", r.min_std_m)?;
