@@ -326,17 +326,22 @@ fn fill_markings(grid: &FineGrid, bright: &[bool], marking_m: f32, road: &mut [b
     let mut fill = Vec::new();
     for c in (0..bright.len()).filter(|&c| open(c)) {
         let (ri, s) = (c / ns, c % ns);
-        let row = ri * ns;
-        // Along the ring: the first cell on either side that is not such a cell, `k`
-        // sectors away (at most the cells `marking_m` spans).
+        // Along the ring: the run of such cells through `c`, up to the cells `marking_m`
+        // spans, and whether road lies at both of its ends.
         let arc = grid.centre_range(ri) * std::f32::consts::TAU / ns as f32;
         let most = ((marking_m / arc) as usize).clamp(1, ns / 2);
-        let end = |at: &dyn Fn(usize) -> usize| {
-            (1..=most + 1).find_map(|k| (!open(row + at(k))).then_some((k, road[row + at(k)])))
+        let end = |forward: bool| {
+            (1..=most + 1).find_map(|k| {
+                let n = ri * ns
+                    + if forward {
+                        (s + k) % ns
+                    } else {
+                        (s + ns - k) % ns
+                    };
+                (!open(n)).then_some((k, road[n]))
+            })
         };
-        let left = end(&|k| (s + ns - k % ns) % ns);
-        let right = end(&|k| (s + k) % ns);
-        let along = match (left, right) {
+        let along = match (end(false), end(true)) {
             (Some((kl, true)), Some((kr, true))) => {
                 let run = kl + kr - 1;
                 run == 1 || run as f32 * arc <= marking_m
@@ -553,8 +558,8 @@ impl<'a> Bounds<'a> {
 
 /// Enter cell `b` without making it road, carrying road cell `a`'s references (the growth's
 /// crossing of empty cells and bright rings), when it is reached by fewer than `max_gap`
-/// crossed cells in a row and by fewer than any earlier path (`gap_seen`).
-/// `gaps` is the crossed cells in a row and [`ACROSS_MARKING`] where one was a marking.
+/// crossed cells in a row and by fewer than any earlier path (`gap_seen`). `gaps` holds the
+/// crossed cells in a row and `marked` [`ACROSS_MARKING`] where one of them was a marking.
 fn cross(
     b: usize,
     a: usize,

@@ -457,10 +457,14 @@ pub struct RoadParams {
     /// centre lies at most this far from the road cell whose references it carries: a lane
     /// marking (10-15 cm wide, a double centre line about 35 cm) reads brighter than the
     /// asphalt on both of its sides, so the road beyond an edge line (the 0.2-0.5 m to the
-    /// pavement's edge, a shoulder) and between dashes is reached; a verge or a sidewalk,
-    /// brighter over metres, stops the growth after it. Bright cells crossed this way and
-    /// lying between road cells become road (a marking is road). Metres; 0: none crossed.
-    /// Default 0.4 (from marking widths, not tuned).
+    /// pavement's edge, a shoulder) and between dashes is reached. A cell entered across it is
+    /// road only where its mean reading is no higher than the road's where the growth left
+    /// the road: a verge or a sidewalk behind the marking reads brighter (judged with the
+    /// usual tolerance instead, a sidewalk cell whose noise passed let the growth onto the
+    /// sidewalk: development seeds 115-124 with intensity, sidewalk labelled road 3.6 -> 4.7
+    /// %). Runs of bright cells between road cells along a ring, spanning at most this,
+    /// become road (a marking is road). Metres; 0: none crossed. Default 0.4 (from marking
+    /// widths, not tuned).
     pub marking_m: f32,
     /// Points of a ground cell next to a road cell take the road's height (and can be road)
     /// only within this horizontal distance of the road cell, metres; 0: the whole cell. The
