@@ -378,17 +378,20 @@ fn road_between_flush_grass(params: LabelParams) -> (Vec<u16>, Vec<bool>) {
     (r.labels, grass)
 }
 
+/// The share of the points that `want` accepts labelled road (40).
+fn road_share(labels: &[u16], want: impl Fn(usize) -> bool) -> f64 {
+    let (n, k) = (0..labels.len())
+        .filter(|&i| want(i))
+        .fold((0, 0), |(n, k), i| (n + 1, k + (labels[i] == 40) as usize));
+    k as f64 / n as f64
+}
+
 /// Shares of the grass labelled road and of the road labelled road.
 fn grass_and_road_as_road(labels: &[u16], grass: &[bool]) -> (f64, f64) {
-    let share = |want: bool| {
-        let (n, k) = labels
-            .iter()
-            .zip(grass)
-            .filter(|(_, &g)| g == want)
-            .fold((0, 0), |(n, k), (&l, _)| (n + 1, k + (l == 40) as usize));
-        k as f64 / n as f64
-    };
-    (share(true), share(false))
+    (
+        road_share(labels, |i| grass[i]),
+        road_share(labels, |i| !grass[i]),
+    )
 }
 
 #[test]
@@ -461,12 +464,8 @@ fn a_road_climbing_out_of_a_sag_is_followed_by_the_lane_refit() {
         p.surface.refits = refits;
         p.road.track_reach_m = 15.0;
         let labels = Labeller::new(p).unwrap().label(&cloud).unwrap().labels;
-        let share = |want: &dyn Fn(usize) -> bool, ok: u16| {
-            let idx: Vec<usize> = (0..labels.len()).filter(|&i| want(i)).collect();
-            idx.iter().filter(|&&i| labels[i] == ok).count() as f64 / idx.len() as f64
-        };
         let climb = |i: usize| road[i] && (14.0..30.0).contains(&cloud.x[i]);
-        (share(&climb, 40), share(&|i| side[i], 40))
+        (road_share(&labels, climb), road_share(&labels, |i| side[i]))
     };
     let (off_climb, off_side) = shares(0);
     let (on_climb, on_side) = shares(3);
@@ -488,12 +487,8 @@ fn the_vehicles_track_follows_a_climb_out_of_a_sag_beyond_the_seed_strip() {
         p.surface.refits = 0;
         p.road.track_reach_m = reach_m;
         let labels = Labeller::new(p).unwrap().label(&cloud).unwrap().labels;
-        let share = |want: &dyn Fn(usize) -> bool| {
-            let idx: Vec<usize> = (0..labels.len()).filter(|&i| want(i)).collect();
-            idx.iter().filter(|&&i| labels[i] == 40).count() as f64 / idx.len() as f64
-        };
         let climb = |i: usize| road[i] && (14.0..30.0).contains(&cloud.x[i]);
-        (share(&climb), share(&|i| side[i]))
+        (road_share(&labels, climb), road_share(&labels, |i| side[i]))
     };
     let (near_climb, _) = shares(15.0);
     let (far_climb, far_side) = shares(30.0);
@@ -546,13 +541,9 @@ fn a_short_lawn_beside_the_road_is_not_road_without_intensity() {
         p.roughness.pooled_min_std_m = pooled_m;
         let labels = Labeller::new(p).unwrap().label(&cloud).unwrap().labels;
         let far = |i: usize| cloud.x[i].hypot(cloud.y[i]) > 15.0;
-        let share = |want: &dyn Fn(usize) -> bool| {
-            let idx: Vec<usize> = (0..labels.len()).filter(|&i| want(i)).collect();
-            idx.iter().filter(|&&i| labels[i] == 40).count() as f64 / idx.len() as f64
-        };
         (
-            share(&|i| far(i) && !road[i]),
-            share(&|i| far(i) && road[i]),
+            road_share(&labels, |i| far(i) && !road[i]),
+            road_share(&labels, |i| far(i) && road[i]),
         )
     };
     let (lawn_on, road_on) = shares(LabelParams::default().roughness.pooled_min_std_m);

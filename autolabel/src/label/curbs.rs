@@ -270,7 +270,7 @@ pub fn grow_road(
     // Only the second growth (with a surface) crosses gaps: the first one only feeds the
     // surface fit, which the near road determines.
     let max_gap = if surface.is_some() {
-        p.road.max_gap_cells.min(126) as u8
+        p.road.max_gap_cells.min(super::params::MAX_ROAD_GAP_CELLS) as u8
     } else {
         0
     };

@@ -392,6 +392,10 @@ impl Default for CurbParams {
     }
 }
 
+/// Most `road.max_gap_cells` (the growth's queue counts crossed cells in 7 bits, the eighth
+/// marks a path across a lane marking).
+pub const MAX_ROAD_GAP_CELLS: u32 = 126;
+
 /// Road growth: from the vehicle's own lane over smooth ground that climbs no faster than a
 /// road does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -444,7 +448,8 @@ pub struct RoadParams {
     /// 90.9), while on development seeds 105-114 30 m let sidewalks in without intensity
     /// (urban HDL-64E 3.1 -> 4.3 % of the sidewalk labelled road, all rows 5.1 -> 5.8 %).
     pub track_reach_m: f32,
-    /// Empty cells the road growth crosses in a row (between far rings, in shadows). Default 3.
+    /// Empty cells the road growth crosses in a row (between far rings, in shadows), at most
+    /// 126. Default 3.
     pub max_gap_cells: u32,
     /// The second growth crosses a cell that is only too bright, entered from the next ring
     /// in the same sector (radially) within 30 degrees of the axis, like an empty cell: one
@@ -717,9 +722,9 @@ pub struct RoughnessParams {
     pub min_std_m: f32,
     /// Where the road has no intensity cue and its scatter falls with range (on the ground
     /// cells of the vehicle's lane strip, [`super::smoothness::falls_with_range`]): beyond
-    /// the seeds' range a cell whose
-    /// scatter exceeds `min_std_m` scaled down by the grazing angle (the seeds' range over
-    /// the cell's), but never this, is also rougher than the road when its scatter pooled
+    /// the seeds' range a cell whose scatter exceeds `min_std_m` scaled down by the grazing
+    /// angle (the seeds' range over the cell's), but never this, is also rougher than the
+    /// road when its scatter pooled
     /// with its ground neighbours' exceeds the seed road's bound there (with that floor). A
     /// lawn mown to 2-3 cm scatters 6-7 mm at every range, below `min_std_m`, where the
     /// road's scatter falls to 1-2 mm; a cell's own 3-5 points cannot tell it, the 20-30 of
@@ -1208,6 +1213,13 @@ impl LabelParams {
         }
         nonneg("road.edge_reach_m", self.road.edge_reach_m)?;
         nonneg("road.marking_m", self.road.marking_m)?;
+        if self.road.max_gap_cells > MAX_ROAD_GAP_CELLS {
+            return Err(bad(
+                "road.max_gap_cells",
+                self.road.max_gap_cells,
+                "must be at most 126 (the growth counts crossed cells in 7 bits)",
+            ));
+        }
         pos("roughness.max_intensity_sigma", r.max_intensity_sigma)?;
         nonneg("roughness.max_std_sigma", r.max_std_sigma)?;
         nonneg("roughness.min_std_m", r.min_std_m)?;
@@ -1272,5 +1284,22 @@ impl LabelParams {
     /// These parameters as TOML text.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The growth counts crossed cells in 7 bits: more gap cells are refused by name, not
+    /// clamped without a word.
+    #[test]
+    fn too_many_gap_cells_are_refused_by_name() {
+        let mut p = LabelParams::default();
+        p.road.max_gap_cells = MAX_ROAD_GAP_CELLS;
+        assert!(p.validate().is_ok());
+        p.road.max_gap_cells = MAX_ROAD_GAP_CELLS + 1;
+        let err = p.validate().unwrap_err().to_string();
+        assert!(err.contains("road.max_gap_cells"), "{err}");
     }
 }

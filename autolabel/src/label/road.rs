@@ -277,13 +277,13 @@ impl RoadCells {
     }
 }
 
-/// The seed road's smoothness (None when the smoothness test is off); where the road has no intensity cue (`no_intensity`), with
-/// the neighbourhood's test beyond the seeds' range ([`Smoothness::rougher`]): then the
-/// height's scatter alone bounds the road against a short lawn at its level. The test needs
-/// the road's scatter to fall with range, judged on the ground cells of the vehicle's lane
-/// strip (`strip`) at every range: a sparse sensor's seeds lie on one or two rings, at one
-/// range; where the strip leaves the road for rougher ground far out, its far half scatters
-/// more and the test stays off.
+/// The seed road's smoothness (None when the smoothness test is off); where the road has
+/// no intensity cue (`no_intensity`), with the neighbourhood's test beyond the seeds' range
+/// ([`Smoothness::rougher`]): then the height's scatter alone bounds the road against a
+/// short lawn at its level. The test needs the road's scatter to fall with range, judged on
+/// the ground cells of the vehicle's lane strip (`strip`) at every range: a sparse sensor's
+/// seeds lie on one or two rings, at one range; where the strip leaves the road for rougher
+/// ground far out, its far half scatters more and the test stays off.
 fn seed_smoothness(
     gc: &GroundCells,
     seeds: &[bool],

@@ -196,20 +196,37 @@ fn pooled(stats: &[CellStats], ground: &[bool], grid: &FineGrid, c: usize) -> (f
 mod tests {
     use super::*;
 
-    /// Hand derivation: median scatter 0.005 m, cells' spread 0.0015 m, a cell of 11 points:
-    /// its own error 0.005 / sqrt(2 * 8) = 0.00125 m, in quadrature with 0.0015: 0.0019526 m;
-    /// with sigma 2 the bound is 0.005 + 2 * 0.0019526 = 0.0089051 m.
-    /// The reference of the two tests below: median scatter 5 mm, cells' spread 1.5 mm, seeds
-    /// seen at 8 m.
-    fn reference() -> Smoothness {
+    /// A seed road's reference without the neighbourhood's test: median scatter `median_m`,
+    /// cells' spread `cell_sd_m`, seeds seen at `range_m`.
+    fn road(median_m: f32, cell_sd_m: f32, range_m: f32) -> Smoothness {
         Smoothness {
-            median_m: 0.005,
-            cell_sd_m: 0.0015,
-            range_m: 8.0,
+            median_m,
+            cell_sd_m,
+            range_m,
             pooled: false,
         }
     }
 
+    /// The reference of the two tests below: median scatter 5 mm, cells' spread 1.5 mm, seeds
+    /// seen at 8 m.
+    fn reference() -> Smoothness {
+        road(0.005, 0.0015, 8.0)
+    }
+
+    /// The roughness params of the neighbourhood tests: one deviation, a cell's own floor of
+    /// 8 mm, the neighbourhood's floor `pooled_min_std_m`.
+    fn judged(pooled_min_std_m: f32) -> RoughnessParams {
+        RoughnessParams {
+            max_std_sigma: 1.0,
+            min_std_m: 0.008,
+            pooled_min_std_m,
+            ..Default::default()
+        }
+    }
+
+    /// Hand derivation: median scatter 0.005 m, cells' spread 0.0015 m, a cell of 11 points:
+    /// its own error 0.005 / sqrt(2 * 8) = 0.00125 m, in quadrature with 0.0015: 0.0019526 m;
+    /// with sigma 2 the bound is 0.005 + 2 * 0.0019526 = 0.0089051 m.
     #[test]
     fn the_bound_is_the_roads_scatter_plus_sigma_deviations_of_a_cells() {
         let s = reference();
@@ -262,17 +279,7 @@ mod tests {
     fn a_sparse_cell_is_judged_with_its_ground_neighbours() {
         let (grid, c, nb) = cell_with_neighbours(10);
         let (n, k) = (grid.n_cells(), nb.len());
-        let s = Smoothness {
-            median_m: 0.003,
-            cell_sd_m: 0.001,
-            range_m: 0.0,
-            pooled: false,
-        };
-        let r = RoughnessParams {
-            max_std_sigma: 1.0,
-            min_std_m: 0.008,
-            ..Default::default()
-        };
+        let (s, r) = (road(0.003, 0.001, 0.0), judged(0.004));
         let mut stats = vec![CellStats::default(); n];
         let mut ground = vec![false; n];
         stats[c].n_ground = 2;
@@ -303,22 +310,12 @@ mod tests {
     fn beyond_the_seeds_a_short_lawn_is_judged_with_its_neighbourhood() {
         let (grid, c, nb) = cell_with_neighbours(20);
         let k = nb.len();
-        let plain = Smoothness {
-            median_m: 0.004,
-            cell_sd_m: 0.001,
-            range_m: 8.0,
-            pooled: false,
-        };
+        let plain = road(0.004, 0.001, 8.0);
         let s = Smoothness {
             pooled: true,
             ..plain
         };
-        let r = RoughnessParams {
-            max_std_sigma: 1.0,
-            min_std_m: 0.008,
-            pooled_min_std_m: 0.004,
-            ..Default::default()
-        };
+        let r = judged(0.004);
         assert!((s.pooled_floor(20.0, &r) - 0.004).abs() < 1e-9);
         assert!((s.bound(30, 20.0, 1.0, 0.0) - 0.0020552).abs() < 1e-6);
         let lawn = |range_m: f32| CellStats {
