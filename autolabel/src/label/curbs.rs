@@ -47,8 +47,26 @@ const RING_GRADE: f32 = 2.0 * ROAD_SLOPE;
 /// growth: where its raw spread comes from rings at different ranges on a road's grade or
 /// camber (its plane's rise with range at most [`RING_GRADE`]), by its spread about that
 /// plane instead.
-pub fn rough_off_track(st: &CellStats, r: &RoughnessParams) -> bool {
-    is_rough(st, r) && (st.res_z > r.max_std_m || !(st.grade_r.abs() <= RING_GRADE))
+///
+/// `surface_grade` is the fitted road surface's own rise with range at the cell (0 without a
+/// surface): on a graded road the cell's rings lie apart by that grade (a sag's far side,
+/// a hill climbed), and only the plane's rise beyond it can be a kerb.
+pub fn rough_off_track(st: &CellStats, r: &RoughnessParams, surface_grade: f32) -> bool {
+    is_rough(st, r)
+        && (st.res_z > r.max_std_m || !((st.grade_r - surface_grade).abs() <= RING_GRADE))
+}
+
+/// Whether each ground cell lies ahead of the vehicle or behind it, within 30 degrees of its
+/// axis (the surface's frame): there the road's grade runs with range, while beside the
+/// vehicle a rise with range is a verge's or a sidewalk's, rising away from the road as the
+/// surface's lateral profile falls.
+fn ahead_or_behind(sf: &Surface, centres: &[[f32; 2]], ground: &[bool]) -> Vec<bool> {
+    let [c, s] = sf.yaw.map(|v| v as f32);
+    centres
+        .iter()
+        .zip(ground)
+        .map(|(&[gx, gy], &g)| g && (s * gx + c * gy).abs() <= (c * gx - s * gy).abs() * ACROSS_TAN)
+        .collect()
 }
 
 /// Cells on the road's border whose height differs from a ground neighbour by a curb-sized
@@ -263,6 +281,7 @@ pub fn grow_road(
     }
     let n_seeds = queue.len();
     let mut ref_i = vec![refs.brightness.map_or(0.0, |b| b.median); n];
+    let mut lift = vec![0f32; n];
     let mut nb = [0usize; 8];
     // Empty cells (between far rings, in shadows) are crossed up to `max_gap_cells` in a
     // row, carrying the last road cell's references; `gap_seen` keeps the fewest gaps with
@@ -284,7 +303,7 @@ pub fn grow_road(
             if road[b] {
                 continue;
             }
-            match bounds.step(e, a, b, ref_h[a], ref_i[a]) {
+            match bounds.step(e, a, b, (ref_h[a], ref_i[a], lift[a])) {
                 Step::Stop => {}
                 Step::Bright { cross: false } => bright[b] = true,
                 Step::Bright { cross: true } => {
@@ -295,14 +314,22 @@ pub fn grow_road(
                 Step::Cross => cross(b, a, (gaps, marked), max_gap, &mut gap_seen, &mut queue),
                 // Beyond a marking, the road reads no brighter than where it was left.
                 Step::Road { .. } if marked != 0 && stats[b].mean_i > ref_i[a] => {}
-                Step::Road { h_b, dh, d, rise } => {
+                Step::Road {
+                    h_b,
+                    dh,
+                    d,
+                    rise,
+                    lift: l,
+                } => {
                     road[b] = true;
+                    let climb = (l - lift[a]).max(0.0);
+                    lift[b] = l;
                     let follow = p.roughness.intensity_follow;
                     ref_i[b] = ref_i[a] + follow * (stats[b].mean_i - ref_i[a]);
                     ref_h[b] = if dh < 0.0 {
                         h_b
                     } else {
-                        ref_h[a] + dh.min(rise * d)
+                        ref_h[a] + dh.min(rise * d + climb)
                     };
                     queue.push_back((b as u32, b as u32, 0));
                 }
@@ -369,12 +396,14 @@ enum Step {
     Cross,
     /// Road: its height relative to the surface `h_b`, its rise over the reference `dh`
     /// and its distance from the road cell `d`, metres, and the fastest rise the reference
-    /// follows there (rise over run).
+    /// follows there (rise over run), and the climb over the surface followed to it
+    /// ([`Bounds::climb_seen`]), metres.
     Road {
         h_b: f32,
         dh: f32,
         d: f32,
         rise: f32,
+        lift: f32,
     },
 }
 
@@ -398,6 +427,11 @@ struct Bounds<'a> {
     raised: Option<&'a [bool]>,
     /// The surface's height at each ground cell (empty without a surface).
     sh: Vec<f32>,
+    /// The surface's rise with range at each ground cell (empty without a surface).
+    sg: Vec<f32>,
+    /// Whether a climb over the surface that the cells' rings show is followed at each
+    /// ground cell (empty: nowhere; see [`Bounds::climb_seen`]).
+    climbs: Vec<bool>,
     /// Fastest rise followed, rise over run.
     max_rise: f32,
     /// The vehicle's own track (`road.lane_rise`).
@@ -421,18 +455,17 @@ impl<'a> Bounds<'a> {
         } = cells;
         // Heights are followed relative to the road surface when there is one (its grades
         // and camber are then not climbs, at any range), evaluated once per ground cell.
-        let sh: Vec<f32> = match surface {
+        let (sh, sg): (Vec<f32>, Vec<f32>) = match surface {
             Some(sf) => (0..grid.n_cells())
                 .map(|c| {
                     if ground[c] {
-                        let [x, y] = centres[c];
-                        sf.height(x, y)
+                        sf.height_and_rise(centres[c][0], centres[c][1])
                     } else {
-                        0.0
+                        (0.0, 0.0)
                     }
                 })
-                .collect(),
-            None => Vec::new(),
+                .unzip(),
+            None => (Vec::new(), Vec::new()),
         };
         // Relative to the fitted surface the road does not climb (its grades and camber are
         // the surface's): the rise followed there is the surface's own error, and none at
@@ -450,6 +483,11 @@ impl<'a> Bounds<'a> {
             surface: surface.is_some(),
             raised,
             sh,
+            sg,
+            climbs: match surface {
+                Some(sf) if refs.brightness.is_some() => ahead_or_behind(sf, centres, ground),
+                _ => Vec::new(),
+            },
             max_rise,
             track,
         }
@@ -463,6 +501,30 @@ impl<'a> Bounds<'a> {
         } else {
             z
         }
+    }
+
+    /// The rise with range over the surface's that the rings of both cells `a` and `b` show
+    /// (each cell's plane through its rings, smooth about it), the lesser of the two, at most
+    /// [`RING_GRADE`]; 0 where either shows none. The surface is fitted to the nearer road and
+    /// extrapolates its grade: where the road climbs faster (a sag's far side), every ring
+    /// of its cells rises alike, while a kerb or a raised verge tilts no cell on both sides of
+    /// it. Followed only where intensity bounds the road too, as the rise over the surface is
+    /// (`surface.max_rise_without_intensity`): a lowered kerb's step spread over two cells
+    /// tilts both.
+    fn climb_seen(&self, a: usize, b: usize) -> f32 {
+        if !self.climbs.get(b).copied().unwrap_or(false) {
+            return 0.0;
+        }
+        let (st, r) = (self.cells.stats, &self.p.roughness);
+        let g = |c: usize| {
+            let s = &st[c];
+            if s.res_z <= r.max_std_m && s.grade_r.is_finite() {
+                (s.grade_r - self.sg[c]).clamp(0.0, RING_GRADE)
+            } else {
+                0.0
+            }
+        };
+        g(a).min(g(b))
     }
 
     /// Whether the step from cell `e` to cell `b`, whose reference is road cell `a`, follows
@@ -488,8 +550,9 @@ impl<'a> Bounds<'a> {
     }
 
     /// Neighbour `b` of road cell `e`, whose references (height `ref_h`, intensity
-    /// `ref_i`) come from road cell `a`.
-    fn step(&self, e: usize, a: usize, b: usize, ref_h: f32, ref_i: f32) -> Step {
+    /// `ref_i`, the climb over the surface followed to it `lift`) come from road cell `a`.
+    fn step(&self, e: usize, a: usize, b: usize, refs: (f32, f32, f32)) -> Step {
+        let (ref_h, ref_i, lift) = refs;
         let (p, c, r) = (self.p, &self.p.road, &self.p.roughness);
         let Cells {
             grid,
@@ -513,7 +576,7 @@ impl<'a> Bounds<'a> {
         let rough = if along {
             st.res_z > r.max_std_m
         } else {
-            rough_off_track(st, r)
+            rough_off_track(st, r, self.sg.get(b).copied().unwrap_or(0.0))
         };
         if rough
             || self
@@ -528,13 +591,25 @@ impl<'a> Bounds<'a> {
         let dh = h_b - ref_h;
         let max_rise = if along { c.lane_rise } else { self.max_rise };
         let run = if along { d } else { d.min(SLOPE_RUN_M) };
-        if dh > c.rise_tol_m + max_rise * run || -dh > p.curbs.min_step_m + max_rise * run {
+        // A climb the rings show is the road's own, in the step and above the surface: its
+        // rise with range over the step's run in range (a fall inwards).
+        let g = self.climb_seen(a, b);
+        let ring = |c: usize| grid.centre_range(c / grid.sectors as usize);
+        let climb = if g > 0.0 {
+            g * (ring(b) - ring(a))
+        } else {
+            0.0
+        };
+        let lift = (lift + climb).max(0.0);
+        if dh > c.rise_tol_m + max_rise * run + climb.max(0.0)
+            || -dh > p.curbs.min_step_m + max_rise * run - climb.min(0.0)
+        {
             return Step::Stop;
         }
         if self.raised.is_some_and(|r| r[b]) {
             return Step::Stop;
         }
-        if self.surface && !along && (h_b > p.surface.above_m || -h_b > p.surface.below_m) {
+        if self.surface && !along && (h_b - lift > p.surface.above_m || -h_b > p.surface.below_m) {
             return Step::Stop;
         }
         let brighter = (self.refs.brightness)
@@ -552,6 +627,7 @@ impl<'a> Bounds<'a> {
             dh,
             d,
             rise: max_rise,
+            lift,
         }
     }
 }
@@ -847,13 +923,17 @@ mod tests {
             res_z,
             ..CellStats::level(0.0, 12, 0.045)
         };
-        assert!(!rough_off_track(&cell(0.03, 0.003), &r));
-        assert!(rough_off_track(&cell(0.1 / 1.5, 0.003), &r));
-        assert!(rough_off_track(&cell(-0.1 / 1.5, 0.003), &r));
-        assert!(rough_off_track(&cell(f32::NAN, 0.003), &r));
-        assert!(rough_off_track(&cell(0.03, 0.035), &r));
+        assert!(!rough_off_track(&cell(0.03, 0.003), &r, 0.0));
+        assert!(rough_off_track(&cell(0.1 / 1.5, 0.003), &r, 0.0));
+        assert!(rough_off_track(&cell(-0.1 / 1.5, 0.003), &r, 0.0));
+        assert!(rough_off_track(&cell(f32::NAN, 0.003), &r, 0.0));
+        assert!(rough_off_track(&cell(0.03, 0.035), &r, 0.0));
         // A raw spread within the bound is never rough.
-        assert!(!rough_off_track(&CellStats::level(0.0, 12, 0.02), &r));
+        assert!(!rough_off_track(&CellStats::level(0.0, 12, 0.02), &r, 0.0));
+        // Rings 10 % apart with range are a kerb's step on a level road and the road's own
+        // grade where the surface climbs at 8 % (0.02 beyond it).
+        assert!(rough_off_track(&cell(0.10, 0.003), &r, 0.0));
+        assert!(!rough_off_track(&cell(0.10, 0.003), &r, 0.08));
     }
 
     #[test]
@@ -940,6 +1020,43 @@ mod tests {
         no_gaps.road.max_gap_cells = 0;
         road = f.grow(&st, &ground, &seeds, &no_gaps, Some(&sf), None);
         assert_eq!(far(&road), 0);
+    }
+
+    /// A road (|y| < 4 m, intensity 0.2) level to 10 m ahead and climbing at 5 % beyond (a
+    /// sag's far side) over a surface level at 0 (as a fit to the near road extrapolates it),
+    /// its cells holding rings at different ranges (a raw spread of 4 cm, 3 mm about their
+    /// plane, which rises with range as the road does), and sidewalks beside it (4 < |y| <
+    /// 6 m) 12 cm above it, climbing with it. With intensity the growth follows the climb off
+    /// the vehicle's track too (1.5 < |y| < 3.5 m, beyond 18 m, where the road stands 40-75
+    /// cm above the surface); without, it stops at the surface's bound there. The sidewalks
+    /// are road in neither.
+    #[test]
+    fn a_climb_the_rings_show_is_followed_above_the_surface_and_a_kerb_is_not() {
+        let f = Fixture::new();
+        let (p, grid, cen) = (&f.p, &f.grid, &f.cen);
+        let road_z = |x: f32| 0.05 * (x - 10.0).max(0.0);
+        let st = f.stats(|r, _, [x, y]| {
+            let z = road_z(x) + if y.abs() > 4.0 { 0.12 } else { 0.0 };
+            let climbing = x > 10.0;
+            CellStats {
+                mean_i: 0.2,
+                grade_r: if climbing { 0.05 * x / r } else { 0.0 },
+                res_z: 0.003,
+                ..CellStats::level(z, 12, if climbing { 0.04 } else { 0.003 })
+            }
+        });
+        let ground: Vec<bool> = cen.iter().map(|&[_, y]| y.abs() < 6.0).collect();
+        let seeds = seed_cells(grid, cen, &st, &ground, p, 0.0);
+        let (_, _, refs) = f.bright_street(&st);
+        let level = Surface::quadratic([0.0; 6], 20.0);
+        let off_track =
+            |road: &[bool]| f.count(road, |[x, y]| x > 18.0 && (1.5..3.5).contains(&y.abs()));
+        let sidewalk = |road: &[bool]| f.count(road, |[_, y]| y.abs() > 4.0);
+        let with = f.grow_with(&st, &ground, &seeds, p, refs, Some(&level), None);
+        let without = f.grow(&st, &ground, &seeds, p, Some(&level), None);
+        assert!(off_track(&with) > 20, "with intensity {}", off_track(&with));
+        assert_eq!(off_track(&without), 0);
+        assert_eq!((sidewalk(&with), sidewalk(&without)), (0, 0));
     }
 
     /// A flat road (|y| < 4 m, intensity 0.2) with a flush verge beside it (4 < y < 6 m,

@@ -515,8 +515,9 @@ impl Default for RoadParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SurfaceParams {
-    /// Road cells lie at most this above the fitted road surface, metres; 0 turns the
-    /// surface off. Default 0.07.
+    /// Road cells lie at most this above the fitted road surface, metres, beyond the climb
+    /// over it that the growth follows where its cells' rings show one (ahead and behind, with
+    /// intensity: `curbs::Bounds::climb_seen`); 0 turns the surface off. Default 0.07.
     pub above_m: f32,
     /// ... and at most this below it, metres. Default 0.15.
     pub below_m: f32,

@@ -83,6 +83,21 @@ fn interp(g: &[f64], (k, t): (usize, f64)) -> f64 {
 
 /// Add `lam` times the squared second difference of the knots `at - 1, at, at + 1` to the
 /// row-major `n x n` normal matrix `a` (a profile's bend at knot `at`).
+/// A profile's height at `x` (knots `step` apart from `-half`, at least 2, linearly
+/// interpolated, constant beyond its ends) and its slope there.
+#[inline]
+fn profile_at(g: &[f64], x: f64, half: f64, step: f64) -> (f64, f64) {
+    let n = g.len();
+    let at = hat(x, half, step, n);
+    let inside = (0.0..(n - 1) as f64).contains(&((x + half) / step));
+    let slope = if inside {
+        (g[at.0 + 1] - g[at.0]) / step
+    } else {
+        0.0
+    };
+    (interp(g, at), slope)
+}
+
 fn add_bend(a: &mut [f64], n: usize, at: usize, lam: f64) {
     let idx = [at - 1, at, at + 1];
     let coef = [1.0, -2.0, 1.0];
@@ -107,21 +122,41 @@ impl Surface {
         self.at_vehicle(x, y) as f32
     }
 
+    /// Height of the surface at `(gx, gy)` and its rise with range there (its slope along the
+    /// ray from the sensor; 0 at the sensor), metres and rise over run.
+    pub fn height_and_rise(&self, gx: f32, gy: f32) -> (f32, f32) {
+        let (x, y) = vehicle(self.yaw, gx, gy);
+        let r = x.hypot(y);
+        let (h, dx, dy) = self.with_slopes(x, y);
+        let rise = if r > 0.0 { (dx * x + dy * y) / r } else { 0.0 };
+        (h as f32, rise as f32)
+    }
+
     /// Height at `(x, y)` in the vehicle frame, metres.
     #[inline]
     fn at_vehicle(&self, x: f64, y: f64) -> f64 {
-        let (u, v) = (x / self.scale, y / self.scale);
+        self.with_slopes(x, y).0
+    }
+
+    /// Height at `(x, y)` in the vehicle frame and its slopes along x and y there.
+    #[inline]
+    fn with_slopes(&self, x: f64, y: f64) -> (f64, f64, f64) {
+        let (u, v, k) = (x / self.scale, y / self.scale, 1.0 / self.scale);
         let c = &self.c;
         let mut z = c[0] + c[1] * u + c[2] * v + c[3] * u * u + c[4] * u * v + c[5] * v * v;
+        let mut dx = (c[1] + 2.0 * c[3] * u + c[4] * v) * k;
+        let mut dy = (c[2] + c[4] * u + 2.0 * c[5] * v) * k;
         if self.profile.len() >= 2 {
-            let n = self.profile.len();
-            z += interp(&self.profile, hat(x, PROFILE_HALF_M, self.profile_step, n));
+            let (p, s) = profile_at(&self.profile, x, PROFILE_HALF_M, self.profile_step);
+            z += p;
+            dx += s;
         }
         if self.lateral.len() >= 2 {
-            let n = self.lateral.len();
-            z += interp(&self.lateral, hat(y, LATERAL_HALF_M, self.lateral_step, n));
+            let (p, s) = profile_at(&self.lateral, y, LATERAL_HALF_M, self.lateral_step);
+            z += p;
+            dy += s;
         }
-        z
+        (z, dx, dy)
     }
 
     /// A quadratic surface `c` of coordinate scale `scale` without profiles, in the vehicle
@@ -915,6 +950,24 @@ mod tests {
             .map(|(&[x, y], _)| (q.height(x, y) - road_z(x, y)).abs())
             .fold(0f32, f32::max);
         assert!(qworst > 0.03, "quadratic residual only {qworst}");
+    }
+
+    #[test]
+    fn the_rise_with_range_is_the_slope_along_the_ray() {
+        // Hand derivation: z = x / 20 (c1 = 1 at scale 20) rises 0.05 per metre along x: on
+        // the ray along x 0.05, across it 0, at 45 degrees 0.05 cos 45 = 0.035355. A profile
+        // knot step of 10 m from -100 m with knots 0.1 m apart in height adds 0.01 per metre
+        // along x between them; beyond the last knot (x > 100) nothing.
+        let mut sf = Surface::quadratic([0.0, 1.0, 0.0, 0.0, 0.0, 0.0], 20.0);
+        let close = |a: f32, b: f32| (a - b).abs() < 1e-6;
+        let (h, r) = sf.height_and_rise(10.0, 0.0);
+        assert!(close(h, 0.5) && close(r, 0.05), "{h} {r}");
+        assert!(close(sf.height_and_rise(0.0, 10.0).1, 0.0));
+        assert!(close(sf.height_and_rise(10.0, 10.0).1, 0.035_355));
+        sf.profile = (0..21).map(|k| 0.1 * k as f64).collect();
+        let (h, r) = sf.height_and_rise(15.0, 0.0);
+        assert!(close(h, 0.75 + 1.15) && close(r, 0.06), "{h} {r}");
+        assert!(close(sf.height_and_rise(120.0, 0.0).1, 0.05));
     }
 
     #[test]
