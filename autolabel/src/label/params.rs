@@ -404,8 +404,9 @@ pub struct RoadParams {
     /// Road cells start within this horizontal range of the sensor, metres. Default 6.
     pub seed_range_m: f32,
     /// ... or farther ahead and behind, up to this range, while the seed strip holds fewer
-    /// than `min_seed_points` ground points (a sparse sensor's first ring), metres.
-    /// Default 15.
+    /// than `min_seed_points` ground points (a sparse sensor's first ring), and farther on
+    /// one side alone while that half of the strip holds fewer than half of them (a first
+    /// ring ahead beyond a steep descent), metres. Default 15.
     pub seed_max_range_m: f32,
     /// See `seed_max_range_m`, points. Default 100.
     pub min_seed_points: u32,

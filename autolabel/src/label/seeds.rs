@@ -73,16 +73,27 @@ pub fn seed_cells(
         }
         range_m = (range_m * 1.5).min(c.seed_max_range_m);
     };
-    // A half of the strip with no cell at all reaches farther alone, by the same steps: a
+    // A half of the strip holding fewer than half of `min_seed_points` ground points (none at
+    // all, or a stray cell) reaches farther alone, by the same steps: a
     // sparse or pitched sensor's first ring may meet the road within the range on one side
     // and beyond it on the other (a VLP-16 pitched 3.3 degrees: about 5 m on one side,
     // 6-8.5 m on the other),
     // and seeds on one side only leave the road beyond the vehicle's blind disc on the
     // other unreached.
     let mut ranges = [range_m; 2];
+    // The ground points a half of the strip holds within `range_m`, rough cells included
+    // (rough ground seen there is no reason to reach farther).
+    let seen = |h: usize, range_m: f32| -> u32 {
+        (0..centres.len())
+            .filter(|&cell| {
+                let (x, y) = vehicle(cell);
+                ground[cell] && half(cell) == h && x.abs() <= range_m && y.abs() <= c.seed_lateral_m
+            })
+            .map(|cell| stats[cell].n_ground)
+            .sum()
+    };
     for h in 0..2 {
-        let holds = |s: &[bool]| (0..s.len()).any(|cell| s[cell] && half(cell) == h);
-        while ranges[h] < c.seed_max_range_m && !holds(&seeds) {
+        while ranges[h] < c.seed_max_range_m && 2 * seen(h, ranges[h]) < c.min_seed_points {
             ranges[h] = (ranges[h] * 1.5).min(c.seed_max_range_m);
             seeds = strip(ranges);
         }
@@ -277,6 +288,34 @@ mod tests {
             })
             .all(|c| cen[c][0] < 0.0);
         assert!(within);
+    }
+
+    /// As above, with one cell seen ahead within the range (a stray return near the
+    /// vehicle, 10 points against `road.min_seed_points` 100): it does not keep the half from
+    /// reaching the road's first ring farther ahead.
+    #[test]
+    fn a_half_of_the_strip_holding_a_stray_cell_reaches_farther_alone() {
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen = centres(&grid);
+        let st: Vec<CellStats> = cen
+            .iter()
+            .map(|_| CellStats::level(0.0, 10, 0.003))
+            .collect();
+        let stray = (0..cen.len())
+            .filter(|&c| (3.0..5.0).contains(&cen[c][0]) && cen[c][1].abs() < 0.5)
+            .min_by(|&a, &b| cen[a][0].total_cmp(&cen[b][0]))
+            .unwrap();
+        let seen = |c: usize| {
+            let x = cen[c][0];
+            c == stray || if x >= 0.0 { x >= 8.0 } else { x <= -4.0 }
+        };
+        let ground: Vec<bool> = (0..cen.len()).map(seen).collect();
+        let seeds = seed_cells(&grid, &cen, &st, &ground, &p, 0.0);
+        let far_ahead = (0..cen.len())
+            .filter(|&c| seeds[c] && cen[c][0] >= 8.0)
+            .count();
+        assert!(far_ahead > 0, "far ahead {far_ahead}");
     }
 
     #[test]
