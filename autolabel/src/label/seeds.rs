@@ -258,19 +258,23 @@ mod tests {
         assert!(sw_all > 0 && verge_all > 0, "{sw_all} {verge_all}");
     }
 
+    /// The default parameters, their fine grid and its centres, and a flat lane: every cell
+    /// 10 ground points at height 0 scattering 3 mm.
+    fn flat_lane() -> (LabelParams, FineGrid, Vec<[f32; 2]>, Vec<CellStats>) {
+        let p = LabelParams::default();
+        let grid = FineGrid::new(&p);
+        let cen = centres(&grid);
+        let st = vec![CellStats::level(0.0, 10, 0.003); cen.len()];
+        (p, grid, cen, st)
+    }
+
     /// A flat lane seen behind the vehicle from 4 m and ahead only from 8 m (the first ring
     /// of a sensor pitched forward): behind, the strip within `seed_range_m` (6 m) holds
     /// enough points, and the half ahead, empty within it, reaches farther alone: seeds lie
     /// on both sides of the vehicle. Without that, none lies ahead.
     #[test]
     fn an_empty_half_of_the_strip_reaches_farther_alone() {
-        let p = LabelParams::default();
-        let grid = FineGrid::new(&p);
-        let cen = centres(&grid);
-        let st: Vec<CellStats> = cen
-            .iter()
-            .map(|_| CellStats::level(0.0, 10, 0.003))
-            .collect();
+        let (p, grid, cen, st) = flat_lane();
         let seen = |&[x, _]: &[f32; 2]| if x >= 0.0 { x >= 8.0 } else { x <= -4.0 };
         let ground: Vec<bool> = cen.iter().map(seen).collect();
         let seeds = seed_cells(&grid, &cen, &st, &ground, &p, 0.0);
@@ -295,13 +299,7 @@ mod tests {
     /// reaching the road's first ring farther ahead.
     #[test]
     fn a_half_of_the_strip_holding_a_stray_cell_reaches_farther_alone() {
-        let p = LabelParams::default();
-        let grid = FineGrid::new(&p);
-        let cen = centres(&grid);
-        let st: Vec<CellStats> = cen
-            .iter()
-            .map(|_| CellStats::level(0.0, 10, 0.003))
-            .collect();
+        let (p, grid, cen, st) = flat_lane();
         let stray = (0..cen.len())
             .filter(|&c| (3.0..5.0).contains(&cen[c][0]) && cen[c][1].abs() < 0.5)
             .min_by(|&a, &b| cen[a][0].total_cmp(&cen[b][0]))
