@@ -74,12 +74,11 @@ pub fn seed_cells(
         range_m = (range_m * 1.5).min(c.seed_max_range_m);
     };
     // A half of the strip holding fewer than half of `min_seed_points` ground points (none at
-    // all, or a stray cell) reaches farther alone, by the same steps: a
-    // sparse or pitched sensor's first ring may meet the road within the range on one side
-    // and beyond it on the other (a VLP-16 pitched 3.3 degrees: about 5 m on one side,
-    // 6-8.5 m on the other),
-    // and seeds on one side only leave the road beyond the vehicle's blind disc on the
-    // other unreached.
+    // all, or a stray cell) reaches farther alone, by the same steps: a sparse or pitched
+    // sensor's first ring may meet the road within the range on one side and beyond it on
+    // the other (a VLP-16 pitched 3.3 degrees: about 5 m on one side, 6-8.5 m on the other;
+    // a VLP-16 at the top of a steep descent: 10.4 m ahead), and seeds on one side only
+    // leave the road beyond the vehicle's blind disc on the other unreached.
     let mut ranges = [range_m; 2];
     // The ground points a half of the strip holds within `range_m`, rough cells included
     // (rough ground seen there is no reason to reach farther).
