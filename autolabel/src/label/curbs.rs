@@ -65,7 +65,7 @@ fn ahead_or_behind(sf: &Surface, centres: &[[f32; 2]], ground: &[bool]) -> Vec<b
     centres
         .iter()
         .zip(ground)
-        .map(|(&[gx, gy], &g)| g && (s * gx + c * gy).abs() <= (c * gx - s * gy).abs() * ACROSS_TAN)
+        .map(|(&[gx, gy], &g)| g && along_axis(c * gx - s * gy, s * gx + c * gy))
         .collect()
 }
 
@@ -664,7 +664,13 @@ const ACROSS_TAN: f32 = 0.577_35;
 fn ring_across_road(grid: &FineGrid, centres: &[[f32; 2]], e: usize, b: usize) -> bool {
     let ns = grid.sectors as usize;
     let [x, y] = centres[b];
-    b % ns == e % ns && y.abs() <= x.abs() * ACROSS_TAN
+    b % ns == e % ns && along_axis(x, y)
+}
+
+/// Whether `(x, y)` lies ahead of the vehicle or behind it within 30 degrees of its axis.
+#[inline]
+fn along_axis(x: f32, y: f32) -> bool {
+    y.abs() <= x.abs() * ACROSS_TAN
 }
 
 #[cfg(test)]

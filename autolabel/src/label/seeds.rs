@@ -39,15 +39,14 @@ pub fn seed_cells(
     let vehicle = |cell: usize| to_vehicle.of(centres[cell]);
     // Ranges ahead (0) and behind (1) of the vehicle.
     let half = |cell: usize| (vehicle(cell).0 < 0.0) as usize;
+    // A ground cell within the strip reaching `range_m` ahead and behind.
+    let within = |cell: usize, range_m: [f32; 2]| {
+        let (x, y) = vehicle(cell);
+        ground[cell] && x.abs() <= range_m[half(cell)] && y.abs() <= c.seed_lateral_m
+    };
     let strip = |range_m: [f32; 2]| -> Vec<bool> {
         (0..centres.len())
-            .map(|cell| {
-                let (x, y) = vehicle(cell);
-                ground[cell]
-                    && x.abs() <= range_m[half(cell)]
-                    && y.abs() <= c.seed_lateral_m
-                    && !is_rough(&stats[cell], r)
-            })
+            .map(|cell| within(cell, range_m) && !is_rough(&stats[cell], r))
             .collect()
     };
     let core = |strip: Vec<bool>| {
@@ -84,10 +83,7 @@ pub fn seed_cells(
     // (rough ground seen there is no reason to reach farther).
     let seen = |h: usize, range_m: f32| -> u32 {
         (0..centres.len())
-            .filter(|&cell| {
-                let (x, y) = vehicle(cell);
-                ground[cell] && half(cell) == h && x.abs() <= range_m && y.abs() <= c.seed_lateral_m
-            })
+            .filter(|&cell| half(cell) == h && within(cell, [range_m; 2]))
             .map(|cell| stats[cell].n_ground)
             .sum()
     };
